@@ -1,0 +1,102 @@
+"""Scoring predictions against a dataset's ground truth (``rio3d evaluate``)."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+
+from rio3d.benchmark.metrics import (
+    PoseError,
+    TranslationMode,
+    best_pose_error,
+    summarize,
+)
+from rio3d.benchmark.predictions import Prediction
+from rio3d.dataset.conventions import valid_ground_truth_poses
+from rio3d.dataset.labels import label_table
+from rio3d.dataset.root import META_FILE, Dataset
+from rio3d.errors import DatasetError
+from rio3d.geometry.symmetry import Symmetry
+
+
+@dataclass
+class InstanceResult:
+    """The outcome for one scored instance."""
+
+    reference: str
+    rescan: str
+    instance: int
+    label: str | None
+    rio7: str | None
+    symmetry: Symmetry
+    error: PoseError | None
+    """None when the predictions file has no pose for this instance (a failure)."""
+
+
+@dataclass
+class Evaluation:
+    """Per-instance results and their summary (the ``--json`` output)."""
+
+    results: list[InstanceResult] = field(default_factory=list)
+    summary: dict = field(default_factory=dict)
+
+
+def select_predictions(predictions: Iterable[Prediction]) -> dict[tuple[str, int], Prediction]:
+    """One prediction per (rescan, instance): the highest score, else the first."""
+    chosen: dict[tuple[str, int], Prediction] = {}
+    for p in predictions:
+        key = (p.rescan, p.instance)
+        old = chosen.get(key)
+        if old is None or (p.score is not None and (old.score is None or p.score > old.score)):
+            chosen[key] = p
+    return chosen
+
+
+def evaluate(ds: Dataset, predictions: list[Prediction],
+             translation_error: TranslationMode = "centre",
+             rescans: Iterable[str] | None = None) -> Evaluation:
+    """Score predictions.
+
+    The instances scored are every rigid entry with a transform, in every rescan the
+    predictions name (or in ``rescans`` when given); an instance without a prediction counts
+    as a failure. Predictions for instances that are not rigid entries are ignored.
+
+    Raises:
+        DatasetError: a prediction names an unknown rescan or the wrong reference, or a
+            reference scan needed for an instance centre is missing or malformed.
+    """
+    meta = ds.root / META_FILE
+    names = list(dict.fromkeys(p.rescan for p in predictions)) if rescans is None else list(
+        dict.fromkeys(rescans))
+    for p in predictions:
+        if p.rescan not in ds or ds.is_reference(p.rescan):
+            raise DatasetError(meta, f"prediction names {p.rescan!r}, which is not a rescan")
+        sc = ds.scene_of(p.rescan)
+        if p.reference != sc.reference:
+            raise DatasetError(meta, f"prediction for rescan {p.rescan} names reference "
+                                     f"{p.reference}, but its reference is {sc.reference}")
+    chosen = select_predictions(predictions)
+    table = label_table()
+    out = Evaluation()
+    scans: dict[str, object] = {}
+    for rid in names:
+        rescan = ds.rescan(rid)
+        scene = ds.scene_of(rid)
+        ref = scans.setdefault(scene.reference, ds.scan(scene.reference))
+        for entry in rescan.rigid:
+            if entry.transform is None:
+                continue
+            inst = entry.instance_reference
+            gts = valid_ground_truth_poses(scene, rescan, inst)
+            label = ds.instance_label(scene.reference, inst)
+            rio7 = table.rio7(label) if label else None
+            pred = chosen.get((rid, inst))
+            err = None
+            if pred is not None:
+                centre = ref.instance_centre(inst)  # type: ignore[attr-defined]
+                err = best_pose_error(pred.transform, gts, entry.symmetry, centre,
+                                      translation_error)
+            out.results.append(InstanceResult(scene.reference, rid, inst, label, rio7,
+                                              entry.symmetry, err))
+    out.summary = summarize([r.error for r in out.results], [r.rio7 for r in out.results])
+    return out

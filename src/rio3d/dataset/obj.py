@@ -1,0 +1,183 @@
+"""Wavefront OBJ meshes (``mesh.refined.v2.obj``).
+
+Written here rather than taken from Open3D or trimesh because both may reorder or duplicate
+vertices (to split texture seams), and the 3RScan labels PLY is aligned with the OBJ's vertex
+order: vertex ``i`` of the OBJ is vertex ``i`` of the PLY. This reader keeps the order, reads
+vertex colours (``v x y z r g b``) and texture coordinates, triangulates polygons as fans and
+accepts an OBJ without faces (a point cloud).
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from rio3d.errors import DatasetError
+from rio3d.utils.io import atomic_open
+
+_AFTER_SLASH = re.compile(r"/\S*")
+
+
+@dataclass
+class Mesh:
+    """A triangle mesh or, with no faces, a point cloud.
+
+    Attributes:
+        vertices: ``(N, 3)`` float64 positions in metres.
+        faces: ``(F, 3)`` int64 vertex indices (0-based); ``(0, 3)`` for a point cloud.
+        colors: ``(N, 3)`` uint8 vertex colours, or None.
+        uvs: ``(T, 2)`` texture coordinates, or None.
+        face_uvs: ``(F, 3)`` indices into ``uvs``, or None.
+        material_library: the ``mtllib`` file name, or None.
+        material: the ``usemtl`` name, or None.
+    """
+
+    vertices: np.ndarray
+    faces: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), np.int64))
+    colors: np.ndarray | None = None
+    uvs: np.ndarray | None = None
+    face_uvs: np.ndarray | None = None
+    material_library: str | None = None
+    material: str | None = None
+
+    @property
+    def is_point_cloud(self) -> bool:
+        return len(self.faces) == 0
+
+
+def _floats(lines: list[str], path: Path, what: str) -> np.ndarray:
+    """Parse the numeric part of same-shaped lines into a 2-D array."""
+    if not lines:
+        return np.zeros((0, 0))
+    ncol = len(lines[0].split())
+    try:
+        flat = np.array(" ".join(lines).split(), dtype=np.float64)
+    except ValueError as exc:
+        raise DatasetError(path, f"{what}: {exc}") from None
+    if flat.size != ncol * len(lines):
+        rows = [ln.split() for ln in lines]
+        bad = next(i for i, r in enumerate(rows) if len(r) != ncol)
+        raise DatasetError(path, f"{what} {bad + 1} has {len(rows[bad])} numbers, "
+                                 f"expected {ncol}")
+    if not np.all(np.isfinite(flat)):
+        raise DatasetError(path, f"{what}: not finite")
+    return flat.reshape(len(lines), ncol)
+
+
+def _face_indices(tokens: list[str], slot: int) -> list[int]:
+    out = []
+    for t in tokens:
+        parts = t.split("/")
+        if slot < len(parts) and parts[slot]:
+            out.append(int(parts[slot]))
+        else:
+            out.append(0)
+    return out
+
+
+def _resolve(idx: np.ndarray, n: int, path: Path, what: str) -> np.ndarray:
+    idx = np.where(idx < 0, idx + n + 1, idx) - 1
+    if idx.size and (idx.min() < 0 or idx.max() >= n):
+        raise DatasetError(path, f"{what} index out of range (1..{n})")
+    return idx.astype(np.int64)
+
+
+def read_obj(path: str | Path) -> Mesh:
+    """Read an OBJ file, keeping the vertex order.
+
+    Raises:
+        DatasetError: the file is missing, has no vertices, or is malformed.
+    """
+    path = Path(path)
+    try:
+        text = path.read_bytes().decode("utf-8", errors="replace")
+    except FileNotFoundError:
+        raise DatasetError(path, "file not found") from None
+    except OSError as exc:
+        raise DatasetError(path, f"cannot read: {exc.strerror}") from None
+    vlines: list[str] = []
+    vtlines: list[str] = []
+    flines: list[str] = []
+    mtllib = usemtl = None
+    for ln in text.splitlines():
+        if ln.startswith("v "):
+            vlines.append(ln[2:])
+        elif ln.startswith("f "):
+            flines.append(ln[2:])
+        elif ln.startswith("vt "):
+            vtlines.append(ln[3:])
+        elif ln.startswith("mtllib "):
+            mtllib = ln[7:].strip()
+        elif ln.startswith("usemtl "):
+            usemtl = ln[7:].strip()
+    if not vlines:
+        raise DatasetError(path, "no vertices ('v' lines): not an OBJ mesh")
+    v = _floats(vlines, path, "vertex")
+    if v.shape[1] not in (3, 4, 6, 7):
+        raise DatasetError(path, f"vertex lines have {v.shape[1]} numbers, expected 3 or 6")
+    vertices = v[:, :3].copy()
+    colors = None
+    if v.shape[1] >= 6:
+        c = v[:, -3:]
+        scale = 255.0 if c.max(initial=0) <= 1.0 else 1.0
+        colors = np.clip(np.rint(c * scale), 0, 255).astype(np.uint8)
+    uvs = _floats(vtlines, path, "texture coordinate")[:, :2] if vtlines else None
+    n = len(vertices)
+    faces = np.zeros((0, 3), np.int64)
+    face_uvs = None
+    if flines:
+        counts = {len(flines[0].split())}
+        try:
+            if all(len(f.split()) == 3 for f in flines):
+                joined = " ".join(flines)
+                vi = np.array(_AFTER_SLASH.sub("", joined).split(), dtype=np.int64).reshape(-1, 3)
+                faces = _resolve(vi, n, path, "face vertex")
+                if uvs is not None and "/" in flines[0]:
+                    ti = np.array([_face_indices(f.split(), 1) for f in flines], np.int64)
+                    if np.all(ti != 0):
+                        face_uvs = _resolve(ti, len(uvs), path, "face texture")
+            else:
+                tris = []
+                for f in flines:
+                    idx = [int(t.split("/")[0]) for t in f.split()]
+                    counts.add(len(idx))
+                    if len(idx) < 3:
+                        raise DatasetError(path, f"a face has {len(idx)} vertices")
+                    tris.extend((idx[0], idx[k], idx[k + 1]) for k in range(1, len(idx) - 1))
+                faces = _resolve(np.array(tris, np.int64).reshape(-1, 3), n, path, "face vertex")
+        except ValueError as exc:
+            raise DatasetError(path, f"malformed face line: {exc}") from None
+    return Mesh(vertices, faces, colors, uvs, face_uvs, mtllib, usemtl)
+
+
+def write_obj(path: str | Path, mesh: Mesh) -> None:
+    """Write a mesh as OBJ (vertex colours as ``v x y z r g b`` in [0, 1]), atomically."""
+    path = Path(path)
+    v = np.asarray(mesh.vertices, dtype=np.float64)
+    parts: list[str] = []
+    if mesh.material_library:
+        parts.append(f"mtllib {mesh.material_library}\n")
+    if mesh.colors is not None:
+        c = np.asarray(mesh.colors, dtype=np.float64) / 255.0
+        rows = np.concatenate([v, c], axis=1)
+        parts.append("".join("v %.6f %.6f %.6f %.6f %.6f %.6f\n" % tuple(r) for r in rows))
+    else:
+        parts.append("".join("v %.6f %.6f %.6f\n" % tuple(r) for r in v))
+    has_uv = mesh.uvs is not None and mesh.face_uvs is not None
+    if has_uv:
+        parts.append("".join("vt %.6f %.6f\n" % tuple(r) for r in np.asarray(mesh.uvs)))
+    if mesh.material:
+        parts.append(f"usemtl {mesh.material}\n")
+    f = np.asarray(mesh.faces, dtype=np.int64) + 1
+    if len(f):
+        if has_uv:
+            ft = np.asarray(mesh.face_uvs, dtype=np.int64) + 1
+            parts.append("".join("f %d/%d %d/%d %d/%d\n" % (a, x, b, y, c_, z)
+                                 for (a, b, c_), (x, y, z) in zip(f, ft, strict=True)))
+        else:
+            parts.append("".join("f %d %d %d\n" % tuple(r) for r in f))
+    with atomic_open(path, "w", encoding="utf-8", newline="\n") as fh:
+        fh.write("".join(parts))

@@ -1,0 +1,147 @@
+"""``labels.instances.annotated.v2.ply``: the scan mesh with per-vertex labels.
+
+Read with ``plyfile`` (ASCII or binary, any extra properties kept); written as ASCII with the
+exact property order and types of 3RScan::
+
+    float x, float y, float z, uchar red, uchar green, uchar blue,
+    ushort objectId, ushort globalId, uchar NYU40, uchar Eigen13, uchar RIO27
+    face: list uchar int vertex_indices
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from plyfile import PlyData, PlyElement, PlyParseError
+
+from rio3d.errors import DatasetError
+from rio3d.utils.io import atomic_open
+
+LABEL_PROPERTIES: tuple[tuple[str, str], ...] = (
+    ("x", "f4"), ("y", "f4"), ("z", "f4"),
+    ("red", "u1"), ("green", "u1"), ("blue", "u1"),
+    ("objectId", "u2"), ("globalId", "u2"),
+    ("NYU40", "u1"), ("Eigen13", "u1"), ("RIO27", "u1"),
+)
+"""Vertex properties of the labels PLY, in file order, with their numpy types."""
+
+
+@dataclass
+class LabelledMesh:
+    """The labels PLY: vertices, colours, faces and per-vertex label ids.
+
+    Attributes:
+        vertices: ``(N, 3)`` float32.
+        colors: ``(N, 3)`` uint8.
+        faces: ``(F, 3)`` int64 (``(0, 3)`` for a point cloud).
+        object_id: ``(N,)`` instance id of each vertex (0 = unlabelled).
+        global_id, nyu40, eigen13, rio27: ``(N,)`` class ids.
+        extra: any further vertex properties found in the file, by name.
+        properties: the vertex property names of the file.
+    """
+
+    vertices: np.ndarray
+    colors: np.ndarray
+    faces: np.ndarray
+    object_id: np.ndarray
+    global_id: np.ndarray
+    nyu40: np.ndarray
+    eigen13: np.ndarray
+    rio27: np.ndarray
+    extra: dict[str, np.ndarray] = field(default_factory=dict)
+    properties: tuple[str, ...] = tuple(n for n, _ in LABEL_PROPERTIES)
+    """The vertex property names as found in the file, in file order."""
+
+    def instance_ids(self) -> np.ndarray:
+        """The sorted labelled instance ids (0 excluded)."""
+        ids = np.unique(self.object_id)
+        return ids[ids != 0]
+
+    def instance_mask(self, instance: int) -> np.ndarray:
+        return self.object_id == instance
+
+
+_FIELD_OF = {"objectId": "object_id", "globalId": "global_id", "NYU40": "nyu40",
+             "Eigen13": "eigen13", "RIO27": "rio27"}
+
+
+def read_labels_ply(path: str | Path) -> LabelledMesh:
+    """Read a labels PLY (every vertex property kept).
+
+    Raises:
+        DatasetError: missing file, truncated or malformed PLY, missing x/y/z or objectId.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise DatasetError(path, "file not found")
+    try:
+        ply = PlyData.read(str(path))
+    except PlyParseError as exc:
+        raise DatasetError(path, f"malformed PLY: {exc}") from None
+    except (ValueError, IndexError, TypeError, EOFError, UnicodeDecodeError, OSError,
+            MemoryError, KeyError, AttributeError, OverflowError) as exc:
+        raise DatasetError(path, f"malformed or truncated PLY: {type(exc).__name__}: "
+                                 f"{str(exc)[:200]}") from None
+    names = [e.name for e in ply.elements]
+    if "vertex" not in names:
+        raise DatasetError(path, "no 'vertex' element")
+    vert = ply["vertex"].data
+    props = vert.dtype.names or ()
+    for need in ("x", "y", "z", "objectId"):
+        if need not in props:
+            raise DatasetError(path, f"vertex property {need!r} missing (have {list(props)})")
+    n = len(vert)
+    xyz = np.stack([vert["x"], vert["y"], vert["z"]], axis=1).astype(np.float32)
+    if not np.all(np.isfinite(xyz)):
+        raise DatasetError(path, "vertex coordinates are not finite")
+    if all(c in props for c in ("red", "green", "blue")):
+        colors = np.stack([vert["red"], vert["green"], vert["blue"]], axis=1).astype(np.uint8)
+    else:
+        colors = np.full((n, 3), 128, np.uint8)
+    labels = {}
+    for name, attr in _FIELD_OF.items():
+        labels[attr] = (np.asarray(vert[name]).astype(np.int64) if name in props
+                        else np.zeros(n, np.int64))
+    faces = np.zeros((0, 3), np.int64)
+    if "face" in names and len(ply["face"].data):
+        fdata = ply["face"].data
+        key = "vertex_indices" if "vertex_indices" in fdata.dtype.names else fdata.dtype.names[0]
+        lists = fdata[key]
+        try:
+            faces = np.stack(lists).astype(np.int64)
+        except ValueError:
+            tris = [(f[0], f[k], f[k + 1]) for f in lists for k in range(1, len(f) - 1)]
+            faces = np.asarray(tris, np.int64).reshape(-1, 3)
+        if faces.ndim != 2 or faces.shape[1] != 3:
+            raise DatasetError(path, "faces are not triangles")
+        if faces.size and (faces.min() < 0 or faces.max() >= n):
+            raise DatasetError(path, f"face vertex index out of range (0..{n - 1})")
+    extra = {p: np.asarray(vert[p]) for p in props
+             if p not in ("x", "y", "z", "red", "green", "blue", *_FIELD_OF)}
+    return LabelledMesh(xyz, colors, faces, extra=extra, properties=tuple(props), **labels)
+
+
+def write_labels_ply(path: str | Path, mesh: LabelledMesh) -> None:
+    """Write a labels PLY in 3RScan's ASCII layout, atomically."""
+    n = len(mesh.vertices)
+    arr = np.empty(n, dtype=list(LABEL_PROPERTIES))
+    v = np.asarray(mesh.vertices, dtype=np.float32)
+    arr["x"], arr["y"], arr["z"] = v[:, 0], v[:, 1], v[:, 2]
+    c = np.asarray(mesh.colors, dtype=np.uint8)
+    arr["red"], arr["green"], arr["blue"] = c[:, 0], c[:, 1], c[:, 2]
+    for name, attr in _FIELD_OF.items():
+        vals = np.asarray(getattr(mesh, attr))
+        info = np.iinfo(arr.dtype[name])
+        if vals.size and (vals.min() < info.min or vals.max() > info.max):
+            raise ValueError(f"{name} values must fit {arr.dtype[name]}")
+        arr[name] = vals
+    faces = np.asarray(mesh.faces, dtype=np.int32).reshape(-1, 3)
+    farr = np.empty(len(faces), dtype=[("vertex_indices", "i4", (3,))])
+    farr["vertex_indices"] = faces
+    els = [PlyElement.describe(arr, "vertex"),
+           PlyElement.describe(farr, "face", len_types={"vertex_indices": "u1"},
+                               val_types={"vertex_indices": "i4"})]
+    with atomic_open(path, "wb") as f:
+        PlyData(els, text=True).write(f)

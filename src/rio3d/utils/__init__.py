@@ -1,0 +1,1 @@
+"""Small helpers shared by every subpackage (atomic file output, progress bars, seeding)."""

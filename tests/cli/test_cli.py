@@ -1,0 +1,55 @@
+import json
+
+import pytest
+
+from rio3d.benchmark.predictions import Prediction, write_predictions
+from rio3d.cli.main import build_parser, main
+
+
+def test_every_command_has_help(capsys):
+    parser = build_parser()
+    sub = next(a for a in parser._actions if a.dest == "command")
+    for name, p in sub.choices.items():
+        text = p.format_help()
+        assert p.description, name
+        for action in p._actions:
+            if action.dest != "help":
+                assert action.help, f"{name} {action.dest} has no help"
+        assert "usage" in text
+
+
+def test_info_json(toy, capsys):
+    assert main(["info", str(toy.root), "--json"]) == 0
+    info = json.loads(capsys.readouterr().out)
+    assert info["rigid"] == 3 and set(info) >= {"scenes", "splits", "symmetry"}
+
+
+def test_validate_ok_and_bad(toy, capsys):
+    assert main(["validate", str(toy.root)]) == 0
+    (toy.root / toy.ref / "semseg.v2.json").write_text("nope")
+    assert main(["validate", str(toy.root)]) == 1
+    assert "semseg.v2.json" in capsys.readouterr().out
+
+
+def test_evaluate_json_exact_keys(toy, tmp_path, capsys):
+    write_predictions(tmp_path / "p.json", [Prediction(toy.ref, toy.rescan, 1, toy.T[1])])
+    assert main(["evaluate", str(toy.root), str(tmp_path / "p.json"), "--json"]) == 0
+    s = json.loads(capsys.readouterr().out)
+    assert set(s) == {"instances", "at_10cm_10deg", "at_20cm_20deg", "per_class_at_20cm_20deg"}
+    assert set(s["at_10cm_10deg"]) == {"recall", "mre_deg", "mte_m"}
+    assert s["instances"] == 3
+    assert main(["evaluate", str(toy.root), str(tmp_path / "p.json"),
+                 "--translation-error", "literal"]) == 0
+    assert "| method |" in capsys.readouterr().out
+
+
+def test_bad_input_is_one_line(toy, tmp_path, capsys):
+    (tmp_path / "p.json").write_text("{oops")
+    assert main(["evaluate", str(toy.root), str(tmp_path / "p.json")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "p.json" in err and "malformed JSON" in err
+    assert main(["info", str(tmp_path / "missing")]) == 2
+    from rio3d.errors import DatasetError
+
+    with pytest.raises(DatasetError):  # --debug lets the exception through
+        main(["--debug", "info", str(tmp_path / "missing")])
