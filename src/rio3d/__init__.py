@@ -15,6 +15,9 @@ The package follows the data as it flows:
 """
 
 from rio3d.errors import DatasetError, RioError
+from rio3d.utils.o3d import install_lazy_open3d_ml
+
+install_lazy_open3d_ml()
 
 __version__ = "0.1.0"
 

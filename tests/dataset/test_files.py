@@ -77,7 +77,7 @@ def test_ply_roundtrip_exact_layout(tmp_path):
     assert "property ushort objectId" in header and "property uchar RIO27" in header
     assert "property list uchar int vertex_indices" in header
     back = read_labels_ply(tmp_path / "l.ply")
-    np.testing.assert_allclose(back.vertices, lm.vertices)
+    np.testing.assert_allclose(back.vertices, lm.vertices, atol=1e-6)  # micrometres
     for k in ("object_id", "global_id", "nyu40", "eigen13", "rio27", "colors", "faces"):
         np.testing.assert_array_equal(getattr(back, k), getattr(lm, k))
     assert back.instance_ids().tolist() == [1, 7, 65535]

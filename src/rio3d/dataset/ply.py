@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from plyfile import PlyData, PlyElement, PlyParseError
+from plyfile import PlyData, PlyParseError
 
 from rio3d.errors import DatasetError
 from rio3d.utils.io import atomic_open
@@ -124,24 +124,30 @@ def read_labels_ply(path: str | Path) -> LabelledMesh:
 
 
 def write_labels_ply(path: str | Path, mesh: LabelledMesh) -> None:
-    """Write a labels PLY in 3RScan's ASCII layout, atomically."""
+    """Write a labels PLY in 3RScan's ASCII layout, atomically.
+
+    Written directly with numpy (one formatting pass) rather than through plyfile, whose
+    ASCII writer formats row by row and takes seconds for a room-sized mesh.
+    """
     n = len(mesh.vertices)
-    arr = np.empty(n, dtype=list(LABEL_PROPERTIES))
-    v = np.asarray(mesh.vertices, dtype=np.float32)
-    arr["x"], arr["y"], arr["z"] = v[:, 0], v[:, 1], v[:, 2]
-    c = np.asarray(mesh.colors, dtype=np.uint8)
-    arr["red"], arr["green"], arr["blue"] = c[:, 0], c[:, 1], c[:, 2]
+    cols = [np.asarray(mesh.vertices, dtype=np.float32).astype(np.float64)]
+    cols.append(np.asarray(mesh.colors, dtype=np.uint8).astype(np.float64))
     for name, attr in _FIELD_OF.items():
-        vals = np.asarray(getattr(mesh, attr))
-        info = np.iinfo(arr.dtype[name])
+        vals = np.asarray(getattr(mesh, attr)).reshape(n)
+        info = np.iinfo(dict(LABEL_PROPERTIES)[name])
         if vals.size and (vals.min() < info.min or vals.max() > info.max):
-            raise ValueError(f"{name} values must fit {arr.dtype[name]}")
-        arr[name] = vals
-    faces = np.asarray(mesh.faces, dtype=np.int32).reshape(-1, 3)
-    farr = np.empty(len(faces), dtype=[("vertex_indices", "i4", (3,))])
-    farr["vertex_indices"] = faces
-    els = [PlyElement.describe(arr, "vertex"),
-           PlyElement.describe(farr, "face", len_types={"vertex_indices": "u1"},
-                               val_types={"vertex_indices": "i4"})]
+            raise ValueError(f"{name} values must fit {dict(LABEL_PROPERTIES)[name]}")
+        cols.append(vals.astype(np.float64)[:, None])
+    table = np.concatenate(cols, axis=1)
+    faces = np.asarray(mesh.faces, dtype=np.int64).reshape(-1, 3)
+    types = {"f4": "float", "u1": "uchar", "u2": "ushort"}
+    header = ["ply", "format ascii 1.0", f"element vertex {n}"]
+    header += [f"property {types[t]} {name}" for name, t in LABEL_PROPERTIES]
+    header += [f"element face {len(faces)}", "property list uchar int vertex_indices",
+               "end_header"]
     with atomic_open(path, "wb") as f:
-        PlyData(els, text=True).write(f)
+        f.write(("\n".join(header) + "\n").encode("ascii"))
+        if n:
+            np.savetxt(f, table, fmt="%.6f %.6f %.6f" + " %d" * 8)
+        if len(faces):
+            np.savetxt(f, faces, fmt="3 %d %d %d")

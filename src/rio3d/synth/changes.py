@@ -1,0 +1,279 @@
+"""Scene changes between scans: moved, removed, added and non-rigidly changed objects.
+
+Every rescan is drawn from the reference state independently, following the real figures
+of :mod:`rio3d.synth.real_stats`: the number of changes, the rotation angle and tilt of each
+motion, and translations from centimetres to metres. Moved objects stay physically placed
+(on the floor without collisions, or on a support surface); the items a piece of furniture
+carries ride along with it, or are moved on their own.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from rio3d.geometry.rotations import axis_angle_matrix, rotation_z
+from rio3d.geometry.transforms import apply_transform, invert_transform, make_transform
+from rio3d.synth import real_stats as rs
+from rio3d.synth.layout import Furnisher
+from rio3d.synth.models import blanket, curtain, make_model
+from rio3d.synth.scene import Instance, SceneState, footprint
+
+
+@dataclass
+class ChangeSummary:
+    """What changed from the reference to one rescan."""
+
+    moved: list[int] = field(default_factory=list)
+    removed: list[int] = field(default_factory=list)
+    added: list[int] = field(default_factory=list)
+    nonrigid: list[int] = field(default_factory=list)
+
+
+def _centre(inst: Instance) -> np.ndarray:
+    lo, hi = inst.model.bounds()
+    return apply_transform(inst.pose, ((lo + hi) / 2)[None])[0]
+
+
+def _seat(inst: Instance, pose: np.ndarray, z: float) -> np.ndarray:
+    """Shift a pose vertically so the model's lowest point rests at height ``z``."""
+    v = apply_transform(pose, np.concatenate([p.vertices for p in inst.model.parts]))
+    out = pose.copy()
+    out[2, 3] += z - v[:, 2].min()
+    return out
+
+
+class SceneChanger:
+    """Draws one rescan's state from the reference state."""
+
+    ADDABLE = ("chair", "box_item", "bag", "backpack", "trash_can", "plant", "suitcase",
+               "cushion", "stool_round", "floor_lamp", "ottoman")
+
+    def __init__(self, reference: SceneState, rng: np.random.Generator, seed: int) -> None:
+        self.ref = reference
+        self.rng = rng
+        self.seed = seed
+
+    def draw(self, n_moved: int | None = None) -> tuple[SceneState, ChangeSummary]:
+        rng = self.rng
+        state = self.ref.copy()
+        state.first_new_id = max(self.ref.instances) + 1
+        f = Furnisher(state, rng, self.seed)
+        for inst in state.instances.values():
+            if inst.parent is None and not inst.structure and inst.model.placement != "door":
+                f.occ.place(footprint(inst.model, inst.pose), inst.id)
+        self._reserve_doors(f)
+        self._register_surface_items(f)
+        out = ChangeSummary()
+        # removals -------------------------------------------------------------------------
+        n_removed = rs.sample_count(rng, rs.REMOVED_PER_RESCAN)
+        cands = [i for i in state.instances.values()
+                 if not i.structure and i.model.mobility > 0 and i.model.placement != "door"
+                 and not state.children(i.id)]
+        rng.shuffle(cands)
+        for inst in cands[:n_removed]:
+            out.removed.append(inst.id)
+            f.occ.release(inst.id)
+            del state.instances[inst.id]
+        # moves ----------------------------------------------------------------------------
+        target = rs.sample_count(rng, rs.RIGID_PER_RESCAN) if n_moved is None else n_moved
+        movable = [i for i in state.instances.values()
+                   if not i.structure and i.model.mobility > 0 and not i.model.nonrigid]
+        w = np.array([i.model.mobility for i in movable])
+        order = list(rng.choice(len(movable), size=len(movable), replace=False,
+                                p=w / w.sum())) if movable else []
+        moved: set[int] = set()
+        for k in order:
+            if len(moved) >= target:
+                break
+            inst = movable[k]
+            if inst.id in moved or inst.id not in state.instances:
+                continue
+            riders = self._move(f, state, inst)
+            if riders is not None:
+                moved.add(inst.id)
+                moved.update(riders)
+        out.moved = sorted(moved)
+        # additions -------------------------------------------------------------------------
+        n_added = rs.sample_count(rng, rs.REMOVED_PER_RESCAN)
+        supports = [i for i in state.instances.values() if i.model.supports and
+                    not i.model.supports[0].soft]
+        for j in range(min(n_added, 6)):
+            fam = str(rng.choice(self.ADDABLE))
+            m = make_model(fam, self.seed * 104729 + 7 * j + int(rng.integers(1 << 20)))
+            inst = None
+            if m.placement == "surface" and supports:
+                inst = f.place_on(fam, supports, model=m, soft=False)
+            else:
+                pose = f.free_pose(m) if rng.random() < 0.6 else f.wall_pose(m)
+                if pose is not None:
+                    inst = f.add(m, pose)
+            if inst is not None:
+                out.added.append(inst.id)
+        # non-rigid changes -------------------------------------------------------------------
+        n_nr = rs.sample_count(rng, rs.NONRIGID_PER_RESCAN)
+        soft_ones = [i for i in state.instances.values() if i.model.nonrigid]
+        rng.shuffle(soft_ones)
+        for inst in soft_ones[:n_nr]:
+            inst.model = self._reshape(inst)
+            out.nonrigid.append(inst.id)
+        return state, out
+
+    # ----------------------------------------------------------------------------------------
+    def _reserve_doors(self, f: Furnisher) -> None:
+        for inst in f.state.instances.values():
+            if inst.model.family == "door":
+                w = inst.model.bounds()[1][0]
+                a = np.linspace(0, np.pi / 2, 12)
+                local = np.vstack([[0.0, 0.0], np.c_[w * np.cos(a), w * np.sin(a)] * 1.05])
+                hinge = inst.pose @ make_transform(rotation_z(-inst.opening))
+                f.occ.reserve(apply_transform(hinge, np.c_[local, np.zeros(len(local))])[:, :2])
+
+    def _register_surface_items(self, f: Furnisher) -> None:
+        for inst in f.state.instances.values():
+            if inst.parent is None:
+                continue
+            parent = f.state.instances[inst.parent]
+            for k, _ in enumerate(parent.model.supports):
+                local = invert_transform(parent.pose) @ inst.pose
+                lo, hi = inst.model.bounds()
+                r = 0.5 * float(np.hypot(hi[0] - lo[0], hi[1] - lo[1]))
+                f.surface_items.setdefault((parent.id, k), []).append((local[:2, 3], r))
+
+    def _rotation(self, inst: Instance) -> np.ndarray:
+        """A motion's rotation: a turn about the vertical with the real angle distribution,
+        and a tilt with the real tilt distribution (large tilts only for objects that can
+        lie on their side; those lie at 90 degrees)."""
+        rng = self.rng
+        theta = np.radians(rs.sample_quantiles(rng, rs.OBJECT_ROTATION_DEG)) * rng.choice([-1,
+                                                                                            1])
+        if inst.model.tippable and not self.ref.children(inst.id):
+            tilt = rs.sample_quantiles(rng, rs.OBJECT_TILT_DEG)
+            if tilt > 45:
+                tilt = 90.0 + rng.normal(0, 1.5)
+        else:
+            p15 = rs.quantile_probability(rs.OBJECT_TILT_DEG, 15.0)
+            tilt = rs.sample_quantiles(rng, rs.OBJECT_TILT_DEG, 0.0, p15)
+        a = rng.uniform(0, 2 * np.pi)
+        tilt_R = axis_angle_matrix([np.cos(a), np.sin(a), 0.0], np.radians(tilt))
+        return tilt_R @ rotation_z(theta)
+
+    def _move(self, f: Furnisher, state: SceneState, inst: Instance) -> list[int] | None:
+        """Move one instance; returns the ids that ride along, or None if no valid pose."""
+        rng = self.rng
+        if inst.model.family == "door":
+            return self._swing_door(inst)
+        old = inst.pose.copy()
+        riders = list(state.children(inst.id))
+        if inst.parent is not None:
+            ok = self._move_item(f, state, inst)
+        else:
+            ok = self._move_floor(f, state, inst)
+        if not ok:
+            inst.pose = old
+            return None
+        delta = inst.pose @ invert_transform(old)
+        for r in riders:
+            if rng.random() < 0.85 or not self._move_item(f, state, state.instances[r]):
+                state.instances[r].pose = delta @ state.instances[r].pose
+        return riders
+
+    def _swing_door(self, inst: Instance) -> list[int] | None:
+        rng = self.rng
+        # the leaf turns about its hinge (its local origin) by at least 15 degrees
+        opening = inst.opening
+        new = float(np.clip(opening + rng.choice([-1, 1]) * rng.uniform(0.26, 1.4), 0.0, 1.6))
+        if abs(new - opening) < 0.2:
+            new = 1.2 if opening < 0.6 else 0.0
+        inst.pose = inst.pose @ make_transform(rotation_z(new - opening))
+        inst.opening = new
+        return []
+
+    def _move_floor(self, f: Furnisher, state: SceneState, inst: Instance) -> bool:
+        rng = self.rng
+        f.occ.release(inst.id)
+        room = state.room
+        lo, hi = room.bounds
+        for _attempt in range(6):
+            R = self._rotation(inst)
+            c = _centre(inst)
+            turned = make_transform(R, c - R @ c) @ inst.pose
+            theta = np.degrees(np.arccos(np.clip((np.trace(R) - 1) / 2, -1, 1)))
+            for _t in range(25):
+                if theta < 5 or rng.random() < 0.55:
+                    dist = float(np.clip(rng.lognormal(np.log(0.12 if theta < 5 else 0.3), 0.8),
+                                         0.015, 1.5))
+                    a = rng.uniform(0, 2 * np.pi)
+                    shift = dist * np.array([np.cos(a), np.sin(a)])
+                else:
+                    shift = rng.uniform(lo, hi) - c[:2]
+                pose = turned.copy()
+                pose[:2, 3] += shift
+                pose = _seat(inst, pose, 0.0)
+                poly = footprint(inst.model, pose)
+                if f.occ.fits(poly, 0.02, allow_reserved=False):
+                    inst.pose = pose
+                    f.occ.place(poly, inst.id)
+                    return True
+        f.occ.place(footprint(inst.model, inst.pose), inst.id)
+        return False
+
+    def _move_item(self, f: Furnisher, state: SceneState, inst: Instance) -> bool:
+        """A small item: elsewhere on its support, on another support, or onto the floor."""
+        rng = self.rng
+        parent = state.instances.get(inst.parent) if inst.parent is not None else None
+        supports = [i for i in state.instances.values()
+                    if i.model.supports and i.id != inst.id and i.id not in
+                    state.children(inst.id)]
+        r = rng.random()
+        if parent is not None and r < 0.6:
+            targets = [parent]
+        elif r < 0.85 and supports:
+            soft = inst.model.placement == "soft"
+            targets = [s for s in supports if any(sp.soft == soft for sp in s.model.supports)]
+            if not targets and parent is not None:
+                targets = [parent]
+        else:
+            targets = []
+        old_pose = inst.pose.copy()
+        for p in targets:
+            for k, sp in enumerate(p.model.supports):
+                if (inst.model.placement == "soft") != sp.soft and p is not parent:
+                    continue
+                pose = f.surface_pose(inst.model, p, k)
+                if pose is None:
+                    continue
+                R = self._rotation(inst)
+                # keep the sampled turn relative to the old orientation
+                yaw_old = old_pose[:3, :3]
+                pose[:3, :3] = R @ yaw_old
+                sup_z = (p.pose @ make_transform(translation=[0, 0, sp.z]))[2, 3]
+                pose = _seat(inst, pose, sup_z)
+                inst.pose = pose
+                inst.parent = p.id
+                return True
+        m = inst.model
+        pose = f.free_pose(m)
+        if pose is None:
+            return False
+        R = self._rotation(inst)
+        pose[:3, :3] = R @ old_pose[:3, :3]
+        pose = _seat(inst, pose, 0.0)
+        if not f.occ.fits(footprint(m, pose), 0.02):
+            return False
+        inst.pose = pose
+        inst.parent = None
+        f.occ.place(footprint(m, pose), inst.id)
+        return True
+
+    def _reshape(self, inst: Instance):
+        """A new shape for a curtain or blanket (same size and place, other folds)."""
+        fam = inst.model.family
+        rng = np.random.default_rng(self.seed * 613 + inst.id + int(self.rng.integers(1 << 20)))
+        lo, hi = inst.model.bounds()
+        if fam == "curtain":
+            return curtain(rng, width=float(hi[0] - lo[0]) * rng.uniform(0.6, 1.3),
+                           height=float(hi[2] - lo[2]))
+        return blanket(rng, width=float(hi[1] - lo[1]), length=float(hi[0] - lo[0]) *
+                       rng.uniform(0.7, 1.2))

@@ -1,0 +1,74 @@
+"""Typed configuration of the synthetic dataset generator, with its presets."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+
+from rio3d.synth.layout import LayoutConfig
+from rio3d.synth.scanner import SensorConfig
+
+
+@dataclass
+class SynthConfig:
+    """Everything that decides what ``rio3d synth`` writes (the same config and seed give
+    byte-identical output).
+
+    Attributes:
+        scenes: number of scenes.
+        seed: master seed; each scene draws from ``(seed, scene index)``.
+        preset: the name of the preset this config came from.
+        rescans: rescans per scene; None draws them from the real distribution.
+        max_rescans: cap on drawn rescan counts (they reach 11 in 3RScan).
+        frames: depth frames rendered per scan.
+        sequence: write the RGB-D sequence (``sequence/``) of every scan.
+        voxel_size, truncation: the TSDF fusion that makes each scan's mesh (metres).
+        split: shares of train, validation and test scenes.
+        layout: room sizes and furnishing.
+        sensor: depth noise and pose drift.
+        min_vertices: an instance needs this many labelled vertices to be annotated in a scan.
+        min_weight: mesh only voxels fused from more than this many frames.
+    """
+
+    scenes: int = 10
+    seed: int = 0
+    preset: str = "default"
+    rescans: int | None = None
+    max_rescans: int = 4
+    frames: int = 220
+    sequence: bool = True
+    voxel_size: float = 0.025
+    truncation: float = 0.075
+    split: tuple[float, float, float] = (0.8, 0.1, 0.1)
+    layout: LayoutConfig = field(default_factory=LayoutConfig)
+    sensor: SensorConfig = field(default_factory=SensorConfig)
+    min_vertices: int = 40
+    min_weight: float = 1.0
+
+    @staticmethod
+    def preset_config(name: str, **overrides) -> SynthConfig:
+        """``tiny`` (a small room in seconds, for tests) or ``default`` (realistic rooms)."""
+        if name == "tiny":
+            cfg = SynthConfig(preset="tiny", frames=80, voxel_size=0.04, truncation=0.12,
+                              max_rescans=2, min_vertices=15, min_weight=0.0,
+                              layout=LayoutConfig(side=(2.6, 3.4), l_shape=0.0,
+                                                  furniture_scale=0.3, items=(2, 4),
+                                                  room_types=("bedroom", "living"),
+                                                  windows=(1, 1)))
+        elif name == "default":
+            cfg = SynthConfig()
+        else:
+            raise ValueError(f"unknown preset {name!r} (expected tiny or default)")
+        for k, v in overrides.items():
+            if v is not None:
+                setattr(cfg, k, v)
+        return cfg
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        d["split"] = list(self.split)
+        d["layout"]["side"] = list(self.layout.side)
+        d["layout"]["height"] = list(self.layout.height)
+        d["layout"]["items"] = list(self.layout.items)
+        d["layout"]["room_types"] = list(self.layout.room_types)
+        d["layout"]["windows"] = list(self.layout.windows)
+        return d
