@@ -5,6 +5,8 @@ from __future__ import annotations
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from rio3d.benchmark.metrics import (
     PoseError,
     TranslationMode,
@@ -15,6 +17,7 @@ from rio3d.benchmark.predictions import Prediction
 from rio3d.dataset.conventions import valid_ground_truth_poses
 from rio3d.dataset.labels import label_table
 from rio3d.dataset.root import META_FILE, Dataset
+from rio3d.dataset.semseg import OrientedBox
 from rio3d.errors import DatasetError
 from rio3d.geometry.symmetry import Symmetry
 
@@ -39,6 +42,21 @@ class Evaluation:
 
     results: list[InstanceResult] = field(default_factory=list)
     summary: dict = field(default_factory=dict)
+
+
+def instance_centre(scan, instance: int, symmetry: Symmetry) -> np.ndarray:
+    """The point of an instance whose displacement is its translation error.
+
+    The mean of its labelled vertices in the reference scan; for a symmetric object that
+    point is moved onto the symmetry axis (the vertical through the centre of the vertices'
+    gravity-aligned bounding box), since any point off the axis moves under the symmetry and
+    a pose turned about the true axis would otherwise show a translation error.
+    """
+    c = scan.instance_centre(instance)
+    if Symmetry.parse(int(symmetry)) is not Symmetry.NONE:
+        c = c.copy()
+        c[:2] = OrientedBox.from_points(scan.instance_points(instance)).centroid[:2]
+    return c
 
 
 def select_predictions(predictions: Iterable[Prediction]) -> dict[tuple[str, int], Prediction]:
@@ -93,7 +111,7 @@ def evaluate(ds: Dataset, predictions: list[Prediction],
             pred = chosen.get((rid, inst))
             err = None
             if pred is not None:
-                centre = ref.instance_centre(inst)  # type: ignore[attr-defined]
+                centre = instance_centre(ref, inst, entry.symmetry)
                 err = best_pose_error(pred.transform, gts, entry.symmetry, centre,
                                       translation_error)
             out.results.append(InstanceResult(scene.reference, rid, inst, label, rio7,

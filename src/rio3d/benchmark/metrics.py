@@ -8,7 +8,9 @@ ground truth is
   those of its interchangeable twins);
 - translation, two definitions:
   ``centre`` (default): the distance between where the prediction and the ground truth put
-  the instance's centre (the mean of its labelled reference vertices). A transform's raw
+  the instance's centre (the mean of its labelled reference vertices; for a symmetric object
+  that point moved onto its symmetry axis, see :func:`rio3d.benchmark.evaluate.instance_centre`).
+  A transform's raw
   translation is about the scan origin, so for an object metres away it mixes the rotation
   error in; the centre distance does not.
   ``literal``: the paper's ``|t_pred - t_gt|``, with ``t_gt`` the translation of the

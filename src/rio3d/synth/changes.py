@@ -142,19 +142,27 @@ class SceneChanger:
                 f.surface_items.setdefault((parent.id, k), []).append((local[:2, 3], r))
 
     def _rotation(self, inst: Instance) -> np.ndarray:
-        """A motion's rotation: a turn about the vertical with the real angle distribution,
-        and a tilt with the real tilt distribution (large tilts only for objects that can
-        lie on their side; those lie at 90 degrees)."""
+        """A motion's rotation with the real distributions of the total angle and of the tilt.
+
+        The total angle is drawn first, then the tilt (never more than the total; large tilts
+        only for objects that can lie on their side, and past 45 degrees they lie at 90); the
+        turn about the vertical makes up the rest of the angle.
+        """
         rng = self.rng
-        theta = np.radians(rs.sample_quantiles(rng, rs.OBJECT_ROTATION_DEG)) * rng.choice([-1,
-                                                                                            1])
-        if inst.model.tippable and not self.ref.children(inst.id):
-            tilt = rs.sample_quantiles(rng, rs.OBJECT_TILT_DEG)
-            if tilt > 45:
-                tilt = 90.0 + rng.normal(0, 1.5)
-        else:
-            p15 = rs.quantile_probability(rs.OBJECT_TILT_DEG, 15.0)
-            tilt = rs.sample_quantiles(rng, rs.OBJECT_TILT_DEG, 0.0, p15)
+        total = rs.sample_quantiles(rng, rs.OBJECT_ROTATION_DEG)
+        # a tilt never exceeds the total angle of the motion
+        cap = total if inst.model.tippable and not self.ref.children(inst.id) else min(total,
+                                                                                       15.0)
+        tilt = rs.sample_quantiles(rng, rs.OBJECT_TILT_DEG, 0.0,
+                                   rs.quantile_probability(rs.OBJECT_TILT_DEG, cap))
+        if tilt > 45:  # past 45 degrees an object lies on its side
+            tilt = min(90.0 + rng.normal(0, 1.5), total)
+        if cap == total and rng.random() < 0.015:  # knocked over
+            tilt = 90.0 + rng.normal(0, 1.5)
+            total = max(total, tilt)
+        # for a tilt t and a turn th, the total angle is about sqrt(t^2 + th^2)
+        theta = np.sqrt(max(total ** 2 - tilt ** 2, 0.0))
+        theta = np.radians(theta) * rng.choice([-1, 1])
         a = rng.uniform(0, 2 * np.pi)
         tilt_R = axis_angle_matrix([np.cos(a), np.sin(a), 0.0], np.radians(tilt))
         return tilt_R @ rotation_z(theta)

@@ -487,7 +487,7 @@ def furnish(f: Furnisher, room_type: str, cfg: LayoutConfig) -> None:
     else:
         floor_families = ["trash_can", "box_item", "bag", "backpack", "suitcase", "plant",
                           "floor_lamp", "bean_bag", "ottoman", "chair", "stool_round"]
-        floor_weights = np.array([3, 4, 2, 2, 1, 1.5, 1, 0.7, 0.7, 1.0, 0.5])
+        floor_weights = np.array([1.5, 4, 2, 2, 1, 1.5, 0.6, 0.5, 0.5, 1.5, 0.3])
     n_items = int(rng.integers(cfg.items[0], cfg.items[1] + 1))
     lamp_done = set()
     for _ in range(n_items):

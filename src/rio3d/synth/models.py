@@ -161,7 +161,7 @@ def chair(rng: np.random.Generator) -> ObjectModel:
               wood, "post")
     b.box((-w / 2 + t, -d / 2, bh - _u(rng, 0.15, 0.25)), (w / 2 - t, -d / 2 + 0.025, bh), wood,
           "backrest")
-    return ObjectModel("chair", "chair", b.parts, tippable=True, mobility=3.0)
+    return ObjectModel("chair", "chair", b.parts, tippable=True, mobility=4.0)
 
 
 def dining_chair(rng: np.random.Generator) -> ObjectModel:
@@ -180,7 +180,7 @@ def dining_chair(rng: np.random.Generator) -> ObjectModel:
     xs = np.linspace(-w / 2 + 2 * t, w / 2 - 2 * t, n + 2)[1:-1]
     for x in xs:
         b.box((x - 0.015, -d / 2 + 0.005, sh), (x + 0.015, -d / 2 + 0.02, bh - 0.08), wood, "slat")
-    return ObjectModel("dining_chair", "dining chair", b.parts, tippable=True, mobility=3.0)
+    return ObjectModel("dining_chair", "dining chair", b.parts, tippable=True, mobility=4.0)
 
 
 def office_chair(rng: np.random.Generator) -> ObjectModel:
@@ -208,7 +208,7 @@ def office_chair(rng: np.random.Generator) -> ObjectModel:
                   BLACK[0], "arm")
             b.box((sx * sw / 2 - 0.015, -0.02, sh), (sx * sw / 2 + 0.015, 0.01, sh + 0.18),
                   metal, "arm post")
-    return ObjectModel("office_chair", "chair", b.parts, tippable=True, mobility=4.0)
+    return ObjectModel("office_chair", "chair", b.parts, tippable=True, mobility=5.0)
 
 
 def armchair(rng: np.random.Generator) -> ObjectModel:
@@ -242,7 +242,7 @@ def stool_round(rng: np.random.Generator) -> ObjectModel:
     if rng.random() < 0.5:
         b.add(P.frustum(r * 0.7, r * 0.7, 0.02, (0, 0, h * 0.35), cap_bottom=True), c2, "ring")
     return ObjectModel("stool_round", "stool", b.parts, Symmetry.CINF, tippable=True,
-                       mobility=3.0)
+                       mobility=1.5)
 
 
 def stool_square(rng: np.random.Generator) -> ObjectModel:
@@ -335,7 +335,7 @@ def side_table(rng: np.random.Generator) -> ObjectModel:
     b.add(P.cylinder(r, 0.03, (0, 0, h - 0.03), segments=48), c, "top")
     b.add(P.cylinder(0.025, h - 0.04, (0, 0, 0.02), 16), c, "pedestal")
     b.add(P.cylinder(r * 0.7, 0.02, (0, 0, 0), segments=48), c, "foot")
-    return ObjectModel("side_table", "side table", b.parts, Symmetry.CINF, mobility=2.0,
+    return ObjectModel("side_table", "side table", b.parts, Symmetry.CINF, mobility=1.0,
                        supports=[SupportSurface(h, (-r * 0.6, -r * 0.6), (r * 0.6, r * 0.6))])
 
 
@@ -599,7 +599,7 @@ def bean_bag(rng: np.random.Generator) -> ObjectModel:
     r, h = _u(rng, 0.35, 0.45), _u(rng, 0.5, 0.7)
     b.add(P.superellipsoid((r, r, h / 2), (0, 0, h / 2), 0.8, 1.0, 14, 48), _pick(rng, FABRIC),
           "bag")
-    return ObjectModel("bean_bag", "bean bag", b.parts, Symmetry.CINF, mobility=2.0)
+    return ObjectModel("bean_bag", "bean bag", b.parts, Symmetry.CINF, mobility=1.0)
 
 
 def ottoman(rng: np.random.Generator) -> ObjectModel:
@@ -615,7 +615,7 @@ def ottoman(rng: np.random.Generator) -> ObjectModel:
         r = _u(rng, 0.22, 0.32)
         b.add(P.superellipsoid((r, r, h / 2), (0, 0, h / 2), 0.25, 1.0, 8, 48), c, "body")
         sym = Symmetry.CINF
-    return ObjectModel("ottoman", "ottoman", b.parts, sym, mobility=2.0)
+    return ObjectModel("ottoman", "ottoman", b.parts, sym, mobility=1.2)
 
 
 # -----------------------------------------------------------------------------------------
@@ -646,7 +646,7 @@ def trash_can(rng: np.random.Generator) -> ObjectModel:
     b.add(P.frustum(r * 0.85, r, h, (0, 0, 0), 48, cap_bottom=True, cap_top=False), c, "can")
     b.add(P.frustum(r * 0.8, r * 0.95, h - 0.02, (0, 0, 0.02), 48, cap_bottom=True,
                     cap_top=False), c, "inside")
-    return ObjectModel("trash_can", "trash can", b.parts, Symmetry.CINF, mobility=2.0,
+    return ObjectModel("trash_can", "trash can", b.parts, Symmetry.CINF, mobility=0.8,
                        tippable=True)
 
 
@@ -659,7 +659,7 @@ def floor_lamp(rng: np.random.Generator) -> ObjectModel:
     rb = _u(rng, 0.18, 0.25)
     b.add(P.frustum(rb, rb * _u(rng, 0.5, 0.8), 0.28, (0, 0, h - 0.28), 48, False, False), shade,
           "shade")
-    return ObjectModel("floor_lamp", "lamp", b.parts, Symmetry.CINF, mobility=1.5, tippable=True)
+    return ObjectModel("floor_lamp", "lamp", b.parts, Symmetry.CINF, mobility=0.7, tippable=True)
 
 
 def table_lamp(rng: np.random.Generator) -> ObjectModel:
@@ -670,7 +670,7 @@ def table_lamp(rng: np.random.Generator) -> ObjectModel:
     b.add(P.cylinder(0.012, h - 0.18, (0, 0, 0.04), 12), c, "stem")
     b.add(P.frustum(0.14, 0.09, 0.18, (0, 0, h - 0.18), 40, False, False), shade, "shade")
     return ObjectModel("table_lamp", "table lamp", b.parts, Symmetry.CINF, placement="surface",
-                       mobility=1.5)
+                       mobility=0.6)
 
 
 def plant(rng: np.random.Generator) -> ObjectModel:

@@ -114,3 +114,15 @@ class Fusion:
         """The fused surface ``(vertices, faces, colours uint8)`` by marching cubes over the
         voxels observed more than ``weight_threshold`` times (deterministic)."""
         return self.volume().mesh(weight_threshold)
+
+
+def fuse_sequence(seq, voxel_size: float, truncation: float,
+                  bounds: tuple[np.ndarray, np.ndarray] | None = None, every: int = 1,
+                  frames: list[int] | None = None) -> TSDFVolume:
+    """Fuse (some of) the depth frames of a :class:`~rio3d.dataset.Sequence` into a TSDF."""
+    fu = Fusion(FusionConfig(voxel_size, truncation), with_color=False)
+    K = seq.info.depth_K()
+    ids = frames if frames is not None else seq.frame_ids[::every]
+    for i in ids:
+        fu.integrate(seq.depth(i), K, seq.pose(i))
+    return fu.volume(bounds)

@@ -64,35 +64,40 @@ class TSDFVolume:
     def mesh(self, weight_threshold: float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Marching cubes of the zero level: ``(vertices, faces, colours uint8)``.
 
-        Only cubes whose eight corners are observed (weight above ``weight_threshold``) and
-        not truncated contribute, which avoids spurious surfaces at the band's edges. The
-        result is deterministic.
+        Only cubes whose eight corners are observed (weight above ``weight_threshold``)
+        contribute, which avoids surfaces between observed and unobserved space. The cubes
+        are filtered after extraction (scikit-image's own mask splits the mesh into
+        fragments). The result is deterministic.
         """
         from skimage.measure import marching_cubes
 
-        valid = np.abs(self.tsdf) < 0.999
-        if self.weight is not None:
-            valid &= self.weight > weight_threshold
-        cube = np.zeros_like(valid)
-        c = valid[:-1, :-1, :-1].copy()
-        for dx in (0, 1):
-            for dy in (0, 1):
-                for dz in (0, 1):
-                    if dx or dy or dz:
-                        c &= valid[dx:dx + valid.shape[0] - 1, dy:dy + valid.shape[1] - 1,
-                                   dz:dz + valid.shape[2] - 1]
-        cube[:-1, :-1, :-1] = c
-        if not cube.any():
+        if not np.any(self.tsdf < 0) or not np.any(self.tsdf > 0):
             return np.zeros((0, 3)), np.zeros((0, 3), np.int64), np.zeros((0, 3), np.uint8)
-        v, f, _, _ = marching_cubes(self.tsdf, level=0.0, mask=cube, allow_degenerate=False)
-        faces = f.astype(np.int64)  # oriented towards increasing TSDF: the free side
+        v, f, _, _ = marching_cubes(self.tsdf, level=0.0, allow_degenerate=False)
+        f = f.astype(np.int64)
+        if self.weight is not None:
+            valid = self.weight > weight_threshold
+            cube = valid[:-1, :-1, :-1].copy()
+            X, Y, Z = valid.shape
+            for dx in (0, 1):
+                for dy in (0, 1):
+                    for dz in (0, 1):
+                        if dx or dy or dz:
+                            cube &= valid[dx:dx + X - 1, dy:dy + Y - 1, dz:dz + Z - 1]
+            cell = np.floor(v[f].mean(axis=1)).astype(np.int64)
+            cell = np.clip(cell, 0, np.array(cube.shape) - 1)
+            f = f[cube[cell[:, 0], cell[:, 1], cell[:, 2]]]
+        used = np.unique(f)
+        remap = np.full(len(v), -1, np.int64)
+        remap[used] = np.arange(len(used))
+        v, f = v[used], remap[f]
         verts = self.origin + v.astype(np.float64) * self.voxel_size
         if self.color is not None:
             ijk = np.clip(np.rint(v).astype(np.int64), 0, np.array(self.shape) - 1)
             colors = self.color[ijk[:, 0], ijk[:, 1], ijk[:, 2]]
         else:
             colors = np.full((len(verts), 3), 160, np.uint8)
-        return verts, faces, colors
+        return verts, f, colors  # faces oriented towards increasing TSDF: the free side
 
 
 def grid_for_bounds(lo: np.ndarray, hi: np.ndarray, voxel_size: float, margin: float
@@ -109,11 +114,13 @@ def tsdf_from_points(points: np.ndarray, normals: np.ndarray | None, voxel_size:
                      spacing: float | None = None) -> TSDFVolume:
     """The TSDF of a surface given as dense points (with normals for the sign).
 
-    For every voxel within the truncation band of a point, the distance to the nearest point
-    (less half the sampling ``spacing``, the expected distance to the surface between
-    samples) is signed by the side of that point's normal. Without normals the volume is
-    unsigned, which the learned descriptors (they see ``1 - |TSDF|``) and the keypoint
-    detector (a structure tensor) do not mind.
+    For every voxel within the truncation band of a point, the distance is taken to the
+    tangent plane of the nearest point (its normal), plus whatever lateral offset exceeds the
+    sampling ``spacing`` (beyond an edge or a hole the distance grows as it should), signed by
+    the side of the normal. This is exact on planes, where the distance to the nearest sample
+    alone would be bumpy. Without normals the volume holds the unsigned distance to the points
+    (less half the spacing), which the learned descriptors (they see ``1 - |TSDF|``) and the
+    keypoint detector (a structure tensor) do not mind.
     """
     pts = np.asarray(points, dtype=np.float64)
     if len(pts) == 0:
@@ -121,32 +128,37 @@ def tsdf_from_points(points: np.ndarray, normals: np.ndarray | None, voxel_size:
     if bounds is None:
         bounds = (pts.min(axis=0), pts.max(axis=0))
     origin, shape = grid_for_bounds(bounds[0], bounds[1], voxel_size, truncation + voxel_size)
-    # candidate voxels: those within the band of some point
+    # candidate voxels: those within the band of some point (a dilation on the dense grid)
+    from scipy.ndimage import binary_dilation
+
     band = int(np.ceil(truncation / voxel_size))
     base = np.rint((pts - origin) / voxel_size).astype(np.int64)
-    base = np.unique(base, axis=0)
-    rng_ = np.arange(-band, band + 1)
-    offs = np.stack(np.meshgrid(rng_, rng_, rng_, indexing="ij"), -1).reshape(-1, 3)
-    offs = offs[np.linalg.norm(offs, axis=1) <= band + 0.5]
-    shape_arr = np.array(shape)
-    key = np.array([shape[1] * shape[2], shape[2], 1], dtype=np.int64)
-    chunks = []
-    for o in offs:
-        ijk = base + o
-        ok = np.all((ijk >= 0) & (ijk < shape_arr), axis=1)
-        chunks.append(ijk[ok] @ key)
-    cand = np.unique(np.concatenate(chunks))
-    ijk = np.stack([cand // key[0], (cand // key[1]) % shape[1], cand % shape[2]], axis=1)
+    base = base[np.all((base >= 0) & (base < np.array(shape)), axis=1)]
+    occ = np.zeros(shape, bool)
+    occ[base[:, 0], base[:, 1], base[:, 2]] = True
+    r = np.arange(-band, band + 1)
+    ball = (r[:, None, None] ** 2 + r[None, :, None] ** 2 + r[None, None, :] ** 2) <= \
+        (band + 0.5) ** 2
+    ijk = np.argwhere(binary_dilation(occ, structure=ball))
+    del occ
     centres = origin + ijk * voxel_size
     tree = cKDTree(pts)
     dist, nn = tree.query(centres, k=1, distance_upper_bound=truncation * 1.5, workers=-1)
     ok = np.isfinite(dist)
-    half = 0.5 * (spacing if spacing is not None else 0.0)
-    d = np.maximum(dist[ok] - half, 0.0)
+    s = spacing if spacing is not None else 0.0
+    d = dist[ok]
     if normals is not None:
+        # distance to the nearest sample's tangent plane; the part of the offset along the
+        # surface beyond the sampling spacing (past a hole or an edge) counts as distance
         n = np.asarray(normals, dtype=np.float64)[nn[ok]]
-        side = np.einsum("ij,ij->i", centres[ok] - pts[nn[ok]], n)
-        d = np.where(side < 0, -d, d)
+        off = centres[ok] - pts[nn[ok]]
+        along = np.einsum("ij,ij->i", off, n)
+        lateral = np.sqrt(np.maximum(d * d - along * along, 0.0))
+        excess = np.maximum(lateral - s, 0.0)
+        d = np.sqrt(along * along + excess * excess)
+        d = np.where(along < 0, -d, d)
+    else:
+        d = np.maximum(d - 0.5 * s, 0.0)
     tsdf = np.ones(shape, np.float32)
     weight = np.zeros(shape, np.float32)
     sel = ijk[ok]

@@ -1,0 +1,129 @@
+"""``rio3d demo``: the whole path on a small synthetic dataset, with no arguments."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from rio3d.benchmark.runner import BenchmarkConfig, run_benchmark
+from rio3d.benchmark.tables import table3, table4
+from rio3d.synth.config import SynthConfig
+
+
+def available_methods() -> tuple[str, ...]:
+    """Every method that can run here: the hand-crafted ones and each learned one whose
+    weights ship with the package."""
+    methods = ["fpfh", "shot"]
+    try:
+        from rio3d.descriptors.learned import LEARNED_METHODS, shipped_weights
+    except ImportError:
+        return tuple(methods)
+    methods += [m for m in ("3dmatch", "rio") if m in LEARNED_METHODS and shipped_weights(m)]
+    return tuple(methods)
+
+
+def default_cache() -> Path:
+    return Path(os.environ.get("RIO3D_CACHE", Path.home() / ".cache" / "rio3d"))
+
+
+@dataclass
+class DemoConfig:
+    """The demo's settings.
+
+    Attributes:
+        out: where the benchmark output and the pictures go.
+        cache: where the synthetic dataset is kept between runs (default
+            ``$RIO3D_CACHE`` or ``~/.cache/rio3d``).
+        scenes: synthetic test scenes.
+        seed: their seed.
+        methods: methods to run (default: every method that is built).
+        workers: scenes processed in parallel.
+    """
+
+    out: Path = Path("rio3d-out/demo")
+    cache: Path | None = None
+    scenes: int = 4
+    seed: int = 2019
+    methods: tuple[str, ...] = field(default_factory=available_methods)
+    workers: int = 2
+
+    def synth_config(self) -> SynthConfig:
+        cfg = SynthConfig.preset_config("default", scenes=self.scenes, seed=self.seed)
+        cfg.max_rescans = 2
+        cfg.sequence = False
+        cfg.split = (0.0, 0.0, 1.0)
+        return cfg
+
+
+def demo_dataset(cfg: DemoConfig, progress: bool = True) -> Path:
+    """Generate the demo dataset, or reuse it from the cache (keyed on its settings)."""
+    from rio3d.synth import GENERATOR_VERSION
+    from rio3d.synth.generate import generate_dataset
+
+    scfg = cfg.synth_config()
+    key = hashlib.sha256(json.dumps([GENERATOR_VERSION, scfg.to_dict()],
+                                    sort_keys=True).encode()).hexdigest()[:12]
+    root = (cfg.cache or default_cache()) / f"demo-{key}"
+    generate_dataset(root, scfg, workers=cfg.workers, progress=progress)
+    return root
+
+
+def write_pictures(root: Path, bench_out: Path, methods: tuple[str, ...], out: Path,
+                   max_pairs: int = 6) -> list[Path]:
+    """One picture per (method, pair): predicted poses next to the ground truth."""
+    from rio3d.benchmark.evaluate import evaluate
+    from rio3d.benchmark.predictions import read_predictions
+    from rio3d.dataset.conventions import instance_pose_in_rescan
+    from rio3d.dataset.root import Dataset
+    from rio3d.render.raycast import save_png
+    from rio3d.render.results import relocalization_picture
+
+    ds = Dataset(root)
+    written = []
+    for m in methods:
+        preds = read_predictions(bench_out / m / "predictions.json")
+        ev = evaluate(ds, preds)
+        by_pair: dict[str, dict[int, object]] = {}
+        for p in preds:
+            by_pair.setdefault(p.rescan, {})[p.instance] = p.transform
+        for rid in list(by_pair)[:max_pairs]:
+            scene = ds.scene_of(rid)
+            rescan = ds.rescan(rid)
+            truth = {i: instance_pose_in_rescan(rescan, i) for i in by_pair[rid]}
+            truth = {i: T for i, T in truth.items() if T is not None}
+            caps = {}
+            for r in ev.results:
+                if r.rescan == rid:
+                    ok = r.error is not None and r.error.correct((0.2, 20.0))
+                    caps[r.instance] = (f"{r.instance} {r.label}: "
+                                        + ("correct" if ok else "wrong")
+                                        + ("" if r.error is None else
+                                           f" ({r.error.rotation_deg:.0f} deg, "
+                                           f"{100 * r.error.translation_m:.0f} cm)"))
+            img = relocalization_picture(ds.scan(scene.reference).labels, ds.scan(rid).labels,
+                                         by_pair[rid], truth, caps, title=f"({m})")
+            path = out / f"{m}-{rid[:8]}.png"
+            save_png(path, img)
+            written.append(path)
+    return written
+
+
+def run_demo(cfg: DemoConfig, progress: bool = True) -> dict[str, dict]:
+    """Make or reuse the dataset, benchmark every method, print tables, write pictures."""
+    root = demo_dataset(cfg, progress)
+    bench = BenchmarkConfig(root=root, out=cfg.out / "benchmark", split="test",
+                            methods=cfg.methods, workers=cfg.workers)
+    summaries = run_benchmark(bench, progress=progress)
+    print("\nTable 3: re-localization recall and median errors of the correct predictions")
+    print(table3(summaries))
+    print("\nTable 4: recall per class at 20 cm, 20 deg")
+    print(table4(summaries))
+    pics = write_pictures(root, bench.out, cfg.methods, cfg.out / "pictures")
+    print(f"\ndataset:  {root}")
+    print(f"results:  {bench.out} (predictions, metrics, timing per method; tables.md)")
+    print(f"pictures: {cfg.out / 'pictures'} ({len(pics)} images: predicted poses next to "
+          "the ground truth)")
+    return summaries

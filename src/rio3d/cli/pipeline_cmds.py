@@ -1,0 +1,156 @@
+"""Commands of the re-localization pipeline: ``relocalize``, ``benchmark``, ``demo``."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from rio3d.errors import RioError
+
+
+def _reloc_config(args: argparse.Namespace):
+    from rio3d.pose.relocalize import RelocalizerConfig
+
+    cfg = RelocalizerConfig()
+    cfg.keypoints.method = args.keypoints
+    cfg.refine = args.refine
+    cfg.ransac.seed = args.seed
+    cfg.k = args.k
+    cfg.mutual = args.mutual
+    return cfg
+
+
+def _methods(text: str) -> tuple[str, ...]:
+    from rio3d.descriptors.learned import LEARNED_METHODS
+
+    known = ("fpfh", "shot", *LEARNED_METHODS)
+    methods = tuple(m.strip() for m in text.split(",") if m.strip())
+    bad = [m for m in methods if m not in known]
+    if bad or not methods:
+        raise RioError(f"unknown method(s) {', '.join(bad) or text!r}; expected some of "
+                       f"{', '.join(known)}")
+    return methods
+
+
+def cmd_relocalize(args: argparse.Namespace) -> int:
+    from rio3d.benchmark.predictions import write_predictions
+    from rio3d.dataset.root import Dataset
+    from rio3d.descriptors import make_descriptor
+    from rio3d.pose.pipeline import relocalize_pair
+
+    ds = Dataset(args.root)
+    instances = None
+    if args.instances:
+        try:
+            instances = [int(x) for x in args.instances.split(",") if x.strip()]
+        except ValueError:
+            raise RioError(f"--instances must be comma-separated ids, not {args.instances!r}"
+                           ) from None
+    method = _methods(args.method)[0]
+    res = relocalize_pair(ds, args.reference, args.rescan, make_descriptor(method),
+                          _reloc_config(args), instances)
+    write_predictions(args.out, res.predictions())
+    for p in res.poses:
+        print(f"instance {p.instance}: {p.inliers} inliers of {p.matches} matches "
+              f"({p.keypoints} keypoints)")
+    print(f"wrote {len(res.poses)} predictions to {args.out}")
+    if args.export:
+        from rio3d.render.export import export_pair
+
+        paths = export_pair(ds, args.reference, args.rescan,
+                            {p.instance: p.transform for p in res.poses}, args.export)
+        print(f"wrote {len(paths)} PLY files to {args.export}")
+    return 0
+
+
+def cmd_benchmark(args: argparse.Namespace) -> int:
+    from rio3d.benchmark.runner import BenchmarkConfig, run_benchmark
+
+    cfg = BenchmarkConfig(root=args.root, out=args.out, split=args.split,
+                          methods=_methods(args.methods), workers=args.workers,
+                          reloc=_reloc_config(args), translation_error=args.translation_error,
+                          limit=args.limit)
+    run_benchmark(cfg, progress=not args.quiet)
+    print((cfg.out / "tables.md").read_text())
+    return 0
+
+
+def cmd_demo(args: argparse.Namespace) -> int:
+    from rio3d.benchmark.demo import DemoConfig, run_demo
+
+    cfg = DemoConfig(out=args.out, cache=args.cache, workers=args.workers)
+    if args.methods:
+        cfg.methods = _methods(args.methods)
+    run_demo(cfg, progress=not args.quiet)
+    return 0
+
+
+def _add_pipeline_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--keypoints", choices=("uniform", "harris"), default="uniform",
+                   help="uniform: one keypoint per 4 cm (objects) / 5 cm (rescan) cell of the "
+                        "surface (default); harris: Harris 3D maxima on the TSDF (the paper)")
+    p.add_argument("--refine", choices=("icp", "none"), default="icp",
+                   help="icp: refine each RANSAC pose by point-to-plane ICP (default); none: "
+                        "the paper's RANSAC and Kabsch pose")
+    p.add_argument("--k", type=int, default=3,
+                   help="nearest neighbours in descriptor space per keypoint (default 3)")
+    p.add_argument("--mutual", action="store_true", help="keep mutual nearest neighbours only")
+    p.add_argument("--seed", type=int, default=0, help="RANSAC seed (default 0)")
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("relocalize", help="find the objects of a reference scan in a rescan",
+                       description="Estimate the reference-to-rescan pose of instances of a "
+                                   "segmented reference scan in one of its rescans (which "
+                                   "needs no segmentation) and write them in the evaluator's "
+                                   "predictions format.")
+    p.add_argument("root", type=Path, help="dataset root")
+    p.add_argument("--reference", required=True, help="reference scan id")
+    p.add_argument("--rescan", required=True, help="rescan id")
+    p.add_argument("--method", default="fpfh",
+                   help="descriptor: fpfh, shot, rio, rio-60, rio-120, 3dmatch")
+    p.add_argument("--instances", default=None,
+                   help="comma-separated reference instance ids (default: the rescan's rigid "
+                        "entries)")
+    p.add_argument("--out", type=Path, required=True, help="predictions JSON to write")
+    p.add_argument("--export", type=Path, default=None,
+                   help="also write the rescan and each object at its predicted pose as "
+                        "coloured PLY files into this folder")
+    _add_pipeline_options(p)
+    p.set_defaults(func=cmd_relocalize)
+
+    p = sub.add_parser("benchmark", help="run methods on every rescan of a split and score them",
+                       description="Re-localize the rigid entries of every rescan of a split "
+                                   "with each method and score them. Writes OUT/<method>/"
+                                   "predictions.json, metrics.json, timing.json and "
+                                   "OUT/tables.md; an interrupted run resumes where it "
+                                   "stopped.")
+    p.add_argument("root", type=Path, help="dataset root")
+    p.add_argument("--split", default="test",
+                   help="train, validation, test (default) or all")
+    p.add_argument("--methods", default="fpfh,shot",
+                   help="comma-separated methods (default fpfh,shot)")
+    p.add_argument("--out", type=Path, required=True, help="output folder")
+    p.add_argument("--workers", type=int, default=1, help="scenes processed in parallel")
+    p.add_argument("--limit", type=int, default=None, help="at most this many pairs")
+    p.add_argument("--translation-error", choices=("centre", "literal"), default="centre",
+                   help="translation error of the evaluator (see rio3d evaluate --help)")
+    p.add_argument("--quiet", action="store_true", help="no progress bars")
+    _add_pipeline_options(p)
+    p.set_defaults(func=cmd_benchmark)
+
+    p = sub.add_parser("demo", help="the whole path on a small synthetic dataset",
+                       description="Generate (or reuse from the cache) a small synthetic "
+                                   "dataset, run the benchmark on its test rescans with every "
+                                   "method that is built, print Tables 3 and 4, and draw each "
+                                   "rescan with the objects at their predicted poses next to "
+                                   "the ground truth.")
+    p.add_argument("--out", type=Path, default=Path("rio3d-out/demo"),
+                   help="output folder (default rio3d-out/demo)")
+    p.add_argument("--cache", type=Path, default=None,
+                   help="dataset cache (default $RIO3D_CACHE or ~/.cache/rio3d)")
+    p.add_argument("--methods", default=None,
+                   help="comma-separated methods (default: every method that is built)")
+    p.add_argument("--workers", type=int, default=2, help="parallel scenes (default 2)")
+    p.add_argument("--quiet", action="store_true", help="no progress bars")
+    p.set_defaults(func=cmd_demo)

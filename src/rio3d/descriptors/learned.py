@@ -1,0 +1,98 @@
+"""Learned descriptors: the RIO networks and the 3DMatch baseline on TSDF patches."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from rio3d.descriptors.base import check_points
+from rio3d.errors import RioError
+from rio3d.models.networks import NetConfig, build_network
+from rio3d.volumes.patches import PatchSampler
+from rio3d.volumes.scene import SceneGeometry
+
+LEARNED_METHODS = ("rio", "rio-60", "rio-120", "3dmatch")
+VOXEL_OF_SCALE = {0.6: 0.01875, 1.2: 0.0375, 0.3: 0.01875}
+"""The TSDF grid each patch scale samples: the paper's grids for 0.6 m and 1.2 m; the 0.3 m
+3DMatch patches (30^3 at 1 cm) are sampled trilinearly from the 1.875 cm grid, since a whole
+room at 1 cm does not fit a laptop's memory comfortably."""
+
+
+def shipped_weights(method: str) -> Path | None:
+    """The weights that ship with the package for a method, if any."""
+    name = f"{method}.pt"
+    try:
+        ref = resources.files("rio3d").joinpath(f"data/{name}")
+    except (ModuleNotFoundError, FileNotFoundError):
+        return None
+    return Path(str(ref)) if ref.is_file() else None
+
+
+def load_checkpoint(path: str | Path) -> tuple[torch.nn.Module, NetConfig, dict]:
+    """A network from a checkpoint written by training (``{"config", "state_dict", ...}``)."""
+    path = Path(path)
+    try:
+        ck = torch.load(path, map_location="cpu", weights_only=False)
+    except (OSError, RuntimeError, EOFError) as exc:
+        raise RioError(f"{path}: not a readable checkpoint ({exc})") from None
+    if not isinstance(ck, dict) or "config" not in ck or "state_dict" not in ck:
+        raise RioError(f"{path}: not a rio3d checkpoint")
+    c = dict(ck["config"])
+    c["widths"] = tuple(c["widths"])
+    c["scales"] = tuple(c["scales"])
+    cfg = NetConfig(**c)
+    net = build_network(cfg)
+    net.load_state_dict(ck["state_dict"])
+    net.eval()
+    return net, cfg, ck
+
+
+@dataclass
+class LearnedDescriptor:
+    """Descriptors from a patch network, computed in batches (bounded memory)."""
+
+    net: torch.nn.Module
+    config: NetConfig
+    name: str = "rio"
+    dim: int = 512
+    batch_size: int = 256
+
+    @classmethod
+    def load(cls, method: str, checkpoint: str | Path | None = None,
+             batch_size: int = 256) -> LearnedDescriptor:
+        """The shipped model of a method, or a checkpoint's."""
+        if method not in LEARNED_METHODS:
+            raise ValueError(f"unknown learned method {method!r}")
+        path = Path(checkpoint) if checkpoint else shipped_weights(method)
+        if path is None:
+            raise RioError(f"no trained weights ship for {method!r}; train them with "
+                           f"'rio3d train ... --model {method}' and pass the checkpoint")
+        net, cfg, _ = load_checkpoint(path)
+        return cls(net, cfg, method, cfg.feature_dim, batch_size)
+
+    def samplers(self, scene: SceneGeometry) -> list[PatchSampler]:
+        """One patch sampler per scale of the network (cached on the scene)."""
+        out = []
+        for s in self.config.scales:
+            key = ("patches", s, self.config.resolution)
+            if key not in scene.cache:
+                scene.cache[key] = PatchSampler(scene.volume(VOXEL_OF_SCALE[s]), s,
+                                                self.config.resolution)
+            out.append(scene.cache[key])
+        return out
+
+    @torch.no_grad()
+    def compute(self, scene: SceneGeometry, points: np.ndarray) -> np.ndarray:
+        p = check_points(points)
+        samplers = self.samplers(scene)
+        out = np.zeros((len(p), self.dim), np.float32)
+        self.net.eval()
+        for s in range(0, len(p), self.batch_size):
+            chunk = p[s:s + self.batch_size]
+            patches = [sm(chunk) for sm in samplers]
+            out[s:s + len(chunk)] = self.net(*patches).numpy()
+        return out

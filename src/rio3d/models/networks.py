@@ -1,0 +1,177 @@
+"""The correspondence networks on TSDF patches (paper, section 4.2).
+
+- :class:`SingleScaleEncoder` (SSE): unpadded 3D convolutions and two max-pooling stages
+  that reduce a patch to a vector; its first layer maps the TSDF to ``1 - |TSDF|``, which is
+  largest on the surface.
+- :class:`MultiScaleNet` (RIO): two SSEs without weight sharing, one per patch scale (0.6 m
+  and 1.2 m), whose outputs are concatenated and fed to the multi-scale encoder (MSE), fully
+  connected layers ending in the 512-dimensional descriptor (L2-normalised).
+- :class:`SingleScaleNet`: one SSE and the same head (the ablation of Table 2).
+- :class:`ThreeDMatchNet`: the 3DMatch patch network on 30^3 patches.
+
+Widths are configurable: :data:`CPU_WIDTHS` trains on two CPU cores within an hour and
+describes over a thousand keypoints a second; :data:`PAPER_WIDTHS` is the paper-sized network
+for a GPU. The CPU size begins with a 2x2x2 stride-2 convolution (``stem``) so that the costly
+full-resolution layers run at half resolution.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+CPU_WIDTHS = (8, 16, 32, 64)
+PAPER_WIDTHS = (64, 128, 256, 512)
+
+
+@dataclass
+class NetConfig:
+    """A network's shape.
+
+    Attributes:
+        kind: ``multiscale``, ``singlescale`` or ``3dmatch``.
+        widths: channel widths of the encoder stages.
+        stem: start with a stride-2 2x2x2 convolution (the CPU size).
+        resolution: patch voxels per side (32, or 30 for 3DMatch).
+        feature_dim: descriptor length.
+        hidden: width of the multi-scale encoder's hidden layer.
+    """
+
+    kind: str = "multiscale"
+    widths: tuple[int, ...] = CPU_WIDTHS
+    stem: bool = True
+    resolution: int = 32
+    feature_dim: int = 512
+    hidden: int = 512
+    scales: tuple[float, ...] = field(default=(0.6, 1.2))
+
+    @staticmethod
+    def for_method(method: str, paper: bool = False) -> NetConfig:
+        """The configuration of a method name (``rio``, ``rio-60``, ``rio-120``, ``3dmatch``)."""
+        w = PAPER_WIDTHS if paper else CPU_WIDTHS
+        stem = not paper
+        if method == "rio":
+            return NetConfig("multiscale", w, stem, 32, scales=(0.6, 1.2))
+        if method == "rio-60":
+            return NetConfig("singlescale", w, stem, 32, scales=(0.6,))
+        if method == "rio-120":
+            return NetConfig("singlescale", w, stem, 32, scales=(1.2,))
+        if method == "3dmatch":
+            return NetConfig("3dmatch", w, stem, 30, scales=(0.3,))
+        raise ValueError(f"unknown learned method {method!r}")
+
+
+class InvertTSDF(nn.Module):
+    """The first layer: ``1 - |TSDF|``, a strong signal at the surface."""
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return 1.0 - x.abs()
+
+
+def _conv(cin: int, cout: int) -> list[nn.Module]:
+    return [nn.Conv3d(cin, cout, 3), nn.ReLU(inplace=True)]
+
+
+class SingleScaleEncoder(nn.Module):
+    """Unpadded convolutions with two pooling stages: a patch ``(B, R, R, R)`` to ``(B, C)``."""
+
+    def __init__(self, widths: tuple[int, ...] = CPU_WIDTHS, stem: bool = True,
+                 resolution: int = 32) -> None:
+        super().__init__()
+        w0, w1, w2, w3 = widths
+        layers: list[nn.Module] = [InvertTSDF()]
+        if stem:
+            layers += [nn.Conv3d(1, w0, 2, stride=2), nn.ReLU(inplace=True)]
+            layers += _conv(w0, w1) + _conv(w1, w1) + [nn.MaxPool3d(2)]
+            layers += _conv(w1, w2) + _conv(w2, w3) + [nn.MaxPool3d(2)]
+        else:
+            layers += _conv(1, w0) + _conv(w0, w0) + [nn.MaxPool3d(2)]
+            layers += _conv(w0, w1) + _conv(w1, w1) + [nn.MaxPool3d(2)]
+            layers += _conv(w1, w2) + _conv(w2, w3)
+        self.body = nn.Sequential(*layers)
+        with torch.no_grad():
+            self.out_dim = int(self.body(torch.zeros(1, 1, resolution, resolution,
+                                                     resolution)).numel())
+
+    def forward(self, patches: torch.Tensor) -> torch.Tensor:
+        return self.body(patches.unsqueeze(1)).flatten(1)
+
+
+class Head(nn.Module):
+    """The multi-scale encoder: fully connected layers to an L2-normalised descriptor."""
+
+    def __init__(self, cin: int, hidden: int, out: int) -> None:
+        super().__init__()
+        self.fc1 = nn.Linear(cin, hidden)
+        self.fc2 = nn.Linear(hidden, out)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return F.normalize(self.fc2(F.relu(self.fc1(x))), dim=1)
+
+
+class MultiScaleNet(nn.Module):
+    """RIO's network: one encoder per scale (no weight sharing), concatenated, then the MSE."""
+
+    def __init__(self, cfg: NetConfig) -> None:
+        super().__init__()
+        self.cfg = cfg
+        self.encoders = nn.ModuleList([SingleScaleEncoder(cfg.widths, cfg.stem, cfg.resolution)
+                                       for _ in cfg.scales])
+        self.head = Head(sum(e.out_dim for e in self.encoders), cfg.hidden, cfg.feature_dim)
+
+    def forward(self, *patches: torch.Tensor) -> torch.Tensor:
+        if len(patches) != len(self.encoders):
+            raise ValueError(f"expected {len(self.encoders)} patch scales, got {len(patches)}")
+        z = torch.cat([e(p) for e, p in zip(self.encoders, patches, strict=True)], dim=1)
+        return self.head(z)
+
+    def freeze_encoders(self, frozen: bool = True) -> None:
+        """Fine-tuning on dynamic pairs trains the multi-scale encoder only (paper, 4.3)."""
+        for p in self.encoders.parameters():
+            p.requires_grad_(not frozen)
+
+
+SingleScaleNet = MultiScaleNet
+"""A single-scale network is the same module with one scale."""
+
+
+class ThreeDMatchNet(nn.Module):
+    """The 3DMatch patch network (Zeng et al. 2017): eight unpadded 3x3x3 convolutions with
+    one pooling stage on a 30^3 patch, ending in a 512-dimensional descriptor."""
+
+    def __init__(self, cfg: NetConfig) -> None:
+        super().__init__()
+        self.cfg = cfg
+        w0, w1, w2, w3 = cfg.widths
+        layers: list[nn.Module] = [InvertTSDF()]
+        if cfg.stem:  # CPU size: 30 -> 15 at once, then 13, 11, 9, 7, 5, 3, 1
+            layers += [nn.Conv3d(1, w0, 2, stride=2), nn.ReLU(inplace=True)]
+            chans = [w0, w1, w1, w2, w2, w3, w3]
+        else:  # 30 -> 28 -> 26 -> pool 13 -> 11 -> 9 -> 7 -> 5 -> 3 -> 1
+            layers += _conv(1, w0) + _conv(w0, w0) + [nn.MaxPool3d(2)]
+            chans = [w0, w1, w1, w2, w2, w3]
+        for a, b in zip(chans[:-1], chans[1:], strict=True):
+            layers += _conv(a, b)
+        layers += [nn.Conv3d(w3, cfg.feature_dim, 3)]
+        self.body = nn.Sequential(*layers)
+        with torch.no_grad():
+            self.out_dim = int(self.body(torch.zeros(1, 1, cfg.resolution, cfg.resolution,
+                                                     cfg.resolution)).numel())
+
+    def forward(self, patches: torch.Tensor) -> torch.Tensor:
+        return F.normalize(self.body(patches.unsqueeze(1)).flatten(1), dim=1)
+
+    def freeze_encoders(self, frozen: bool = True) -> None:
+        """3DMatch has no separate encoders: dynamic fine-tuning trains every layer."""
+
+
+def build_network(cfg: NetConfig) -> nn.Module:
+    """The network of a configuration."""
+    if cfg.kind in ("multiscale", "singlescale"):
+        return MultiScaleNet(cfg)
+    if cfg.kind == "3dmatch":
+        return ThreeDMatchNet(cfg)
+    raise ValueError(f"unknown network kind {cfg.kind!r}")

@@ -1,0 +1,26 @@
+"""Pose estimation: descriptor matching, RANSAC, refinement and per-object re-localization."""
+
+from rio3d.pose.matching import match_features
+from rio3d.pose.pipeline import PairResult, relocalize_pair
+from rio3d.pose.ransac import RansacConfig, RansacResult, ransac_rigid
+from rio3d.pose.relocalize import (
+    KeypointConfig,
+    ObjectPose,
+    Relocalizer,
+    RelocalizerConfig,
+    Timer,
+)
+
+__all__ = [
+    "KeypointConfig",
+    "ObjectPose",
+    "PairResult",
+    "RansacConfig",
+    "RansacResult",
+    "Relocalizer",
+    "RelocalizerConfig",
+    "Timer",
+    "match_features",
+    "ransac_rigid",
+    "relocalize_pair",
+]

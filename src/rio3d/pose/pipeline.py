@@ -1,0 +1,86 @@
+"""Re-localizing the changed objects of one (reference, rescan) pair from a dataset."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from rio3d.benchmark.predictions import Prediction
+from rio3d.dataset.root import Dataset
+from rio3d.descriptors.base import Descriptor
+from rio3d.errors import DatasetError
+from rio3d.pose.relocalize import ObjectPose, Relocalizer, RelocalizerConfig, Timer
+from rio3d.volumes.scene import SceneGeometry
+
+
+@dataclass
+class PairResult:
+    """The poses found for one pair, as predictions."""
+
+    reference: str
+    rescan: str
+    poses: list[ObjectPose]
+
+    def predictions(self) -> list[Prediction]:
+        return [Prediction(self.reference, self.rescan, p.instance, p.transform, p.score)
+                for p in self.poses]
+
+
+def default_instances(ds: Dataset, rescan_id: str) -> list[int]:
+    """The instances to re-localize in a rescan: its rigid entries (transforms need not be
+    known: a stripped test split still names them)."""
+    return [e.instance_reference for e in ds.rescan(rescan_id).rigid]
+
+
+def relocalize_pair(ds: Dataset, reference: str, rescan: str, descriptor: Descriptor,
+                    cfg: RelocalizerConfig | None = None, instances: list[int] | None = None,
+                    geometries: dict[str, SceneGeometry] | None = None,
+                    timer: Timer | None = None) -> PairResult:
+    """Find the poses of reference instances in a rescan.
+
+    Args:
+        ds: the dataset.
+        reference, rescan: scan ids (the rescan must belong to the reference's scene).
+        descriptor: the method.
+        instances: reference instance ids (default: the rescan's rigid entries).
+        geometries: a cache of :class:`SceneGeometry` by scan id, shared between methods and
+            pairs of a scene (filled as needed).
+        timer: collects seconds per stage (``geometry``, ``keypoints``, ``descriptors``,
+            ``matching``, ``ransac``, ``refine``).
+
+    Raises:
+        DatasetError: unknown ids, a rescan of another scene, an instance without labelled
+            vertices in the reference.
+    """
+    cfg = cfg or RelocalizerConfig()
+    timer = timer or Timer()
+    scene = ds.scene_of(rescan)
+    ds.rescan(rescan)
+    if scene.reference != reference:
+        raise DatasetError(ds.root / "3RScan.json",
+                           f"{rescan} is a rescan of {scene.reference}, not of {reference}")
+    if instances is None:
+        instances = default_instances(ds, rescan)
+    geometries = {} if geometries is None else geometries
+    ref_scan = ds.scan(reference)
+    with timer("geometry"):
+        for sid in (reference, rescan):
+            if sid not in geometries:
+                geometries[sid] = SceneGeometry.from_scan(ds.scan(sid), cfg.geometry)
+        G_ref, G_res = geometries[reference], geometries[rescan]
+        for G in (G_ref, G_res):  # build what the pipeline needs up front, so it is timed
+            G.cloud()
+            if cfg.keypoints.method == "harris":
+                G.response()
+    reloc = Relocalizer(descriptor, cfg, timer)
+    target = reloc.index_target(G_res)
+    labels = ref_scan.labels
+    poses = []
+    for inst in instances:
+        pts = labels.vertices[labels.object_id == inst].astype(np.float64)
+        if len(pts) == 0:
+            raise DatasetError(ref_scan.path / "labels.instances.annotated.v2.ply",
+                               f"instance {inst} has no labelled vertex")
+        poses.append(reloc.localize(G_ref, pts, target, inst))
+    return PairResult(reference, rescan, poses)

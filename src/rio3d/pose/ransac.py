@@ -1,0 +1,152 @@
+"""RANSAC for a rigid transform from putative correspondences, then Kabsch on the inliers.
+
+Hypotheses are drawn and scored in vectorised batches from a seeded generator, so the same
+seed gives the same pose whatever the number of threads. ``dof=4`` fits a rotation about the
+vertical axis only (plus translation) from two-point samples: scans are gravity aligned and
+most objects turn about the vertical.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from rio3d.geometry.procrustes import kabsch
+from rio3d.geometry.transforms import apply_transform
+
+
+@dataclass
+class RansacConfig:
+    """RANSAC settings.
+
+    Attributes:
+        threshold: inlier distance in metres.
+        iterations: maximum number of hypotheses.
+        batch: hypotheses scored at once.
+        confidence: stop once this probability of having drawn an all-inlier sample is
+            reached (given the best inlier ratio so far).
+        min_inliers: fewer inliers than this is a failure.
+        dof: 6 (any rotation) or 4 (rotation about +z only).
+        refine_iterations: re-estimations on the inlier set.
+        seed: random seed.
+    """
+
+    threshold: float = 0.06
+    iterations: int = 20000
+    batch: int = 500
+    confidence: float = 0.999
+    min_inliers: int = 3
+    dof: int = 6
+    refine_iterations: int = 3
+    seed: int = 0
+
+
+@dataclass
+class RansacResult:
+    """The estimated pose and its support."""
+
+    transform: np.ndarray
+    inliers: np.ndarray
+    """Boolean mask over the correspondences."""
+    iterations: int
+
+    @property
+    def num_inliers(self) -> int:
+        return int(self.inliers.sum())
+
+    @property
+    def success(self) -> bool:
+        return self.num_inliers > 0
+
+
+def _yaw_kabsch(P: np.ndarray, Q: np.ndarray, w: np.ndarray | None = None) -> np.ndarray:
+    """Best rotation about +z and translation (batched ``(..., N, 3)``)."""
+    if w is None:
+        w = np.ones(P.shape[:-1])
+    wn = w / np.maximum(w.sum(-1, keepdims=True), 1e-12)
+    mp = np.einsum("...n,...nd->...d", wn, P)
+    mq = np.einsum("...n,...nd->...d", wn, Q)
+    a = P[..., :2] - mp[..., None, :2]
+    b = Q[..., :2] - mq[..., None, :2]
+    s = np.einsum("...n,...n->...", wn, a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0])
+    c = np.einsum("...n,...n->...", wn, a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1])
+    th = np.arctan2(s, c)
+    T = np.zeros((*th.shape, 4, 4))
+    T[..., 0, 0] = np.cos(th)
+    T[..., 0, 1] = -np.sin(th)
+    T[..., 1, 0] = np.sin(th)
+    T[..., 1, 1] = np.cos(th)
+    T[..., 2, 2] = 1.0
+    T[..., 3, 3] = 1.0
+    T[..., :3, 3] = mq - np.einsum("...ij,...j->...i", T[..., :3, :3], mp)
+    return T
+
+
+def _fit(P: np.ndarray, Q: np.ndarray, dof: int, w: np.ndarray | None = None) -> np.ndarray:
+    return kabsch(P, Q, w) if dof == 6 else _yaw_kabsch(P, Q, w)
+
+
+def ransac_rigid(source: np.ndarray, target: np.ndarray, cfg: RansacConfig | None = None,
+                 weights: np.ndarray | None = None) -> RansacResult:
+    """Estimate the rigid transform mapping ``source[i]`` onto ``target[i]`` for the inliers.
+
+    Args:
+        source, target: ``(N, 3)`` putative correspondences.
+        weights: optional sampling preference per correspondence (e.g. match quality).
+    """
+    cfg = cfg or RansacConfig()
+    P = np.asarray(source, dtype=np.float64)
+    Q = np.asarray(target, dtype=np.float64)
+    n = len(P)
+    k = 3 if cfg.dof == 6 else 2
+    if n < k:
+        return RansacResult(np.eye(4), np.zeros(n, bool), 0)
+    rng = np.random.default_rng(cfg.seed)
+    p = None if weights is None else np.asarray(weights, float) / np.sum(weights)
+    best_count, best_T, done = -1, np.eye(4), 0
+    thr2 = cfg.threshold ** 2
+    needed = cfg.iterations
+    while done < min(cfg.iterations, needed):
+        b = min(cfg.batch, cfg.iterations - done)
+        idx = np.stack([rng.choice(n, size=k, replace=False, p=p) for _ in range(b)]) \
+            if p is not None else _sample_distinct(rng, n, k, b)
+        Ts = _fit(P[idx], Q[idx], cfg.dof)
+        moved = apply_transform(Ts, P[None])  # (b, n, 3)
+        err = ((moved - Q[None]) ** 2).sum(-1)
+        counts = (err < thr2).sum(1)
+        j = int(np.argmax(counts))  # first best: deterministic
+        if counts[j] > best_count:
+            best_count, best_T = int(counts[j]), Ts[j]
+            ratio = best_count / n
+            if ratio > 0:
+                denom = np.log(max(1 - ratio ** k, 1e-12))
+                needed = int(np.ceil(np.log(1 - cfg.confidence) / denom)) if denom < 0 else 0
+        done += b
+    inl = (((apply_transform(best_T, P) - Q) ** 2).sum(-1) < thr2)
+    T = best_T
+    for _ in range(cfg.refine_iterations):
+        if inl.sum() < k:
+            break
+        T_new = _fit(P[inl], Q[inl], cfg.dof)
+        inl_new = (((apply_transform(T_new, P) - Q) ** 2).sum(-1) < thr2)
+        if inl_new.sum() < inl.sum():
+            break
+        T, inl = T_new, inl_new
+    if inl.sum() < max(cfg.min_inliers, k):
+        return RansacResult(T, np.zeros(n, bool), done)
+    return RansacResult(T, inl, done)
+
+
+def _sample_distinct(rng: np.random.Generator, n: int, k: int, b: int) -> np.ndarray:
+    """``b`` samples of ``k`` distinct indices below ``n``."""
+    idx = rng.integers(0, n, size=(b, k))
+    for _ in range(10):
+        dup = np.zeros(b, bool)
+        for i in range(k):
+            for j in range(i + 1, k):
+                dup |= idx[:, i] == idx[:, j]
+        if not dup.any():
+            break
+        idx[dup] = rng.integers(0, n, size=(int(dup.sum()), k))
+    return idx

@@ -1,0 +1,180 @@
+"""Re-localizing the objects of a segmented reference scan in a rescan (paper, section 4.4).
+
+For a (reference, rescan) pair: Harris keypoints and descriptors of the whole rescan once;
+then, for each object of the reference, keypoints on its labelled vertices, their
+descriptors, k-nearest-neighbour matches into the rescan's, RANSAC and Kabsch on the
+inliers. The result is the object's reference-to-rescan transform, the quantity the
+benchmark scores.
+"""
+
+from __future__ import annotations
+
+import time
+from collections import defaultdict
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from rio3d.descriptors.base import Descriptor
+from rio3d.pose.matching import match_features
+from rio3d.pose.ransac import RansacConfig, ransac_rigid
+from rio3d.pose.refine import icp_refine
+from rio3d.volumes.keypoints import detect_keypoints, object_keypoints, uniform_keypoints
+from rio3d.volumes.scene import GeometryConfig, SceneGeometry
+
+
+@dataclass
+class KeypointConfig:
+    """Where descriptors are computed.
+
+    Attributes:
+        method: ``uniform`` (one point per cell of a grid over the surface; repeatable by
+            construction) or ``harris`` (Harris 3D maxima on the TSDF, as in the paper).
+        source_spacing, target_spacing: grid spacing of ``uniform`` (metres).
+        max_source, max_target: caps per object and per rescan.
+    """
+
+    method: str = "uniform"
+    source_spacing: float = 0.04
+    target_spacing: float = 0.05
+    max_source: int = 400
+    max_target: int = 20000
+
+
+@dataclass
+class RelocalizerConfig:
+    """Settings of the re-localization pipeline.
+
+    Attributes:
+        geometry: volumes, clouds and the Harris detector.
+        keypoints: keypoint selection.
+        k: target neighbours per source keypoint in descriptor space.
+        mutual: keep only mutual nearest neighbours.
+        ransac: RANSAC settings (its seed is combined with the instance id).
+        refine: ``icp`` refines the RANSAC pose by point-to-plane ICP of the object's points
+            against the rescan; ``none`` keeps the paper's RANSAC + Kabsch pose.
+        icp_distance: ICP correspondence distance (metres).
+    """
+
+    geometry: GeometryConfig = field(default_factory=GeometryConfig)
+    keypoints: KeypointConfig = field(default_factory=KeypointConfig)
+    k: int = 3
+    mutual: bool = False
+    ransac: RansacConfig = field(default_factory=RansacConfig)
+    refine: str = "icp"
+    icp_distance: float = 0.05
+
+
+@dataclass
+class ObjectPose:
+    """The estimated pose of one object."""
+
+    instance: int
+    transform: np.ndarray
+    inliers: int
+    matches: int
+    keypoints: int
+    fitness: float = 0.0
+    """ICP fitness (share of the object's points near the rescan), 0 without ICP."""
+
+    @property
+    def score(self) -> float:
+        """Confidence: the number of RANSAC inliers (plus the ICP fitness, in [0, 1])."""
+        return float(self.inliers) + self.fitness
+
+
+@dataclass
+class TargetIndex:
+    """The rescan's keypoints and their features, computed once per rescan."""
+
+    keypoints: np.ndarray
+    features: np.ndarray
+
+
+class Timer:
+    """Seconds spent per named stage."""
+
+    def __init__(self) -> None:
+        self.seconds: dict[str, float] = defaultdict(float)
+        self.counts: dict[str, int] = defaultdict(int)
+
+    def add(self, stage: str, seconds: float, n: int = 0) -> None:
+        self.seconds[stage] += seconds
+        self.counts[stage] += n
+
+    class _Ctx:
+        def __init__(self, timer: Timer, stage: str) -> None:
+            self.timer, self.stage = timer, stage
+
+        def __enter__(self):
+            self.t = time.perf_counter()
+            return self
+
+        def __exit__(self, *exc):
+            self.timer.add(self.stage, time.perf_counter() - self.t)
+
+    def __call__(self, stage: str) -> Timer._Ctx:
+        return Timer._Ctx(self, stage)
+
+
+class Relocalizer:
+    """The pipeline for one descriptor.
+
+    Example:
+        >>> reloc = Relocalizer(make_descriptor("fpfh"))          # doctest: +SKIP
+        >>> target = reloc.index_target(rescan_geometry)           # doctest: +SKIP
+        >>> pose = reloc.localize(reference_geometry, points, target, instance=7)  # +SKIP
+    """
+
+    def __init__(self, descriptor: Descriptor, cfg: RelocalizerConfig | None = None,
+                 timer: Timer | None = None) -> None:
+        self.descriptor = descriptor
+        self.cfg = cfg or RelocalizerConfig()
+        self.timer = timer or Timer()
+
+    def index_target(self, target: SceneGeometry) -> TargetIndex:
+        """Keypoints and features of a whole rescan."""
+        kc = self.cfg.keypoints
+        with self.timer("keypoints"):
+            if kc.method == "uniform":
+                kp = uniform_keypoints(target.vertices, kc.target_spacing, kc.max_target)
+            else:
+                kp = detect_keypoints(target.keypoint_volume(), target.response(),
+                                      self.cfg.geometry.harris, max_points=kc.max_target)
+        t = time.perf_counter()
+        feats = self.descriptor.compute(target, kp)
+        self.timer.add("descriptors", time.perf_counter() - t, len(kp))
+        if self.cfg.refine == "icp":
+            self._target_cloud = target.cloud()
+        return TargetIndex(kp, feats)
+
+    def object_keypoints(self, source: SceneGeometry, object_points: np.ndarray) -> np.ndarray:
+        """Keypoints of one object, from its labelled points."""
+        kc = self.cfg.keypoints
+        with self.timer("keypoints"):
+            if kc.method == "uniform":
+                return uniform_keypoints(object_points, kc.source_spacing, kc.max_source)
+            return object_keypoints(source.keypoint_volume(), source.response(), object_points,
+                                    self.cfg.geometry.harris)
+
+    def localize(self, source: SceneGeometry, object_points: np.ndarray, target: TargetIndex,
+                 instance: int = 0) -> ObjectPose:
+        """The pose of one object of ``source`` (given by its points) in the indexed target."""
+        kp = self.object_keypoints(source, object_points)
+        t = time.perf_counter()
+        feats = self.descriptor.compute(source, kp)
+        self.timer.add("descriptors", time.perf_counter() - t, len(kp))
+        with self.timer("matching"):
+            si, ti, _ = match_features(feats, target.features, self.cfg.k, self.cfg.mutual)
+        with self.timer("ransac"):
+            rc = RansacConfig(**{**self.cfg.ransac.__dict__,
+                                 "seed": self.cfg.ransac.seed * 100003 + int(instance)})
+            res = ransac_rigid(kp[si], target.keypoints[ti], rc)
+        T = res.transform
+        fitness = 0.0
+        if self.cfg.refine == "icp" and res.success:
+            with self.timer("refine"):
+                pts, nrm = self._target_cloud
+                obj = uniform_keypoints(object_points, self.cfg.geometry.cloud_voxel)
+                T, fitness = icp_refine(obj, pts, nrm, T, self.cfg.icp_distance)
+        return ObjectPose(instance, T, res.num_inliers, len(si), len(kp), fitness)

@@ -1,0 +1,157 @@
+"""TSDF patches around points: the input of the learned descriptors.
+
+A patch is an ``R x R x R`` grid (``R = 32`` by default) of TSDF values covering a cube of
+side ``size`` centred on a point, sampled trilinearly. When the patch is axis aligned and its
+step equals the volume's voxel size (the two scales of the paper: 0.6 m at 1.875 cm and
+1.2 m at 3.75 cm), sampling is a crop plus a separable linear interpolation by the shared
+sub-voxel offset; rotated or rescaled patches (training augmentation) go through
+``torch.nn.functional.grid_sample``. Outside the volume the TSDF is 1 (unobserved).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+
+from rio3d.volumes.tsdf import TSDFVolume
+
+
+class PatchSampler:
+    """Extracts batches of patches from one volume.
+
+    Centres whose sub-voxel offsets are 0 or 1/2 on every axis (keypoints found on a voxel
+    grid are) are served by plain crops of the volume, or of the volume averaged over pairs of
+    voxels along the half-offset axes (built once and kept): this is exactly the trilinear
+    sample there, at the speed of a copy. Other centres take the general trilinear path.
+
+    Args:
+        volume: the TSDF volume.
+        size: patch side in metres.
+        resolution: voxels per patch side.
+    """
+
+    def __init__(self, volume: TSDFVolume, size: float, resolution: int = 32) -> None:
+        self.volume = volume
+        self.size = float(size)
+        self.res = int(resolution)
+        self.step = self.size / self.res
+        self.pad = self.res + 2
+        v = torch.from_numpy(np.ascontiguousarray(volume.tsdf, dtype=np.float32))
+        self._padded = F.pad(v[None, None], [self.pad] * 6, value=1.0)[0, 0].contiguous()
+        self._aligned = abs(self.step - volume.voxel_size) < 1e-6 * volume.voxel_size
+        self._variants: dict[tuple[int, int, int], torch.Tensor] = {}
+
+    def __call__(self, centres: np.ndarray, rotations: np.ndarray | None = None,
+                 batch_size: int = 2048) -> torch.Tensor:
+        """Patches ``(N, R, R, R)`` float32 around metric ``centres (N, 3)``.
+
+        ``rotations (N, 3, 3)`` turn each patch's axes (the sample at patch offset ``o`` is
+        taken at ``centre + R @ o``).
+        """
+        c = np.asarray(centres, dtype=np.float64).reshape(-1, 3)
+        out = torch.empty((len(c), self.res, self.res, self.res), dtype=torch.float32)
+        if rotations is not None:
+            for s in range(0, len(c), batch_size):
+                R = np.asarray(rotations)[s:s + batch_size]
+                out[s:s + batch_size] = self._general_patches(c[s:s + batch_size], R)
+            return out
+        if not self._aligned:
+            for s in range(0, len(c), batch_size):
+                out[s:s + batch_size] = self._resampled_patches(c[s:s + batch_size])
+            return out
+        q0 = self.volume.world_to_index(c) + 0.5 - self.res / 2  # index of the first sample
+        floor = np.floor(q0).astype(np.int64)
+        frac = q0 - floor
+        half = np.rint(frac * 2).astype(np.int64)  # 0, 1 (a half) or 2 (next voxel)
+        on_lattice = np.all(np.abs(frac * 2 - half) < 1e-4, axis=1)
+        k0 = floor + (half == 2)
+        half = np.where(half == 2, 0, half)
+        idx_fast = np.flatnonzero(on_lattice)
+        idx_slow = np.flatnonzero(~on_lattice)
+        if len(idx_fast):
+            keys = half[idx_fast] @ np.array([4, 2, 1])
+            for key in np.unique(keys):
+                sel = idx_fast[keys == key]
+                variant = (int(key) >> 2 & 1, int(key) >> 1 & 1, int(key) & 1)
+                out[sel] = self._crop(self._variant(variant), k0[sel])
+        for s in range(0, len(idx_slow), batch_size):
+            sel = idx_slow[s:s + batch_size]
+            out[sel] = self._lerp_patches(floor[sel], frac[sel])
+        return out
+
+    def _variant(self, halves: tuple[int, int, int]) -> torch.Tensor:
+        """The padded volume averaged over neighbouring voxels along the half-offset axes."""
+        if halves not in self._variants:
+            v = self._padded
+            for axis, h in enumerate(halves):
+                if h:
+                    a = v.narrow(axis, 0, v.shape[axis] - 1)
+                    b = v.narrow(axis, 1, v.shape[axis] - 1)
+                    v = 0.5 * (a + b)
+            self._variants[halves] = v.contiguous()
+        return self._variants[halves]
+
+    def _crop(self, vol: torch.Tensor, k0: np.ndarray, n: int | None = None) -> torch.Tensor:
+        n = n or self.res
+        k = np.clip(k0 + self.pad, 0, np.array(vol.shape) - n)
+        kt = torch.from_numpy(k)
+        view = vol.unfold(0, n, 1).unfold(1, n, 1).unfold(2, n, 1)
+        return view[kt[:, 0], kt[:, 1], kt[:, 2]]
+
+    def _lerp_patches(self, k0: np.ndarray, frac: np.ndarray) -> torch.Tensor:
+        """Exact trilinear sampling for arbitrary sub-voxel offsets (separable)."""
+        block = self._crop(self._padded, k0, self.res + 1)
+        f = torch.from_numpy(frac.astype(np.float32))
+        block = torch.lerp(block[:, :-1], block[:, 1:], f[:, 0].view(-1, 1, 1, 1))
+        block = torch.lerp(block[:, :, :-1], block[:, :, 1:], f[:, 1].view(-1, 1, 1, 1))
+        return torch.lerp(block[:, :, :, :-1], block[:, :, :, 1:], f[:, 2].view(-1, 1, 1, 1))
+
+    def _resampled_patches(self, centres: np.ndarray) -> torch.Tensor:
+        """Axis-aligned patches whose step differs from the voxel size: trilinear sampling
+        as three batched products with per-axis interpolation matrices (2 taps per row)."""
+        R = self.res
+        ratio = self.step / self.volume.voxel_size
+        q = (self.volume.world_to_index(centres)[:, :, None]
+             + ((np.arange(R) + 0.5) - R / 2)[None, None] * ratio)  # (n, 3, R)
+        base = np.floor(q.min(axis=2)).astype(np.int64)
+        m = int(np.ceil(ratio * (R - 1))) + 2
+        rel = q - base[:, :, None]
+        lo = np.floor(rel).astype(np.int64)
+        f = (rel - lo).astype(np.float32)
+        n = len(centres)
+        W = np.zeros((n, 3, R, m), np.float32)
+        ii = np.arange(n)[:, None, None]
+        aa = np.arange(3)[None, :, None]
+        rr = np.arange(R)[None, None, :]
+        W[ii, aa, rr, np.clip(lo, 0, m - 1)] += 1 - f
+        W[ii, aa, rr, np.clip(lo + 1, 0, m - 1)] += f
+        block = self._crop(self._padded, base, m)  # (n, m, m, m)
+        Wt = torch.from_numpy(W)
+        out = torch.einsum("nia,nabc->nibc", Wt[:, 0], block)
+        out = torch.einsum("njb,nibc->nijc", Wt[:, 1], out)
+        return torch.einsum("nkc,nijc->nijk", Wt[:, 2], out)
+
+    def offsets(self) -> np.ndarray:
+        """``(R, R, R, 3)`` metric offsets of the patch samples from its centre."""
+        g = (np.arange(self.res) + 0.5) / self.res * self.size - self.size / 2
+        return np.stack(np.meshgrid(g, g, g, indexing="ij"), axis=-1)
+
+    def _general_patches(self, centres: np.ndarray, rotations: np.ndarray | None
+                         ) -> torch.Tensor:
+        off = torch.from_numpy(self.offsets().reshape(-1, 3).astype(np.float32))
+        c = torch.from_numpy(centres.astype(np.float32))
+        if rotations is not None:
+            Rm = torch.from_numpy(np.asarray(rotations, dtype=np.float32))
+            pts = torch.einsum("nij,mj->nmi", Rm, off) + c[:, None]
+        else:
+            pts = off[None] + c[:, None]
+        idx = (pts - torch.from_numpy(self.volume.origin.astype(np.float32))) / float(
+            self.volume.voxel_size) + self.pad
+        shape = torch.tensor(self._padded.shape, dtype=torch.float32)
+        norm = 2 * idx / (shape - 1) - 1  # align_corners=True
+        grid = norm.flip(-1).reshape(1, -1, self.res, self.res, 3)  # grid order: (z, y, x)
+        vol = (self._padded - 1.0)[None, None]
+        s = F.grid_sample(vol, grid, mode="bilinear", padding_mode="zeros",
+                          align_corners=True) + 1.0
+        return s.reshape(len(centres), self.res, self.res, self.res)

@@ -1,0 +1,163 @@
+"""The geometry of one scan as the pipeline sees it, with everything derived from it cached.
+
+A :class:`SceneGeometry` is built from a dataset scan (mesh or point cloud, optionally its
+RGB-D sequence) or from plain arrays (user data), and lazily provides the TSDF volumes at
+the two patch scales, a down-sampled point cloud with normals (for FPFH and SHOT), and the
+Harris response.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import open3d as o3d
+
+from rio3d.volumes.keypoints import HarrisConfig, harris_response
+from rio3d.volumes.tsdf import TSDFVolume, tsdf_from_mesh, tsdf_from_points
+
+
+@dataclass
+class GeometryConfig:
+    """How scans are turned into volumes and point clouds.
+
+    Attributes:
+        voxel_sizes: the TSDF grids, one per patch scale (metres).
+        truncation_voxels: truncation distance, in voxels of each grid.
+        keypoint_voxel: the grid the Harris response is computed on (one of voxel_sizes).
+        tsdf_source: ``mesh`` (from the mesh or point cloud) or ``sequence`` (fused from the
+            RGB-D frames, when the scan has them).
+        cloud_voxel: down-sampling of the point cloud used by FPFH and SHOT.
+        normal_radius: radius for normals of point clouds without faces.
+        harris: Harris 3D settings.
+    """
+
+    voxel_sizes: tuple[float, ...] = (0.01875, 0.0375)
+    truncation_voxels: float = 3.0
+    keypoint_voxel: float = 0.0375
+    tsdf_source: str = "mesh"
+    cloud_voxel: float = 0.025
+    normal_radius: float = 0.075
+    harris: HarrisConfig = field(default_factory=HarrisConfig)
+
+
+class SceneGeometry:
+    """One scan's geometry: vertices, faces (none for a point cloud), derived data cached."""
+
+    def __init__(self, vertices: np.ndarray, faces: np.ndarray | None = None,
+                 normals: np.ndarray | None = None, cfg: GeometryConfig | None = None,
+                 sequence=None, name: str = "") -> None:
+        self.vertices = np.asarray(vertices, dtype=np.float64)
+        self.faces = None if faces is None or len(faces) == 0 else np.asarray(faces, np.int64)
+        self._normals = normals
+        self.cfg = cfg or GeometryConfig()
+        self.sequence = sequence
+        self.name = name
+        self._volumes: dict[float, TSDFVolume] = {}
+        self._response: np.ndarray | None = None
+        self._cloud: tuple[np.ndarray, np.ndarray] | None = None
+        self.cache: dict = {}
+        """Derived data of descriptors, keyed by them (FPFH of the whole cloud, ...)."""
+        if len(self.vertices) == 0:
+            raise ValueError(f"scan {name!r} has no vertices")
+
+    @classmethod
+    def from_scan(cls, scan, cfg: GeometryConfig | None = None) -> SceneGeometry:
+        """From a :class:`~rio3d.dataset.Scan` (its mesh; a mesh without faces is a point
+        cloud)."""
+        cfg = cfg or GeometryConfig()
+        m = scan.mesh
+        seq = scan if cfg.tsdf_source == "sequence" and scan.has_sequence else None
+        return cls(m.vertices, m.faces, cfg=cfg, sequence=seq, name=scan.scan_id)
+
+    @property
+    def is_point_cloud(self) -> bool:
+        return self.faces is None
+
+    @property
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        return self.vertices.min(axis=0), self.vertices.max(axis=0)
+
+    # normals and clouds ---------------------------------------------------------------------
+    def vertex_normals(self) -> np.ndarray:
+        """Per-vertex normals: from the faces (which face the free side in a fused mesh), or
+        estimated for point clouds (see :func:`estimate_normals`)."""
+        if self._normals is None:
+            if self.faces is not None:
+                v, f = self.vertices, self.faces
+                fn = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
+                n = np.zeros_like(v)
+                for k in range(3):
+                    np.add.at(n, f[:, k], fn)
+                self._normals = n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-12)
+            else:
+                self._normals = estimate_normals(self.vertices, self.cfg.normal_radius)
+        return self._normals
+
+    def cloud(self) -> tuple[np.ndarray, np.ndarray]:
+        """The down-sampled point cloud ``(points, normals)`` for FPFH and SHOT."""
+        if self._cloud is None:
+            pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(self.vertices))
+            pc.normals = o3d.utility.Vector3dVector(self.vertex_normals())
+            down = pc.voxel_down_sample(self.cfg.cloud_voxel)
+            n = np.asarray(down.normals)
+            n = n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-12)
+            self._cloud = (np.asarray(down.points), n)
+        return self._cloud
+
+    # volumes --------------------------------------------------------------------------------
+    def volume(self, voxel_size: float) -> TSDFVolume:
+        """The TSDF volume at one voxel size (computed once)."""
+        key = round(float(voxel_size), 6)
+        if key not in self._volumes:
+            trunc = self.cfg.truncation_voxels * voxel_size
+            lo, hi = self.bounds
+            if self.sequence is not None:
+                from rio3d.volumes.fusion import fuse_sequence
+
+                with self.sequence.sequence() as seq:
+                    self._volumes[key] = fuse_sequence(seq, voxel_size, trunc, (lo, hi))
+            elif self.faces is not None:
+                self._volumes[key] = tsdf_from_mesh(self.vertices, self.faces, voxel_size,
+                                                    trunc, (lo, hi))
+            else:
+                spacing = mean_spacing(self.vertices)
+                self._volumes[key] = tsdf_from_points(self.vertices, self.vertex_normals(),
+                                                      voxel_size, trunc, (lo, hi),
+                                                      spacing=min(spacing, voxel_size))
+        return self._volumes[key]
+
+    def response(self) -> np.ndarray:
+        """The Harris response on the keypoint grid (computed once)."""
+        if self._response is None:
+            self._response = harris_response(self.volume(self.cfg.keypoint_voxel),
+                                             self.cfg.harris)
+        return self._response
+
+    def keypoint_volume(self) -> TSDFVolume:
+        return self.volume(self.cfg.keypoint_voxel)
+
+
+def estimate_normals(points: np.ndarray, radius: float) -> np.ndarray:
+    """Normals of a point cloud (Open3D), turned towards the vertical axis through the cloud's
+    centre: inside a room, that is towards the free space where the scanner stood."""
+    pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(np.asarray(points, np.float64)))
+    pc.estimate_normals(o3d.geometry.KDTreeSearchParamHybrid(radius=radius, max_nn=30))
+    n = np.asarray(pc.normals)
+    c = np.median(points, axis=0)
+    to_axis = np.c_[c[:2] - points[:, :2], np.zeros(len(points))]
+    # floor and ceiling: face up and down respectively, towards the room's middle height
+    to_axis[:, 2] = (c[2] - points[:, 2]) * 0.5
+    flip = np.einsum("ij,ij->i", n, to_axis) < 0
+    n[flip] *= -1
+    return n
+
+
+def mean_spacing(points: np.ndarray, sample: int = 2000) -> float:
+    """Typical distance between neighbouring points of a cloud."""
+    from scipy.spatial import cKDTree
+
+    pts = np.asarray(points)
+    idx = np.linspace(0, len(pts) - 1, min(sample, len(pts))).astype(int)
+    d, _ = cKDTree(pts).query(pts[idx], k=2)
+    return float(np.median(d[:, 1]))
