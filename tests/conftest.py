@@ -114,3 +114,18 @@ def build_toy(root: Path) -> Toy:
 @pytest.fixture
 def toy(tmp_path: Path) -> Toy:
     return build_toy(tmp_path / "toy")
+
+
+@pytest.fixture(scope="session")
+def tiny_dataset(tmp_path_factory) -> Path:
+    """A small synthetic dataset (tiny preset, two test scenes, one rescan each, no frames),
+    generated once per test session."""
+    from rio3d.synth.config import SynthConfig
+    from rio3d.synth.generate import generate_dataset
+
+    root = tmp_path_factory.mktemp("tiny-dataset") / "ds"
+    cfg = SynthConfig.preset_config("tiny", scenes=2, seed=11, rescans=1)
+    cfg.sequence = False
+    cfg.split = (0.0, 0.0, 1.0)
+    generate_dataset(root, cfg, progress=False)
+    return root

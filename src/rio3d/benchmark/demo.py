@@ -41,6 +41,7 @@ class DemoConfig:
         seed: their seed.
         methods: methods to run (default: every method that is built).
         workers: scenes processed in parallel.
+        preset: the synthetic preset (``default``; tests use ``tiny``).
     """
 
     out: Path = Path("rio3d-out/demo")
@@ -49,9 +50,10 @@ class DemoConfig:
     seed: int = 2019
     methods: tuple[str, ...] = field(default_factory=available_methods)
     workers: int = 2
+    preset: str = "default"
 
     def synth_config(self) -> SynthConfig:
-        cfg = SynthConfig.preset_config("default", scenes=self.scenes, seed=self.seed)
+        cfg = SynthConfig.preset_config(self.preset, scenes=self.scenes, seed=self.seed)
         cfg.max_rescans = 2
         cfg.sequence = False
         cfg.split = (0.0, 0.0, 1.0)

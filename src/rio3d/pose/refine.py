@@ -1,21 +1,56 @@
-"""Refining a coarse pose by ICP of the object's points against the rescan (Open3D)."""
+"""Refining a coarse pose by point-to-plane ICP of the object's points against the rescan.
+
+Written here (numpy and a KD-tree) rather than taken from Open3D because Open3D's parallel
+reductions make the result differ in the last digits from run to run; this one is
+deterministic, so a benchmark gives byte-identical predictions for a seed.
+"""
 
 from __future__ import annotations
 
 import numpy as np
-import open3d as o3d
+from scipy.spatial import cKDTree
+
+from rio3d.geometry.rotations import axis_angle_matrix
+from rio3d.geometry.transforms import apply_transform, make_transform
 
 
 def icp_refine(source_points: np.ndarray, target_points: np.ndarray,
                target_normals: np.ndarray, init: np.ndarray, max_distance: float = 0.05,
-               iterations: int = 30) -> tuple[np.ndarray, float]:
-    """Point-to-plane ICP from ``init``; returns ``(transform, fitness)`` where fitness is the
-    share of source points with a target point within ``max_distance`` at the end."""
-    src = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(np.asarray(source_points, float)))
-    tgt = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(np.asarray(target_points, float)))
-    tgt.normals = o3d.utility.Vector3dVector(np.asarray(target_normals, float))
-    res = o3d.pipelines.registration.registration_icp(
-        src, tgt, max_distance, np.asarray(init, dtype=np.float64),
-        o3d.pipelines.registration.TransformationEstimationPointToPlane(),
-        o3d.pipelines.registration.ICPConvergenceCriteria(max_iteration=iterations))
-    return np.asarray(res.transformation), float(res.fitness)
+               iterations: int = 30, tree: cKDTree | None = None,
+               tolerance: float = 1e-6) -> tuple[np.ndarray, float]:
+    """Point-to-plane ICP from ``init``.
+
+    Each iteration pairs every moved source point with its nearest target point within
+    ``max_distance`` and solves the linearised point-to-plane least squares for a small
+    rotation and translation.
+
+    Returns:
+        ``(transform, fitness)``: fitness is the share of source points with a target point
+        within ``max_distance`` at the end.
+    """
+    P = np.asarray(source_points, dtype=np.float64)
+    Q = np.asarray(target_points, dtype=np.float64)
+    N = np.asarray(target_normals, dtype=np.float64)
+    tree = tree or cKDTree(Q)
+    T = np.asarray(init, dtype=np.float64).copy()
+    if len(P) == 0:
+        return T, 0.0
+    for _ in range(iterations):
+        moved = apply_transform(T, P)
+        d, j = tree.query(moved, distance_upper_bound=max_distance)
+        ok = np.isfinite(d)
+        if ok.sum() < 6:
+            break
+        p, q, n = moved[ok], Q[j[ok]], N[j[ok]]
+        r = np.einsum("ij,ij->i", p - q, n)
+        J = np.concatenate([np.cross(p, n), n], axis=1)
+        A = J.T @ J + 1e-9 * np.eye(6)
+        x = -np.linalg.solve(A, J.T @ r)
+        w, t = x[:3], x[3:]
+        ang = float(np.linalg.norm(w))
+        dT = make_transform(axis_angle_matrix(w, ang) if ang > 0 else np.eye(3), t)
+        T = dT @ T
+        if ang < tolerance and np.linalg.norm(t) < tolerance:
+            break
+    d, _ = tree.query(apply_transform(T, P), distance_upper_bound=max_distance)
+    return T, float(np.isfinite(d).mean())

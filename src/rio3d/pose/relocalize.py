@@ -145,7 +145,10 @@ class Relocalizer:
         feats = self.descriptor.compute(target, kp)
         self.timer.add("descriptors", time.perf_counter() - t, len(kp))
         if self.cfg.refine == "icp":
-            self._target_cloud = target.cloud()
+            from scipy.spatial import cKDTree
+
+            pts, nrm = target.cloud()
+            self._target_cloud = (pts, nrm, cKDTree(pts))
         return TargetIndex(kp, feats)
 
     def object_keypoints(self, source: SceneGeometry, object_points: np.ndarray) -> np.ndarray:
@@ -174,7 +177,7 @@ class Relocalizer:
         fitness = 0.0
         if self.cfg.refine == "icp" and res.success:
             with self.timer("refine"):
-                pts, nrm = self._target_cloud
+                pts, nrm, tree = self._target_cloud
                 obj = uniform_keypoints(object_points, self.cfg.geometry.cloud_voxel)
-                T, fitness = icp_refine(obj, pts, nrm, T, self.cfg.icp_distance)
+                T, fitness = icp_refine(obj, pts, nrm, T, self.cfg.icp_distance, tree=tree)
         return ObjectPose(instance, T, res.num_inliers, len(si), len(kp), fitness)

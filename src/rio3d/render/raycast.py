@@ -85,7 +85,8 @@ def _points_as_mesh(points: np.ndarray, size: float) -> tuple[np.ndarray, np.nda
 def render_layers(layers: list[tuple[np.ndarray, np.ndarray, np.ndarray]], camera: Camera,
                   clip_height: float | None = 2.0, floor_z: float | None = None,
                   bounds: tuple[np.ndarray, np.ndarray] | None = None,
-                  background: tuple[int, int, int] = (255, 255, 255)) -> np.ndarray:
+                  background: tuple[int, int, int] = (255, 255, 255),
+                  return_depth: bool = False) -> np.ndarray:
     """Render meshes (or point clouds: faces of shape (0, 3)) with per-vertex colours.
 
     Args:
@@ -96,8 +97,10 @@ def render_layers(layers: list[tuple[np.ndarray, np.ndarray, np.ndarray]], camer
         floor_z: the floor height (default: a low percentile of the first layer's z).
         bounds: the box to frame (default: the first layer's, clipped).
 
+        return_depth: also return the ray distance of each pixel (inf where nothing).
+
     Returns:
-        ``(H, W, 3)`` uint8 image.
+        ``(H, W, 3)`` uint8 image (and ``(H, W)`` float32 depths with ``return_depth``).
     """
     if not layers:
         raise ValueError("nothing to render")
@@ -119,7 +122,9 @@ def render_layers(layers: list[tuple[np.ndarray, np.ndarray, np.ndarray]], camer
         if len(f):
             prepared.append((v, f, c))
     if not prepared:
-        return np.full((camera.height, camera.width, 3), background, np.uint8)
+        img = np.full((camera.height, camera.width, 3), background, np.uint8)
+        inf = np.full((camera.height, camera.width), np.inf, np.float32)
+        return (img, inf) if return_depth else img
     if bounds is None:
         pts = prepared[0][0][np.unique(prepared[0][1])]
         lo, hi = pts.min(axis=0), pts.max(axis=0)
@@ -161,7 +166,11 @@ def render_layers(layers: list[tuple[np.ndarray, np.ndarray, np.ndarray]], camer
         n = nrm[sel]
         shade = 0.55 + 0.45 * np.abs(n @ light)
         img[sel] = col * shade[:, None]
-    return np.clip(img, 0, 255).astype(np.uint8).reshape(camera.height, camera.width, 3)
+    out = np.clip(img, 0, 255).astype(np.uint8).reshape(camera.height, camera.width, 3)
+    if return_depth:
+        depth = ans["t_hit"].numpy().astype(np.float32).reshape(camera.height, camera.width)
+        return out, depth
+    return out
 
 
 def render_scan(scan, camera: Camera | None = None, color_by: str = "instance",

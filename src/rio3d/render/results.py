@@ -24,17 +24,24 @@ def instance_mesh(labels, instance: int) -> tuple[np.ndarray, np.ndarray]:
 
 def overlay_image(rescan_labels, objects: list[tuple[np.ndarray, np.ndarray, tuple]],
                   camera: Camera) -> np.ndarray:
-    """The rescan in grey with objects (vertices, faces, colour) drawn slightly above it."""
+    """The rescan in grey with objects (vertices, faces, colour) drawn over it: an object
+    pixel wins where the object is no more than 15 cm behind the rescan's surface (so that an
+    object drawn where the rescan has it is seen, not hidden by its own reconstruction)."""
     base = (rescan_labels.vertices, rescan_labels.faces,
             np.full((len(rescan_labels.vertices), 3), 205, np.uint8))
     lo = rescan_labels.vertices.min(axis=0)
     hi = rescan_labels.vertices.max(axis=0)
-    layers = [base]
-    for v, f, c in objects:
-        lift = v + np.array([0.0, 0.0, 0.02])
-        layers.append((lift, f, np.tile(np.asarray(c, np.uint8), (len(v), 1))))
     floor = float(np.percentile(rescan_labels.vertices[:, 2], 2))
-    return render_layers(layers, camera, floor_z=floor, bounds=(lo, hi))
+    img, depth = render_layers([base], camera, floor_z=floor, bounds=(lo, hi),
+                               return_depth=True)
+    if objects:
+        layers = [(v, f, np.tile(np.asarray(c, np.uint8), (len(v), 1))) for v, f, c in objects]
+        oimg, odepth = render_layers(layers, camera, floor_z=floor, bounds=(lo, hi),
+                                     return_depth=True)
+        win = np.isfinite(odepth) & (odepth < depth + 0.15)
+        img = img.copy()
+        img[win] = oimg[win]
+    return img
 
 
 def relocalization_picture(reference_labels, rescan_labels, predicted: dict[int, np.ndarray],

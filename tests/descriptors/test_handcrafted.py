@@ -1,0 +1,72 @@
+"""FPFH and SHOT: shapes, rotation invariance, and matching a transformed copy."""
+
+import numpy as np
+import pytest
+
+from rio3d.descriptors import FPFH, SHOT, make_descriptor
+from rio3d.geometry.rotations import random_rotation
+from rio3d.geometry.transforms import apply_transform, make_transform
+from rio3d.pose.matching import match_features
+from rio3d.synth.models import make_model
+from rio3d.volumes.scene import SceneGeometry
+
+
+def scene_of(models_and_offsets, T=np.eye(4)):
+    vs, fs, off = [], [], 0
+    for fam, seed, t in models_and_offsets:
+        v, f, _ = make_model(fam, seed).geometry()
+        vs.append(v + t)
+        fs.append(f + off)
+        off += len(v)
+    from rio3d.volumes.tsdf import sample_mesh_surface
+
+    v, f = np.concatenate(vs), np.concatenate(fs)
+    pts, nrm = sample_mesh_surface(v, f, 0.01)
+    return SceneGeometry(apply_transform(T, pts), None, nrm @ T[:3, :3].T)
+
+
+@pytest.fixture(scope="module")
+def pair():
+    layout = [("chair", 1, [0, 0, 0]), ("table_rect", 2, [1.2, 0, 0]), ("box_item", 3,
+                                                                      [0, 1.0, 0])]
+    T = make_transform(random_rotation(np.random.default_rng(0)), [0.5, -1.0, 2.0])
+    return scene_of(layout), scene_of(layout, T), T
+
+
+@pytest.mark.parametrize("desc", [FPFH(), SHOT()])
+def test_shapes_and_finite(pair, desc):
+    a, _, _ = pair
+    kp = a.cloud()[0][::50]
+    f = desc.compute(a, kp)
+    assert f.shape == (len(kp), desc.dim) and f.dtype == np.float32
+    assert np.all(np.isfinite(f))
+    with pytest.raises(ValueError):
+        desc.compute(a, np.zeros((3, 2)))
+
+
+def test_shot_is_rotation_invariant(pair):
+    a, b, T = pair
+    kp = a.cloud()[0][::40]
+    fa = SHOT().compute(a, kp)
+    fb = SHOT().compute(b, apply_transform(T, kp))
+    sim = np.sum(fa * fb, axis=1)
+    assert np.median(sim) > 0.9
+    assert np.allclose(np.linalg.norm(fa[np.linalg.norm(fa, axis=1) > 0], axis=1), 1, atol=1e-5)
+
+
+@pytest.mark.parametrize("name", ["fpfh", "shot"])
+def test_corresponding_points_match(pair, name):
+    a, b, T = pair
+    desc = make_descriptor(name)
+    kp = a.cloud()[0][::30]
+    fa = desc.compute(a, kp)
+    fb = desc.compute(b, apply_transform(T, kp))
+    si, ti, _ = match_features(fa, fb, k=5)
+    hit = np.zeros(len(kp), bool)
+    hit[si[si == ti]] = True
+    assert hit.mean() > 0.3  # the true partner among the 5 nearest for many keypoints
+
+
+def test_unknown_descriptor():
+    with pytest.raises(ValueError):
+        make_descriptor("sift")

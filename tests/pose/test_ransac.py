@@ -1,0 +1,76 @@
+import numpy as np
+import pytest
+
+from rio3d.geometry.rotations import random_rotation, rotation_angle_deg, rotation_z
+from rio3d.geometry.transforms import apply_transform, make_transform
+from rio3d.pose.matching import match_features
+from rio3d.pose.ransac import RansacConfig, ransac_rigid
+
+
+def data(seed=0, n=200, outliers=0.5, noise=0.005, upright=False):
+    rng = np.random.default_rng(seed)
+    P = rng.uniform(-1, 1, (n, 3))
+    R = rotation_z(0.7) if upright else random_rotation(rng)
+    T = make_transform(R, [1.0, -2.0, 0.5])
+    Q = apply_transform(T, P) + rng.normal(0, noise, (n, 3))
+    k = int(n * outliers)
+    Q[:k] = rng.uniform(-3, 3, (k, 3))
+    return P, Q, T, k
+
+
+@pytest.mark.parametrize("outliers", [0.0, 0.5, 0.8])
+def test_recovers_known_transform_with_outliers(outliers):
+    P, Q, T, k = data(outliers=outliers)
+    res = ransac_rigid(P, Q, RansacConfig(threshold=0.03))
+    assert res.success
+    assert rotation_angle_deg(res.transform[:3, :3].T @ T[:3, :3]) < 1.0
+    assert np.linalg.norm(res.transform[:3, 3] - T[:3, 3]) < 0.02
+    assert res.inliers[k:].mean() > 0.95
+    assert k == 0 or res.inliers[:k].mean() < 0.05
+
+
+def test_same_seed_same_pose_any_thread_count():
+    import torch
+
+    P, Q, _, _ = data(outliers=0.7, seed=3)
+    a = ransac_rigid(P, Q, RansacConfig(seed=5))
+    torch.set_num_threads(1)
+    b = ransac_rigid(P, Q, RansacConfig(seed=5))
+    torch.set_num_threads(2)
+    np.testing.assert_array_equal(a.transform, b.transform)
+    np.testing.assert_array_equal(a.inliers, b.inliers)
+
+
+def test_four_dof():
+    P, Q, T, _ = data(outliers=0.6, upright=True)
+    res = ransac_rigid(P, Q, RansacConfig(dof=4, threshold=0.03))
+    np.testing.assert_allclose(res.transform, T, atol=0.02)
+    assert abs(res.transform[2, 2] - 1) < 1e-9  # no tilt
+
+
+def test_failure_modes():
+    res = ransac_rigid(np.zeros((2, 3)), np.zeros((2, 3)))
+    assert not res.success and res.iterations == 0
+    rng = np.random.default_rng(0)
+    junk = ransac_rigid(rng.normal(size=(30, 3)), rng.normal(size=(30, 3)) * 10,
+                        RansacConfig(threshold=0.001, min_inliers=5))
+    assert not junk.success
+
+
+def test_matching_nearest_and_mutual():
+    rng = np.random.default_rng(0)
+    a = rng.normal(size=(50, 16))
+    b = np.concatenate([a + 1e-3, rng.normal(size=(20, 16))])
+    si, ti, d = match_features(a, b, k=1)
+    np.testing.assert_array_equal(si, ti)
+    assert np.all(d < 0.01)
+    si3, ti3, _ = match_features(a, b, k=3)
+    assert len(si3) == 150 and np.all(ti3[::3] == np.arange(50))
+    sm, tm, _ = match_features(a, b, k=3, mutual=True)
+    assert set(zip(range(50), range(50), strict=True)) <= set(zip(sm, tm, strict=True))
+    from rio3d.pose.matching import pairwise_sq_distances
+
+    nearest_source = pairwise_sq_distances(a, b).argmin(axis=0)
+    np.testing.assert_array_equal(nearest_source[tm], sm)
+    e = match_features(np.zeros((0, 16)), b)
+    assert all(len(x) == 0 for x in e)

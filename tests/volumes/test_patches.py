@@ -1,0 +1,70 @@
+import numpy as np
+import pytest
+import torch
+
+from rio3d.geometry.rotations import random_rotation, rotation_z
+from rio3d.volumes.patches import PatchSampler
+from rio3d.volumes.tsdf import TSDFVolume
+
+
+@pytest.fixture
+def volume():
+    rng = np.random.default_rng(0)
+    t = rng.uniform(-1, 1, (80, 70, 60)).astype(np.float32)
+    return TSDFVolume(t, np.array([1.0, 2.0, -0.5]), 0.02, 0.06)
+
+
+def centres(volume, n, rng, grid=False):
+    span = np.array(volume.shape) * volume.voxel_size
+    if grid:
+        return volume.origin + rng.integers(17, 43, (n, 3)) * volume.voxel_size
+    return volume.origin + rng.uniform(0.2, 0.8, (n, 3)) * span
+
+
+@pytest.mark.parametrize("grid", [False, True])
+def test_fast_paths_equal_grid_sample(volume, grid):
+    rng = np.random.default_rng(1)
+    ps = PatchSampler(volume, 0.64, 32)  # step 2 cm = the voxel size
+    c = centres(volume, 40, rng, grid)
+    out = ps(c)
+    assert out.shape == (40, 32, 32, 32) and out.dtype == torch.float32
+    torch.testing.assert_close(out, ps._general_patches(c, None), atol=1e-4, rtol=0)
+
+
+def test_resampled_step_equals_grid_sample(volume):
+    rng = np.random.default_rng(2)
+    ps = PatchSampler(volume, 0.3, 30)  # 1 cm step on a 2 cm grid
+    c = centres(volume, 20, rng)
+    torch.testing.assert_close(ps(c), ps._general_patches(c, None), atol=1e-4, rtol=0)
+
+
+def test_matches_scipy_trilinear(volume):
+    rng = np.random.default_rng(3)
+    ps = PatchSampler(volume, 0.64, 32)
+    c = centres(volume, 3, rng)
+    out = ps(c).numpy()
+    for i in range(3):
+        ref = volume.sample(c[i] + ps.offsets().reshape(-1, 3)).reshape(32, 32, 32)
+        np.testing.assert_allclose(out[i], ref, atol=1e-4)
+
+
+def test_rotation_turns_the_patch(volume):
+    rng = np.random.default_rng(4)
+    ps = PatchSampler(volume, 0.64, 32)
+    c = centres(volume, 5, rng, grid=True)
+    R = np.stack([rotation_z(np.pi / 2)] * 5)
+    turned = ps(c, R)
+    plain = ps(c)
+    # the sample at offset o of the turned patch is the volume at centre + R o
+    off = ps.offsets().reshape(-1, 3)
+    ref = volume.sample(c[0] + off @ R[0].T).reshape(32, 32, 32)
+    np.testing.assert_allclose(turned[0].numpy(), ref, atol=1e-4)
+    assert not torch.allclose(turned, plain)
+    Rr = np.stack([random_rotation(rng) for _ in range(5)])
+    assert ps(c, Rr).shape == (5, 32, 32, 32)
+
+
+def test_outside_is_unobserved(volume):
+    ps = PatchSampler(volume, 0.64, 32)
+    far = ps(np.array([[100.0, 100.0, 100.0]]))
+    assert torch.all(far == 1.0)

@@ -1,0 +1,55 @@
+import numpy as np
+import pytest
+
+from rio3d.synth.primitives import box
+from rio3d.volumes.fusion import Fusion, FusionConfig
+from rio3d.volumes.tsdf import tsdf_from_mesh, tsdf_from_points
+
+
+@pytest.fixture(scope="module")
+def cube_volume():
+    v, f = box((0.6, 0.6, 0.6), (0.0, 0.0, 0.3))
+    return tsdf_from_mesh(v, f, 0.02, 0.06)
+
+
+def test_sign_and_zero_level(cube_volume):
+    vol = cube_volume
+    # inside negative, outside positive, zero on the surface (faces point outward)
+    assert vol.sample(np.array([[0.0, 0.0, 0.3 - 0.25]]))[0] < -0.5
+    assert vol.sample(np.array([[0.0, 0.0, 0.6 + 0.03]]))[0] == pytest.approx(0.5, abs=0.1)
+    assert abs(vol.sample(np.array([[0.3, 0.0, 0.3]]))[0]) < 0.1
+    assert vol.sample(np.array([[5.0, 5.0, 5.0]]))[0] == 1.0  # outside the grid
+    assert vol.tsdf.dtype == np.float32 and vol.tsdf.min() >= -1 and vol.tsdf.max() <= 1
+
+
+def test_marching_cubes_recovers_the_surface(cube_volume):
+    v, f, c = cube_volume.mesh()
+    assert len(f) > 100 and c.shape == (len(v), 3)
+    # every vertex lies on a face of the cube
+    d = np.abs(np.abs(v - [0, 0, 0.3]) - 0.3).min(axis=1)
+    assert np.percentile(d, 95) < 0.01
+
+
+def test_point_cloud_without_normals_is_unsigned():
+    v, f = box((0.6, 0.6, 0.6), (0.0, 0.0, 0.3))
+    from rio3d.volumes.tsdf import sample_mesh_surface
+
+    pts, _ = sample_mesh_surface(v, f, 0.01)
+    vol = tsdf_from_points(pts, None, 0.02, 0.06, spacing=0.01)
+    assert vol.tsdf.min() >= 0
+    assert abs(vol.sample(np.array([[0.3, 0.0, 0.3]]))[0]) < 0.15
+
+
+def test_fusion_of_a_plane_is_deterministic():
+    K = np.array([[100.0, 0, 32], [0, 100.0, 24], [0, 0, 1]])
+    depth = np.full((48, 64), 1.5, np.float32)
+    pose = np.eye(4)  # looking along +z: the plane z = 1.5
+    vols = []
+    for _ in range(2):
+        fu = Fusion(FusionConfig(voxel_size=0.02, truncation=0.06), with_color=False)
+        fu.integrate(depth, K, pose)
+        fu.integrate(depth * 0, K, pose)  # an empty frame is skipped
+        vols.append(fu.volume())
+    np.testing.assert_array_equal(vols[0].tsdf, vols[1].tsdf)
+    v, _, _ = vols[0].mesh()
+    assert abs(np.median(v[:, 2]) - 1.5) < 0.01
