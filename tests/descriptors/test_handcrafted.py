@@ -11,7 +11,8 @@ from rio3d.synth.models import make_model
 from rio3d.volumes.scene import SceneGeometry
 
 
-def scene_of(models_and_offsets, T=np.eye(4)):
+def scene_of(models_and_offsets, T=None):
+    T = np.eye(4) if T is None else T
     vs, fs, off = [], [], 0
     for fam, seed, t in models_and_offsets:
         v, f, _ = make_model(fam, seed).geometry()
