@@ -37,8 +37,10 @@ def load_checkpoint(path: str | Path) -> tuple[torch.nn.Module, NetConfig, dict]
     path = Path(path)
     try:
         ck = torch.load(path, map_location="cpu", weights_only=False)
-    except (OSError, RuntimeError, EOFError) as exc:
-        raise RioError(f"{path}: not a readable checkpoint ({exc})") from None
+    except FileNotFoundError:
+        raise RioError(f"{path}: checkpoint not found") from None
+    except Exception as exc:  # torch raises pickling, zip and runtime errors alike
+        raise RioError(f"{path}: not a readable checkpoint ({type(exc).__name__})") from None
     if not isinstance(ck, dict) or "config" not in ck or "state_dict" not in ck:
         raise RioError(f"{path}: not a rio3d checkpoint")
     c = dict(ck["config"])

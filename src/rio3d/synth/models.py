@@ -242,7 +242,7 @@ def stool_round(rng: np.random.Generator) -> ObjectModel:
     if rng.random() < 0.5:
         b.add(P.frustum(r * 0.7, r * 0.7, 0.02, (0, 0, h * 0.35), cap_bottom=True), c2, "ring")
     return ObjectModel("stool_round", "stool", b.parts, Symmetry.CINF, tippable=True,
-                       mobility=1.5)
+                       mobility=0.8)
 
 
 def stool_square(rng: np.random.Generator) -> ObjectModel:
@@ -259,7 +259,7 @@ def stool_square(rng: np.random.Generator) -> ObjectModel:
         g = P.box_from_bounds((-a / 2 + t, a / 2 - t - 0.01, z), (a / 2 - t, a / 2 - t + 0.01,
                                                                   z + 0.03))
         b.add(P.transform_geometry(g, R), c, "stretcher")
-    return ObjectModel("stool_square", "stool", b.parts, Symmetry.C4, tippable=True, mobility=3.0)
+    return ObjectModel("stool_square", "stool", b.parts, Symmetry.C4, tippable=True, mobility=1.2)
 
 
 def bench(rng: np.random.Generator) -> ObjectModel:
@@ -581,7 +581,7 @@ def pillow(rng: np.random.Generator) -> ObjectModel:
     rz = _u(rng, 0.05, 0.08)
     b.add(P.superellipsoid((rx, ry, rz), (0, 0, rz), 0.55, 0.35, 10, 32),
           _pick(rng, WHITE + FABRIC), "pillow")
-    return ObjectModel("pillow", "pillow", b.parts, Symmetry.C2, placement="soft", mobility=2.5,
+    return ObjectModel("pillow", "pillow", b.parts, Symmetry.C2, placement="soft", mobility=1.2,
                        tippable=True)
 
 
@@ -590,7 +590,7 @@ def cushion(rng: np.random.Generator) -> ObjectModel:
     r, rz = _u(rng, 0.18, 0.25), _u(rng, 0.05, 0.08)
     b.add(P.superellipsoid((r, r, rz), (0, 0, rz), 0.55, 0.35, 10, 32), _pick(rng, FABRIC),
           "cushion")
-    return ObjectModel("cushion", "cushion", b.parts, Symmetry.C4, placement="soft", mobility=2.5,
+    return ObjectModel("cushion", "cushion", b.parts, Symmetry.C4, placement="soft", mobility=1.2,
                        tippable=True)
 
 
@@ -636,7 +636,7 @@ def box_item(rng: np.random.Generator) -> ObjectModel:
     h = _u(rng, 0.12, 0.45)
     b.box((-w / 2, -d / 2, 0), (w / 2, d / 2, h), _pick(rng, [(185, 150, 105), (160, 125, 85)] +
                                                              WHITE + FABRIC), "box")
-    return ObjectModel("box", "box", b.parts, sym, placement="floor", mobility=2.5, tippable=True)
+    return ObjectModel("box", "box", b.parts, sym, placement="floor", mobility=1.2, tippable=True)
 
 
 def trash_can(rng: np.random.Generator) -> ObjectModel:
@@ -782,7 +782,7 @@ def door(rng: np.random.Generator, width: float = 0.85, height: float = 2.05) ->
     b.add(P.rod((hx, 0.08, 1.0), (hx - 0.12, 0.08, 1.0), 0.01), METAL[0], "handle")
     b.add(P.rod((hx, -0.02, 1.0), (hx, -0.08, 1.0), 0.01), METAL[0], "handle")
     b.add(P.rod((hx, -0.08, 1.0), (hx - 0.12, -0.08, 1.0), 0.01), METAL[0], "handle")
-    return ObjectModel("door", "door", b.parts, placement="door", mobility=1.5)
+    return ObjectModel("door", "door", b.parts, placement="door", mobility=0.6)
 
 
 def doorframe(rng: np.random.Generator, width: float = 0.85, height: float = 2.05

@@ -10,11 +10,21 @@ sub-voxel offset; rotated or rescaled patches (training augmentation) go through
 
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
+
 import numpy as np
 import torch
 import torch.nn.functional as F
 
 from rio3d.volumes.tsdf import TSDFVolume
+
+_POOLS: dict[int, ThreadPoolExecutor] = {}
+
+
+def _pool(n: int) -> ThreadPoolExecutor:
+    if n not in _POOLS:
+        _POOLS[n] = ThreadPoolExecutor(n, thread_name_prefix="rio3d-patches")
+    return _POOLS[n]
 
 
 class PatchSampler:
@@ -50,16 +60,16 @@ class PatchSampler:
         taken at ``centre + R @ o``).
         """
         c = np.asarray(centres, dtype=np.float64).reshape(-1, 3)
-        out = torch.empty((len(c), self.res, self.res, self.res), dtype=torch.float32)
-        if rotations is not None:
+        if rotations is not None or not self._aligned:
+            out = torch.empty((len(c), self.res, self.res, self.res), dtype=torch.float32)
             for s in range(0, len(c), batch_size):
-                R = np.asarray(rotations)[s:s + batch_size]
-                out[s:s + batch_size] = self._general_patches(c[s:s + batch_size], R)
+                if rotations is not None:
+                    R = np.asarray(rotations)[s:s + batch_size]
+                    out[s:s + batch_size] = self._general_patches(c[s:s + batch_size], R)
+                else:
+                    out[s:s + batch_size] = self._resampled_patches(c[s:s + batch_size])
             return out
-        if not self._aligned:
-            for s in range(0, len(c), batch_size):
-                out[s:s + batch_size] = self._resampled_patches(c[s:s + batch_size])
-            return out
+        out_np = np.empty((len(c), self.res, self.res, self.res), np.float32)
         q0 = self.volume.world_to_index(c) + 0.5 - self.res / 2  # index of the first sample
         floor = np.floor(q0).astype(np.int64)
         frac = q0 - floor
@@ -74,11 +84,11 @@ class PatchSampler:
             for key in np.unique(keys):
                 sel = idx_fast[keys == key]
                 variant = (int(key) >> 2 & 1, int(key) >> 1 & 1, int(key) & 1)
-                out[sel] = self._crop(self._variant(variant), k0[sel])
+                self._crop_into(self._variant(variant), k0[sel], out_np, sel)
         for s in range(0, len(idx_slow), batch_size):
             sel = idx_slow[s:s + batch_size]
-            out[sel] = self._lerp_patches(floor[sel], frac[sel])
-        return out
+            out_np[sel] = self._lerp_patches(floor[sel], frac[sel]).numpy()
+        return torch.from_numpy(out_np)
 
     def _variant(self, halves: tuple[int, int, int]) -> torch.Tensor:
         """The padded volume averaged over neighbouring voxels along the half-offset axes."""
@@ -92,12 +102,36 @@ class PatchSampler:
             self._variants[halves] = v.contiguous()
         return self._variants[halves]
 
-    def _crop(self, vol: torch.Tensor, k0: np.ndarray, n: int | None = None) -> torch.Tensor:
+    def _crop_into(self, vol: torch.Tensor, k0: np.ndarray, out: np.ndarray,
+                   rows: np.ndarray | None = None, n: int | None = None) -> None:
+        """Copy the cubes of side ``n`` starting at voxels ``k0`` (unpadded indices) into
+        ``out[rows]``.
+
+        Plain slice copies split over threads: numpy releases the GIL while copying, and this
+        is several times faster than an advanced-indexing gather."""
         n = n or self.res
         k = np.clip(k0 + self.pad, 0, np.array(vol.shape) - n)
-        kt = torch.from_numpy(k)
-        view = vol.unfold(0, n, 1).unfold(1, n, 1).unfold(2, n, 1)
-        return view[kt[:, 0], kt[:, 1], kt[:, 2]]
+        src = vol.numpy()
+        dst = np.arange(len(k)) if rows is None else rows
+
+        def work(part: range) -> None:
+            for i in part:
+                a, b, c = k[i]
+                out[dst[i]] = src[a:a + n, b:b + n, c:c + n]
+
+        threads = max(1, min(torch.get_num_threads(), 8, len(k)))
+        if threads == 1:
+            work(range(len(k)))
+        else:
+            step = -(-len(k) // threads)
+            list(_pool(threads).map(work, [range(s, min(s + step, len(k)))
+                                          for s in range(0, len(k), step)]))
+
+    def _crop(self, vol: torch.Tensor, k0: np.ndarray, n: int | None = None) -> torch.Tensor:
+        n = n or self.res
+        out = np.empty((len(k0), n, n, n), np.float32)
+        self._crop_into(vol, k0, out, None, n)
+        return torch.from_numpy(out)
 
     def _lerp_patches(self, k0: np.ndarray, frac: np.ndarray) -> torch.Tensor:
         """Exact trilinear sampling for arbitrary sub-voxel offsets (separable)."""

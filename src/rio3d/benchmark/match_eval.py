@@ -1,0 +1,195 @@
+"""Keypoint matching of dynamic patches (paper, Table 2): ``rio3d match-eval``.
+
+The pairs are keypoints on the moved objects of a split's reference scans, carried into the
+rescans by the ground truth and refined there (as the dynamic training pairs are made), each
+balanced by one negative: a rescan point at least 0.5 m from the true partner. At the
+descriptor distance that keeps 95% of the positives (95% recall) we report F1, accuracy,
+precision, the false-positive rate and the error rate (FPR + FNR); top-k is how often the
+positive ranks among the k nearest against 50 random negatives. All in percent.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from rio3d.dataset.root import Dataset
+from rio3d.geometry.transforms import apply_transform
+from rio3d.utils.io import atomic_open, write_json_atomic
+from rio3d.volumes.keypoints import (
+    HarrisConfig,
+    harris_response,
+    object_keypoints,
+    refine_keypoints,
+    uniform_keypoints,
+)
+from rio3d.volumes.scene import GeometryConfig, SceneGeometry
+
+TOPK = (1, 3, 5, 10)
+N_NEGATIVES = 50
+
+
+@dataclass
+class PairBatch:
+    """Keypoint pairs between one reference scan and one rescan."""
+
+    reference: str
+    rescan: str
+    anchors: np.ndarray  # (N, 3) in the reference
+    positives: np.ndarray  # (N, 3) in the rescan
+    negatives: np.ndarray  # (N, 3) one per anchor, in the rescan
+    pool: np.ndarray  # (N, 50, 3) ranking negatives, in the rescan
+
+
+def dynamic_keypoint_pairs(ds: Dataset, split: str = "test", seed: int = 0,
+                           per_object: int = 30, max_pairs: int = 3000,
+                           geoms: dict | None = None) -> list[PairBatch]:
+    """Balanced positive and negative keypoint pairs on the moved objects of a split."""
+    rng = np.random.default_rng(seed)
+    hcfg = HarrisConfig(nms_radius=0.05, max_object=per_object, min_object=10)
+    gcfg = GeometryConfig()
+    geoms = {} if geoms is None else geoms
+    out, total = [], 0
+    for scene, rescan in ds.pairs(split):
+        if total >= max_pairs:
+            break
+        if not any(e.transform is not None for e in rescan.rigid):
+            continue
+        for sid in (scene.reference, rescan.scan_id):
+            if sid not in geoms:
+                geoms[sid] = SceneGeometry.from_scan(ds.scan(sid), gcfg)
+        G0, G1 = geoms[scene.reference], geoms[rescan.scan_id]
+        v0, v1 = G0.keypoint_volume(), G1.keypoint_volume()
+        r0, r1 = harris_response(v0, hcfg), harris_response(v1, hcfg)
+        labels = ds.scan(scene.reference).labels
+        A, P = [], []
+        for e in rescan.rigid:
+            if e.transform is None:
+                continue
+            pts = labels.vertices[labels.object_id == e.instance_reference].astype(float)
+            if len(pts) < 10:
+                continue
+            kp = object_keypoints(v0, r0, pts, hcfg)[:per_object]
+            carried = apply_transform(e.transform, kp)
+            ref, _ = refine_keypoints(v1, r1, carried, 0.05)
+            A.append(kp)
+            P.append(ref)
+        if not A:
+            continue
+        A, P = np.concatenate(A), np.concatenate(P)
+        cand = uniform_keypoints(G1.vertices, 0.05)
+        far = [cand[np.linalg.norm(cand - p, axis=1) > 0.5] for p in P]
+        neg = np.stack([f[rng.integers(len(f))] for f in far])
+        pool = np.stack([f[rng.integers(len(f), size=N_NEGATIVES)] for f in far])
+        out.append(PairBatch(scene.reference, rescan.scan_id, A, P, neg, pool))
+        total += len(A)
+    return out
+
+
+def describe_pairs(batches: list[PairBatch], ds: Dataset, descriptor, geoms: dict
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(positive distances (N,), negative distances (N,), pool distances (N, 50))."""
+    dp, dn, dpool = [], [], []
+    for b in batches:
+        fa = descriptor.compute(geoms[b.reference], b.anchors)
+        pts = np.concatenate([b.positives, b.negatives, b.pool.reshape(-1, 3)])
+        f = descriptor.compute(geoms[b.rescan], pts)
+        n = len(b.anchors)
+        fp, fn, fpool = f[:n], f[n:2 * n], f[2 * n:].reshape(n, N_NEGATIVES, -1)
+        dp.append(np.linalg.norm(fa - fp, axis=1))
+        dn.append(np.linalg.norm(fa - fn, axis=1))
+        dpool.append(np.linalg.norm(fa[:, None] - fpool, axis=2))
+    return np.concatenate(dp), np.concatenate(dn), np.concatenate(dpool)
+
+
+def matching_metrics(d_pos: np.ndarray, d_neg: np.ndarray, d_pool: np.ndarray,
+                     recall: float = 0.95) -> dict[str, float]:
+    """The Table 2 metrics (percent) at the threshold giving ``recall`` on the positives."""
+    thr = float(np.quantile(d_pos, recall))
+    n = len(d_pos)
+    tp = int((d_pos <= thr).sum())
+    fp = int((d_neg <= thr).sum())
+    fn, tn = n - tp, n - fp
+    precision = tp / max(tp + fp, 1)
+    rec = tp / n
+    rank = (d_pool < d_pos[:, None]).sum(axis=1)
+    out = {
+        "f1": 100 * 2 * precision * rec / max(precision + rec, 1e-12),
+        "accuracy": 100 * (tp + tn) / (2 * n),
+        "precision": 100 * precision,
+        "fpr": 100 * fp / n,
+        "er": 100 * (fp / n + fn / n),
+    }
+    for k in TOPK:
+        out[f"top{k}"] = 100 * float(np.mean(rank < k))
+    return out
+
+
+def precision_recall(d_pos: np.ndarray, d_neg: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Precision and recall as the distance threshold sweeps."""
+    thr = np.unique(np.concatenate([d_pos, d_neg]))
+    tp = np.searchsorted(np.sort(d_pos), thr, side="right")
+    fp = np.searchsorted(np.sort(d_neg), thr, side="right")
+    return tp / np.maximum(tp + fp, 1), tp / len(d_pos)
+
+
+def run_match_eval(root: Path, methods: tuple[str, ...], out: Path, split: str = "test",
+                   seed: int = 0, max_pairs: int = 3000, progress: bool = True
+                   ) -> dict[str, dict]:
+    """Evaluate each method on the same pairs; write ``match_metrics.json`` and a
+    precision-recall picture into ``out``."""
+    from tqdm import tqdm
+
+    from rio3d.descriptors import make_descriptor
+
+    ds = Dataset(root)
+    geoms: dict = {}
+    batches = dynamic_keypoint_pairs(ds, split, seed, max_pairs=max_pairs, geoms=geoms)
+    if not batches:
+        from rio3d.errors import RioError
+
+        raise RioError(f"no moved objects with transforms in the {split} split of {root}")
+    results, curves = {}, {}
+    for m in tqdm(methods, desc="match-eval", unit="method", disable=not progress):
+        dp, dn, dpool = describe_pairs(batches, ds, make_descriptor(m), geoms)
+        results[m] = matching_metrics(dp, dn, dpool)
+        curves[m] = precision_recall(dp, dn)
+    results_meta = {"pairs": int(sum(len(b.anchors) for b in batches)), "split": split}
+    out.mkdir(parents=True, exist_ok=True)
+    write_json_atomic(out / "match_metrics.json", {**results, "_pairs": results_meta})
+    _plot(curves, out / "precision_recall.png")
+    return results
+
+
+def _plot(curves: dict, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(5, 4), dpi=100)
+    for m, (p, r) in curves.items():
+        ax.plot(r, p, label=m)
+    ax.set_xlabel("recall")
+    ax.set_ylabel("precision")
+    ax.set_title("dynamic keypoint matching")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    with atomic_open(path, "wb") as f:
+        fig.savefig(f, format="png")
+    plt.close(fig)
+
+
+def table2(results: dict[str, dict]) -> str:
+    """Table 2 in Markdown."""
+    keys = ("f1", "accuracy", "precision", "fpr", "er", "top1", "top3", "top5", "top10")
+    head = "| method | F1 | accuracy | precision | FPR | ER | top-1 | top-3 | top-5 | top-10 |"
+    lines = [head, "|---|" + "---|" * len(keys)]
+    for m, r in results.items():
+        if m.startswith("_"):
+            continue
+        lines.append(f"| {m} | " + " | ".join(f"{r[k]:.2f}" for k in keys) + " |")
+    return "\n".join(lines)

@@ -1,0 +1,78 @@
+"""Commands of the learned descriptors: ``train`` and ``match-eval``."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+
+def cmd_train(args: argparse.Namespace) -> int:
+    from rio3d.dataset.root import Dataset
+    from rio3d.models.train import TrainConfig, train
+
+    Dataset(args.root)  # fail early on a bad root
+    cfg = TrainConfig(root=args.root, model=args.model, stage=args.stage, out=args.out,
+                      init=args.init, epochs=args.epochs, steps_per_epoch=args.steps,
+                      batch_size=args.batch_size, lr=args.lr, paper_width=args.paper_width,
+                      seed=args.seed, threads=args.threads, cache=args.cache)
+    if args.stage == "dynamic" and args.init is None:
+        print("note: a dynamic stage usually starts from a static model (--init)")
+    model = train(cfg, progress=not args.quiet)
+    print(f"wrote {model} (checkpoints, loss.json and loss.png in {args.out})")
+    return 0
+
+
+def cmd_match_eval(args: argparse.Namespace) -> int:
+    from rio3d.benchmark.match_eval import run_match_eval, table2
+    from rio3d.cli.pipeline_cmds import _methods
+
+    res = run_match_eval(args.root, _methods(args.methods), args.out, args.split, args.seed,
+                         args.max_pairs, progress=not args.quiet)
+    print(table2(res))
+    print(f"\nwrote {args.out / 'match_metrics.json'} and {args.out / 'precision_recall.png'}")
+    return 0
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("train", help="train a patch network with the triplet loss",
+                       description="Train a learned descriptor on the train split: the static "
+                                   "stage on pairs from two halves of each RGB-D sequence, the "
+                                   "dynamic stage on moved objects (with --init from a static "
+                                   "model; the single-scale encoders stay frozen). Writes a "
+                                   "checkpoint per epoch and resumes when run again with the "
+                                   "same options.")
+    p.add_argument("root", type=Path, help="dataset root")
+    p.add_argument("--model", choices=("rio", "rio-60", "rio-120", "3dmatch"), default="rio",
+                   help="rio (multi-scale), rio-60 / rio-120 (single scale), 3dmatch")
+    p.add_argument("--stage", choices=("static", "dynamic"), default="static",
+                   help="training data: static pairs, or dynamic pairs on moved objects")
+    p.add_argument("--init", type=Path, default=None, help="checkpoint to start from")
+    p.add_argument("--out", type=Path, required=True, help="run folder")
+    p.add_argument("--epochs", type=int, default=10, help="epochs (default 10)")
+    p.add_argument("--steps", type=int, default=150, help="batches per epoch (default 150)")
+    p.add_argument("--batch-size", type=int, default=32, help="triplets per batch (default 32)")
+    p.add_argument("--lr", type=float, default=1e-3, help="Adam learning rate (default 1e-3)")
+    p.add_argument("--paper-width", action="store_true",
+                   help="the paper-sized network (for a GPU) instead of the CPU size")
+    p.add_argument("--seed", type=int, default=0, help="seed (default 0)")
+    p.add_argument("--threads", type=int, default=2, help="torch threads (default 2)")
+    p.add_argument("--cache", type=Path, default=None,
+                   help="training patch cache (default OUT/cache)")
+    p.add_argument("--quiet", action="store_true", help="no progress bars")
+    p.set_defaults(func=cmd_train)
+
+    p = sub.add_parser("match-eval", help="Table 2: matching dynamic keypoint patches",
+                       description="Evaluate descriptors on balanced positive and negative "
+                                   "keypoint pairs on the moved objects of a split: F1, "
+                                   "accuracy, precision, FPR and error rate at 95% recall, and "
+                                   "top-1/3/5/10 against 50 negatives. Writes "
+                                   "OUT/match_metrics.json and a precision-recall picture.")
+    p.add_argument("root", type=Path, help="dataset root")
+    p.add_argument("--split", default="test", help="split (default test)")
+    p.add_argument("--methods", default="fpfh,shot",
+                   help="comma-separated methods (default fpfh,shot)")
+    p.add_argument("--out", type=Path, required=True, help="output folder")
+    p.add_argument("--seed", type=int, default=0, help="seed of the negatives (default 0)")
+    p.add_argument("--max-pairs", type=int, default=3000, help="pairs at most (default 3000)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_match_eval)

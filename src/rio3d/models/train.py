@@ -1,0 +1,243 @@
+"""Training the patch networks with the triplet loss (paper, section 4.3).
+
+``L = mean(max(0, |f_a - f_p|^2 - |f_a - f_n|^2 + margin))`` with margin 1, Adam with
+learning rate 1e-3. The static stage trains the whole network on static pairs; the dynamic
+stage starts from a static checkpoint and, with the single-scale encoders frozen, trains the
+multi-scale encoder on dynamic pairs. Every epoch writes a checkpoint (atomically); a run
+started again with the same settings resumes from the last one.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+
+from rio3d.errors import RioError
+from rio3d.models.networks import NetConfig, build_network
+from rio3d.models.pairs import PairConfig, PatchSet, build_patch_set, dequantize
+from rio3d.utils.io import atomic_open, write_json_atomic
+
+
+@dataclass
+class TrainConfig:
+    """A training run.
+
+    Attributes:
+        root: dataset root (its ``train`` split is used).
+        model: ``rio``, ``rio-60``, ``rio-120`` or ``3dmatch``.
+        stage: ``static`` or ``dynamic``.
+        out: run folder (checkpoints, loss log, loss curve, cache).
+        init: checkpoint to start from (the static model, for the dynamic stage).
+        epochs, steps_per_epoch, batch_size: the schedule.
+        lr, margin: Adam's learning rate and the triplet margin.
+        paper_width: the paper-sized network (for a GPU) instead of the CPU size.
+        seed: seeds sampling and initialisation.
+        threads: torch threads.
+        cache: where training patches are cached (default ``out/cache``).
+        validation_share: pairs held out for the validation loss.
+        pairs: how training pairs are made.
+    """
+
+    root: Path
+    model: str = "rio"
+    stage: str = "static"
+    out: Path = Path("runs/rio-static")
+    init: Path | None = None
+    epochs: int = 10
+    steps_per_epoch: int = 150
+    batch_size: int = 32
+    lr: float = 1e-3
+    margin: float = 1.0
+    paper_width: bool = False
+    seed: int = 0
+    threads: int = 2
+    cache: Path | None = None
+    validation_share: float = 0.1
+    pairs: PairConfig = field(default_factory=PairConfig)
+
+    def identity(self) -> dict:
+        """What must match for a run to resume."""
+        d = {k: v for k, v in asdict(self).items() if k not in ("epochs", "threads", "out",
+                                                                   "cache", "pairs")}
+        d["root"] = str(self.root)
+        d["init"] = None if self.init is None else str(self.init)
+        d["pairs"] = self.pairs.key()
+        return d
+
+
+def triplet_loss(fa: torch.Tensor, fp: torch.Tensor, fn: torch.Tensor,
+                 margin: float = 1.0) -> torch.Tensor:
+    """The paper's triplet loss on squared L2 distances."""
+    dp = (fa - fp).pow(2).sum(1)
+    dn = (fa - fn).pow(2).sum(1)
+    return F.relu(dp - dn + margin).mean()
+
+
+def quarter_turns(x: torch.Tensor, k: torch.Tensor) -> torch.Tensor:
+    """Turn each patch ``(B, S, X, Y, Z)`` by ``k[b]`` quarter turns about the vertical."""
+    out = torch.empty_like(x)
+    for q in range(4):
+        sel = k == q
+        if sel.any():
+            out[sel] = torch.rot90(x[sel], q, dims=(2, 3))
+    return out
+
+
+def _forward(net: torch.nn.Module, patches: torch.Tensor) -> torch.Tensor:
+    return net(*[patches[:, s] for s in range(patches.shape[1])])
+
+
+class TripletSampler:
+    """Batches of (anchor, positive, negative) patches from a :class:`PatchSet`; negatives
+    come from other scenes whenever the pool has some."""
+
+    def __init__(self, data: PatchSet, indices: np.ndarray, rng: np.random.Generator) -> None:
+        self.data = data
+        self.idx = indices
+        self.rng = rng
+        self.by_scene: dict[int, np.ndarray] = {}
+        for s in np.unique(data.negative_scene):
+            self.by_scene[int(s)] = np.flatnonzero(data.negative_scene != s)
+
+    def batch(self, n: int, augment: bool = True
+              ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        d = self.data
+        i = self.rng.choice(self.idx, size=n)
+        neg = np.empty(n, np.int64)
+        for b, a in enumerate(i):
+            pool = self.by_scene.get(int(d.anchor_scene[a]))
+            if pool is None or len(pool) == 0:
+                pool = np.arange(len(d.negatives))
+            neg[b] = pool[self.rng.integers(len(pool))]
+        ta = torch.from_numpy(dequantize(d.anchor[i]))
+        tp = torch.from_numpy(dequantize(d.positive[i]))
+        tn = torch.from_numpy(dequantize(d.negatives[neg]))
+        if augment:
+            ks = [torch.from_numpy(self.rng.integers(0, 4, n)) for _ in range(3)]
+            ta, tp, tn = (quarter_turns(t, k) for t, k in zip((ta, tp, tn), ks, strict=True))
+        return ta, tp, tn
+
+
+def _save(path: Path, obj: dict) -> None:
+    with atomic_open(path, "wb") as f:
+        torch.save(obj, f)
+
+
+def train(cfg: TrainConfig, progress: bool = True, data: PatchSet | None = None) -> Path:
+    """Run (or resume) a training; returns the final model file ``out/model.pt``."""
+    from tqdm import tqdm
+
+    from rio3d.dataset.root import Dataset
+    from rio3d.descriptors.learned import load_checkpoint
+
+    torch.set_num_threads(cfg.threads)
+    if cfg.stage not in ("static", "dynamic"):
+        raise RioError(f"--stage must be static or dynamic, not {cfg.stage!r}")
+    out = Path(cfg.out)
+    out.mkdir(parents=True, exist_ok=True)
+    net_cfg = NetConfig.for_method(cfg.model, cfg.paper_width)
+    cfg.pairs.scales = net_cfg.scales
+    cfg.pairs.resolution = net_cfg.resolution
+    torch.manual_seed(cfg.seed)
+    net = build_network(net_cfg)
+    if cfg.init is not None:
+        init_net, init_cfg, _ = load_checkpoint(cfg.init)
+        if init_cfg != net_cfg:
+            raise RioError(f"{cfg.init}: a {init_cfg.kind} network of other shape; cannot "
+                           f"initialise a {cfg.model} network from it")
+        net.load_state_dict(init_net.state_dict())
+    if cfg.stage == "dynamic" and hasattr(net, "freeze_encoders"):
+        net.freeze_encoders(True)
+    params = [p for p in net.parameters() if p.requires_grad]
+    opt = torch.optim.Adam(params, lr=cfg.lr)
+    history: list[dict] = []
+    start = 0
+    last = out / "last.pt"
+    if last.is_file():
+        ck = torch.load(last, map_location="cpu", weights_only=False)
+        if ck.get("identity") != json.loads(json.dumps(cfg.identity())):
+            raise RioError(f"{out} holds a training run with other settings; use another "
+                           "--out or the same options to resume")
+        net.load_state_dict(ck["state_dict"])
+        opt.load_state_dict(ck["optimizer"])
+        history = ck["history"]
+        start = ck["epoch"] + 1
+    if data is None:
+        data = build_patch_set(Dataset(cfg.root), cfg.stage, cfg.pairs,
+                               cache_dir=cfg.cache or out / "cache", progress=progress)
+    rng = np.random.default_rng(np.random.SeedSequence([cfg.seed, 1]))
+    order = rng.permutation(len(data))
+    n_val = max(1, int(len(data) * cfg.validation_share)) if len(data) > 10 else 0
+    val_idx, train_idx = order[:n_val], order[n_val:]
+    val_rng = np.random.default_rng(np.random.SeedSequence([cfg.seed, 2]))
+    val_batches = [TripletSampler(data, val_idx, val_rng).batch(cfg.batch_size, False)
+                   for _ in range(4)] if n_val else []
+    for epoch in range(start, cfg.epochs):
+        # resumable: the sampling of an epoch depends on (seed, epoch) only
+        sampler = TripletSampler(data, train_idx,
+                                 np.random.default_rng(np.random.SeedSequence([cfg.seed, 3,
+                                                                               epoch])))
+        torch.manual_seed(cfg.seed * 1000 + epoch)
+        net.train()
+        losses = []
+        bar = tqdm(range(cfg.steps_per_epoch), desc=f"epoch {epoch + 1}/{cfg.epochs}",
+                   unit="step", disable=not progress, leave=False)
+        for _ in bar:
+            a, p, n = sampler.batch(cfg.batch_size)
+            loss = triplet_loss(_forward(net, a), _forward(net, p), _forward(net, n),
+                                cfg.margin)
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+            losses.append(loss.item())
+            bar.set_postfix(loss=f"{np.mean(losses[-20:]):.3f}")
+        net.eval()
+        with torch.no_grad():
+            val = [float(triplet_loss(_forward(net, a), _forward(net, p), _forward(net, n),
+                                      cfg.margin)) for a, p, n in val_batches]
+        history.append({"epoch": epoch + 1, "loss": float(np.mean(losses)),
+                        "validation_loss": float(np.mean(val)) if val else None})
+        state = {"config": asdict(net_cfg), "state_dict": net.state_dict(),
+                 "optimizer": opt.state_dict(), "epoch": epoch, "history": history,
+                 "identity": json.loads(json.dumps(cfg.identity()))}
+        _save(out / f"epoch-{epoch + 1:03d}.pt", state)
+        _save(last, state)
+        write_json_atomic(out / "loss.json", history)
+        plot_loss(history, out / "loss.png", f"{cfg.model} ({cfg.stage})")
+        if progress:
+            print(f"epoch {epoch + 1}: loss {history[-1]['loss']:.4f}, validation "
+                  f"{history[-1]['validation_loss']}")
+    model = out / "model.pt"
+    _save(model, {"config": asdict(net_cfg), "state_dict": net.state_dict(),
+                  "meta": {"model": cfg.model, "stage": cfg.stage, "epochs": cfg.epochs,
+                           "pairs": len(data), "history": history,
+                           "dataset": str(cfg.root)}})
+    return model
+
+
+def plot_loss(history: list[dict], path: Path, title: str) -> None:
+    """The loss curve (training and validation) as a PNG."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(5, 3.2), dpi=100)
+    ep = [h["epoch"] for h in history]
+    ax.plot(ep, [h["loss"] for h in history], "o-", label="training")
+    if any(h["validation_loss"] is not None for h in history):
+        ax.plot(ep, [h["validation_loss"] for h in history], "s--", label="validation")
+    ax.set_xlabel("epoch")
+    ax.set_ylabel("triplet loss")
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    with atomic_open(path, "wb") as f:
+        fig.savefig(f, format="png")
+    plt.close(fig)

@@ -1,0 +1,55 @@
+import numpy as np
+import pytest
+import torch
+
+from rio3d.descriptors.learned import LearnedDescriptor, load_checkpoint, shipped_weights
+from rio3d.errors import RioError
+from rio3d.models.networks import NetConfig, build_network
+from rio3d.synth.primitives import box
+from rio3d.volumes.scene import SceneGeometry
+
+
+def save_random(tmp_path, method):
+    from dataclasses import asdict
+
+    cfg = NetConfig.for_method(method)
+    torch.manual_seed(0)
+    net = build_network(cfg)
+    path = tmp_path / f"{method}.pt"
+    torch.save({"config": asdict(cfg), "state_dict": net.state_dict()}, path)
+    return path
+
+
+@pytest.mark.parametrize("method", ["rio", "rio-60", "3dmatch"])
+def test_compute_in_batches(tmp_path, method):
+    v, f = box((1.0, 0.8, 0.6), (0.0, 0.0, 0.3))
+    scene = SceneGeometry(v, f)
+    desc = LearnedDescriptor.load(method, save_random(tmp_path, method), batch_size=4)
+    pts = np.array([[0.5, 0.0, 0.3], [0.0, 0.4, 0.3], [0.0, 0.0, 0.6], [0.5, 0.4, 0.6],
+                    [-0.5, -0.4, 0.0], [0.1, 0.1, 0.6]])
+    feats = desc.compute(scene, pts)
+    assert feats.shape == (6, 512) and feats.dtype == np.float32
+    np.testing.assert_allclose(np.linalg.norm(feats, axis=1), 1, atol=1e-5)
+    # batching does not change the result
+    one = LearnedDescriptor(desc.net, desc.config, method, batch_size=64).compute(scene, pts)
+    np.testing.assert_allclose(feats, one, atol=1e-5)
+
+
+def test_bad_checkpoints(tmp_path):
+    (tmp_path / "junk.pt").write_bytes(b"not a checkpoint")
+    with pytest.raises(RioError, match="junk.pt"):
+        load_checkpoint(tmp_path / "junk.pt")
+    torch.save({"weights": 1}, tmp_path / "other.pt")
+    with pytest.raises(RioError, match="not a rio3d checkpoint"):
+        load_checkpoint(tmp_path / "other.pt")
+    with pytest.raises(ValueError):
+        LearnedDescriptor.load("pointnet")
+
+
+@pytest.mark.parametrize("method", ["rio", "3dmatch"])
+def test_shipped_models_load(method):
+    path = shipped_weights(method)
+    if path is None:
+        pytest.skip(f"no shipped weights for {method}")
+    desc = LearnedDescriptor.load(method)
+    assert desc.dim == 512 and path.stat().st_size < 10 * 2 ** 20

@@ -1,0 +1,57 @@
+"""Training pairs from the tiny synthetic data (sequences included)."""
+
+import numpy as np
+import pytest
+
+from rio3d.dataset.root import Dataset
+from rio3d.models.pairs import PairConfig, build_patch_set, cache_key, static_pairs
+
+
+@pytest.fixture(scope="module")
+def seq_dataset(tmp_path_factory):
+    from rio3d.synth.config import SynthConfig
+    from rio3d.synth.generate import generate_dataset
+
+    root = tmp_path_factory.mktemp("pairs") / "ds"
+    cfg = SynthConfig.preset_config("tiny", scenes=2, seed=21, rescans=1)
+    cfg.split = (1.0, 0.0, 0.0)
+    generate_dataset(root, cfg, progress=False)
+    return root
+
+
+def small_cfg():
+    return PairConfig(static_per_scan=30, dynamic_per_object=10, negatives_per_scan=15)
+
+
+def test_static_pairs_from_two_halves_of_a_sequence(seq_dataset):
+    ds = Dataset(seq_dataset)
+    scan = ds.scan(ds.scenes[0].reference)
+    out = static_pairs(scan, small_cfg(), np.random.default_rng(0))
+    assert out is not None
+    a, p = out
+    assert a.shape == p.shape and a.shape[1:] == (2, 32, 32, 32) and a.dtype == np.uint8
+    assert 1 <= len(a) <= 30
+    # anchors see surface: some voxels near zero TSDF (quantised 127.5)
+    assert (np.abs(a.astype(int) - 127) < 20).any()
+
+
+def test_patch_sets_and_their_cache(seq_dataset, tmp_path):
+    ds = Dataset(seq_dataset)
+    cfg = small_cfg()
+    static = build_patch_set(ds, "static", cfg, cache_dir=tmp_path, progress=False)
+    assert len(static) > 0 and np.all(static.kind == 0)
+    assert static.negatives.shape[1:] == (2, 32, 32, 32)
+    assert set(static.negative_scene) == {0, 1}
+    files = list(tmp_path.glob("static-*.npz"))
+    assert len(files) == 1
+    again = build_patch_set(ds, "static", cfg, cache_dir=tmp_path, progress=False)
+    np.testing.assert_array_equal(again.anchor, static.anchor)
+    # other settings: another key, never the stale file
+    other = small_cfg()
+    other.refine_radius = 0.09
+    assert cache_key(ds, "train", "static", other) != cache_key(ds, "train", "static", cfg)
+    if any(e.transform is not None for _, r in ds.pairs() for e in r.rigid):
+        dyn = build_patch_set(ds, "dynamic", cfg, cache_dir=tmp_path, progress=False)
+        assert np.all(dyn.kind == 1)
+    with pytest.raises(ValueError):
+        build_patch_set(ds, "sideways", cfg)

@@ -1,0 +1,94 @@
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from rio3d.models.pairs import PatchSet, dequantize, quantize
+from rio3d.models.train import TrainConfig, quarter_turns, train, triplet_loss
+
+
+def test_triplet_loss_values():
+    a = torch.tensor([[1.0, 0.0]])
+    p = torch.tensor([[1.0, 0.0]])
+    n = torch.tensor([[0.0, 1.0]])
+    assert float(triplet_loss(a, p, n)) == 0.0  # 0 - 2 + 1 < 0
+    assert float(triplet_loss(a, n, p)) == pytest.approx(3.0)  # 2 - 0 + 1
+    assert float(triplet_loss(a, a, a, margin=0.5)) == pytest.approx(0.5)
+
+
+def test_quarter_turns_and_quantisation():
+    x = torch.arange(2 * 1 * 4 * 4 * 4, dtype=torch.float32).reshape(2, 1, 4, 4, 4)
+    out = quarter_turns(x, torch.tensor([0, 1]))
+    torch.testing.assert_close(out[0], x[0])
+    torch.testing.assert_close(out[1], torch.rot90(x[1], 1, dims=(1, 2)))
+    v = np.linspace(-1, 1, 11)
+    assert np.abs(dequantize(quantize(v)) - v).max() < 1 / 127
+
+
+def blob_set(n=96, seed=0, R=32):
+    """Patches of random blobs; a positive is its anchor with noise, negatives other blobs."""
+    rng = np.random.default_rng(seed)
+    g = np.stack(np.meshgrid(*[np.linspace(-1, 1, R)] * 3, indexing="ij"), -1)
+
+    def blob(c):
+        d = np.linalg.norm(g - c, axis=-1) - 0.5
+        return np.clip(d * 4, -1, 1)
+
+    cs = rng.uniform(-0.4, 0.4, (n, 3))
+    anchors = np.stack([blob(c) for c in cs])[:, None]
+    pos = np.clip(anchors + rng.normal(0, 0.05, anchors.shape), -1, 1)
+    negs = np.stack([blob(c) for c in rng.uniform(-0.4, 0.4, (n, 3))])[:, None]
+    two = lambda a: np.concatenate([a, a], axis=1)  # noqa: E731 (both scales alike)
+    return PatchSet(quantize(two(anchors)), quantize(two(pos)), np.arange(n) % 4,
+                    quantize(two(negs)), (np.arange(n) + 1) % 4, np.zeros(n, np.uint8))
+
+
+def cfg_for(tmp_path, name, epochs):
+    return TrainConfig(root=tmp_path, out=tmp_path / name, epochs=epochs, steps_per_epoch=12,
+                       batch_size=8, seed=3, threads=1)
+
+
+def test_a_tiny_training_run_lowers_the_loss(tmp_path):
+    data = blob_set()
+    model = train(cfg_for(tmp_path, "run", 4), progress=False, data=data)
+    hist = json.loads((tmp_path / "run" / "loss.json").read_text())
+    assert len(hist) == 4
+    assert hist[-1]["loss"] < hist[0]["loss"]
+    assert (tmp_path / "run" / "loss.png").stat().st_size > 1000
+    assert (tmp_path / "run" / "epoch-004.pt").is_file() and model.is_file()
+    from rio3d.descriptors.learned import load_checkpoint
+
+    net, cfg, ck = load_checkpoint(model)
+    assert cfg.kind == "multiscale" and ck["meta"]["stage"] == "static"
+
+
+def test_resume_gives_the_same_model(tmp_path):
+    data = blob_set(48)
+    straight = train(cfg_for(tmp_path, "a", 3), progress=False, data=data)
+    train(cfg_for(tmp_path, "b", 2), progress=False, data=data)  # interrupted after 2
+    resumed = train(cfg_for(tmp_path, "b", 3), progress=False, data=data)
+    a = torch.load(straight, weights_only=False)["state_dict"]
+    b = torch.load(resumed, weights_only=False)["state_dict"]
+    for k in a:
+        torch.testing.assert_close(a[k], b[k])
+    other = cfg_for(tmp_path, "b", 3)
+    other.lr = 0.5
+    from rio3d.errors import RioError
+
+    with pytest.raises(RioError, match="other settings"):
+        train(other, progress=False, data=data)
+
+
+def test_dynamic_stage_trains_only_the_head(tmp_path):
+    data = blob_set(48)
+    static = train(cfg_for(tmp_path, "s", 1), progress=False, data=data)
+    dyn = cfg_for(tmp_path, "d", 1)
+    dyn.stage, dyn.init = "dynamic", static
+    model = train(dyn, progress=False, data=data)
+    a = torch.load(static, weights_only=False)["state_dict"]
+    b = torch.load(model, weights_only=False)["state_dict"]
+    enc = [k for k in a if k.startswith("encoders.")]
+    head = [k for k in a if k.startswith("head.")]
+    assert all(torch.equal(a[k], b[k]) for k in enc)
+    assert any(not torch.equal(a[k], b[k]) for k in head)
