@@ -37,7 +37,7 @@ def test_compute_in_batches(tmp_path, method):
 
 def test_bad_checkpoints(tmp_path):
     (tmp_path / "junk.pt").write_bytes(b"not a checkpoint")
-    with pytest.raises(RioError, match="junk.pt"):
+    with pytest.raises(RioError, match=r"junk\.pt"):
         load_checkpoint(tmp_path / "junk.pt")
     torch.save({"weights": 1}, tmp_path / "other.pt")
     with pytest.raises(RioError, match="not a rio3d checkpoint"):

@@ -59,7 +59,7 @@ def test_a_tiny_training_run_lowers_the_loss(tmp_path):
     assert (tmp_path / "run" / "epoch-004.pt").is_file() and model.is_file()
     from rio3d.descriptors.learned import load_checkpoint
 
-    net, cfg, ck = load_checkpoint(model)
+    _, cfg, ck = load_checkpoint(model)
     assert cfg.kind == "multiscale" and ck["meta"]["stage"] == "static"
 
 
