@@ -29,10 +29,13 @@ def test_static_pairs_from_two_halves_of_a_sequence(seq_dataset):
     out = static_pairs(scan, small_cfg(), np.random.default_rng(0))
     assert out is not None
     a, p = out
-    assert a.shape == p.shape and a.shape[1:] == (2, 32, 32, 32) and a.dtype == np.uint8
-    assert 1 <= len(a) <= 30
+    assert set(a) == {"0.6m32", "1.2m32", "0.3m30"}
+    for k in a:
+        assert a[k].shape == p[k].shape and a[k].dtype == np.uint8
+    assert a["0.6m32"].shape[1:] == (32, 32, 32) and a["0.3m30"].shape[1:] == (30, 30, 30)
+    assert 1 <= len(a["0.6m32"]) <= 30
     # anchors see surface: some voxels near zero TSDF (quantised 127.5)
-    assert (np.abs(a.astype(int) - 127) < 20).any()
+    assert (np.abs(a["0.6m32"].astype(int) - 127) < 20).any()
 
 
 def test_patch_sets_and_their_cache(seq_dataset, tmp_path):
@@ -40,12 +43,12 @@ def test_patch_sets_and_their_cache(seq_dataset, tmp_path):
     cfg = small_cfg()
     static = build_patch_set(ds, "static", cfg, cache_dir=tmp_path, progress=False)
     assert len(static) > 0 and np.all(static.kind == 0)
-    assert static.negatives.shape[1:] == (2, 32, 32, 32)
+    assert static.negatives["1.2m32"].shape[1:] == (32, 32, 32)
     assert set(static.negative_scene) == {0, 1}
     files = list(tmp_path.glob("static-*.npz"))
     assert len(files) == 1
     again = build_patch_set(ds, "static", cfg, cache_dir=tmp_path, progress=False)
-    np.testing.assert_array_equal(again.anchor, static.anchor)
+    np.testing.assert_array_equal(again.anchor["0.3m30"], static.anchor["0.3m30"])
     # other settings: another key, never the stale file
     other = small_cfg()
     other.refine_radius = 0.09

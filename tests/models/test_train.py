@@ -36,12 +36,14 @@ def blob_set(n=96, seed=0, R=32):
         return np.clip(d * 4, -1, 1)
 
     cs = rng.uniform(-0.4, 0.4, (n, 3))
-    anchors = np.stack([blob(c) for c in cs])[:, None]
+    anchors = np.stack([blob(c) for c in cs])
     pos = np.clip(anchors + rng.normal(0, 0.05, anchors.shape), -1, 1)
-    negs = np.stack([blob(c) for c in rng.uniform(-0.4, 0.4, (n, 3))])[:, None]
-    two = lambda a: np.concatenate([a, a], axis=1)  # noqa: E731 (both scales alike)
-    return PatchSet(quantize(two(anchors)), quantize(two(pos)), np.arange(n) % 4,
-                    quantize(two(negs)), (np.arange(n) + 1) % 4, np.zeros(n, np.uint8))
+    negs = np.stack([blob(c) for c in rng.uniform(-0.4, 0.4, (n, 3))])
+    def kinds(a):  # both RIO scales alike
+        return {"0.6m32": quantize(a), "1.2m32": quantize(a)}
+
+    return PatchSet(kinds(anchors), kinds(pos), np.arange(n) % 4, kinds(negs),
+                    (np.arange(n) + 1) % 4, np.zeros(n, np.uint8))
 
 
 def cfg_for(tmp_path, name, epochs):

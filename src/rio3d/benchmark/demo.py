@@ -21,7 +21,8 @@ def available_methods() -> tuple[str, ...]:
         from rio3d.descriptors.learned import LEARNED_METHODS, shipped_weights
     except ImportError:
         return tuple(methods)
-    methods += [m for m in ("3dmatch", "rio") if m in LEARNED_METHODS and shipped_weights(m)]
+    methods += [m for m in ("3dmatch", "rio-static", "rio") if m in LEARNED_METHODS
+                and shipped_weights(m)]
     return tuple(methods)
 
 

@@ -19,6 +19,10 @@ def cmd_train(args: argparse.Namespace) -> int:
         print("note: a dynamic stage usually starts from a static model (--init)")
     model = train(cfg, progress=not args.quiet)
     print(f"wrote {model} (checkpoints, loss.json and loss.png in {args.out})")
+    if args.install:
+        from rio3d.models.train import install_model
+
+        print(f"installed as {install_model(model, cfg)}")
     return 0
 
 
@@ -44,6 +48,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("root", type=Path, help="dataset root")
     p.add_argument("--model", choices=("rio", "rio-60", "rio-120", "3dmatch"), default="rio",
                    help="rio (multi-scale), rio-60 / rio-120 (single scale), 3dmatch")
+    p.add_argument("--install", action="store_true",
+                   help="also copy the final model into the package as the default weights "
+                        "of its method (rio-static for a static rio run)")
     p.add_argument("--stage", choices=("static", "dynamic"), default="static",
                    help="training data: static pairs, or dynamic pairs on moved objects")
     p.add_argument("--init", type=Path, default=None, help="checkpoint to start from")
@@ -70,7 +77,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("root", type=Path, help="dataset root")
     p.add_argument("--split", default="test", help="split (default test)")
     p.add_argument("--methods", default="fpfh,shot",
-                   help="comma-separated methods (default fpfh,shot)")
+                   help="comma-separated methods (default fpfh,shot): fpfh, shot, rio, "
+                        "rio-static, rio-60, rio-120, 3dmatch")
     p.add_argument("--out", type=Path, required=True, help="output folder")
     p.add_argument("--seed", type=int, default=0, help="seed of the negatives (default 0)")
     p.add_argument("--max-pairs", type=int, default=3000, help="pairs at most (default 3000)")

@@ -15,7 +15,9 @@ from rio3d.models.networks import NetConfig, build_network
 from rio3d.volumes.patches import PatchSampler
 from rio3d.volumes.scene import SceneGeometry
 
-LEARNED_METHODS = ("rio", "rio-60", "rio-120", "3dmatch")
+LEARNED_METHODS = ("rio", "rio-static", "rio-60", "rio-120", "3dmatch")
+"""``rio`` is the multi-scale network after dynamic fine-tuning, ``rio-static`` the same after
+the static stage only; ``rio-60`` and ``rio-120`` its single-scale variants (static)."""
 VOXEL_OF_SCALE = {0.6: 0.01875, 1.2: 0.0375, 0.3: 0.01875}
 """The TSDF grid each patch scale samples: the paper's grids for 0.6 m and 1.2 m; the 0.3 m
 3DMatch patches (30^3 at 1 cm) are sampled trilinearly from the 1.875 cm grid, since a whole

@@ -50,10 +50,11 @@ class NetConfig:
 
     @staticmethod
     def for_method(method: str, paper: bool = False) -> NetConfig:
-        """The configuration of a method name (``rio``, ``rio-60``, ``rio-120``, ``3dmatch``)."""
+        """The configuration of a method name (``rio``, ``rio-static``, ``rio-60``,
+        ``rio-120``, ``3dmatch``)."""
         w = PAPER_WIDTHS if paper else CPU_WIDTHS
         stem = not paper
-        if method == "rio":
+        if method in ("rio", "rio-static"):
             return NetConfig("multiscale", w, stem, 32, scales=(0.6, 1.2))
         if method == "rio-60":
             return NetConfig("singlescale", w, stem, 32, scales=(0.6,))

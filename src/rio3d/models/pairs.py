@@ -8,9 +8,10 @@
   by the ground-truth transform and refined there.
 - Negatives: patches from other scenes' scans and from removed objects.
 
-Patches are sampled once, with a random turn about the vertical (and a small tilt) on the
-positive side as rotation augmentation, and stored as 8-bit TSDF in a cache file keyed on
-the data and the settings, so that it is never silently stale.
+Patches are sampled once for every patch kind the networks use (0.6 m and 1.2 m at 32^3 for
+RIO, 0.3 m at 30^3 for 3DMatch), with a random turn about the vertical (and a small tilt) on
+the positive side as rotation augmentation, and stored as 8-bit TSDF in a cache file keyed
+on the data and the settings, so that it is never silently stale.
 """
 
 from __future__ import annotations
@@ -48,8 +49,8 @@ class PairConfig:
     """How training pairs are made.
 
     Attributes:
-        scales: patch sides in metres (from the network).
-        resolution: patch voxels per side.
+        patches: the patch kinds sampled, ``(side in metres, voxels per side)``; each network
+            uses some of them.
         keypoint_voxel: grid of the Harris response.
         harris: detector settings (denser than for re-localization: more pairs).
         refine_radius: search radius of the refinement (metres).
@@ -61,8 +62,7 @@ class PairConfig:
         seed: sampling seed.
     """
 
-    scales: tuple[float, ...] = (0.6, 1.2)
-    resolution: int = 32
+    patches: tuple[tuple[float, int], ...] = ((0.6, 32), (1.2, 32), (0.3, 30))
     keypoint_voxel: float = 0.0375
     harris: HarrisConfig = None  # type: ignore[assignment]
     refine_radius: float = 0.06
@@ -81,25 +81,52 @@ class PairConfig:
 
     def key(self) -> dict:
         d = asdict(self)
-        d["scales"] = list(self.scales)
+        d["patches"] = [list(p) for p in self.patches]
         return d
+
+
+def kind_name(size: float, resolution: int) -> str:
+    """The name of a patch kind in a :class:`PatchSet` (``0.6m32``)."""
+    return f"{size:g}m{resolution}"
 
 
 @dataclass
 class PatchSet:
-    """Patches of keypoint pairs: ``anchor`` and ``positive`` ``(N, S, R, R, R)`` uint8 (TSDF
-    quantised to [-1, 1] by 127.5), and a ``negatives`` pool with the scene of each patch."""
+    """Patches of keypoint pairs, per patch kind: ``anchor[kind]`` and ``positive[kind]``
+    ``(N, R, R, R)`` uint8 (TSDF quantised to [-1, 1] by 127.5), and a pool of
+    ``negatives[kind]``, with the scene of every anchor and negative."""
 
-    anchor: np.ndarray
-    positive: np.ndarray
+    anchor: dict[str, np.ndarray]
+    positive: dict[str, np.ndarray]
     anchor_scene: np.ndarray
-    negatives: np.ndarray
+    negatives: dict[str, np.ndarray]
     negative_scene: np.ndarray
     kind: np.ndarray
     """0 static, 1 dynamic, per pair."""
 
     def __len__(self) -> int:
-        return len(self.anchor)
+        return len(self.anchor_scene)
+
+    def save(self, path: Path) -> None:
+        arrays = {"anchor_scene": self.anchor_scene, "negative_scene": self.negative_scene,
+                  "kind": self.kind}
+        for name in ("anchor", "positive", "negatives"):
+            for k, v in getattr(self, name).items():
+                arrays[f"{name}/{k}"] = v
+        with atomic_open(path, "wb") as f:
+            np.savez(f, **arrays)
+
+    @staticmethod
+    def load(path: Path) -> PatchSet:
+        z = np.load(path)
+        parts: dict[str, dict[str, np.ndarray]] = {"anchor": {}, "positive": {},
+                                                   "negatives": {}}
+        for key in z.files:
+            if "/" in key:
+                name, k = key.split("/", 1)
+                parts[name][k] = z[key]
+        return PatchSet(parts["anchor"], parts["positive"], z["anchor_scene"],
+                        parts["negatives"], z["negative_scene"], z["kind"])
 
 
 def quantize(p) -> np.ndarray:
@@ -110,15 +137,17 @@ def dequantize(q: np.ndarray) -> np.ndarray:
     return q.astype(np.float32) / 127.5 - 1.0
 
 
-def _patches(vols: list[TSDFVolume], cfg: PairConfig, points: np.ndarray,
-             rotations: np.ndarray | None = None) -> np.ndarray:
-    out = np.empty((len(points), len(cfg.scales), cfg.resolution, cfg.resolution,
-                    cfg.resolution), np.uint8)
-    for s, (vol, size) in enumerate(zip(vols, cfg.scales, strict=True)):
-        sampler = PatchSampler(vol, size, cfg.resolution)
+def _patches(vols: dict[float, TSDFVolume], cfg: PairConfig, points: np.ndarray,
+             rotations: np.ndarray | None = None) -> dict[str, np.ndarray]:
+    """Patches of every kind at the points; ``vols`` maps voxel size to volume."""
+    out = {}
+    for size, res in cfg.patches:
+        sampler = PatchSampler(vols[VOXEL_OF_SCALE[size]], size, res)
+        arr = np.empty((len(points), res, res, res), np.uint8)
         for i in range(0, len(points), 512):
             R = None if rotations is None else rotations[i:i + 512]
-            out[i:i + 512, s] = quantize(sampler(points[i:i + 512], R).numpy())
+            arr[i:i + 512] = quantize(sampler(points[i:i + 512], R).numpy())
+        out[kind_name(size, res)] = arr
     return out
 
 
@@ -132,12 +161,16 @@ def _random_rotations(rng: np.random.Generator, n: int, cfg: PairConfig) -> np.n
     return out
 
 
-def _volumes_of(geometry: SceneGeometry, cfg: PairConfig) -> list[TSDFVolume]:
-    return [geometry.volume(VOXEL_OF_SCALE[s]) for s in cfg.scales]
+def _voxels(cfg: PairConfig) -> list[float]:
+    return sorted({VOXEL_OF_SCALE[s] for s, _ in cfg.patches})
+
+
+def _volumes_of(geometry: SceneGeometry, cfg: PairConfig) -> dict[float, TSDFVolume]:
+    return {v: geometry.volume(v) for v in _voxels(cfg)}
 
 
 def static_pairs(scan, cfg: PairConfig, rng: np.random.Generator
-                 ) -> tuple[np.ndarray, np.ndarray] | None:
+                 ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]] | None:
     """Anchor and positive patches of one scan's sequence, or None without a sequence."""
     if not scan.has_sequence:
         return None
@@ -154,7 +187,7 @@ def static_pairs(scan, cfg: PairConfig, rng: np.random.Generator
         hi = scan.mesh.vertices.max(axis=0) + 0.1
         vols = {}
         for name, frames in (("a", set_a), ("b", set_b)):
-            for v in sorted({VOXEL_OF_SCALE[s] for s in cfg.scales} | {cfg.keypoint_voxel}):
+            for v in sorted(set(_voxels(cfg)) | {cfg.keypoint_voxel}):
                 vols[name, v] = fuse_sequence(seq, v, 3 * v, (lo, hi), frames=frames)
     va, vb = vols["a", cfg.keypoint_voxel], vols["b", cfg.keypoint_voxel]
     ra, rb = harris_response(va, cfg.harris), harris_response(vb, cfg.harris)
@@ -168,15 +201,16 @@ def static_pairs(scan, cfg: PairConfig, rng: np.random.Generator
     kp, ref = kp[keep][: cfg.static_per_scan], ref[keep][: cfg.static_per_scan]
     if len(kp) == 0:
         return None
-    anchors = _patches([vols["a", VOXEL_OF_SCALE[s]] for s in cfg.scales], cfg, kp)
+    anchors = _patches({v: vols["a", v] for v in _voxels(cfg)}, cfg, kp)
     # the positive is seen turned: the network must not care about the yaw
     R = _random_rotations(rng, len(kp), cfg)
-    positives = _patches([vols["b", VOXEL_OF_SCALE[s]] for s in cfg.scales], cfg, ref, R)
+    positives = _patches({v: vols["b", v] for v in _voxels(cfg)}, cfg, ref, R)
     return anchors, positives
 
 
 def dynamic_pairs(ds: Dataset, scene, rescan, cfg: PairConfig, geoms: dict,
-                  gcfg: GeometryConfig) -> tuple[np.ndarray, np.ndarray] | None:
+                  gcfg: GeometryConfig
+                  ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]] | None:
     """Anchor patches on the moved objects of a reference scan and positives in the rescan."""
     for sid in (scene.reference, rescan.scan_id):
         if sid not in geoms:
@@ -207,7 +241,7 @@ def dynamic_pairs(ds: Dataset, scene, rescan, cfg: PairConfig, geoms: dict,
 
 
 def negative_patches(ds: Dataset, scene, cfg: PairConfig, rng: np.random.Generator,
-                     geoms: dict, gcfg: GeometryConfig) -> np.ndarray:
+                     geoms: dict, gcfg: GeometryConfig) -> dict[str, np.ndarray]:
     """Patches anywhere on the reference scan and on the objects its rescans removed."""
     sid = scene.reference
     if sid not in geoms:
@@ -247,11 +281,23 @@ def build_patch_set(ds: Dataset, stage: str, cfg: PairConfig, split: str = "trai
     if cache_dir is not None:
         path = Path(cache_dir) / f"{stage}-{cache_key(ds, split, stage, cfg)}.npz"
         if path.is_file():
-            z = np.load(path)
-            return PatchSet(**{k: z[k] for k in z.files})
+            return PatchSet.load(path)
     rng = np.random.default_rng(cfg.seed)
     gcfg = GeometryConfig()
-    A, P, S, K, N, NS = [], [], [], [], [], []
+    kinds = [kind_name(s, r) for s, r in cfg.patches]
+    A: dict[str, list] = {k: [] for k in kinds}
+    P: dict[str, list] = {k: [] for k in kinds}
+    N: dict[str, list] = {k: [] for k in kinds}
+    S, K, NS = [], [], []
+
+    def add(out, si, kind):
+        for k in kinds:
+            A[k].append(out[0][k])
+            P[k].append(out[1][k])
+        n = len(out[0][kinds[0]])
+        S.append(np.full(n, si))
+        K.append(np.full(n, kind, np.uint8))
+
     scenes = ds.scenes_in(split)
     for si, scene in enumerate(tqdm(scenes, desc=f"{stage} pairs", unit="scene",
                                     disable=not progress)):
@@ -260,31 +306,25 @@ def build_patch_set(ds: Dataset, stage: str, cfg: PairConfig, split: str = "trai
             for sid in scene.scan_ids:
                 out = static_pairs(ds.scan(sid), cfg, rng)
                 if out is not None:
-                    A.append(out[0])
-                    P.append(out[1])
-                    S.append(np.full(len(out[0]), si))
-                    K.append(np.zeros(len(out[0]), np.uint8))
+                    add(out, si, 0)
         else:
             for r in scene.scans:
                 out = dynamic_pairs(ds, scene, r, cfg, geoms, gcfg)
                 if out is not None:
-                    A.append(out[0])
-                    P.append(out[1])
-                    S.append(np.full(len(out[0]), si))
-                    K.append(np.ones(len(out[0]), np.uint8))
+                    add(out, si, 1)
         neg = negative_patches(ds, scene, cfg, rng, geoms, gcfg)
-        N.append(neg)
-        NS.append(np.full(len(neg), si))
-    if not A:
+        for k in kinds:
+            N[k].append(neg[k])
+        NS.append(np.full(len(neg[kinds[0]]), si))
+    if not S:
         raise ValueError(f"no {stage} training pairs in the {split} split of {ds.root} "
                          "(static pairs need RGB-D sequences; dynamic pairs need moved "
                          "objects)")
-    shape = (0, len(cfg.scales), cfg.resolution, cfg.resolution, cfg.resolution)
-    ps = PatchSet(np.concatenate(A), np.concatenate(P), np.concatenate(S),
-                  np.concatenate(N) if N else np.zeros(shape, np.uint8),
-                  np.concatenate(NS) if NS else np.zeros(0, int), np.concatenate(K))
+    ps = PatchSet({k: np.concatenate(v) for k, v in A.items()},
+                  {k: np.concatenate(v) for k, v in P.items()}, np.concatenate(S),
+                  {k: np.concatenate(v) for k, v in N.items()}, np.concatenate(NS),
+                  np.concatenate(K))
     if path is not None:
         path.parent.mkdir(parents=True, exist_ok=True)
-        with atomic_open(path, "wb") as f:
-            np.savez(f, **ps.__dict__)
+        ps.save(path)
     return ps

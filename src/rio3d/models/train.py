@@ -19,7 +19,7 @@ import torch.nn.functional as F
 
 from rio3d.errors import RioError
 from rio3d.models.networks import NetConfig, build_network
-from rio3d.models.pairs import PairConfig, PatchSet, build_patch_set, dequantize
+from rio3d.models.pairs import PairConfig, PatchSet, build_patch_set, dequantize, kind_name
 from rio3d.utils.io import atomic_open, write_json_atomic
 
 
@@ -93,13 +93,16 @@ def _forward(net: torch.nn.Module, patches: torch.Tensor) -> torch.Tensor:
 
 
 class TripletSampler:
-    """Batches of (anchor, positive, negative) patches from a :class:`PatchSet`; negatives
-    come from other scenes whenever the pool has some."""
+    """Batches of (anchor, positive, negative) patches ``(B, S, R, R, R)`` of the given patch
+    kinds from a :class:`PatchSet`; negatives come from other scenes whenever the pool has
+    some."""
 
-    def __init__(self, data: PatchSet, indices: np.ndarray, rng: np.random.Generator) -> None:
+    def __init__(self, data: PatchSet, indices: np.ndarray, rng: np.random.Generator,
+                 kinds: list[str]) -> None:
         self.data = data
         self.idx = indices
         self.rng = rng
+        self.kinds = kinds
         self.by_scene: dict[int, np.ndarray] = {}
         for s in np.unique(data.negative_scene):
             self.by_scene[int(s)] = np.flatnonzero(data.negative_scene != s)
@@ -112,11 +115,13 @@ class TripletSampler:
         for b, a in enumerate(i):
             pool = self.by_scene.get(int(d.anchor_scene[a]))
             if pool is None or len(pool) == 0:
-                pool = np.arange(len(d.negatives))
+                pool = np.arange(len(d.negative_scene))
             neg[b] = pool[self.rng.integers(len(pool))]
-        ta = torch.from_numpy(dequantize(d.anchor[i]))
-        tp = torch.from_numpy(dequantize(d.positive[i]))
-        tn = torch.from_numpy(dequantize(d.negatives[neg]))
+        def stack(part: dict, rows: np.ndarray) -> torch.Tensor:
+            return torch.from_numpy(np.stack([dequantize(part[k][rows]) for k in self.kinds],
+                                             axis=1))
+
+        ta, tp, tn = stack(d.anchor, i), stack(d.positive, i), stack(d.negatives, neg)
         if augment:
             ks = [torch.from_numpy(self.rng.integers(0, 4, n)) for _ in range(3)]
             ta, tp, tn = (quarter_turns(t, k) for t, k in zip((ta, tp, tn), ks, strict=True))
@@ -141,8 +146,7 @@ def train(cfg: TrainConfig, progress: bool = True, data: PatchSet | None = None)
     out = Path(cfg.out)
     out.mkdir(parents=True, exist_ok=True)
     net_cfg = NetConfig.for_method(cfg.model, cfg.paper_width)
-    cfg.pairs.scales = net_cfg.scales
-    cfg.pairs.resolution = net_cfg.resolution
+    kinds = [kind_name(s, net_cfg.resolution) for s in net_cfg.scales]
     torch.manual_seed(cfg.seed)
     net = build_network(net_cfg)
     if cfg.init is not None:
@@ -170,18 +174,22 @@ def train(cfg: TrainConfig, progress: bool = True, data: PatchSet | None = None)
     if data is None:
         data = build_patch_set(Dataset(cfg.root), cfg.stage, cfg.pairs,
                                cache_dir=cfg.cache or out / "cache", progress=progress)
+    missing = [k for k in kinds if k not in data.anchor]
+    if missing:
+        raise RioError(f"the training patches hold no {', '.join(missing)} patches "
+                       f"(kinds: {', '.join(data.anchor)})")
     rng = np.random.default_rng(np.random.SeedSequence([cfg.seed, 1]))
     order = rng.permutation(len(data))
     n_val = max(1, int(len(data) * cfg.validation_share)) if len(data) > 10 else 0
     val_idx, train_idx = order[:n_val], order[n_val:]
     val_rng = np.random.default_rng(np.random.SeedSequence([cfg.seed, 2]))
-    val_batches = [TripletSampler(data, val_idx, val_rng).batch(cfg.batch_size, False)
+    val_batches = [TripletSampler(data, val_idx, val_rng, kinds).batch(cfg.batch_size, False)
                    for _ in range(4)] if n_val else []
     for epoch in range(start, cfg.epochs):
         # resumable: the sampling of an epoch depends on (seed, epoch) only
         sampler = TripletSampler(data, train_idx,
                                  np.random.default_rng(np.random.SeedSequence([cfg.seed, 3,
-                                                                               epoch])))
+                                                                               epoch])), kinds)
         torch.manual_seed(cfg.seed * 1000 + epoch)
         net.train()
         losses = []
@@ -241,3 +249,16 @@ def plot_loss(history: list[dict], path: Path, title: str) -> None:
     with atomic_open(path, "wb") as f:
         fig.savefig(f, format="png")
     plt.close(fig)
+
+
+def install_model(model: Path, cfg: TrainConfig) -> Path:
+    """Copy a trained model into the package as its method's shipped weights."""
+    import shutil
+    from importlib import resources
+
+    name = cfg.model
+    if cfg.model == "rio" and cfg.stage == "static":
+        name = "rio-static"
+    dest = Path(str(resources.files("rio3d").joinpath(f"data/{name}.pt")))
+    shutil.copyfile(model, dest)
+    return dest

@@ -29,16 +29,20 @@ class RansacConfig:
         min_inliers: fewer inliers than this is a failure.
         dof: 6 (any rotation) or 4 (rotation about +z only).
         refine_iterations: re-estimations on the inlier set.
+        edge_ratio: a sample is scored only if the distances between its points agree in the
+            source and the target to this ratio (a rigid motion keeps them); most random
+            samples fail this cheap test, which is what makes many hypotheses affordable.
         seed: random seed.
     """
 
     threshold: float = 0.06
-    iterations: int = 20000
-    batch: int = 500
+    iterations: int = 100000
+    batch: int = 5000
     confidence: float = 0.999
     min_inliers: int = 3
     dof: int = 6
     refine_iterations: int = 3
+    edge_ratio: float = 0.9
     seed: int = 0
 
 
@@ -111,6 +115,10 @@ def ransac_rigid(source: np.ndarray, target: np.ndarray, cfg: RansacConfig | Non
         b = min(cfg.batch, cfg.iterations - done)
         idx = np.stack([rng.choice(n, size=k, replace=False, p=p) for _ in range(b)]) \
             if p is not None else _sample_distinct(rng, n, k, b)
+        done += b
+        idx = idx[_edges_agree(P[idx], Q[idx], cfg.edge_ratio)]
+        if len(idx) == 0:
+            continue
         Ts = _fit(P[idx], Q[idx], cfg.dof)
         moved = apply_transform(Ts, P[None])  # (b, n, 3)
         err = ((moved - Q[None]) ** 2).sum(-1)
@@ -122,7 +130,6 @@ def ransac_rigid(source: np.ndarray, target: np.ndarray, cfg: RansacConfig | Non
             if ratio > 0:
                 denom = np.log(max(1 - ratio ** k, 1e-12))
                 needed = int(np.ceil(np.log(1 - cfg.confidence) / denom)) if denom < 0 else 0
-        done += b
     inl = (((apply_transform(best_T, P) - Q) ** 2).sum(-1) < thr2)
     T = best_T
     for _ in range(cfg.refine_iterations):
@@ -136,6 +143,18 @@ def ransac_rigid(source: np.ndarray, target: np.ndarray, cfg: RansacConfig | Non
     if inl.sum() < max(cfg.min_inliers, k):
         return RansacResult(T, np.zeros(n, bool), done)
     return RansacResult(T, inl, done)
+
+
+def _edges_agree(Ps: np.ndarray, Qs: np.ndarray, ratio: float) -> np.ndarray:
+    """Which samples ``(B, k, 3)`` keep their pairwise distances from source to target."""
+    ok = np.ones(len(Ps), bool)
+    k = Ps.shape[1]
+    for i in range(k):
+        for j in range(i + 1, k):
+            a = np.linalg.norm(Ps[:, i] - Ps[:, j], axis=1)
+            b = np.linalg.norm(Qs[:, i] - Qs[:, j], axis=1)
+            ok &= np.minimum(a, b) >= ratio * np.maximum(a, b)
+    return ok
 
 
 def _sample_distinct(rng: np.random.Generator, n: int, k: int, b: int) -> np.ndarray:

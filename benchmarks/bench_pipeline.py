@@ -1,0 +1,138 @@
+"""rio3d's FPFH path against a reference pipeline made only of Open3D's own calls.
+
+    python benchmarks/bench_pipeline.py ROOT [--split all] [--limit 10]
+
+Both use the same keypoints (rio3d's uniform keypoints), the same down-sampled clouds and
+normals, the same FPFH radius, matching on 3 nearest neighbours, a 6 cm RANSAC inlier
+threshold and point-to-plane ICP at 5 cm. The reference calls Open3D's
+``compute_fpfh_feature``, ``registration_ransac_based_on_feature_matching`` and
+``registration_icp``. Prints seconds per pair by stage and the evaluator's recall for both.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from collections import defaultdict
+
+import numpy as np
+import open3d as o3d
+from scipy.spatial import cKDTree
+
+from rio3d.benchmark.evaluate import evaluate
+from rio3d.benchmark.predictions import Prediction
+from rio3d.dataset.root import Dataset
+from rio3d.descriptors import FPFH
+from rio3d.pose.pipeline import relocalize_pair
+from rio3d.pose.relocalize import RelocalizerConfig, Timer
+from rio3d.volumes.keypoints import uniform_keypoints
+from rio3d.volumes.scene import SceneGeometry
+
+reg = o3d.pipelines.registration
+
+
+def o3d_pair(ds, scene, rescan, cfg: RelocalizerConfig, geoms, seconds) -> list[Prediction]:
+    t = time.perf_counter()
+    for sid in (scene.reference, rescan.scan_id):
+        if sid not in geoms:
+            geoms[sid] = SceneGeometry.from_scan(ds.scan(sid), cfg.geometry)
+        geoms[sid].cloud()
+    G0, G1 = geoms[scene.reference], geoms[rescan.scan_id]
+    seconds["geometry"] += time.perf_counter() - t
+    fp = FPFH()
+
+    def features(G, pts):
+        cpts, cn = G.cloud()
+        if "o3d-fpfh" not in G.cache:  # once per scan, as rio3d does
+            pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(cpts))
+            pc.normals = o3d.utility.Vector3dVector(cn)
+            G.cache["o3d-fpfh"] = (np.asarray(reg.compute_fpfh_feature(
+                pc, o3d.geometry.KDTreeSearchParamHybrid(radius=fp.radius,
+                                                         max_nn=fp.max_nn)).data),
+                                   cKDTree(cpts))
+        f, tree = G.cache["o3d-fpfh"]
+        _, idx = tree.query(pts)
+        feat = reg.Feature()
+        feat.data = np.ascontiguousarray(f[:, idx])
+        return feat
+
+    kc = cfg.keypoints
+    t = time.perf_counter()
+    tk = uniform_keypoints(G1.vertices, kc.target_spacing, kc.max_target)
+    seconds["keypoints"] += time.perf_counter() - t
+    t = time.perf_counter()
+    tf = features(G1, tk)
+    seconds["descriptors"] += time.perf_counter() - t
+    tpc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(tk))
+    cpts, cn = G1.cloud()
+    dense = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(cpts))
+    dense.normals = o3d.utility.Vector3dVector(cn)
+    labels = ds.scan(scene.reference).labels
+    out = []
+    for e in rescan.rigid:
+        pts = labels.vertices[labels.object_id == e.instance_reference].astype(float)
+        t = time.perf_counter()
+        sk = uniform_keypoints(pts, kc.source_spacing, kc.max_source)
+        seconds["keypoints"] += time.perf_counter() - t
+        t = time.perf_counter()
+        sf = features(G0, sk)
+        seconds["descriptors"] += time.perf_counter() - t
+        t = time.perf_counter()
+        spc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(sk))
+        res = reg.registration_ransac_based_on_feature_matching(
+            spc, tpc, sf, tf, False, cfg.ransac.threshold,
+            reg.TransformationEstimationPointToPoint(False), 3,
+            [reg.CorrespondenceCheckerBasedOnDistance(cfg.ransac.threshold)],
+            reg.RANSACConvergenceCriteria(cfg.ransac.iterations, cfg.ransac.confidence))
+        seconds["ransac"] += time.perf_counter() - t
+        t = time.perf_counter()
+        obj = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(
+            uniform_keypoints(pts, cfg.geometry.cloud_voxel)))
+        icp = reg.registration_icp(obj, dense, cfg.icp_distance, res.transformation,
+                                   reg.TransformationEstimationPointToPlane())
+        seconds["refine"] += time.perf_counter() - t
+        out.append(Prediction(scene.reference, rescan.scan_id, e.instance_reference,
+                              np.asarray(icp.transformation), float(len(res.correspondence_set))))
+    return out
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("root", help="dataset root")
+    ap.add_argument("--split", default="all", help="split (default all)")
+    ap.add_argument("--limit", type=int, default=None, help="at most this many pairs")
+    args = ap.parse_args(argv)
+    o3d.utility.set_verbosity_level(o3d.utility.VerbosityLevel.Error)
+    ds = Dataset(args.root)
+    pairs = ds.pairs(args.split)[: args.limit]
+    cfg = RelocalizerConfig()
+    ours, ref = [], []
+    t_ours, t_ref = Timer(), defaultdict(float)
+    g_ours, g_ref = {}, {}
+    for scene, rescan in pairs:
+        ours += relocalize_pair(ds, scene.reference, rescan.scan_id, FPFH(), cfg,
+                                geometries=g_ours, timer=t_ours).predictions()
+        ref += o3d_pair(ds, scene, rescan, cfg, g_ref, t_ref)
+    rescans = [r.scan_id for _, r in pairs]
+    rows = []
+    for name, preds, sec in (("rio3d FPFH path", ours, t_ours.seconds),
+                             ("Open3D reference", ref, t_ref)):
+        s = evaluate(ds, preds, rescans=rescans).summary
+        per = {k: sec.get(k, 0.0) / len(pairs) for k in ("geometry", "keypoints",
+                                                         "descriptors", "matching", "ransac",
+                                                         "refine")}
+        rows.append((name, s, per))
+    print(f"{len(pairs)} pairs, {rows[0][1]['instances']} instances\n")
+    print("| pipeline | recall 10 cm 10 deg | recall 20 cm 20 deg | geometry | keypoints | "
+          "descriptors | matching | RANSAC | ICP | total s/pair |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    for name, s, per in rows:
+        print(f"| {name} | {s['at_10cm_10deg']['recall']:.1f} | "
+              f"{s['at_20cm_20deg']['recall']:.1f} | " +
+              " | ".join(f"{per[k]:.2f}" for k in per) + f" | {sum(per.values()):.2f} |")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
