@@ -52,18 +52,20 @@ class Fusion:
                   color: np.ndarray | None = None, color_K: np.ndarray | None = None) -> None:
         """Fuse one depth frame (metres, 0 = invalid) seen from ``cam_to_world``.
 
-        A frame with no valid depth within range is skipped.
+        A frame with (almost) no valid depth within range is skipped.
         """
-        d = np.asarray(depth_m, dtype=np.float32)
-        if not np.any((d > 0) & (d < self.cfg.depth_max)):
+        mm = np.rint(np.asarray(depth_m, dtype=np.float64) * 1000).astype(np.uint16)
+        if np.count_nonzero((mm > 0) & (mm < 1000 * self.cfg.depth_max - 10)) < 10:
             return
-        depth = o3d.t.geometry.Image(o3c.Tensor(np.ascontiguousarray(
-            np.rint(d * 1000).astype(np.uint16))))
+        depth = o3d.t.geometry.Image(o3c.Tensor(np.ascontiguousarray(mm)))
         intr = o3c.Tensor(np.asarray(K, dtype=np.float64)[:3, :3])
         extr = o3c.Tensor(invert_transform(cam_to_world))
         m = self.trunc_multiplier
-        blocks = self.grid.compute_unique_block_coordinates(depth, intr, extr, 1000.0,
-                                                            self.cfg.depth_max, m)
+        try:
+            blocks = self.grid.compute_unique_block_coordinates(depth, intr, extr, 1000.0,
+                                                                self.cfg.depth_max, m)
+        except RuntimeError:  # Open3D found no voxel block to touch: nothing to fuse
+            return
         if self.with_color:
             if color is None:
                 raise ValueError("this fusion keeps colour: pass a colour image")
