@@ -58,3 +58,14 @@ def test_patch_sets_and_their_cache(seq_dataset, tmp_path):
         assert np.all(dyn.kind == 1)
     with pytest.raises(ValueError):
         build_patch_set(ds, "sideways", cfg)
+
+
+def test_workers_do_not_change_the_patches(seq_dataset):
+    ds = Dataset(seq_dataset)
+    cfg = small_cfg()
+    one = build_patch_set(ds, "dynamic", cfg, progress=False, workers=1)
+    two = build_patch_set(ds, "dynamic", cfg, progress=False, workers=2)
+    for k in one.anchor:
+        np.testing.assert_array_equal(one.anchor[k], two.anchor[k])
+        np.testing.assert_array_equal(one.negatives[k], two.negatives[k])
+    np.testing.assert_array_equal(one.anchor_scene, two.anchor_scene)

@@ -17,7 +17,7 @@ import numpy as np
 
 from rio3d.dataset.root import Dataset
 from rio3d.geometry.transforms import apply_transform
-from rio3d.utils.io import atomic_open, write_json_atomic
+from rio3d.utils.io import write_json_atomic
 from rio3d.volumes.keypoints import (
     HarrisConfig,
     harris_response,
@@ -164,12 +164,9 @@ def run_match_eval(root: Path, methods: tuple[str, ...], out: Path, split: str =
 
 
 def _plot(curves: dict, path: Path) -> None:
-    import matplotlib
+    from rio3d.render.plots import new_figure, save_figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(5, 4), dpi=100)
+    fig, ax = new_figure(5, 4)
     for m, (p, r) in curves.items():
         ax.plot(r, p, label=m)
     ax.set_xlabel("recall")
@@ -177,10 +174,7 @@ def _plot(curves: dict, path: Path) -> None:
     ax.set_title("dynamic keypoint matching")
     ax.grid(alpha=0.3)
     ax.legend()
-    fig.tight_layout()
-    with atomic_open(path, "wb") as f:
-        fig.savefig(f, format="png")
-    plt.close(fig)
+    save_figure(fig, path)
 
 
 def table2(results: dict[str, dict]) -> str:

@@ -14,7 +14,8 @@ def cmd_train(args: argparse.Namespace) -> int:
     cfg = TrainConfig(root=args.root, model=args.model, stage=args.stage, out=args.out,
                       init=args.init, epochs=args.epochs, steps_per_epoch=args.steps,
                       batch_size=args.batch_size, lr=args.lr, paper_width=args.paper_width,
-                      seed=args.seed, threads=args.threads, cache=args.cache)
+                      seed=args.seed, threads=args.threads, cache=args.cache,
+                      workers=args.workers)
     if args.stage == "dynamic" and args.init is None:
         print("note: a dynamic stage usually starts from a static model (--init)")
     model = train(cfg, progress=not args.quiet)
@@ -65,6 +66,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--threads", type=int, default=2, help="torch threads (default 2)")
     p.add_argument("--cache", type=Path, default=None,
                    help="training patch cache (default OUT/cache)")
+    p.add_argument("--workers", type=int, default=1,
+                   help="processes that build the training patches, one scene each "
+                        "(default 1; the patches are the same for any number)")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     p.set_defaults(func=cmd_train)
 

@@ -41,7 +41,7 @@ from rio3d.volumes.patches import PatchSampler
 from rio3d.volumes.scene import GeometryConfig, SceneGeometry
 from rio3d.volumes.tsdf import TSDFVolume
 
-CACHE_VERSION = 1
+CACHE_VERSION = 2
 
 
 @dataclass
@@ -269,10 +269,44 @@ def cache_key(ds: Dataset, split: str, stage: str, cfg: PairConfig) -> str:
     return h.hexdigest()[:16]
 
 
+def _scene_patches(ds: Dataset, stage: str, cfg: PairConfig, si: int, scene) -> dict:
+    """The pairs and negatives of one scene, drawn with the scene's own random stream (the
+    result does not depend on how many workers build the set)."""
+    rng = np.random.default_rng(np.random.SeedSequence([cfg.seed, si]))
+    gcfg = GeometryConfig()
+    geoms: dict = {}
+    pairs = []
+    if stage == "static":
+        for sid in scene.scan_ids:
+            out = static_pairs(ds.scan(sid), cfg, rng)
+            if out is not None:
+                pairs.append((out, 0))
+    else:
+        for r in scene.scans:
+            out = dynamic_pairs(ds, scene, r, cfg, geoms, gcfg)
+            if out is not None:
+                pairs.append((out, 1))
+    return {"index": si, "pairs": pairs,
+            "negatives": negative_patches(ds, scene, cfg, rng, geoms, gcfg)}
+
+
+def _scene_worker(job: tuple) -> dict:
+    root, stage, cfg_dict, si, split = job
+    ds = Dataset(root)
+    cfg = PairConfig(**{**cfg_dict, "harris": HarrisConfig(**cfg_dict["harris"]),
+                        "patches": tuple(tuple(p) for p in cfg_dict["patches"])})
+    return _scene_patches(ds, stage, cfg, si, ds.scenes_in(split)[si])
+
+
 def build_patch_set(ds: Dataset, stage: str, cfg: PairConfig, split: str = "train",
-                    cache_dir: Path | None = None, progress: bool = True) -> PatchSet:
+                    cache_dir: Path | None = None, progress: bool = True,
+                    workers: int = 1) -> PatchSet:
     """The training patches of a stage (``static`` or ``dynamic``) from one split, from the
-    cache when it holds them for exactly these data and settings."""
+    cache when it holds them for exactly these data and settings.
+
+    ``workers`` processes build scenes in parallel; each scene draws from its own seeded
+    stream, so the set is the same for any number of workers.
+    """
     from tqdm import tqdm
 
     if stage not in ("static", "dynamic"):
@@ -282,37 +316,38 @@ def build_patch_set(ds: Dataset, stage: str, cfg: PairConfig, split: str = "trai
         path = Path(cache_dir) / f"{stage}-{cache_key(ds, split, stage, cfg)}.npz"
         if path.is_file():
             return PatchSet.load(path)
-    rng = np.random.default_rng(cfg.seed)
-    gcfg = GeometryConfig()
     kinds = [kind_name(s, r) for s, r in cfg.patches]
+    scenes = ds.scenes_in(split)
+    results: dict[int, dict] = {}
+    bar = tqdm(total=len(scenes), desc=f"{stage} pairs", unit="scene", disable=not progress)
+    if workers <= 1 or len(scenes) <= 1:
+        for si, scene in enumerate(scenes):
+            results[si] = _scene_patches(ds, stage, cfg, si, scene)
+            bar.update(1)
+    else:
+        import multiprocessing as mp
+
+        ctx = mp.get_context("spawn")
+        jobs = [(str(ds.root), stage, asdict(cfg), si, split) for si in range(len(scenes))]
+        with ctx.Pool(min(workers, len(scenes))) as pool:
+            for rec in pool.imap_unordered(_scene_worker, jobs):
+                results[rec["index"]] = rec
+                bar.update(1)
+    bar.close()
     A: dict[str, list] = {k: [] for k in kinds}
     P: dict[str, list] = {k: [] for k in kinds}
     N: dict[str, list] = {k: [] for k in kinds}
     S, K, NS = [], [], []
-
-    def add(out, si, kind):
-        for k in kinds:
-            A[k].append(out[0][k])
-            P[k].append(out[1][k])
-        n = len(out[0][kinds[0]])
-        S.append(np.full(n, si))
-        K.append(np.full(n, kind, np.uint8))
-
-    scenes = ds.scenes_in(split)
-    for si, scene in enumerate(tqdm(scenes, desc=f"{stage} pairs", unit="scene",
-                                    disable=not progress)):
-        geoms: dict = {}
-        if stage == "static":
-            for sid in scene.scan_ids:
-                out = static_pairs(ds.scan(sid), cfg, rng)
-                if out is not None:
-                    add(out, si, 0)
-        else:
-            for r in scene.scans:
-                out = dynamic_pairs(ds, scene, r, cfg, geoms, gcfg)
-                if out is not None:
-                    add(out, si, 1)
-        neg = negative_patches(ds, scene, cfg, rng, geoms, gcfg)
+    for si in sorted(results):
+        rec = results[si]
+        for (anchors, positives), kind in rec["pairs"]:
+            for k in kinds:
+                A[k].append(anchors[k])
+                P[k].append(positives[k])
+            n = len(anchors[kinds[0]])
+            S.append(np.full(n, si))
+            K.append(np.full(n, kind, np.uint8))
+        neg = rec["negatives"]
         for k in kinds:
             N[k].append(neg[k])
         NS.append(np.full(len(neg[kinds[0]]), si))

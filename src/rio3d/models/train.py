@@ -39,6 +39,7 @@ class TrainConfig:
         seed: seeds sampling and initialisation.
         threads: torch threads.
         cache: where training patches are cached (default ``out/cache``).
+        workers: processes building the training patches (the patches do not depend on it).
         validation_share: pairs held out for the validation loss.
         pairs: how training pairs are made.
     """
@@ -57,13 +58,15 @@ class TrainConfig:
     seed: int = 0
     threads: int = 2
     cache: Path | None = None
+    workers: int = 1
     validation_share: float = 0.1
     pairs: PairConfig = field(default_factory=PairConfig)
 
     def identity(self) -> dict:
         """What must match for a run to resume."""
         d = {k: v for k, v in asdict(self).items() if k not in ("epochs", "threads", "out",
-                                                                   "cache", "pairs")}
+                                                                   "cache", "pairs",
+                                                                   "workers")}
         d["root"] = str(self.root)
         d["init"] = None if self.init is None else str(self.init)
         d["pairs"] = self.pairs.key()
@@ -173,7 +176,8 @@ def train(cfg: TrainConfig, progress: bool = True, data: PatchSet | None = None)
         start = ck["epoch"] + 1
     if data is None:
         data = build_patch_set(Dataset(cfg.root), cfg.stage, cfg.pairs,
-                               cache_dir=cfg.cache or out / "cache", progress=progress)
+                               cache_dir=cfg.cache or out / "cache", progress=progress,
+                               workers=cfg.workers)
     missing = [k for k in kinds if k not in data.anchor]
     if missing:
         raise RioError(f"the training patches hold no {', '.join(missing)} patches "
@@ -230,12 +234,9 @@ def train(cfg: TrainConfig, progress: bool = True, data: PatchSet | None = None)
 
 def plot_loss(history: list[dict], path: Path, title: str) -> None:
     """The loss curve (training and validation) as a PNG."""
-    import matplotlib
+    from rio3d.render.plots import new_figure, save_figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(5, 3.2), dpi=100)
+    fig, ax = new_figure(5, 3.2)
     ep = [h["epoch"] for h in history]
     ax.plot(ep, [h["loss"] for h in history], "o-", label="training")
     if any(h["validation_loss"] is not None for h in history):
@@ -245,10 +246,7 @@ def plot_loss(history: list[dict], path: Path, title: str) -> None:
     ax.set_title(title)
     ax.grid(alpha=0.3)
     ax.legend()
-    fig.tight_layout()
-    with atomic_open(path, "wb") as f:
-        fig.savefig(f, format="png")
-    plt.close(fig)
+    save_figure(fig, path)
 
 
 def install_model(model: Path, cfg: TrainConfig) -> Path:
