@@ -49,7 +49,7 @@ def main(argv=None) -> int:
     ap.add_argument("root", help="dataset root")
     ap.add_argument("--methods", default="fpfh,shot,rio,3dmatch", help="methods")
     ap.add_argument("--n", type=int, default=5000, help="keypoints")
-    ap.add_argument("--batch", type=int, default=256, help="batch size of learned methods")
+    ap.add_argument("--batch", type=int, default=64, help="batch size of learned methods")
     args = ap.parse_args(argv)
     print("| method | keypoints | seconds | keypoints per second | peak memory MiB |")
     print("|---|---|---|---|---|")

@@ -74,3 +74,24 @@ def test_matching_nearest_and_mutual():
     np.testing.assert_array_equal(nearest_source[tm], sm)
     e = match_features(np.zeros((0, 16)), b)
     assert all(len(x) == 0 for x in e)
+
+
+def test_candidates_hold_each_consistent_motion_once():
+    # two groups of correspondences, each consistent with its own motion: the second best
+    # distinct hypothesis is the other motion, not a copy of the best
+    rng = np.random.default_rng(4)
+    P = rng.uniform(-1, 1, (120, 3))
+    T1 = make_transform(rotation_z(0.3), [1.0, 0.0, 0.0])
+    T2 = make_transform(rotation_z(-1.2), [-2.0, 1.0, 0.0])
+    Q = np.concatenate([apply_transform(T1, P[:70]), apply_transform(T2, P[70:])])
+    res = ransac_rigid(P, Q, RansacConfig(threshold=0.02, candidates=5))
+    assert 2 <= len(res.candidates) <= 5
+    np.testing.assert_array_equal(res.candidates[0][0], res.transform)
+    np.testing.assert_array_equal(res.candidates[0][1], res.inliers)
+    assert res.inliers[:70].all() and not res.inliers[70:].any()
+    second_T, second_inl = res.candidates[1]
+    assert rotation_angle_deg(second_T[:3, :3].T @ T2[:3, :3]) < 0.5
+    assert second_inl[70:].all()
+    # one candidate is plain RANSAC
+    one = ransac_rigid(P, Q, RansacConfig(threshold=0.02))
+    np.testing.assert_array_equal(one.transform, res.transform)

@@ -57,17 +57,21 @@ def load_checkpoint(path: str | Path) -> tuple[torch.nn.Module, NetConfig, dict]
 
 @dataclass
 class LearnedDescriptor:
-    """Descriptors from a patch network, computed in batches (bounded memory)."""
+    """Descriptors from a patch network, computed in batches (bounded memory).
+
+    Small batches are the fastest on a CPU: 64 patches keep the activations of the small 3D
+    convolutions in cache (about twice the throughput of 256 on 2 cores, see
+    ``benchmarks/bench_descriptors.py``)."""
 
     net: torch.nn.Module
     config: NetConfig
     name: str = "rio"
     dim: int = 512
-    batch_size: int = 256
+    batch_size: int = 64
 
     @classmethod
     def load(cls, method: str, checkpoint: str | Path | None = None,
-             batch_size: int = 256) -> LearnedDescriptor:
+             batch_size: int = 64) -> LearnedDescriptor:
         """The shipped model of a method, or a checkpoint's."""
         if method not in LEARNED_METHODS:
             raise ValueError(f"unknown learned method {method!r}")

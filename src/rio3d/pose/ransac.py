@@ -8,7 +8,7 @@ most objects turn about the vertical.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -32,6 +32,9 @@ class RansacConfig:
         edge_ratio: a sample is scored only if the distances between its points agree in the
             source and the target to this ratio (a rigid motion keeps them); most random
             samples fail this cheap test, which is what makes many hypotheses affordable.
+        candidates: how many of the best distinct hypotheses to return (each refined on its
+            inliers), for a caller that ranks them by another score (the re-localizer checks
+            how well each puts the whole object onto the rescan's surface).
         seed: random seed.
     """
 
@@ -43,6 +46,7 @@ class RansacConfig:
     dof: int = 6
     refine_iterations: int = 3
     edge_ratio: float = 0.9
+    candidates: int = 1
     seed: int = 0
 
 
@@ -54,6 +58,9 @@ class RansacResult:
     inliers: np.ndarray
     """Boolean mask over the correspondences."""
     iterations: int
+    candidates: list[tuple[np.ndarray, np.ndarray]] = field(default_factory=list)
+    """The best distinct hypotheses, best first: ``(transform, inlier mask)``; the first is
+    ``(transform, inliers)``."""
 
     @property
     def num_inliers(self) -> int:
@@ -108,9 +115,10 @@ def ransac_rigid(source: np.ndarray, target: np.ndarray, cfg: RansacConfig | Non
         return RansacResult(np.eye(4), np.zeros(n, bool), 0)
     rng = np.random.default_rng(cfg.seed)
     p = None if weights is None else np.asarray(weights, float) / np.sum(weights)
-    best_count, best_T, done = -1, np.eye(4), 0
     thr2 = cfg.threshold ** 2
-    needed = cfg.iterations
+    keep = max(1, cfg.candidates)
+    best: list[tuple[int, np.ndarray]] = []  # (count, transform), best first
+    done, needed = 0, cfg.iterations
     while done < min(cfg.iterations, needed):
         b = min(cfg.batch, cfg.iterations - done)
         idx = np.stack([rng.choice(n, size=k, replace=False, p=p) for _ in range(b)]) \
@@ -123,15 +131,29 @@ def ransac_rigid(source: np.ndarray, target: np.ndarray, cfg: RansacConfig | Non
         moved = apply_transform(Ts, P[None])  # (b, n, 3)
         err = ((moved - Q[None]) ** 2).sum(-1)
         counts = (err < thr2).sum(1)
-        j = int(np.argmax(counts))  # first best: deterministic
-        if counts[j] > best_count:
-            best_count, best_T = int(counts[j]), Ts[j]
-            ratio = best_count / n
+        order = _distinct_best(Ts, counts, keep, P.mean(axis=0), cfg.threshold)
+        before = best[0][0] if best else -1
+        best = _merge_candidates(best, [(int(counts[j]), Ts[j]) for j in order], keep,
+                                 P.mean(axis=0), cfg.threshold)
+        if best[0][0] > before:
+            ratio = best[0][0] / n
             if ratio > 0:
                 denom = np.log(max(1 - ratio ** k, 1e-12))
                 needed = int(np.ceil(np.log(1 - cfg.confidence) / denom)) if denom < 0 else 0
-    inl = (((apply_transform(best_T, P) - Q) ** 2).sum(-1) < thr2)
-    T = best_T
+    if not best:
+        return RansacResult(np.eye(4), np.zeros(n, bool), done)
+    refined = [_refine(P, Q, T, cfg, thr2, k) for _, T in best]
+    T, inl = refined[0]
+    if inl.sum() < max(cfg.min_inliers, k):
+        return RansacResult(T, np.zeros(n, bool), done)
+    good = [(t, m) for t, m in refined if m.sum() >= max(cfg.min_inliers, k)]
+    return RansacResult(T, inl, done, good)
+
+
+def _refine(P: np.ndarray, Q: np.ndarray, T: np.ndarray, cfg: RansacConfig, thr2: float,
+            k: int) -> tuple[np.ndarray, np.ndarray]:
+    """Re-estimate a hypothesis on its inliers while that does not lose any."""
+    inl = (((apply_transform(T, P) - Q) ** 2).sum(-1) < thr2)
     for _ in range(cfg.refine_iterations):
         if inl.sum() < k:
             break
@@ -140,9 +162,57 @@ def ransac_rigid(source: np.ndarray, target: np.ndarray, cfg: RansacConfig | Non
         if inl_new.sum() < inl.sum():
             break
         T, inl = T_new, inl_new
-    if inl.sum() < max(cfg.min_inliers, k):
-        return RansacResult(T, np.zeros(n, bool), done)
-    return RansacResult(T, inl, done)
+    return T, inl
+
+
+_SAME_ROTATION_COS = float(np.cos(np.radians(15)))
+
+
+def _distinct_best(Ts: np.ndarray, counts: np.ndarray, keep: int, centre: np.ndarray,
+                   tol: float) -> list[int]:
+    """Indices of up to ``keep`` hypotheses of a batch, best first (the first among equal
+    counts), none the same pose as a better one (see :func:`_merge_candidates`)."""
+    order = np.argsort(-counts, kind="stable")
+    if keep == 1:
+        return [int(order[0])]
+    X = np.einsum("bij,j->bi", Ts[order, :3, :3], centre) + Ts[order, :3, 3]
+    R = Ts[order, :3, :3].reshape(len(order), 9)
+    alive = np.ones(len(order), bool)
+    out: list[int] = []
+    while len(out) < keep and alive.any():
+        i = int(np.argmax(alive))
+        out.append(int(order[i]))
+        cos = (R @ R[i] - 1) / 2
+        alive &= ~((np.linalg.norm(X - X[i], axis=1) < tol) & (cos > _SAME_ROTATION_COS))
+    return out
+
+
+def _merge_candidates(best: list[tuple[int, np.ndarray]], new: list[tuple[int, np.ndarray]],
+                      keep: int, centre: np.ndarray, tol: float
+                      ) -> list[tuple[int, np.ndarray]]:
+    """The ``keep`` best hypotheses of both lists (earlier first among equal counts), one per
+    pose: a hypothesis that puts ``centre`` within ``tol`` of a better one's, turned by less
+    than 15 degrees from it, is the same pose."""
+    out = list(best)
+    for c, T in new:
+        if len(out) == keep and c <= out[-1][0]:
+            break
+        x = T[:3, :3] @ centre + T[:3, 3]
+        dup = None
+        for i, (_, T2) in enumerate(out):
+            if np.linalg.norm(x - (T2[:3, :3] @ centre + T2[:3, 3])) < tol:
+                cos = (np.trace(T[:3, :3].T @ T2[:3, :3]) - 1) / 2
+                if cos > _SAME_ROTATION_COS:
+                    dup = i
+                    break
+        if dup is not None:
+            if c <= out[dup][0]:
+                continue
+            del out[dup]  # the better of two versions of one pose stays
+        pos = next((i for i, (c2, _) in enumerate(out) if c > c2), len(out))
+        out.insert(pos, (c, T))
+        del out[keep:]
+    return out
 
 
 def _edges_agree(Ps: np.ndarray, Qs: np.ndarray, ratio: float) -> np.ndarray:

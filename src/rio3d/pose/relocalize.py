@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from rio3d.descriptors.base import Descriptor
+from rio3d.geometry.transforms import apply_transform
 from rio3d.pose.matching import match_features
 from rio3d.pose.ransac import RansacConfig, ransac_rigid
 from rio3d.pose.refine import icp_refine
@@ -51,6 +52,10 @@ class RelocalizerConfig:
         k: target neighbours per source keypoint in descriptor space.
         mutual: keep only mutual nearest neighbours.
         ransac: RANSAC settings (its seed is combined with the instance id).
+        candidates: RANSAC returns this many of its best distinct hypotheses and the one that
+            puts the most of the object's points onto the rescan's surface (within the RANSAC
+            threshold) wins, as in Open3D's registration; 1 keeps RANSAC's own choice (the
+            most correspondence inliers).
         refine: ``icp`` refines the RANSAC pose by point-to-plane ICP of the object's points
             against the rescan; ``none`` keeps the paper's RANSAC + Kabsch pose.
         icp_distance: ICP correspondence distance (metres).
@@ -61,6 +66,7 @@ class RelocalizerConfig:
     k: int = 3
     mutual: bool = False
     ransac: RansacConfig = field(default_factory=RansacConfig)
+    candidates: int = 10
     refine: str = "icp"
     icp_distance: float = 0.05
 
@@ -144,7 +150,7 @@ class Relocalizer:
         t = time.perf_counter()
         feats = self.descriptor.compute(target, kp)
         self.timer.add("descriptors", time.perf_counter() - t, len(kp))
-        if self.cfg.refine == "icp":
+        if self.cfg.refine == "icp" or self.cfg.candidates > 1:
             from scipy.spatial import cKDTree
 
             pts, nrm = target.cloud()
@@ -171,13 +177,30 @@ class Relocalizer:
             si, ti, _ = match_features(feats, target.features, self.cfg.k, self.cfg.mutual)
         with self.timer("ransac"):
             rc = RansacConfig(**{**self.cfg.ransac.__dict__,
-                                 "seed": self.cfg.ransac.seed * 100003 + int(instance)})
+                                 "seed": self.cfg.ransac.seed * 100003 + int(instance),
+                                 "candidates": max(self.cfg.ransac.candidates,
+                                                   self.cfg.candidates)})
             res = ransac_rigid(kp[si], target.keypoints[ti], rc)
-        T = res.transform
+        T, inliers = res.transform, res.num_inliers
+        obj = uniform_keypoints(object_points, self.cfg.geometry.cloud_voxel)
+        if len(res.candidates) > 1:
+            with self.timer("ransac"):
+                T, mask = self._best_on_surface(obj, res.candidates, rc.threshold)
+                inliers = int(mask.sum())
         fitness = 0.0
         if self.cfg.refine == "icp" and res.success:
             with self.timer("refine"):
                 pts, nrm, tree = self._target_cloud
-                obj = uniform_keypoints(object_points, self.cfg.geometry.cloud_voxel)
                 T, fitness = icp_refine(obj, pts, nrm, T, self.cfg.icp_distance, tree=tree)
-        return ObjectPose(instance, T, res.num_inliers, len(si), len(kp), fitness)
+        return ObjectPose(instance, T, inliers, len(si), len(kp), fitness)
+
+    def _best_on_surface(self, obj: np.ndarray, candidates: list, threshold: float
+                         ) -> tuple[np.ndarray, np.ndarray]:
+        """The hypothesis that puts the largest share of ``obj`` within ``threshold`` of the
+        rescan's points (the first among equals)."""
+        tree = self._target_cloud[2]
+        shares = []
+        for T, _ in candidates:
+            d, _ = tree.query(apply_transform(T, obj), distance_upper_bound=threshold)
+            shares.append(float(np.mean(d < threshold)))
+        return candidates[int(np.argmax(shares))]

@@ -1,0 +1,18 @@
+#!/usr/bin/env bash
+# Reproduces the weights shipped in src/rio3d/data/ (see docs/model-card.md).
+#   scripts/train_shipped_models.sh [DATA_DIR] [RUN_DIR]
+# About 50 minutes on 2 CPU cores, 7 GB of data and 5.5 GB of training-patch cache.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+R=${RIO3D:-.venv/bin/rio3d}
+D=${1:-data/train40}
+O=${2:-runs/shipped}
+C=$O/cache
+# 40 default scenes with RGB-D sequences; only the 32 of the train split are used
+$R synth "$D" --scenes 40 --seed 100 --workers 2
+$R train "$D" --model rio --stage static --out "$O/rio-static" --epochs 6 --steps 200 --cache "$C" --workers 2 --install
+$R train "$D" --model rio --stage dynamic --init "$O/rio-static/model.pt" --out "$O/rio-dynamic" --epochs 5 --steps 200 --cache "$C" --workers 2 --install
+$R train "$D" --model 3dmatch --stage static --out "$O/3dmatch-static" --epochs 4 --steps 200 --cache "$C"
+$R train "$D" --model 3dmatch --stage dynamic --init "$O/3dmatch-static/model.pt" --out "$O/3dmatch-dynamic" --epochs 4 --steps 200 --cache "$C" --install
+$R train "$D" --model rio-60 --stage static --out "$O/rio60" --epochs 4 --steps 200 --cache "$C" --install
+$R train "$D" --model rio-120 --stage static --out "$O/rio120" --epochs 4 --steps 200 --cache "$C" --install
