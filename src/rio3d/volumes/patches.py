@@ -134,12 +134,39 @@ class PatchSampler:
         return torch.from_numpy(out)
 
     def _lerp_patches(self, k0: np.ndarray, frac: np.ndarray) -> torch.Tensor:
-        """Exact trilinear sampling for arbitrary sub-voxel offsets (separable)."""
-        block = self._crop(self._padded, k0, self.res + 1)
-        f = torch.from_numpy(frac.astype(np.float32))
-        block = torch.lerp(block[:, :-1], block[:, 1:], f[:, 0].view(-1, 1, 1, 1))
-        block = torch.lerp(block[:, :, :-1], block[:, :, 1:], f[:, 1].view(-1, 1, 1, 1))
-        return torch.lerp(block[:, :, :, :-1], block[:, :, :, 1:], f[:, 2].view(-1, 1, 1, 1))
+        """Exact trilinear sampling for arbitrary sub-voxel offsets: per patch, a separable
+        interpolation of its ``(R+1)^3`` block, in threads (numpy releases the GIL), so the
+        block stays in cache."""
+        n = self.res
+        k = np.clip(k0 + self.pad, 0, np.array(self._padded.shape) - (n + 1))
+        f = frac.astype(np.float32)
+        src = self._padded.numpy()
+        out = np.empty((len(k), n, n, n), np.float32)
+
+        def work(part: range) -> None:
+            for i in part:
+                a, b, c = k[i]
+                v = src[a:a + n + 1, b:b + n + 1, c:c + n + 1]
+                fx, fy, fz = f[i]
+                d = v[1:] - v[:-1]  # lerp along each axis in turn, in place
+                d *= fx
+                d += v[:-1]
+                e = d[:, 1:] - d[:, :-1]
+                e *= fy
+                e += d[:, :-1]
+                o = out[i]
+                np.subtract(e[:, :, 1:], e[:, :, :-1], out=o)
+                o *= fz
+                o += e[:, :, :-1]
+
+        threads = max(1, min(torch.get_num_threads(), 8, len(k)))
+        if threads == 1:
+            work(range(len(k)))
+        else:
+            step = -(-len(k) // threads)
+            list(_pool(threads).map(work, [range(s, min(s + step, len(k)))
+                                          for s in range(0, len(k), step)]))
+        return torch.from_numpy(out)
 
     def _resampled_patches(self, centres: np.ndarray) -> torch.Tensor:
         """Axis-aligned patches whose step differs from the voxel size: trilinear sampling
