@@ -144,14 +144,18 @@ class PatchSampler:
         out = np.empty((len(k), n, n, n), np.float32)
 
         def work(part: range) -> None:
+            # buffers reused for every patch of this thread (fresh ones of this size would
+            # be mapped and faulted in each time)
+            d = np.empty((n, n + 1, n + 1), np.float32)
+            e = np.empty((n, n, n + 1), np.float32)
             for i in part:
                 a, b, c = k[i]
                 v = src[a:a + n + 1, b:b + n + 1, c:c + n + 1]
                 fx, fy, fz = f[i]
-                d = v[1:] - v[:-1]  # lerp along each axis in turn, in place
+                np.subtract(v[1:], v[:-1], out=d)  # lerp along each axis in turn
                 d *= fx
                 d += v[:-1]
-                e = d[:, 1:] - d[:, :-1]
+                np.subtract(d[:, 1:], d[:, :-1], out=e)
                 e *= fy
                 e += d[:, :-1]
                 o = out[i]
