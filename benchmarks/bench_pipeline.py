@@ -1,6 +1,6 @@
 """rio3d's FPFH path against a reference pipeline made only of Open3D's own calls.
 
-    python benchmarks/bench_pipeline.py ROOT [--split all] [--limit 10]
+    python benchmarks/bench_pipeline.py ROOT [--split all] [--limit 10] [--repeats 5]
 
 Both use the same keypoints (rio3d's uniform keypoints), the same down-sampled clouds and
 normals, the same FPFH radius, matching on 3 nearest neighbours, a 6 cm RANSAC inlier
@@ -102,6 +102,9 @@ def main(argv=None) -> int:
     ap.add_argument("root", help="dataset root")
     ap.add_argument("--split", default="all", help="split (default all)")
     ap.add_argument("--limit", type=int, default=None, help="at most this many pairs")
+    ap.add_argument("--repeats", type=int, default=5,
+                    help="runs of Open3D's registration on the same features (its RANSAC is "
+                         "multi-threaded and differs between runs; rio3d's does not)")
     args = ap.parse_args(argv)
     o3d.utility.set_verbosity_level(o3d.utility.VerbosityLevel.Error)
     ds = Dataset(args.root)
@@ -123,6 +126,13 @@ def main(argv=None) -> int:
                                                          "descriptors", "matching", "ransac",
                                                          "refine")}
         rows.append((name, s, per))
+    recalls = [(rows[1][1]["at_10cm_10deg"]["recall"], rows[1][1]["at_20cm_20deg"]["recall"])]
+    for _ in range(args.repeats - 1):
+        again = []
+        for scene, rescan in pairs:
+            again += o3d_pair(ds, scene, rescan, cfg, g_ref, defaultdict(float))
+        s = evaluate(ds, again, rescans=rescans).summary
+        recalls.append((s["at_10cm_10deg"]["recall"], s["at_20cm_20deg"]["recall"]))
     print(f"{len(pairs)} pairs, {rows[0][1]['instances']} instances\n")
     print("| pipeline | recall 10 cm 10 deg | recall 20 cm 20 deg | geometry | keypoints | "
           "descriptors | matching | RANSAC | ICP | total s/pair |")
@@ -131,6 +141,13 @@ def main(argv=None) -> int:
         print(f"| {name} | {s['at_10cm_10deg']['recall']:.1f} | "
               f"{s['at_20cm_20deg']['recall']:.1f} | " +
               " | ".join(f"{per[k]:.2f}" for k in per) + f" | {sum(per.values()):.2f} |")
+    if len(recalls) > 1:
+        r = np.array(recalls)
+        print(f"\nOpen3D's recall over {len(r)} runs of its registration on the same features: "
+              f"10 cm 10 deg mean {r[:, 0].mean():.1f} (min {r[:, 0].min():.1f}, max "
+              f"{r[:, 0].max():.1f}); 20 cm 20 deg mean {r[:, 1].mean():.1f} (min "
+              f"{r[:, 1].min():.1f}, max {r[:, 1].max():.1f}). rio3d gives the same poses on "
+              "every run.")
     return 0
 
 
