@@ -55,7 +55,7 @@ class DemoConfig:
 
     def synth_config(self) -> SynthConfig:
         cfg = SynthConfig.preset_config(self.preset, scenes=self.scenes, seed=self.seed)
-        cfg.max_rescans = 2
+        cfg.max_rescans = 1  # one rescan per scene keeps the demo within minutes
         cfg.sequence = False
         cfg.split = (0.0, 0.0, 1.0)
         return cfg
