@@ -27,6 +27,17 @@ def _pool(n: int) -> ThreadPoolExecutor:
     return _POOLS[n]
 
 
+def _split_over_threads(work, n: int) -> None:
+    """Run ``work(range)`` over ``range(n)`` split into one contiguous part per torch thread
+    (the work must release the GIL, as numpy copies and arithmetic do)."""
+    threads = max(1, min(torch.get_num_threads(), 8, n))
+    if threads == 1:
+        work(range(n))
+        return
+    step = -(-n // threads)
+    list(_pool(threads).map(work, [range(s, min(s + step, n)) for s in range(0, n, step)]))
+
+
 class PatchSampler:
     """Extracts batches of patches from one volume.
 
@@ -119,13 +130,7 @@ class PatchSampler:
                 a, b, c = k[i]
                 out[dst[i]] = src[a:a + n, b:b + n, c:c + n]
 
-        threads = max(1, min(torch.get_num_threads(), 8, len(k)))
-        if threads == 1:
-            work(range(len(k)))
-        else:
-            step = -(-len(k) // threads)
-            list(_pool(threads).map(work, [range(s, min(s + step, len(k)))
-                                          for s in range(0, len(k), step)]))
+        _split_over_threads(work, len(k))
 
     def _crop(self, vol: torch.Tensor, k0: np.ndarray, n: int | None = None) -> torch.Tensor:
         n = n or self.res
@@ -163,13 +168,7 @@ class PatchSampler:
                 o *= fz
                 o += e[:, :, :-1]
 
-        threads = max(1, min(torch.get_num_threads(), 8, len(k)))
-        if threads == 1:
-            work(range(len(k)))
-        else:
-            step = -(-len(k) // threads)
-            list(_pool(threads).map(work, [range(s, min(s + step, len(k)))
-                                          for s in range(0, len(k), step)]))
+        _split_over_threads(work, len(k))
         return torch.from_numpy(out)
 
     def _resampled_patches(self, centres: np.ndarray) -> torch.Tensor:
