@@ -190,29 +190,12 @@ def _distinct_best(Ts: np.ndarray, counts: np.ndarray, keep: int, centre: np.nda
 def _merge_candidates(best: list[tuple[int, np.ndarray]], new: list[tuple[int, np.ndarray]],
                       keep: int, centre: np.ndarray, tol: float
                       ) -> list[tuple[int, np.ndarray]]:
-    """The ``keep`` best hypotheses of both lists (earlier first among equal counts), one per
-    pose: a hypothesis that puts ``centre`` within ``tol`` of a better one's, turned by less
-    than 15 degrees from it, is the same pose."""
-    out = list(best)
-    for c, T in new:
-        if len(out) == keep and c <= out[-1][0]:
-            break
-        x = T[:3, :3] @ centre + T[:3, 3]
-        dup = None
-        for i, (_, T2) in enumerate(out):
-            if np.linalg.norm(x - (T2[:3, :3] @ centre + T2[:3, 3])) < tol:
-                cos = (np.trace(T[:3, :3].T @ T2[:3, :3]) - 1) / 2
-                if cos > _SAME_ROTATION_COS:
-                    dup = i
-                    break
-        if dup is not None:
-            if c <= out[dup][0]:
-                continue
-            del out[dup]  # the better of two versions of one pose stays
-        pos = next((i for i, (c2, _) in enumerate(out) if c > c2), len(out))
-        out.insert(pos, (c, T))
-        del out[keep:]
-    return out
+    """The ``keep`` best distinct hypotheses of both lists (earlier first among equal
+    counts), by the same test as :func:`_distinct_best`."""
+    items = best + new
+    Ts = np.stack([T for _, T in items])
+    counts = np.array([c for c, _ in items])
+    return [items[i] for i in _distinct_best(Ts, counts, keep, centre, tol)]
 
 
 def _edges_agree(Ps: np.ndarray, Qs: np.ndarray, ratio: float) -> np.ndarray:
