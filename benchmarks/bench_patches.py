@@ -16,16 +16,20 @@ import time
 import numpy as np
 import torch
 
-from rio3d.volumes.patches import PatchSampler
+from rio3d.volumes.patches import PatchSampler, locality_order
 from rio3d.volumes.tsdf import TSDFVolume
 
 
-def rate(fn, centres, batch):
+def rate(fn, centres, batch, repeats=3):
+    """Median patches per second over ``repeats`` passes (this VM's speed varies)."""
     fn(centres[:batch])  # warm up (builds the averaged volumes)
-    t = time.perf_counter()
-    for s in range(0, len(centres), batch):
-        fn(centres[s:s + batch])
-    return len(centres) / (time.perf_counter() - t)
+    rates = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        for s in range(0, len(centres), batch):
+            fn(centres[s:s + batch])
+        rates.append(len(centres) / (time.perf_counter() - t))
+    return float(np.median(rates))
 
 
 def main(argv=None) -> int:
@@ -46,9 +50,12 @@ def main(argv=None) -> int:
     p03 = PatchSampler(vol, 0.3, 30)
     rot = np.stack([np.linalg.qr(rng.normal(size=(3, 3)))[0] for _ in range(2000)])
     rot *= np.sign(np.linalg.det(rot))[:, None, None]
+    ordered = arbitrary[locality_order(np.floor(arbitrary / vol.voxel_size))]
     rows = [
         ("0.6 m, 32^3, keypoints on the lattice", rate(p06, lattice, args.batch)),
-        ("0.6 m, 32^3, arbitrary positions", rate(p06, arbitrary, args.batch)),
+        ("0.6 m, 32^3, arbitrary positions, random order", rate(p06, arbitrary, args.batch)),
+        ("0.6 m, 32^3, arbitrary positions, in locality order, calls of 64 (as the learned "
+         "descriptors ask)", rate(p06, ordered, 64)),
         ("0.3 m, 30^3 at 1 cm (3DMatch), resampled", rate(p03, arbitrary, args.batch)),
         ("0.6 m, 32^3, rotated (grid_sample)",
          rate(lambda c: p06(c, rot[:len(c)]), arbitrary[:2000], 500)),

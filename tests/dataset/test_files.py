@@ -83,6 +83,48 @@ def test_ply_roundtrip_exact_layout(tmp_path):
     assert back.instance_ids().tolist() == [1, 7, 65535]
 
 
+def _ascii_ply(vertex_lines, face_lines, extra_prop=""):
+    head = ["ply", "format ascii 1.0", "comment made by hand",
+            f"element vertex {len(vertex_lines)}", "property float x", "property float y",
+            "property float z", "property ushort objectId"]
+    if extra_prop:
+        head.append(extra_prop)
+    head += [f"element face {len(face_lines)}", "property list uchar int vertex_indices",
+             "end_header"]
+    return "\n".join(head + vertex_lines + face_lines) + "\n"
+
+
+@pytest.mark.parametrize("faces, extra", [
+    (["3 0 1 2", "3 0 2 3"], ""),  # triangles: the fast reader
+    (["4 0 1 2 3"], ""),  # a quad: plyfile, fanned into triangles
+    (["3 0 1 2"], "property double quality"),  # an extra property: kept either way
+])
+def test_ply_fast_reader_matches_plyfile(tmp_path, faces, extra):
+    from rio3d.dataset import ply as ply_mod
+
+    q = " 0.5" if extra else ""
+    verts = [f"0 0 0 1{q}", f"1 0 0 1{q}", f"1 1 0 2{q}", f"0 1 0.125 0{q}"]
+    path = tmp_path / "h.ply"
+    path.write_text(_ascii_ply(verts, faces, extra))
+    back = read_labels_ply(path)
+    assert back.faces.tolist() == [[0, 1, 2], [0, 2, 3]][:2 if len(faces[0]) > 7 or
+                                                           len(faces) == 2 else 1]
+    assert back.object_id.tolist() == [1, 1, 2, 0]
+    assert back.vertices[3].tolist() == [0, 1, 0.125]
+    if extra:
+        assert back.extra["quality"].tolist() == [0.5] * 4
+    fast = ply_mod._read_simple_ascii(path)
+    assert (fast is not None) == (not faces[0].startswith("4"))
+
+
+def test_ply_bad_values_name_the_file(tmp_path):
+    path = tmp_path / "b.ply"
+    path.write_text(_ascii_ply(["0 0 0 1", "1 0 0 x"], []))
+    with pytest.raises(DatasetError) as ei:
+        read_labels_ply(path)
+    assert ei.value.path == path
+
+
 def test_ply_truncated(tmp_path):
     lm = LabelledMesh(np.zeros((50, 3), np.float32), np.zeros((50, 3), np.uint8),
                       np.zeros((0, 3), int), *(np.zeros(50, int) for _ in range(5)))

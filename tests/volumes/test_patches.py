@@ -3,7 +3,7 @@ import pytest
 import torch
 
 from rio3d.geometry.rotations import random_rotation, rotation_z
-from rio3d.volumes.patches import PatchSampler
+from rio3d.volumes.patches import PatchSampler, locality_order
 from rio3d.volumes.tsdf import TSDFVolume
 
 
@@ -68,3 +68,22 @@ def test_outside_is_unobserved(volume):
     ps = PatchSampler(volume, 0.64, 32)
     far = ps(np.array([[100.0, 100.0, 100.0]]))
     assert torch.all(far == 1.0)
+
+
+def test_locality_order_is_a_permutation_that_keeps_neighbours_together():
+    rng = np.random.default_rng(4)
+    k = rng.integers(0, 200, (500, 3))
+    order = locality_order(k)
+    assert sorted(order.tolist()) == list(range(500))
+    jumps = np.abs(np.diff(k[order], axis=0)).sum(axis=1)
+    assert np.median(jumps) < np.median(np.abs(np.diff(k, axis=0)).sum(axis=1)) / 2
+
+
+def test_many_patches_keep_their_order(volume):
+    # the sampler visits centres in locality order internally; rows come back as asked
+    rng = np.random.default_rng(5)
+    ps = PatchSampler(volume, 0.64, 32)
+    c = centres(volume, 60, rng)
+    whole = ps(c)
+    torch.testing.assert_close(whole.flip(0), ps(c[::-1].copy()))
+    torch.testing.assert_close(whole[7], ps(c[7:8])[0])

@@ -12,7 +12,7 @@ import torch
 from rio3d.descriptors.base import check_points
 from rio3d.errors import RioError
 from rio3d.models.networks import NetConfig, build_network
-from rio3d.volumes.patches import PatchSampler
+from rio3d.volumes.patches import PatchSampler, locality_order
 from rio3d.volumes.scene import SceneGeometry
 
 LEARNED_METHODS = ("rio", "rio-static", "rio-60", "rio-120", "3dmatch")
@@ -99,8 +99,10 @@ class LearnedDescriptor:
         samplers = self.samplers(scene)
         out = np.zeros((len(p), self.dim), np.float32)
         self.net.eval()
+        # batches of neighbouring points: their patches overlap and are cut from cache
+        order = locality_order(np.floor(p / VOXEL_OF_SCALE[min(self.config.scales)]))
         for s in range(0, len(p), self.batch_size):
-            chunk = p[s:s + self.batch_size]
-            patches = [sm(chunk) for sm in samplers]
-            out[s:s + len(chunk)] = self.net(*patches).numpy()
+            rows = order[s:s + self.batch_size]
+            patches = [sm(p[rows]) for sm in samplers]
+            out[rows] = self.net(*patches).numpy()
         return out

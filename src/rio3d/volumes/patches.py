@@ -27,6 +27,16 @@ def _pool(n: int) -> ThreadPoolExecutor:
     return _POOLS[n]
 
 
+def locality_order(k: np.ndarray, tile: int = 16) -> np.ndarray:
+    """An order of the integer voxel indices ``k (N, 3)`` that visits them column by column
+    (``tile x tile`` voxels across, along the last axis), so that consecutive patches share
+    most of their voxels and read them from cache: random crops of a room-sized volume are
+    bound by memory latency, and this ordering makes them about twice as fast. Callers that
+    request patches in batches should visit their points in this order too."""
+    k = np.asarray(k).reshape(-1, 3)
+    return np.lexsort((k[:, 2], k[:, 1] // tile, k[:, 0] // tile))
+
+
 def _split_over_threads(work, n: int) -> None:
     """Run ``work(range)`` over ``range(n)`` split into one contiguous part per torch thread
     (the work must release the GIL, as numpy copies and arithmetic do)."""
@@ -125,8 +135,10 @@ class PatchSampler:
         src = vol.numpy()
         dst = np.arange(len(k)) if rows is None else rows
 
+        order = locality_order(k)
+
         def work(part: range) -> None:
-            for i in part:
+            for i in order[part.start:part.stop]:
                 a, b, c = k[i]
                 out[dst[i]] = src[a:a + n, b:b + n, c:c + n]
 
@@ -140,33 +152,45 @@ class PatchSampler:
 
     def _lerp_patches(self, k0: np.ndarray, frac: np.ndarray) -> torch.Tensor:
         """Exact trilinear sampling for arbitrary sub-voxel offsets: per patch, a separable
-        interpolation of its ``(R+1)^3`` block, in threads (numpy releases the GIL), so the
-        block stays in cache."""
+        interpolation of its ``(R+1)^3`` block, in threads (numpy releases the GIL).
+
+        The block is first copied into a contiguous buffer that stays in cache. The
+        interpolation along the last axis then runs over the flat buffer (the values that
+        straddle two rows are computed and dropped), and the other two axes over long
+        contiguous runs: a third of the time of interpolating the strided block in place."""
         n = self.res
-        k = np.clip(k0 + self.pad, 0, np.array(self._padded.shape) - (n + 1))
+        m = n + 1
+        k = np.clip(k0 + self.pad, 0, np.array(self._padded.shape) - m)
         f = frac.astype(np.float32)
         src = self._padded.numpy()
         out = np.empty((len(k), n, n, n), np.float32)
+        order = locality_order(k)
 
         def work(part: range) -> None:
             # buffers reused for every patch of this thread (fresh ones of this size would
             # be mapped and faulted in each time)
-            d = np.empty((n, n + 1, n + 1), np.float32)
-            e = np.empty((n, n, n + 1), np.float32)
-            for i in part:
+            block = np.empty((m, m, m), np.float32)
+            flat = block.reshape(-1)
+            za = np.empty(m ** 3, np.float32)  # lerp along z, flat (last value unused)
+            z3 = za.reshape(m, m, m)
+            za[-1] = 0.0
+            ya = np.empty((m, n, m), np.float32)  # then along y
+            xa = np.empty((n, n, m), np.float32)  # then along x
+            for i in order[part.start:part.stop]:
                 a, b, c = k[i]
-                v = src[a:a + n + 1, b:b + n + 1, c:c + n + 1]
                 fx, fy, fz = f[i]
-                np.subtract(v[1:], v[:-1], out=d)  # lerp along each axis in turn
-                d *= fx
-                d += v[:-1]
-                np.subtract(d[:, 1:], d[:, :-1], out=e)
-                e *= fy
-                e += d[:, :-1]
-                o = out[i]
-                np.subtract(e[:, :, 1:], e[:, :, :-1], out=o)
-                o *= fz
-                o += e[:, :, :-1]
+                block[...] = src[a:a + m, b:b + m, c:c + m]
+                z = za[:-1]
+                np.subtract(flat[1:], flat[:-1], out=z)
+                z *= fz
+                z += flat[:-1]
+                np.subtract(z3[:, 1:], z3[:, :-1], out=ya)
+                ya *= fy
+                ya += z3[:, :-1]
+                np.subtract(ya[1:], ya[:-1], out=xa)
+                xa *= fx
+                xa += ya[:-1]
+                out[i] = xa[:, :, :n]
 
         _split_over_threads(work, len(k))
         return torch.from_numpy(out)
