@@ -71,3 +71,20 @@ def test_corresponding_points_match(pair, name):
 def test_unknown_descriptor():
     with pytest.raises(ValueError):
         make_descriptor("sift")
+
+
+def test_fpfh_on_the_support_equals_the_whole_cloud():
+    # a few objects far apart: features of one object are computed on its surroundings only
+    layout = [("chair", 1, [0, 0, 0]), ("table_rect", 2, [3.0, 0, 0]),
+              ("box_item", 3, [0, 3.0, 0]), ("sofa", 4, [3.0, 3.0, 0])]
+    scene = scene_of(layout)
+    cpts, _ = scene.cloud()
+    pts = cpts[np.linalg.norm(cpts[:, :2], axis=1) < 0.4][::7]
+    fp = FPFH()
+    part = fp.compute(scene, pts)
+    assert ("fpfh", fp.radius, fp.max_nn) not in scene.cache  # the whole cloud was not needed
+    nearest = scene.cache["cloud-tree"].query(pts)[1]
+    whole = fp.cloud_features(scene)[1][nearest]  # now cached: later calls use it
+    assert np.abs(whole).max() > 1
+    np.testing.assert_allclose(part, whole, atol=1e-3)
+    np.testing.assert_allclose(fp.compute(scene, pts), whole)

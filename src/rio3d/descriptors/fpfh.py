@@ -17,7 +17,11 @@ class FPFH:
     """Fast point feature histograms (33 values) from Open3D.
 
     Computed on the scan's down-sampled cloud; a keypoint takes the feature of its nearest
-    cloud point (Open3D computes FPFH for whole clouds).
+    cloud point. Open3D computes FPFH for whole clouds; when the keypoints cover a small part
+    of the scan (the changed objects of a reference scan), only the cloud within twice the
+    radius of them is given to it. This gives the same features, since a point's FPFH
+    depends only on the neighbours of its neighbours, all within that distance, and costs a
+    fraction of the whole room.
 
     Attributes:
         radius: the feature's support radius in metres.
@@ -35,15 +39,43 @@ class FPFH:
         cache = scene.cache
         if key not in cache:
             pts, nrm = scene.cloud()
-            pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(pts))
-            pc.normals = o3d.utility.Vector3dVector(nrm)
-            f = o3d.pipelines.registration.compute_fpfh_feature(
-                pc, o3d.geometry.KDTreeSearchParamHybrid(radius=self.radius, max_nn=self.max_nn))
-            cache[key] = (pts, np.asarray(f.data).T.astype(np.float32))
+            cache[key] = (pts, self._fpfh(pts, nrm))
         return cache[key]
+
+    def _fpfh(self, pts: np.ndarray, nrm: np.ndarray) -> np.ndarray:
+        pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(pts))
+        pc.normals = o3d.utility.Vector3dVector(nrm)
+        f = o3d.pipelines.registration.compute_fpfh_feature(
+            pc, o3d.geometry.KDTreeSearchParamHybrid(radius=self.radius, max_nn=self.max_nn))
+        return np.asarray(f.data).T.astype(np.float32)
 
     def compute(self, scene: SceneGeometry, points: np.ndarray) -> np.ndarray:
         p = check_points(points)
-        pts, feats = self.cloud_features(scene)
-        _, idx = cKDTree(pts).query(p)
-        return feats[idx]
+        cpts, cnrm = scene.cloud()
+        if "cloud-tree" not in scene.cache:
+            scene.cache["cloud-tree"] = cKDTree(cpts)
+        _, idx = scene.cache["cloud-tree"].query(p)
+        key = ("fpfh", self.radius, self.max_nn)
+        if key not in scene.cache and len(idx):
+            support = support_of(cpts, idx, 2 * self.radius)
+            if len(support) < 0.5 * len(cpts):
+                feats = self._fpfh(cpts[support], cnrm[support])
+                return feats[np.searchsorted(support, idx)]
+        return self.cloud_features(scene)[1][idx]
+
+
+def support_of(points: np.ndarray, rows: np.ndarray, distance: float) -> np.ndarray:
+    """Sorted indices of ``points`` that may lie within ``distance`` of ``points[rows]``
+    (a superset: every point of the cells of side ``distance`` around those points' cells),
+    ``rows`` included."""
+    cells = np.floor(points / distance).astype(np.int64)
+    cells -= cells.min(axis=0) - 1
+    dims = cells.max(axis=0) + 2
+
+    def keys(c: np.ndarray) -> np.ndarray:
+        return (c[:, 0] * dims[1] + c[:, 1]) * dims[2] + c[:, 2]
+
+    near = np.unique(cells[rows], axis=0)
+    offsets = np.stack(np.meshgrid(*[np.arange(-1, 2)] * 3, indexing="ij"), -1).reshape(-1, 3)
+    wanted = np.unique(keys((near[:, None] + offsets[None]).reshape(-1, 3)))
+    return np.flatnonzero(np.isin(keys(cells), wanted))

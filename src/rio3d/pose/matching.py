@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import torch
 
 
 def pairwise_sq_distances(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -35,19 +36,15 @@ def match_features(source: np.ndarray, target: np.ndarray, k: int = 1, mutual: b
     best_src_of_tgt = np.full(m, -1, np.int64)
     best_d_of_tgt = np.full(m, np.inf, np.float32)
     for s in range(0, n, chunk):
-        d = pairwise_sq_distances(source[s:s + chunk], target)
-        nn = np.argpartition(d, k - 1, axis=1)[:, :k] if k < m else np.tile(np.arange(m),
-                                                                            (len(d), 1))
-        dd = np.take_along_axis(d, nn, axis=1)
-        order = np.argsort(dd, axis=1, kind="stable")
-        nn = np.take_along_axis(nn, order, axis=1)
-        dd = np.take_along_axis(dd, order, axis=1)
+        d = torch.from_numpy(pairwise_sq_distances(source[s:s + chunk], target))
+        # torch's top-k is an order of magnitude faster than numpy's argpartition here
+        dd, nn = torch.topk(d, k, dim=1, largest=False, sorted=True)
         src_idx.append(np.repeat(np.arange(s, s + len(d)), k))
-        tgt_idx.append(nn.ravel())
-        dist.append(np.sqrt(dd.ravel()))
+        tgt_idx.append(nn.numpy().ravel().astype(np.int64))
+        dist.append(np.sqrt(dd.numpy().ravel()))
         if mutual:
-            col_best = d.argmin(axis=0)
-            col_d = d[col_best, np.arange(m)]
+            col_d, col_best = torch.min(d, dim=0)
+            col_d, col_best = col_d.numpy(), col_best.numpy()
             better = col_d < best_d_of_tgt
             best_d_of_tgt[better] = col_d[better]
             best_src_of_tgt[better] = col_best[better] + s
