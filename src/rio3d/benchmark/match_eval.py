@@ -10,6 +10,7 @@ positive ranks among the k nearest against 50 random negatives. All in percent.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -44,25 +45,32 @@ class PairBatch:
 
 
 def dynamic_keypoint_pairs(ds: Dataset, split: str = "test", seed: int = 0,
-                           per_object: int = 30, max_pairs: int = 3000,
-                           geoms: dict | None = None) -> list[PairBatch]:
-    """Balanced positive and negative keypoint pairs on the moved objects of a split."""
+                           per_object: int = 30, max_pairs: int = 3000
+                           ) -> Iterator[tuple[PairBatch, SceneGeometry, SceneGeometry]]:
+    """Balanced positive and negative keypoint pairs on the moved objects of a split, one
+    (reference, rescan) pair at a time, with the geometry of both scans.
+
+    Only the current reference's geometry is kept between pairs (a split's worth of volumes
+    does not fit in memory); describe each batch before asking for the next one.
+    """
     rng = np.random.default_rng(seed)
     hcfg = HarrisConfig(nms_radius=0.05, max_object=per_object, min_object=10)
     gcfg = GeometryConfig()
-    geoms = {} if geoms is None else geoms
-    out, total = [], 0
+    reference: tuple[str, SceneGeometry, np.ndarray] | None = None
+    total = 0
     for scene, rescan in ds.pairs(split):
         if total >= max_pairs:
             break
         if not any(e.transform is not None for e in rescan.rigid):
             continue
-        for sid in (scene.reference, rescan.scan_id):
-            if sid not in geoms:
-                geoms[sid] = SceneGeometry.from_scan(ds.scan(sid), gcfg)
-        G0, G1 = geoms[scene.reference], geoms[rescan.scan_id]
+        if reference is None or reference[0] != scene.reference:
+            reference = None  # free the previous reference first
+            G0 = SceneGeometry.from_scan(ds.scan(scene.reference), gcfg)
+            reference = (scene.reference, G0, harris_response(G0.keypoint_volume(), hcfg))
+        _, G0, r0 = reference
+        G1 = SceneGeometry.from_scan(ds.scan(rescan.scan_id), gcfg)
         v0, v1 = G0.keypoint_volume(), G1.keypoint_volume()
-        r0, r1 = harris_response(v0, hcfg), harris_response(v1, hcfg)
+        r1 = harris_response(v1, hcfg)
         labels = ds.scan(scene.reference).labels
         A, P = [], []
         for e in rescan.rigid:
@@ -83,25 +91,21 @@ def dynamic_keypoint_pairs(ds: Dataset, split: str = "test", seed: int = 0,
         far = [cand[np.linalg.norm(cand - p, axis=1) > 0.5] for p in P]
         neg = np.stack([f[rng.integers(len(f))] for f in far])
         pool = np.stack([f[rng.integers(len(f), size=N_NEGATIVES)] for f in far])
-        out.append(PairBatch(scene.reference, rescan.scan_id, A, P, neg, pool))
         total += len(A)
-    return out
+        yield PairBatch(scene.reference, rescan.scan_id, A, P, neg, pool), G0, G1
 
 
-def describe_pairs(batches: list[PairBatch], ds: Dataset, descriptor, geoms: dict
+def describe_batch(b: PairBatch, descriptor, G0: SceneGeometry, G1: SceneGeometry
                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(positive distances (N,), negative distances (N,), pool distances (N, 50))."""
-    dp, dn, dpool = [], [], []
-    for b in batches:
-        fa = descriptor.compute(geoms[b.reference], b.anchors)
-        pts = np.concatenate([b.positives, b.negatives, b.pool.reshape(-1, 3)])
-        f = descriptor.compute(geoms[b.rescan], pts)
-        n = len(b.anchors)
-        fp, fn, fpool = f[:n], f[n:2 * n], f[2 * n:].reshape(n, N_NEGATIVES, -1)
-        dp.append(np.linalg.norm(fa - fp, axis=1))
-        dn.append(np.linalg.norm(fa - fn, axis=1))
-        dpool.append(np.linalg.norm(fa[:, None] - fpool, axis=2))
-    return np.concatenate(dp), np.concatenate(dn), np.concatenate(dpool)
+    """Descriptor distances of one batch: positives ``(N,)``, negatives ``(N,)`` and the
+    ranking pool ``(N, 50)``."""
+    fa = descriptor.compute(G0, b.anchors)
+    pts = np.concatenate([b.positives, b.negatives, b.pool.reshape(-1, 3)])
+    f = descriptor.compute(G1, pts)
+    n = len(b.anchors)
+    fp, fn, fpool = f[:n], f[n:2 * n], f[2 * n:].reshape(n, N_NEGATIVES, -1)
+    return (np.linalg.norm(fa - fp, axis=1), np.linalg.norm(fa - fn, axis=1),
+            np.linalg.norm(fa[:, None] - fpool, axis=2))
 
 
 def matching_metrics(d_pos: np.ndarray, d_neg: np.ndarray, d_pool: np.ndarray,
@@ -145,18 +149,25 @@ def run_match_eval(root: Path, methods: tuple[str, ...], out: Path, split: str =
     from rio3d.descriptors import make_descriptor
 
     ds = Dataset(root)
-    geoms: dict = {}
-    batches = dynamic_keypoint_pairs(ds, split, seed, max_pairs=max_pairs, geoms=geoms)
-    if not batches:
+    descriptors = {m: make_descriptor(m) for m in methods}
+    dists: dict[str, list[tuple[np.ndarray, np.ndarray, np.ndarray]]] = {m: [] for m in methods}
+    n_pairs = 0
+    with tqdm(total=max_pairs, desc="match-eval", unit="pair", disable=not progress) as bar:
+        for b, G0, G1 in dynamic_keypoint_pairs(ds, split, seed, max_pairs=max_pairs):
+            for m, d in descriptors.items():
+                dists[m].append(describe_batch(b, d, G0, G1))
+            n_pairs += len(b.anchors)
+            bar.update(min(len(b.anchors), max_pairs - bar.n))
+    if not n_pairs:
         from rio3d.errors import RioError
 
         raise RioError(f"no moved objects with transforms in the {split} split of {root}")
     results, curves = {}, {}
-    for m in tqdm(methods, desc="match-eval", unit="method", disable=not progress):
-        dp, dn, dpool = describe_pairs(batches, ds, make_descriptor(m), geoms)
+    for m in methods:
+        dp, dn, dpool = (np.concatenate(x) for x in zip(*dists[m], strict=True))
         results[m] = matching_metrics(dp, dn, dpool)
         curves[m] = precision_recall(dp, dn)
-    results_meta = {"pairs": int(sum(len(b.anchors) for b in batches)), "split": split}
+    results_meta = {"pairs": n_pairs, "split": split}
     out.mkdir(parents=True, exist_ok=True)
     write_json_atomic(out / "match_metrics.json", {**results, "_pairs": results_meta})
     _plot(curves, out / "precision_recall.png")

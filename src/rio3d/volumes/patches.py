@@ -106,9 +106,8 @@ class PatchSampler:
                 sel = idx_fast[keys == key]
                 variant = (int(key) >> 2 & 1, int(key) >> 1 & 1, int(key) & 1)
                 self._crop_into(self._variant(variant), k0[sel], out_np, sel)
-        for s in range(0, len(idx_slow), batch_size):
-            sel = idx_slow[s:s + batch_size]
-            out_np[sel] = self._lerp_patches(floor[sel], frac[sel]).numpy()
+        if len(idx_slow):
+            self._lerp_into(floor[idx_slow], frac[idx_slow], out_np, idx_slow)
         return torch.from_numpy(out_np)
 
     def _variant(self, halves: tuple[int, int, int]) -> torch.Tensor:
@@ -150,9 +149,11 @@ class PatchSampler:
         self._crop_into(vol, k0, out, None, n)
         return torch.from_numpy(out)
 
-    def _lerp_patches(self, k0: np.ndarray, frac: np.ndarray) -> torch.Tensor:
-        """Exact trilinear sampling for arbitrary sub-voxel offsets: per patch, a separable
-        interpolation of its ``(R+1)^3`` block, in threads (numpy releases the GIL).
+    def _lerp_into(self, k0: np.ndarray, frac: np.ndarray, out: np.ndarray,
+                   rows: np.ndarray) -> None:
+        """Exact trilinear sampling for arbitrary sub-voxel offsets into ``out[rows]``: per
+        patch, a separable interpolation of its ``(R+1)^3`` block, in threads (numpy
+        releases the GIL).
 
         The block is first copied into a contiguous buffer that stays in cache. The
         interpolation along the last axis then runs over the flat buffer (the values that
@@ -163,7 +164,6 @@ class PatchSampler:
         k = np.clip(k0 + self.pad, 0, np.array(self._padded.shape) - m)
         f = frac.astype(np.float32)
         src = self._padded.numpy()
-        out = np.empty((len(k), n, n, n), np.float32)
         order = locality_order(k)
 
         def work(part: range) -> None:
@@ -176,11 +176,11 @@ class PatchSampler:
             za[-1] = 0.0
             ya = np.empty((m, n, m), np.float32)  # then along y
             xa = np.empty((n, n, m), np.float32)  # then along x
+            z = za[:-1]
             for i in order[part.start:part.stop]:
                 a, b, c = k[i]
                 fx, fy, fz = f[i]
                 block[...] = src[a:a + m, b:b + m, c:c + m]
-                z = za[:-1]
                 np.subtract(flat[1:], flat[:-1], out=z)
                 z *= fz
                 z += flat[:-1]
@@ -190,10 +190,9 @@ class PatchSampler:
                 np.subtract(ya[1:], ya[:-1], out=xa)
                 xa *= fx
                 xa += ya[:-1]
-                out[i] = xa[:, :, :n]
+                out[rows[i]] = xa[:, :, :n]
 
         _split_over_threads(work, len(k))
-        return torch.from_numpy(out)
 
     def _resampled_patches(self, centres: np.ndarray) -> torch.Tensor:
         """Axis-aligned patches whose step differs from the voxel size: trilinear sampling
