@@ -12,6 +12,7 @@ room); written as ASCII with the exact property order and types of 3RScan::
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -81,7 +82,6 @@ def _read_simple_ascii(path: Path) -> tuple[np.ndarray, np.ndarray | None] | Non
     triangles); None for any other file, which then goes through plyfile (and its error
     messages)."""
     import io
-    import warnings
 
     with open(path, "rb") as fh:
         if fh.readline().strip() != b"ply":
@@ -153,7 +153,9 @@ def read_labels_ply(path: str | Path) -> LabelledMesh:
     if fast is not None:
         return _labelled_mesh(path, *fast)
     try:
-        ply = PlyData.read(str(path))
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)  # numpy's "no data" on empty rows
+            ply = PlyData.read(str(path))
     except PlyParseError as exc:
         raise DatasetError(path, f"malformed PLY: {exc}") from None
     except (ValueError, IndexError, TypeError, EOFError, UnicodeDecodeError, OSError,
