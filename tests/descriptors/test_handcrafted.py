@@ -83,7 +83,7 @@ def test_fpfh_on_the_support_equals_the_whole_cloud():
     fp = FPFH()
     part = fp.compute(scene, pts)
     assert ("fpfh", fp.radius, fp.max_nn) not in scene.cache  # the whole cloud was not needed
-    nearest = scene.cache["cloud-tree"].query(pts)[1]
+    nearest = scene.cloud_tree().query(pts)[1]
     whole = fp.cloud_features(scene)[1][nearest]  # now cached: later calls use it
     assert np.abs(whole).max() > 1
     np.testing.assert_allclose(part, whole, atol=1e-3)

@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from rio3d.dataset.ply import LabelledMesh
 from rio3d.dataset.root import Dataset
 from rio3d.geometry.transforms import apply_transform
 from rio3d.utils.io import write_json_atomic
@@ -56,7 +57,7 @@ def dynamic_keypoint_pairs(ds: Dataset, split: str = "test", seed: int = 0,
     rng = np.random.default_rng(seed)
     hcfg = HarrisConfig(nms_radius=0.05, max_object=per_object, min_object=10)
     gcfg = GeometryConfig()
-    reference: tuple[str, SceneGeometry, np.ndarray] | None = None
+    reference: tuple[str, SceneGeometry, np.ndarray, LabelledMesh] | None = None
     total = 0
     for scene, rescan in ds.pairs(split):
         if total >= max_pairs:
@@ -66,12 +67,12 @@ def dynamic_keypoint_pairs(ds: Dataset, split: str = "test", seed: int = 0,
         if reference is None or reference[0] != scene.reference:
             reference = None  # free the previous reference first
             G0 = SceneGeometry.from_scan(ds.scan(scene.reference), gcfg)
-            reference = (scene.reference, G0, harris_response(G0.keypoint_volume(), hcfg))
-        _, G0, r0 = reference
+            reference = (scene.reference, G0, harris_response(G0.keypoint_volume(), hcfg),
+                         ds.scan(scene.reference).labels)
+        _, G0, r0, labels = reference
         G1 = SceneGeometry.from_scan(ds.scan(rescan.scan_id), gcfg)
         v0, v1 = G0.keypoint_volume(), G1.keypoint_volume()
         r1 = harris_response(v1, hcfg)
-        labels = ds.scan(scene.reference).labels
         A, P = [], []
         for e in rescan.rigid:
             if e.transform is None:

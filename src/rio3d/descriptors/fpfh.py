@@ -6,7 +6,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import open3d as o3d
-from scipy.spatial import cKDTree
 
 from rio3d.descriptors.base import check_points
 from rio3d.volumes.scene import SceneGeometry
@@ -52,9 +51,7 @@ class FPFH:
     def compute(self, scene: SceneGeometry, points: np.ndarray) -> np.ndarray:
         p = check_points(points)
         cpts, cnrm = scene.cloud()
-        if "cloud-tree" not in scene.cache:
-            scene.cache["cloud-tree"] = cKDTree(cpts)
-        _, idx = scene.cache["cloud-tree"].query(p)
+        _, idx = scene.cloud_tree().query(p)
         key = ("fpfh", self.radius, self.max_nn)
         if key not in scene.cache and len(idx):
             support = support_of(cpts, idx, 2 * self.radius)

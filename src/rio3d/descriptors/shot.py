@@ -69,10 +69,7 @@ class SHOT:
 
     def compute(self, scene: SceneGeometry, points: np.ndarray) -> np.ndarray:
         pts, nrm = scene.cloud()
-        key = ("shot-tree",)
-        if key not in scene.cache:
-            scene.cache[key] = cKDTree(pts)
-        return self.describe(pts, nrm, check_points(points), scene.cache[key])
+        return self.describe(pts, nrm, check_points(points), scene.cloud_tree())
 
     def describe(self, cloud: np.ndarray, normals: np.ndarray, centres: np.ndarray,
                  tree: cKDTree | None = None) -> np.ndarray:

@@ -51,7 +51,8 @@ class RelocalizerConfig:
         keypoints: keypoint selection.
         k: target neighbours per source keypoint in descriptor space.
         mutual: keep only mutual nearest neighbours.
-        ransac: RANSAC settings (its seed is combined with the instance id).
+        ransac: RANSAC settings (its seed is combined with the instance id; its number of
+            candidates is ``candidates``).
         candidates: RANSAC returns this many of its best distinct hypotheses and the one that
             puts the most of the object's points onto the rescan's surface (within the RANSAC
             threshold) wins, as in Open3D's registration; 1 keeps RANSAC's own choice (the
@@ -150,11 +151,7 @@ class Relocalizer:
         t = time.perf_counter()
         feats = self.descriptor.compute(target, kp)
         self.timer.add("descriptors", time.perf_counter() - t, len(kp))
-        if self.cfg.refine == "icp" or self.cfg.candidates > 1:
-            from scipy.spatial import cKDTree
-
-            pts, nrm = target.cloud()
-            self._target_cloud = (pts, nrm, cKDTree(pts))
+        self._target = target
         return TargetIndex(kp, feats)
 
     def object_keypoints(self, source: SceneGeometry, object_points: np.ndarray) -> np.ndarray:
@@ -178,8 +175,7 @@ class Relocalizer:
         with self.timer("ransac"):
             rc = RansacConfig(**{**self.cfg.ransac.__dict__,
                                  "seed": self.cfg.ransac.seed * 100003 + int(instance),
-                                 "candidates": max(self.cfg.ransac.candidates,
-                                                   self.cfg.candidates)})
+                                 "candidates": self.cfg.candidates})
             res = ransac_rigid(kp[si], target.keypoints[ti], rc)
         T, inliers = res.transform, res.num_inliers
         obj = uniform_keypoints(object_points, self.cfg.geometry.cloud_voxel)
@@ -190,15 +186,16 @@ class Relocalizer:
         fitness = 0.0
         if self.cfg.refine == "icp" and res.success:
             with self.timer("refine"):
-                pts, nrm, tree = self._target_cloud
-                T, fitness = icp_refine(obj, pts, nrm, T, self.cfg.icp_distance, tree=tree)
+                pts, nrm = self._target.cloud()
+                T, fitness = icp_refine(obj, pts, nrm, T, self.cfg.icp_distance,
+                                        tree=self._target.cloud_tree())
         return ObjectPose(instance, T, inliers, len(si), len(kp), fitness)
 
     def _best_on_surface(self, obj: np.ndarray, candidates: list, threshold: float
                          ) -> tuple[np.ndarray, np.ndarray]:
         """The hypothesis that puts the largest share of ``obj`` within ``threshold`` of the
         rescan's points (the first among equals)."""
-        tree = self._target_cloud[2]
+        tree = self._target.cloud_tree()
         shares = []
         for T, _ in candidates:
             d, _ = tree.query(apply_transform(T, obj), distance_upper_bound=threshold)

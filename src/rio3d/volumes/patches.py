@@ -78,7 +78,9 @@ class PatchSampler:
         """Patches ``(N, R, R, R)`` float32 around metric ``centres (N, 3)``.
 
         ``rotations (N, 3, 3)`` turn each patch's axes (the sample at patch offset ``o`` is
-        taken at ``centre + R @ o``).
+        taken at ``centre + R @ o``). Rotated or resampled patches are computed
+        ``batch_size`` at a time (grid_sample's memory grows with the batch); the crop and
+        separable paths take all centres at once.
         """
         c = np.asarray(centres, dtype=np.float64).reshape(-1, 3)
         if rotations is not None or not self._aligned:

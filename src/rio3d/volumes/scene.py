@@ -105,6 +105,15 @@ class SceneGeometry:
             self._cloud = (np.asarray(down.points), n)
         return self._cloud
 
+    def cloud_tree(self):
+        """A KD-tree (``scipy.spatial.cKDTree``) of the down-sampled cloud's points, built
+        once and shared by the descriptors and the pose refinement."""
+        if "cloud-tree" not in self.cache:
+            from scipy.spatial import cKDTree
+
+            self.cache["cloud-tree"] = cKDTree(self.cloud()[0])
+        return self.cache["cloud-tree"]
+
     # volumes --------------------------------------------------------------------------------
     def volume(self, voxel_size: float) -> TSDFVolume:
         """The TSDF volume at one voxel size (computed once)."""
