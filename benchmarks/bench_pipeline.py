@@ -18,7 +18,6 @@ from collections import defaultdict
 
 import numpy as np
 import open3d as o3d
-from scipy.spatial import cKDTree
 
 from rio3d.benchmark.evaluate import evaluate
 from rio3d.benchmark.predictions import Prediction
@@ -47,12 +46,11 @@ def o3d_pair(ds, scene, rescan, cfg: RelocalizerConfig, geoms, seconds) -> list[
         if "o3d-fpfh" not in G.cache:  # once per scan, as rio3d does
             pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(cpts))
             pc.normals = o3d.utility.Vector3dVector(cn)
-            G.cache["o3d-fpfh"] = (np.asarray(reg.compute_fpfh_feature(
+            G.cache["o3d-fpfh"] = np.asarray(reg.compute_fpfh_feature(
                 pc, o3d.geometry.KDTreeSearchParamHybrid(radius=fp.radius,
-                                                         max_nn=fp.max_nn)).data),
-                                   cKDTree(cpts))
-        f, tree = G.cache["o3d-fpfh"]
-        _, idx = tree.query(pts)
+                                                         max_nn=fp.max_nn)).data)
+        f = G.cache["o3d-fpfh"]
+        _, idx = G.cloud_tree().query(pts)
         feat = reg.Feature()
         feat.data = np.ascontiguousarray(f[:, idx])
         return feat

@@ -32,14 +32,16 @@ class FPFH:
     name: str = "fpfh"
     dim: int = 33
 
+    @property
+    def _cache_key(self) -> tuple:
+        return ("fpfh", self.radius, self.max_nn)
+
     def cloud_features(self, scene: SceneGeometry) -> tuple[np.ndarray, np.ndarray]:
         """FPFH of every point of the down-sampled cloud (cached on the scene)."""
-        key = ("fpfh", self.radius, self.max_nn)
-        cache = scene.cache
-        if key not in cache:
+        if self._cache_key not in scene.cache:
             pts, nrm = scene.cloud()
-            cache[key] = (pts, self._fpfh(pts, nrm))
-        return cache[key]
+            scene.cache[self._cache_key] = (pts, self._fpfh(pts, nrm))
+        return scene.cache[self._cache_key]
 
     def _fpfh(self, pts: np.ndarray, nrm: np.ndarray) -> np.ndarray:
         pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(pts))
@@ -52,8 +54,7 @@ class FPFH:
         p = check_points(points)
         cpts, cnrm = scene.cloud()
         _, idx = scene.cloud_tree().query(p)
-        key = ("fpfh", self.radius, self.max_nn)
-        if key not in scene.cache and len(idx):
+        if self._cache_key not in scene.cache and len(idx):
             support = support_of(cpts, idx, 2 * self.radius)
             if len(support) < 0.5 * len(cpts):
                 feats = self._fpfh(cpts[support], cnrm[support])
