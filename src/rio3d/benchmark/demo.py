@@ -8,8 +8,9 @@ import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from rio3d.benchmark.diagnostics import cause_counts
 from rio3d.benchmark.runner import BenchmarkConfig, run_benchmark
-from rio3d.benchmark.tables import table3, table4
+from rio3d.benchmark.tables import causes_table, table3, table4
 from rio3d.synth.config import SynthConfig
 
 
@@ -89,6 +90,9 @@ def write_pictures(root: Path, bench_out: Path, methods: tuple[str, ...], out: P
     for m in methods:
         preds = read_predictions(bench_out / m / "predictions.json")
         ev = evaluate(ds, preds)
+        inst_file = bench_out / m / "instances.json"
+        causes = ({(r["rescan"], r["instance"]): r["cause"]
+                   for r in json.loads(inst_file.read_text())} if inst_file.is_file() else {})
         by_pair: dict[str, dict[int, object]] = {}
         for p in preds:
             by_pair.setdefault(p.rescan, {})[p.instance] = p.transform
@@ -101,8 +105,10 @@ def write_pictures(root: Path, bench_out: Path, methods: tuple[str, ...], out: P
             for r in ev.results:
                 if r.rescan == rid:
                     ok = r.error is not None and r.error.correct((0.2, 20.0))
+                    why = causes.get((r.rescan, r.instance))
                     caps[r.instance] = (f"{r.instance} {r.label}: "
-                                        + ("correct" if ok else "wrong")
+                                        + ("correct" if ok else
+                                           f"wrong, {why}" if why else "wrong")
                                         + ("" if r.error is None else
                                            f" ({r.error.rotation_deg:.0f} deg, "
                                            f"{100 * r.error.translation_m:.0f} cm)"))
@@ -124,6 +130,9 @@ def run_demo(cfg: DemoConfig, progress: bool = True) -> dict[str, dict]:
     print(table3(summaries))
     print("\nTable 4: recall per class at 20 cm, 20 deg")
     print(table4(summaries))
+    print("\nWhy instances were lost (per instance: <method>/instances.json)")
+    print(causes_table({m: cause_counts([r["cause"] for r in json.loads(
+        (bench.out / m / "instances.json").read_text())]) for m in cfg.methods}))
     pics = write_pictures(root, bench.out, cfg.methods, cfg.out / "pictures")
     print(f"\ndataset:  {root}")
     print(f"results:  {bench.out} (predictions, metrics, timing per method; tables.md)")

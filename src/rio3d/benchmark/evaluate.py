@@ -14,7 +14,7 @@ from rio3d.benchmark.metrics import (
     summarize,
 )
 from rio3d.benchmark.predictions import Prediction
-from rio3d.dataset.conventions import valid_ground_truth_poses
+from rio3d.dataset.conventions import GroundTruthPose, valid_ground_truth_poses
 from rio3d.dataset.labels import label_table
 from rio3d.dataset.root import META_FILE, Dataset
 from rio3d.dataset.semseg import OrientedBox
@@ -34,6 +34,16 @@ class InstanceResult:
     symmetry: Symmetry
     error: PoseError | None
     """None when the predictions file has no pose for this instance (a failure)."""
+    ground_truth: list[GroundTruthPose] = field(default_factory=list, repr=False)
+    """The valid ground-truth poses the error was taken against."""
+    centre: np.ndarray | None = field(default=None, repr=False)
+    """The point whose displacement is the translation error (reference coordinates)."""
+    mode: TranslationMode = "centre"
+
+    def error_of(self, transform: np.ndarray) -> PoseError:
+        """The error another pose of this instance would have, scored exactly as this one."""
+        return best_pose_error(transform, self.ground_truth, self.symmetry, self.centre,
+                               self.mode)
 
 
 @dataclass
@@ -109,12 +119,11 @@ def evaluate(ds: Dataset, predictions: list[Prediction],
             label = ds.instance_label(scene.reference, inst)
             rio7 = table.rio7(label) if label else None
             pred = chosen.get((rid, inst))
-            err = None
+            centre = instance_centre(ref, inst, entry.symmetry)
+            res = InstanceResult(scene.reference, rid, inst, label, rio7, entry.symmetry, None,
+                                 gts, centre, translation_error)
             if pred is not None:
-                centre = instance_centre(ref, inst, entry.symmetry)
-                err = best_pose_error(pred.transform, gts, entry.symmetry, centre,
-                                      translation_error)
-            out.results.append(InstanceResult(scene.reference, rid, inst, label, rio7,
-                                              entry.symmetry, err))
+                res.error = res.error_of(pred.transform)
+            out.results.append(res)
     out.summary = summarize([r.error for r in out.results], [r.rio7 for r in out.results])
     return out

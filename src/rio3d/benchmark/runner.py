@@ -1,10 +1,12 @@
 """The benchmark runner (``rio3d benchmark``): every rescan of a split, every method.
 
 Output, per method, in ``OUT/<method>/``: ``predictions.json`` (the evaluator's format),
-``metrics.json`` (the evaluator's ``--json`` summary), ``timing.json``, and ``pairs/`` with
-one file per finished pair, which is what makes an interrupted run resume where it stopped.
-``OUT/tables.md`` holds Tables 3 and 4 of the paper for the methods run. Every file is written
-atomically.
+``metrics.json`` (the evaluator's ``--json`` summary), ``timing.json``, ``instances.json``
+(one entry per scored instance with its errors, what the pipeline saw and why it was lost;
+see :mod:`rio3d.benchmark.diagnostics`), and ``pairs/`` with one file per finished pair,
+which is what makes an interrupted run resume where it stopped. ``OUT/tables.md`` holds
+Tables 3 and 4 of the paper and the failure causes for the methods run. Every file is
+written atomically.
 """
 
 from __future__ import annotations
@@ -14,14 +16,22 @@ from collections import defaultdict
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from rio3d.benchmark.evaluate import evaluate
+import numpy as np
+
+from rio3d.benchmark import diagnostics as dg
+from rio3d.benchmark.evaluate import InstanceResult, evaluate, instance_centre
+from rio3d.benchmark.metrics import THRESHOLDS
 from rio3d.benchmark.predictions import Prediction, parse_predictions, write_predictions
-from rio3d.benchmark.tables import paper_tables, table3, table4
+from rio3d.benchmark.tables import causes_table, paper_tables, table3, table4
+from rio3d.dataset.conventions import matrix_from_json, matrix_to_json, valid_ground_truth_poses
 from rio3d.dataset.root import Dataset
+from rio3d.geometry.symmetry import Symmetry
 from rio3d.pose.relocalize import RelocalizerConfig, Timer
 from rio3d.utils.io import write_json_atomic, write_text_atomic
 
 STAGES = ("geometry", "keypoints", "descriptors", "matching", "ransac", "refine")
+PAIR_FORMAT = 2
+"""Version of the pair files; a pair file of another version is computed again."""
 
 
 @dataclass
@@ -53,6 +63,62 @@ def _pair_file(out: Path, method: str, rescan: str) -> Path:
     return out / method / "pairs" / f"{rescan}.json"
 
 
+def _pair_done(out: Path, method: str, rescan: str) -> bool:
+    """A finished pair file of the current format (older ones lack the diagnostics)."""
+    path = _pair_file(out, method, rescan)
+    if not path.is_file():
+        return False
+    try:
+        return json.loads(path.read_text()).get("format") == PAIR_FORMAT
+    except (OSError, json.JSONDecodeError, AttributeError):
+        return False
+
+
+class _TruthOfPair:
+    """What the diagnostics need of the ground truth of one pair, built once per rescan and
+    shared by the methods: the rescan's vertex tree, each instance's valid poses and
+    symmetry hypotheses, and its visible share."""
+
+    def __init__(self, ds: Dataset, reference: str, rescan: str, rescan_vertices: np.ndarray
+                 ) -> None:
+        from scipy.spatial import cKDTree
+
+        scene, entry_of = ds.scene_of(rescan), {e.instance_reference: e
+                                                for e in ds.rescan(rescan).rigid}
+        ref = ds.scan(reference)
+        tree = cKDTree(rescan_vertices)
+        self.hypotheses: dict[int, np.ndarray] = {}
+        self.visible: dict[int, float | None] = {}
+        for inst, e in entry_of.items():
+            gts = valid_ground_truth_poses(scene, ds.rescan(rescan), inst)
+            pts = ref.instance_points(inst)
+            if e.transform is None or not gts or len(pts) == 0:
+                self.visible[inst] = None
+                continue
+            centre = instance_centre(ref, inst, e.symmetry)
+            self.hypotheses[inst] = dg.ground_truth_hypotheses(
+                [g.transform for g in gts], e.symmetry, centre)
+            self.visible[inst] = dg.visible_share(pts, gts[0].transform, tree)
+
+    def diagnose(self, pose, threshold: float) -> dict:
+        """The record of one estimated pose (see :func:`_instance_record`)."""
+        inst = pose.instance
+        rec = {"instance": int(inst), "keypoints": int(pose.keypoints),
+               "matches": int(pose.matches), "inliers": int(pose.inliers),
+               "coarse_transform": None if pose.coarse_transform is None
+               else matrix_to_json(pose.coarse_transform),
+               "visible_share": self.visible.get(inst), "true_matches": None,
+               "oracle_transform": None}
+        H = self.hypotheses.get(inst)
+        if H is not None and pose.correspondences is not None:
+            src, tgt = pose.correspondences
+            mask = dg.true_matches(src, tgt, H, threshold)
+            rec["true_matches"] = int(mask.sum())
+            T = dg.oracle_pose(src, tgt, mask)
+            rec["oracle_transform"] = None if T is None else matrix_to_json(T)
+        return rec
+
+
 def _scene_jobs(ds: Dataset, split: str, limit: int | None) -> list[tuple[str, list[str]]]:
     jobs, n = [], 0
     for scene in ds.scenes_in(split):
@@ -79,9 +145,10 @@ def run_scene(cfg: BenchmarkConfig, reference: str, rescans: list[str]) -> list[
     descriptors = {}
     for rid in rescans:
         geom_seconds = 0.0
+        truth = None
         for method in cfg.methods:
             path = _pair_file(cfg.out, method, rid)
-            if path.is_file():
+            if _pair_done(cfg.out, method, rid):
                 continue
             if method not in descriptors:
                 descriptors[method] = make_descriptor(method)
@@ -93,9 +160,13 @@ def run_scene(cfg: BenchmarkConfig, reference: str, rescans: list[str]) -> list[
             if timer.seconds.get("geometry", 0.0) > geom_seconds:
                 geom_seconds = timer.seconds["geometry"]
             timer.seconds["geometry"] = geom_seconds
+            if truth is None:  # after the pipeline, so that it is not timed as a stage
+                truth = _TruthOfPair(ds, reference, rid, geoms[rid].vertices)
             write_json_atomic(path, {
+                "format": PAIR_FORMAT,
                 "reference": reference, "rescan": rid, "method": method,
                 "predictions": [p.to_json() for p in res.predictions()],
+                "instances": [truth.diagnose(p, cfg.reloc.ransac.threshold) for p in res.poses],
                 "seconds": {s: timer.seconds.get(s, 0.0) for s in STAGES},
                 "described_keypoints": timer.counts.get("descriptors", 0),
             }, indent=None)
@@ -110,16 +181,48 @@ def _worker(args: tuple[BenchmarkConfig, str, list[str]]) -> list[tuple[str, str
     return run_scene(cfg, ref, rescans)
 
 
+def _instance_record(r: InstanceResult, diag: dict | None) -> dict:
+    """One entry of ``instances.json``: the evaluator's verdict, what the pipeline saw and
+    the cause."""
+    e = r.error
+    ok = [e is not None and e.correct(t) for t in THRESHOLDS]
+    diag = diag or {}
+
+    def correct_20(key: str) -> bool | None:
+        T = diag.get(key)
+        return None if T is None else r.error_of(matrix_from_json(T)).correct(THRESHOLDS[1])
+
+    visible, true_count = diag.get("visible_share"), diag.get("true_matches")
+    coarse_ok = correct_20("coarse_transform")
+    oracle_ok = correct_20("oracle_transform")
+    return {
+        "reference": r.reference, "rescan": r.rescan, "instance": int(r.instance),
+        "label": r.label, "rio7": r.rio7, "symmetry": Symmetry.parse(int(r.symmetry)).short_name,
+        "correct_10": ok[0], "correct_20": ok[1],
+        "rotation_error_deg": None if e is None else e.rotation_deg,
+        "translation_error_m": None if e is None else e.translation_m,
+        "visible_share": visible,
+        "keypoints": diag.get("keypoints"), "matches": diag.get("matches"),
+        "inliers": diag.get("inliers"), "true_matches": true_count,
+        "coarse_correct_20": coarse_ok, "oracle_correct_20": oracle_ok,
+        "cause": dg.classify(ok[1], visible, true_count, coarse_ok, oracle_ok),
+    }
+
+
 def summarize_method(cfg: BenchmarkConfig, method: str, ds: Dataset,
-                     pairs: list[str]) -> dict:
-    """Merge a method's pair files into predictions, metrics and timing files."""
+                     pairs: list[str]) -> tuple[dict, dict[str, int]]:
+    """Merge a method's pair files into predictions, metrics, timing and instances files;
+    returns the evaluator's summary and the count of each failure cause."""
     preds: list[Prediction] = []
+    diags: dict[tuple[str, int], dict] = {}
     seconds = defaultdict(float)
     keypoints = 0
     for rid in pairs:
         path = _pair_file(cfg.out, method, rid)
         rec = json.loads(path.read_text())
         preds += parse_predictions({"predictions": rec["predictions"]}, path)
+        for d in rec.get("instances", []):
+            diags[(rid, int(d["instance"]))] = d
         for s, v in rec["seconds"].items():
             seconds[s] += v
         keypoints += rec["described_keypoints"]
@@ -127,6 +230,8 @@ def summarize_method(cfg: BenchmarkConfig, method: str, ds: Dataset,
     write_predictions(mdir / "predictions.json", preds)
     ev = evaluate(ds, preds, cfg.translation_error, rescans=pairs)  # type: ignore[arg-type]
     write_json_atomic(mdir / "metrics.json", ev.summary)
+    records = [_instance_record(r, diags.get((r.rescan, r.instance))) for r in ev.results]
+    write_json_atomic(mdir / "instances.json", records, indent=1)
     n = max(len(pairs), 1)
     per_pair = {s: seconds.get(s, 0.0) / n for s in STAGES}
     per_pair["total"] = sum(per_pair.values())
@@ -134,7 +239,7 @@ def summarize_method(cfg: BenchmarkConfig, method: str, ds: Dataset,
     write_json_atomic(mdir / "timing.json", {
         "pairs": len(pairs), "seconds_per_pair": per_pair,
         "keypoints_per_second": keypoints / desc_s if desc_s > 0 else 0.0})
-    return ev.summary
+    return ev.summary, dg.cause_counts([r["cause"] for r in records])
 
 
 def run_benchmark(cfg: BenchmarkConfig, progress: bool = True) -> dict[str, dict]:
@@ -149,8 +254,8 @@ def run_benchmark(cfg: BenchmarkConfig, progress: bool = True) -> dict[str, dict
                     disable=not progress, leave=True)
             for i, m in enumerate(cfg.methods)}
     for m in cfg.methods:
-        bars[m].update(sum(_pair_file(cfg.out, m, r).is_file() for r in pairs))
-    todo = [(ref, [r for r in rs if any(not _pair_file(cfg.out, m, r).is_file()
+        bars[m].update(sum(_pair_done(cfg.out, m, r) for r in pairs))
+    todo = [(ref, [r for r in rs if any(not _pair_done(cfg.out, m, r)
                                         for m in cfg.methods)]) for ref, rs in jobs]
     todo = [(ref, rs) for ref, rs in todo if rs]
     if cfg.workers <= 1 or len(todo) <= 1:
@@ -166,17 +271,24 @@ def run_benchmark(cfg: BenchmarkConfig, progress: bool = True) -> dict[str, dict
                     bars[m].update(1)
     for b in bars.values():
         b.close()
-    summaries = {m: summarize_method(cfg, m, ds, pairs) for m in cfg.methods}
-    write_text_atomic(cfg.out / "tables.md", tables_markdown(summaries, cfg))
+    summaries, causes = {}, {}
+    for m in cfg.methods:
+        summaries[m], causes[m] = summarize_method(cfg, m, ds, pairs)
+    write_text_atomic(cfg.out / "tables.md", tables_markdown(summaries, cfg, causes))
     return summaries
 
 
-def tables_markdown(summaries: dict[str, dict], cfg: BenchmarkConfig) -> str:
-    """The tables file: this run's Tables 3 and 4, then the paper's for comparison."""
+def tables_markdown(summaries: dict[str, dict], cfg: BenchmarkConfig,
+                    causes: dict[str, dict[str, int]] | None = None) -> str:
+    """The tables file: this run's Tables 3 and 4 and failure causes, then the paper's
+    tables for comparison."""
     return (f"# Re-localization benchmark\n\nDataset `{cfg.root}`, split `{cfg.split}`, "
             f"translation error `{cfg.translation_error}`, keypoints "
             f"`{cfg.reloc.keypoints.method}`, refinement `{cfg.reloc.refine}`.\n\n"
             "## Table 3: recall and median errors of the correct predictions\n\n"
             f"{table3(summaries)}\n\n## Table 4: recall per class at 20 cm, 20 deg\n\n"
-            f"{table4(summaries)}\n\n## The paper's tables (real 3RScan test set)\n\n"
+            f"{table4(summaries)}\n\n"
+            + (f"## Why instances were lost (`<method>/instances.json`)\n\n"
+               f"{causes_table(causes)}\n\n" if causes else "")
+            + "## The paper's tables (real 3RScan test set)\n\n"
             f"{paper_tables()}\n")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from rio3d.benchmark.diagnostics import CAUSES
 from rio3d.dataset.labels import RIO7_CLASSES
 
 PAPER_TABLE3: dict[str, tuple[float, float, float, float, float, float]] = {
@@ -70,3 +71,19 @@ def paper_tables() -> str:
         t4.append(f"| {cls} | " + " | ".join(f"{PAPER_TABLE4[n][cls]:.2f}" for n in names)
                   + " |")
     return "\n".join(t3) + "\n\n" + "\n".join(t4)
+
+
+def causes_table(causes: dict[str, dict[str, int]]) -> str:
+    """Why instances were lost: per method, the count (and share) of each cause of
+    :mod:`rio3d.benchmark.diagnostics`, in their order of precedence."""
+    names = list(causes)
+    lines = ["| cause | " + " | ".join(names) + " |", "|---|" + "---|" * len(names)]
+    totals = {n: sum(causes[n].values()) for n in names}
+    for c in CAUSES:
+        cells = []
+        for n in names:
+            k, tot = causes[n].get(c, 0), totals[n]
+            cells.append(f"{k} ({100.0 * k / tot:.1f}%)" if tot else "0")
+        lines.append(f"| {c} | " + " | ".join(cells) + " |")
+    lines.append("| **instances** | " + " | ".join(str(totals[n]) for n in names) + " |")
+    return "\n".join(lines)

@@ -16,10 +16,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from rio3d.descriptors.base import Descriptor
+from rio3d.geometry.icp import icp_refine
 from rio3d.geometry.transforms import apply_transform
 from rio3d.pose.matching import match_features
 from rio3d.pose.ransac import RansacConfig, ransac_rigid
-from rio3d.pose.refine import icp_refine
 from rio3d.volumes.keypoints import detect_keypoints, object_keypoints, uniform_keypoints
 from rio3d.volumes.scene import GeometryConfig, SceneGeometry
 
@@ -83,6 +83,11 @@ class ObjectPose:
     keypoints: int
     fitness: float = 0.0
     """ICP fitness (share of the object's points near the rescan), 0 without ICP."""
+    coarse_transform: np.ndarray | None = field(default=None, repr=False)
+    """The pose before refinement (the chosen RANSAC hypothesis); None where not recorded."""
+    correspondences: tuple[np.ndarray, np.ndarray] | None = field(default=None, repr=False)
+    """The putative matches RANSAC saw: ``(object keypoints, rescan keypoints)``, each
+    ``(matches, 3)``, row for row; for diagnostics (see :mod:`rio3d.benchmark.diagnostics`)."""
 
     @property
     def score(self) -> float:
@@ -92,10 +97,12 @@ class ObjectPose:
 
 @dataclass
 class TargetIndex:
-    """The rescan's keypoints and their features, computed once per rescan."""
+    """The rescan's keypoints and their features, computed once per rescan, with the
+    geometry they came from (what refinement and re-ranking fit against)."""
 
     keypoints: np.ndarray
     features: np.ndarray
+    geometry: SceneGeometry
 
 
 class Timer:
@@ -151,8 +158,7 @@ class Relocalizer:
         t = time.perf_counter()
         feats = self.descriptor.compute(target, kp)
         self.timer.add("descriptors", time.perf_counter() - t, len(kp))
-        self._target = target
-        return TargetIndex(kp, feats)
+        return TargetIndex(kp, feats, target)
 
     def object_keypoints(self, source: SceneGeometry, object_points: np.ndarray) -> np.ndarray:
         """Keypoints of one object, from its labelled points."""
@@ -181,21 +187,25 @@ class Relocalizer:
         obj = uniform_keypoints(object_points, self.cfg.geometry.cloud_voxel)
         if len(res.candidates) > 1:
             with self.timer("ransac"):
-                T, mask = self._best_on_surface(obj, res.candidates, rc.threshold)
+                T, mask = self._best_on_surface(target.geometry, obj, res.candidates,
+                                                rc.threshold)
                 inliers = int(mask.sum())
         fitness = 0.0
+        coarse = T.copy()
         if self.cfg.refine == "icp" and res.success:
             with self.timer("refine"):
-                pts, nrm = self._target.cloud()
+                pts, nrm = target.geometry.cloud()
                 T, fitness = icp_refine(obj, pts, nrm, T, self.cfg.icp_distance,
-                                        tree=self._target.cloud_tree())
-        return ObjectPose(instance, T, inliers, len(si), len(kp), fitness)
+                                        tree=target.geometry.cloud_tree())
+        return ObjectPose(instance, T, inliers, len(si), len(kp), fitness, coarse,
+                          (kp[si], target.keypoints[ti]))
 
-    def _best_on_surface(self, obj: np.ndarray, candidates: list, threshold: float
-                         ) -> tuple[np.ndarray, np.ndarray]:
+    @staticmethod
+    def _best_on_surface(target: SceneGeometry, obj: np.ndarray, candidates: list,
+                         threshold: float) -> tuple[np.ndarray, np.ndarray]:
         """The hypothesis that puts the largest share of ``obj`` within ``threshold`` of the
         rescan's points (the first among equals)."""
-        tree = self._target.cloud_tree()
+        tree = target.cloud_tree()
         shares = []
         for T, _ in candidates:
             d, _ = tree.query(apply_transform(T, obj), distance_upper_bound=threshold)

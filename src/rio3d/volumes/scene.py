@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import open3d as o3d
 
+from rio3d.geometry.icp import vertex_normals
 from rio3d.volumes.keypoints import HarrisConfig, harris_response
 from rio3d.volumes.tsdf import TSDFVolume, tsdf_from_mesh, tsdf_from_points
 
@@ -84,12 +85,7 @@ class SceneGeometry:
         estimated for point clouds (see :func:`estimate_normals`)."""
         if self._normals is None:
             if self.faces is not None:
-                v, f = self.vertices, self.faces
-                fn = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
-                n = np.zeros_like(v)
-                for k in range(3):
-                    np.add.at(n, f[:, k], fn)
-                self._normals = n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-12)
+                self._normals = vertex_normals(self.vertices, self.faces)
             else:
                 self._normals = estimate_normals(self.vertices, self.cfg.normal_radius)
         return self._normals

@@ -1,4 +1,7 @@
-"""Refining a coarse pose by point-to-plane ICP of the object's points against the rescan.
+"""Point-to-plane ICP, and the vertex normals of a triangle mesh it fits against.
+
+The re-localizer refines each coarse object pose with it; the generator fits its ground truth
+with it (the best rigid fit of the fused geometry, as a careful annotation would be).
 
 Written here (numpy and a KD-tree) rather than taken from Open3D because Open3D's parallel
 reductions make the result differ in the last digits from run to run; this one is
@@ -54,3 +57,15 @@ def icp_refine(source_points: np.ndarray, target_points: np.ndarray,
             break
     d, _ = tree.query(apply_transform(T, P), distance_upper_bound=max_distance)
     return T, float(np.isfinite(d).mean())
+
+
+def vertex_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """Unit per-vertex normals of a triangle mesh: the area-weighted sum of the normals of the
+    faces around each vertex (zero for a vertex in no face)."""
+    v = np.asarray(vertices, dtype=np.float64)
+    f = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
+    fn = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
+    n = np.zeros_like(v)
+    for k in range(3):
+        np.add.at(n, f[:, k], fn)
+    return n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-12)

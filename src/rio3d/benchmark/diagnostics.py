@@ -1,0 +1,149 @@
+"""Why an object was lost: per-instance diagnostics of a re-localization run.
+
+The benchmark runner knows the ground truth; the methods never see it. After a method has
+estimated an object's pose, the runner records what the pipeline saw (keypoints, matches,
+RANSAC inliers, the pose before refinement) and measures, with the ground truth:
+
+- ``visible_share``: the share of the object's labelled reference vertices that, moved by
+  the ground-truth pose, lie within :data:`VISIBLE_DISTANCE` of a vertex of the rescan;
+- ``true_matches``: the matches whose rescan keypoint lies within the RANSAC threshold of
+  where a valid ground-truth pose puts the object keypoint. The valid poses are the
+  instance's own and its interchangeable twins', each combined with the turns of the
+  object's symmetry about the vertical through its centre (C2: 2, C4: 4, C-infinity:
+  :data:`CINF_TURNS` turns). The count is that of the single valid pose that explains the
+  most matches, so that the matches counted agree with one another;
+- the *oracle pose*: Kabsch on those true matches alone (at least 3).
+
+From these, and the evaluator's verdict on the final, the coarse and the oracle pose, each
+instance gets exactly one cause, the first that applies in :data:`CAUSES`:
+
+``correct``
+    correct at 20 cm / 20 deg.
+``not_visible``
+    ``visible_share`` below :data:`MIN_VISIBLE_SHARE`: little of the object is in the rescan.
+``no_true_matches``
+    fewer than :data:`MIN_TRUE_MATCHES` true matches: the descriptors did not find it.
+``refinement``
+    the pose before refinement was correct at 20 cm / 20 deg and refinement moved it out.
+``wrong_hypothesis``
+    enough true matches, the chosen pose is wrong, but the oracle pose would be correct:
+    RANSAC or the re-ranking picked the wrong hypothesis.
+``other``
+    anything else (for example true matches that are too few or too clustered to fix the
+    pose).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from rio3d.geometry.procrustes import kabsch
+from rio3d.geometry.rotations import rotation_z
+from rio3d.geometry.symmetry import Symmetry
+from rio3d.geometry.transforms import apply_transform, make_transform
+
+CAUSES = ("correct", "not_visible", "no_true_matches", "refinement", "wrong_hypothesis",
+          "other")
+"""Failure causes, in their order of precedence."""
+VISIBLE_DISTANCE = 0.03
+"""A moved reference vertex is visible when a rescan vertex lies this close (metres)."""
+MIN_VISIBLE_SHARE = 0.2
+"""Below this visible share an object counts as not visible."""
+MIN_TRUE_MATCHES = 3
+"""Fewer true matches than this cannot fix a pose."""
+CINF_TURNS = 72
+"""Turns (5 degrees apart) tried for a C-infinity object; at 0.3 m from the axis a turn
+between two of them is at most 1.3 cm from the nearer."""
+
+
+def symmetry_turns(symmetry: Symmetry | int) -> np.ndarray:
+    """The angles (radians) of the turns about the vertical that leave an object unchanged."""
+    sym = Symmetry.parse(int(symmetry))
+    n = CINF_TURNS if sym is Symmetry.CINF else sym.order
+    return 2 * np.pi * np.arange(n) / n
+
+
+def turn_about(centre: np.ndarray, angle: float) -> np.ndarray:
+    """The 4x4 turn by ``angle`` about the vertical through ``centre``."""
+    R = rotation_z(angle)
+    c = np.asarray(centre, dtype=np.float64).reshape(3)
+    return make_transform(R, c - R @ c)
+
+
+def ground_truth_hypotheses(poses: Sequence[np.ndarray], symmetry: Symmetry | int,
+                            centre: np.ndarray) -> np.ndarray:
+    """Every valid ground-truth pose combined with every symmetry turn, ``(H, 4, 4)``.
+
+    Args:
+        poses: the valid reference-to-rescan poses (the instance's own and its twins').
+        symmetry: the instance's symmetry code.
+        centre: a point of the symmetry axis, in reference coordinates.
+    """
+    turns = [turn_about(centre, a) for a in symmetry_turns(symmetry)]
+    out = [np.asarray(G, dtype=np.float64) @ S for G in poses for S in turns]
+    return np.stack(out) if out else np.zeros((0, 4, 4))
+
+
+def visible_share(object_points: np.ndarray, ground_truth: np.ndarray,
+                  rescan_tree: cKDTree, distance: float = VISIBLE_DISTANCE) -> float:
+    """The share of ``object_points`` (reference coordinates) that, moved by
+    ``ground_truth``, lie within ``distance`` of a point of ``rescan_tree``."""
+    pts = np.asarray(object_points, dtype=np.float64)
+    if len(pts) == 0:
+        return 0.0
+    d, _ = rescan_tree.query(apply_transform(ground_truth, pts), distance_upper_bound=distance)
+    return float(np.mean(np.isfinite(d)))
+
+
+def true_matches(source: np.ndarray, target: np.ndarray, hypotheses: np.ndarray,
+                 threshold: float) -> np.ndarray:
+    """Which matches ``source[i] -> target[i]`` are true under the valid pose that explains
+    the most of them (the first among equals); a boolean mask over the matches."""
+    P = np.asarray(source, dtype=np.float64).reshape(-1, 3)
+    Q = np.asarray(target, dtype=np.float64).reshape(-1, 3)
+    if len(P) == 0 or len(hypotheses) == 0:
+        return np.zeros(len(P), bool)
+    moved = apply_transform(hypotheses, P[None])  # (H, n, 3)
+    ok = ((moved - Q[None]) ** 2).sum(-1) <= threshold ** 2
+    return ok[int(np.argmax(ok.sum(1)))]
+
+
+def oracle_pose(source: np.ndarray, target: np.ndarray, mask: np.ndarray) -> np.ndarray | None:
+    """Kabsch on the true matches alone; None for fewer than :data:`MIN_TRUE_MATCHES`."""
+    m = np.asarray(mask, bool)
+    if m.sum() < MIN_TRUE_MATCHES:
+        return None
+    return kabsch(np.asarray(source, np.float64)[m], np.asarray(target, np.float64)[m])
+
+
+def classify(correct_20: bool, visible: float | None, true_count: int | None,
+             coarse_correct_20: bool | None, oracle_correct_20: bool | None) -> str:
+    """The cause of one instance's outcome (see the module docstring for the rules).
+
+    Args:
+        correct_20: the final pose is correct at 20 cm / 20 deg.
+        visible: ``visible_share`` (None where unknown: counts as visible).
+        true_count: the number of true matches (None where unknown: counts as enough).
+        coarse_correct_20: the pose before refinement is correct (None: no refinement ran, or
+            not recorded).
+        oracle_correct_20: the oracle pose is correct (None: no oracle pose).
+    """
+    if correct_20:
+        return "correct"
+    if visible is not None and visible < MIN_VISIBLE_SHARE:
+        return "not_visible"
+    if true_count is not None and true_count < MIN_TRUE_MATCHES:
+        return "no_true_matches"
+    if coarse_correct_20:
+        return "refinement"
+    if oracle_correct_20:
+        return "wrong_hypothesis"
+    return "other"
+
+
+def cause_counts(causes: Sequence[str]) -> dict[str, int]:
+    """How many instances have each cause (every cause listed, in order)."""
+    return {c: sum(1 for x in causes if x == c) for c in CAUSES}
