@@ -1,4 +1,7 @@
 """Synthetic changing indoor scenes written in the 3RScan format (``rio3d synth``)."""
 
-GENERATOR_VERSION = 1
-"""Bumped whenever the generator's output changes, so that cached datasets are remade."""
+GENERATOR_VERSION = 2
+"""Bumped whenever the generator's output changes, so that cached datasets are remade.
+
+2: the ground truth is the best fit to the fused scans plus annotation noise
+(:mod:`rio3d.synth.annotate`); version 1 wrote the exact simulation poses."""

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
 
+from rio3d.synth.annotate import AnnotationConfig
 from rio3d.synth.layout import LayoutConfig
 from rio3d.synth.scanner import SensorConfig
 
@@ -25,6 +26,8 @@ class SynthConfig:
         split: shares of train, validation and test scenes.
         layout: room sizes and furnishing.
         sensor: depth noise and pose drift.
+        annotation: how the ground truth is fitted to the fused scans, and its annotation
+            noise (see :mod:`rio3d.synth.annotate`).
         min_vertices: an instance needs this many labelled vertices to be annotated in a scan.
         min_weight: mesh only voxels fused from more than this many frames.
     """
@@ -41,6 +44,7 @@ class SynthConfig:
     split: tuple[float, float, float] = (0.8, 0.1, 0.1)
     layout: LayoutConfig = field(default_factory=LayoutConfig)
     sensor: SensorConfig = field(default_factory=SensorConfig)
+    annotation: AnnotationConfig = field(default_factory=AnnotationConfig)
     min_vertices: int = 40
     min_weight: float = 1.0
 

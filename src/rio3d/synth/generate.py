@@ -30,6 +30,7 @@ from rio3d.geometry.rotations import axis_angle_matrix, rotation_z
 from rio3d.geometry.transforms import apply_transform, invert_transform, make_transform
 from rio3d.render.palette import display_colors, hex_color, instance_color, instance_colors
 from rio3d.synth import real_stats as rs
+from rio3d.synth.annotate import FusedScan, annotate_rescan
 from rio3d.synth.changes import SceneChanger
 from rio3d.synth.config import SynthConfig
 from rio3d.synth.layout import build_scene
@@ -95,10 +96,12 @@ def _rescan_transform(rng: np.random.Generator) -> np.ndarray:
 
 
 class _ScanResult:
-    def __init__(self, scan_id: str, counts: dict[int, int], labels: dict[int, str]) -> None:
+    def __init__(self, scan_id: str, counts: dict[int, int], labels: dict[int, str],
+                 fused: FusedScan) -> None:
         self.scan_id = scan_id
         self.counts = counts  # instance -> labelled vertices
         self.labels = labels
+        self.fused = fused  # the written mesh and the instance of each vertex
 
 
 def _write_scan(folder: Path, scan_id: str, state: SceneState, W: np.ndarray,
@@ -157,7 +160,7 @@ def _write_scan(folder: Path, scan_id: str, state: SceneState, W: np.ndarray,
         img = render_layers([(v, f, display_colors(oid, per_vertex("rio27_id")))],
                             Camera("top", 640, 480))
         save_png(preview_dir / f"{scan_id}.png", img)
-    return _ScanResult(scan_id, present, labels)
+    return _ScanResult(scan_id, present, labels, FusedScan(v, f, oid))
 
 
 def generate_scene(root: Path, cfg: SynthConfig, index: int, preview: bool = False,
@@ -197,15 +200,17 @@ def generate_scene(root: Path, cfg: SynthConfig, index: int, preview: bool = Fal
     for k in range(n_rescans):
         st, res, ch = states[k + 1], results[k + 1], changes[k]
         Wi_inv = invert_transform(Ws[k + 1])
-        rigid = []
-        for i in sorted(set(ch.moved)):
-            if i not in ref_present or i not in res.counts:
-                continue
-            T = Wi_inv @ st.instances[i].pose @ invert_transform(ref.instances[i].pose) @ W0
-            rigid.append({"instance_reference": i, "instance_rescan": i,
-                          "symmetry": int(ref.instances[i].model.symmetry),
-                          "transform": matrix_to_json(T)})
-        scans.append({"reference": ids[k + 1], "transform": matrix_to_json(M[k + 1]),
+        exact = {i: Wi_inv @ st.instances[i].pose @ invert_transform(ref.instances[i].pose) @ W0
+                 for i in sorted(set(ch.moved)) if i in ref_present and i in res.counts}
+        changed = set(ch.moved) | set(ch.removed) | set(ch.nonrigid) | set(ch.added)
+        static = sorted(i for i in ref_present if i in res.counts and i not in changed)
+        ann_rng = np.random.default_rng(np.random.SeedSequence([cfg.seed, index, k, 13]))
+        M_k, fitted = annotate_rescan(results[0].fused, res.fused, M[k + 1], exact, static,
+                                      ann_rng, cfg.annotation)
+        rigid = [{"instance_reference": i, "instance_rescan": i,
+                  "symmetry": int(ref.instances[i].model.symmetry),
+                  "transform": matrix_to_json(T)} for i, T in fitted.items()]
+        scans.append({"reference": ids[k + 1], "transform": matrix_to_json(M_k),
                       "rigid": rigid,
                       "nonrigid": [i for i in ch.nonrigid if i in ref_present],
                       "removed": [i for i in ch.removed if i in ref_present]})
@@ -286,6 +291,7 @@ def _worker(args: tuple[str, dict, int, bool]) -> dict:
 
 
 def config_from_dict(d: dict) -> SynthConfig:
+    from rio3d.synth.annotate import AnnotationConfig
     from rio3d.synth.layout import LayoutConfig
     from rio3d.synth.scanner import SensorConfig
 
@@ -294,8 +300,10 @@ def config_from_dict(d: dict) -> SynthConfig:
     for k in ("side", "height", "items", "windows", "room_types"):
         lay[k] = tuple(lay[k])
     sen = d.pop("sensor")
+    ann = d.pop("annotation")
     d["split"] = tuple(d["split"])
-    return SynthConfig(layout=LayoutConfig(**lay), sensor=SensorConfig(**sen), **d)
+    return SynthConfig(layout=LayoutConfig(**lay), sensor=SensorConfig(**sen),
+                       annotation=AnnotationConfig(**ann), **d)
 
 
 def generate_dataset(root: str | Path, cfg: SynthConfig, workers: int = 1,
