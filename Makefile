@@ -18,6 +18,7 @@ demo: $(STAMP)
 	$(BIN)/rio3d demo
 
 test: $(STAMP)
+	$(BIN)/lint-imports --no-cache
 	$(BIN)/python -m pytest -q -m "not slow"
 
 test-all: $(STAMP)

@@ -20,11 +20,12 @@ import numpy as np
 import open3d as o3d
 
 from rio3d.benchmark.evaluate import evaluate
-from rio3d.benchmark.predictions import Prediction
+from rio3d.dataset.predictions import Prediction
 from rio3d.dataset.root import Dataset
 from rio3d.descriptors import FPFH
 from rio3d.pose.pipeline import relocalize_pair
-from rio3d.pose.relocalize import RelocalizerConfig, Timer
+from rio3d.pose.relocalize import RelocalizerConfig
+from rio3d.utils.timing import Timer
 from rio3d.volumes.keypoints import uniform_keypoints
 from rio3d.volumes.scene import SceneGeometry
 

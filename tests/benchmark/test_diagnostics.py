@@ -8,7 +8,6 @@ from scipy.spatial import cKDTree
 
 from rio3d.benchmark import diagnostics as dg
 from rio3d.benchmark.evaluate import evaluate
-from rio3d.benchmark.predictions import Prediction
 from rio3d.benchmark.runner import (
     PAIR_FORMAT,
     BenchmarkConfig,
@@ -17,6 +16,7 @@ from rio3d.benchmark.runner import (
     run_benchmark,
 )
 from rio3d.dataset.conventions import matrix_to_json
+from rio3d.dataset.predictions import Prediction
 from rio3d.dataset.root import Dataset
 from rio3d.geometry.rotations import rotation_z
 from rio3d.geometry.transforms import apply_transform, make_transform

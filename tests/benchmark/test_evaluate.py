@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from rio3d.benchmark.evaluate import evaluate
-from rio3d.benchmark.predictions import Prediction, read_predictions, write_predictions
+from rio3d.dataset.predictions import Prediction, read_predictions, write_predictions
 from rio3d.dataset.root import Dataset
 from rio3d.errors import DatasetError
 from rio3d.geometry.rotations import rotation_z

@@ -2,8 +2,8 @@ import json
 
 import pytest
 
-from rio3d.benchmark.predictions import Prediction, write_predictions
 from rio3d.cli.main import build_parser, main
+from rio3d.dataset.predictions import Prediction, write_predictions
 
 
 def test_every_command_has_help(capsys):

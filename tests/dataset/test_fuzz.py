@@ -7,10 +7,10 @@ import numpy as np
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from rio3d.benchmark.predictions import parse_predictions
 from rio3d.dataset.meta import parse_objects, parse_scenes, read_scenes
 from rio3d.dataset.obj import read_obj
 from rio3d.dataset.ply import LabelledMesh, read_labels_ply, write_labels_ply
+from rio3d.dataset.predictions import parse_predictions
 from rio3d.dataset.semseg import parse_semseg
 from rio3d.dataset.sequence import Sequence, decode_pgm16
 from rio3d.errors import DatasetError

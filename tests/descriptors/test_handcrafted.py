@@ -7,7 +7,7 @@ from rio3d.descriptors import FPFH, SHOT, make_descriptor
 from rio3d.geometry.rotations import random_rotation
 from rio3d.geometry.transforms import apply_transform, make_transform
 from rio3d.pose.matching import match_features
-from rio3d.synth.models import make_model
+from rio3d.synth.furniture import make_model
 from rio3d.volumes.scene import SceneGeometry
 
 

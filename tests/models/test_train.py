@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import torch
 
-from rio3d.models.pairs import PatchSet, dequantize, quantize
+from rio3d.models.patchset import PatchSet, dequantize, quantize
 from rio3d.models.train import TrainConfig, quarter_turns, train, triplet_loss
 
 
@@ -59,7 +59,7 @@ def test_a_tiny_training_run_lowers_the_loss(tmp_path):
     assert hist[-1]["loss"] < hist[0]["loss"]
     assert (tmp_path / "run" / "loss.png").stat().st_size > 1000
     assert (tmp_path / "run" / "epoch-004.pt").is_file() and model.is_file()
-    from rio3d.descriptors.learned import load_checkpoint
+    from rio3d.models.checkpoint import load_checkpoint
 
     _, cfg, ck = load_checkpoint(model)
     assert cfg.kind == "multiscale" and ck["meta"]["stage"] == "static"

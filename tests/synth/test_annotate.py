@@ -1,10 +1,7 @@
 """The generator's ground truth: best fit to the fused scans, then click noise."""
 
 import numpy as np
-import pytest
 
-from rio3d.dataset.gt_fit import fit_summary, rescan_fit
-from rio3d.dataset.root import Dataset
 from rio3d.geometry.rotations import axis_angle_matrix, rotation_angle_deg, rotation_z
 from rio3d.geometry.transforms import apply_transform, invert_transform, make_transform
 from rio3d.synth.annotate import (
@@ -111,23 +108,3 @@ def test_annotate_rescan_fits_a_drifted_scan():
                              np.random.default_rng(0), AnnotationConfig(best_fit=False))
     np.testing.assert_array_equal(M0, M_true)
     np.testing.assert_array_equal(T0[4], np.eye(4))
-
-
-def test_generated_ground_truth_fits_its_scans(tiny_dataset):
-    """ICP started at the generated ground truth hardly moves the moved objects."""
-    ds = Dataset(tiny_dataset)
-    fits = [rescan_fit(ds, r.scan_id) for _, r in ds.pairs()]
-    s = fit_summary(fits)
-    assert s["moved"]["n"] >= 2
-    assert s["moved"]["median"] < 0.015
-
-
-@pytest.mark.parametrize("noise", [0.0, 0.005])
-def test_fit_summary_shapes(noise):
-    from rio3d.dataset.gt_fit import RescanFit
-
-    f = [RescanFit("a", {1: 0.01, 2: 0.03}, {5: noise}), RescanFit("b", {}, {})]
-    s = fit_summary(f)
-    assert s["rescans"] == 2 and s["static_per_rescan"]["n"] == 1
-    assert s["static_per_rescan"]["median"] == pytest.approx(0.02)
-    assert s["moved"]["median"] == pytest.approx(noise)

@@ -3,7 +3,7 @@ the tables of the paper and the benchmark runner."""
 
 from rio3d.benchmark.evaluate import Evaluation, InstanceResult, evaluate
 from rio3d.benchmark.metrics import THRESHOLDS, PoseError, best_pose_error, pose_error, summarize
-from rio3d.benchmark.predictions import Prediction, read_predictions, write_predictions
+from rio3d.dataset.predictions import Prediction, read_predictions, write_predictions
 
 __all__ = [
     "THRESHOLDS",

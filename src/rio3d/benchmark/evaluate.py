@@ -13,9 +13,9 @@ from rio3d.benchmark.metrics import (
     best_pose_error,
     summarize,
 )
-from rio3d.benchmark.predictions import Prediction
 from rio3d.dataset.conventions import GroundTruthPose, valid_ground_truth_poses
 from rio3d.dataset.labels import label_table
+from rio3d.dataset.predictions import Prediction
 from rio3d.dataset.root import META_FILE, Dataset
 from rio3d.dataset.semseg import OrientedBox
 from rio3d.errors import DatasetError

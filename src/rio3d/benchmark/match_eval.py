@@ -18,18 +18,19 @@ import numpy as np
 
 from rio3d.dataset.ply import LabelledMesh
 from rio3d.dataset.root import Dataset
-from rio3d.geometry.transforms import apply_transform
+from rio3d.models.mining import moved_object_pairs
 from rio3d.utils.io import write_json_atomic
 from rio3d.volumes.keypoints import (
     HarrisConfig,
     harris_response,
-    object_keypoints,
-    refine_keypoints,
     uniform_keypoints,
 )
 from rio3d.volumes.scene import GeometryConfig, SceneGeometry
 
 TOPK = (1, 3, 5, 10)
+REFINE_RADIUS = 0.05
+"""Table 2's refinement radius (metres): one voxel of the keypoint grid, tighter than the
+training pairs' 6 cm."""
 N_NEGATIVES = 50
 
 
@@ -73,21 +74,10 @@ def dynamic_keypoint_pairs(ds: Dataset, split: str = "test", seed: int = 0,
         G1 = SceneGeometry.from_scan(ds.scan(rescan.scan_id), gcfg)
         v0, v1 = G0.keypoint_volume(), G1.keypoint_volume()
         r1 = harris_response(v1, hcfg)
-        A, P = [], []
-        for e in rescan.rigid:
-            if e.transform is None:
-                continue
-            pts = labels.vertices[labels.object_id == e.instance_reference].astype(float)
-            if len(pts) < 10:
-                continue
-            kp = object_keypoints(v0, r0, pts, hcfg)[:per_object]
-            carried = apply_transform(e.transform, kp)
-            ref, _ = refine_keypoints(v1, r1, carried, 0.05)
-            A.append(kp)
-            P.append(ref)
-        if not A:
+        A, P = moved_object_pairs(v0, r0, v1, r1, labels, rescan, hcfg, per_object,
+                                  REFINE_RADIUS)
+        if len(A) == 0:
             continue
-        A, P = np.concatenate(A), np.concatenate(P)
         cand = uniform_keypoints(G1.vertices, 0.05)
         far = [cand[np.linalg.norm(cand - p, axis=1) > 0.5] for p in P]
         neg = np.stack([f[rng.integers(len(f))] for f in far])

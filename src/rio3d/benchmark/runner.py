@@ -21,13 +21,15 @@ import numpy as np
 from rio3d.benchmark import diagnostics as dg
 from rio3d.benchmark.evaluate import InstanceResult, evaluate, instance_centre
 from rio3d.benchmark.metrics import THRESHOLDS
-from rio3d.benchmark.predictions import Prediction, parse_predictions, write_predictions
 from rio3d.benchmark.tables import causes_table, paper_tables, table3, table4
 from rio3d.dataset.conventions import matrix_from_json, matrix_to_json, valid_ground_truth_poses
+from rio3d.dataset.predictions import Prediction, parse_predictions, write_predictions
 from rio3d.dataset.root import Dataset
 from rio3d.geometry.symmetry import Symmetry
-from rio3d.pose.relocalize import RelocalizerConfig, Timer
+from rio3d.pose.relocalize import RelocalizerConfig
 from rio3d.utils.io import write_json_atomic, write_text_atomic
+from rio3d.utils.parallel import parallel_map
+from rio3d.utils.timing import Timer
 
 STAGES = ("geometry", "keypoints", "descriptors", "matching", "ransac", "refine")
 PAIR_FORMAT = 2
@@ -258,17 +260,9 @@ def run_benchmark(cfg: BenchmarkConfig, progress: bool = True) -> dict[str, dict
     todo = [(ref, [r for r in rs if any(not _pair_done(cfg.out, m, r)
                                         for m in cfg.methods)]) for ref, rs in jobs]
     todo = [(ref, rs) for ref, rs in todo if rs]
-    if cfg.workers <= 1 or len(todo) <= 1:
-        for ref, rs in todo:
-            for m, _ in run_scene(cfg, ref, rs):
-                bars[m].update(1)
-    else:
-        import multiprocessing as mp
-
-        with mp.get_context("spawn").Pool(min(cfg.workers, len(todo))) as pool:
-            for done in pool.imap_unordered(_worker, [(cfg, ref, rs) for ref, rs in todo]):
-                for m, _ in done:
-                    bars[m].update(1)
+    for done in parallel_map(_worker, [(cfg, ref, rs) for ref, rs in todo], cfg.workers):
+        for m, _ in done:
+            bars[m].update(1)
     for b in bars.values():
         b.close()
     summaries, causes = {}, {}

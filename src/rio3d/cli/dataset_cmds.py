@@ -8,9 +8,9 @@ import sys
 from pathlib import Path
 
 from rio3d.benchmark.evaluate import evaluate
-from rio3d.benchmark.predictions import read_predictions
 from rio3d.benchmark.tables import table3, table4
 from rio3d.dataset.info import dataset_info, format_info
+from rio3d.dataset.predictions import read_predictions
 from rio3d.dataset.root import Dataset
 from rio3d.dataset.validate import validate_dataset
 

@@ -22,6 +22,9 @@ def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every command registered."""
     import importlib
 
+    from rio3d.utils.o3d import install_lazy_open3d_ml
+
+    install_lazy_open3d_ml()  # the command starts faster; see rio3d.utils.o3d
     parser = argparse.ArgumentParser(
         prog="rio3d",
         description="3D object instance re-localization in changing indoor scenes "

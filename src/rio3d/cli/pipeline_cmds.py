@@ -33,7 +33,7 @@ def _methods(text: str) -> tuple[str, ...]:
 
 
 def cmd_relocalize(args: argparse.Namespace) -> int:
-    from rio3d.benchmark.predictions import write_predictions
+    from rio3d.dataset.predictions import write_predictions
     from rio3d.dataset.root import Dataset
     from rio3d.descriptors import make_descriptor
     from rio3d.pose.pipeline import relocalize_pair
@@ -76,7 +76,7 @@ def cmd_benchmark(args: argparse.Namespace) -> int:
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
-    from rio3d.benchmark.demo import DemoConfig, run_demo
+    from rio3d.apps.demo import DemoConfig, run_demo
 
     cfg = DemoConfig(out=args.out, cache=args.cache, workers=args.workers)
     if args.methods:

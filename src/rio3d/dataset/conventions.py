@@ -27,7 +27,7 @@ from rio3d.geometry.transforms import invert_transform
 if TYPE_CHECKING:
     from pathlib import Path
 
-    from rio3d.dataset.meta import Rescan, Scene
+    from rio3d.dataset.records import Rescan, Scene
 
 
 def matrix_from_json(values: object, *, path: str | Path | None = None,

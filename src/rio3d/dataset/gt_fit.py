@@ -78,7 +78,7 @@ def rescan_fit(ds: Dataset, rescan_id: str, max_distance: float = 0.05,
     for inst in np.unique(lab.object_id).tolist():
         if inst == 0:
             continue
-        pts = lab.vertices[lab.object_id == inst].astype(np.float64)
+        pts = lab.instance_points(inst)
         if len(pts) < min_points:
             continue
         if inst in moved:

@@ -8,85 +8,18 @@ without ``transform``) are accepted.
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from rio3d.dataset.conventions import matrix_from_json, matrix_to_json
+from rio3d.dataset.records import AmbiguityPair, Rescan, RigidEntry, Scene
 from rio3d.errors import DatasetError
 from rio3d.geometry.symmetry import Symmetry
-from rio3d.utils.io import write_json_atomic, write_text_atomic
+from rio3d.utils.io import load_json, write_json_atomic, write_text_atomic
 
 SPLITS = ("train", "validation", "test")
 SPLIT_FILES = {"train": "train.txt", "validation": "val.txt", "test": "test.txt"}
-
-
-@dataclass
-class RigidEntry:
-    """A rigidly moved instance of a rescan (one element of ``scans[i].rigid``)."""
-
-    instance_reference: int
-    instance_rescan: int
-    symmetry: Symmetry = Symmetry.NONE
-    transform: np.ndarray | None = None
-    """Reference-to-rescan 4x4 transform, None when stripped (test split)."""
-    extra: dict[str, Any] = field(default_factory=dict)
-
-
-@dataclass
-class Rescan:
-    """One rescan of a scene (one element of ``scans``)."""
-
-    scan_id: str
-    transform: np.ndarray | None = None
-    """Rescan-to-reference 4x4 transform, None when stripped (test split)."""
-    rigid: list[RigidEntry] = field(default_factory=list)
-    nonrigid: list[int] = field(default_factory=list)
-    removed: list[int] = field(default_factory=list)
-    extra: dict[str, Any] = field(default_factory=dict)
-
-    def rigid_entry(self, instance: int) -> RigidEntry | None:
-        """The rigid entry of a reference instance, or None if it did not move."""
-        for e in self.rigid:
-            if e.instance_reference == instance:
-                return e
-        return None
-
-
-@dataclass
-class AmbiguityPair:
-    """``instance_source`` is interchangeable with ``instance_target``; ``transform`` maps the
-    first onto the second, in reference coordinates."""
-
-    instance_source: int
-    instance_target: int
-    transform: np.ndarray | None = None
-    extra: dict[str, Any] = field(default_factory=dict)
-
-
-@dataclass
-class Scene:
-    """A scene: its reference scan, its split and its rescans."""
-
-    reference: str
-    split: str
-    scans: list[Rescan] = field(default_factory=list)
-    ambiguity: list[list[AmbiguityPair]] = field(default_factory=list)
-    extra: dict[str, Any] = field(default_factory=dict)
-
-    def rescan(self, scan_id: str) -> Rescan:
-        for r in self.scans:
-            if r.scan_id == scan_id:
-                return r
-        raise KeyError(scan_id)
-
-    @property
-    def scan_ids(self) -> list[str]:
-        """The reference scan id followed by the rescan ids."""
-        return [self.reference] + [r.scan_id for r in self.scans]
 
 
 # ---------------------------------------------------------------------------------------------
@@ -259,28 +192,6 @@ def scenes_to_json(scenes: list[Scene]) -> list[dict]:
         sd.update(_public(s.extra))
         out.append(sd)
     return out
-
-
-def load_json(path: Path) -> Any:
-    """Read a JSON file, raising :class:`DatasetError` naming the file on any problem."""
-    try:
-        with open(path, "rb") as f:
-            raw = f.read()
-    except FileNotFoundError:
-        raise DatasetError(path, "file not found") from None
-    except IsADirectoryError:
-        raise DatasetError(path, "is a folder, expected a JSON file") from None
-    except OSError as exc:
-        raise DatasetError(path, f"cannot read: {exc.strerror}") from None
-    try:
-        return json.loads(raw.decode("utf-8"))
-    except UnicodeDecodeError:
-        raise DatasetError(path, "not UTF-8 text") from None
-    except json.JSONDecodeError as exc:
-        raise DatasetError(path, f"malformed JSON at line {exc.lineno} column {exc.colno}: "
-                                 f"{exc.msg}") from None
-    except RecursionError:
-        raise DatasetError(path, "malformed JSON: nested too deeply") from None
 
 
 def read_scenes(path: Path) -> list[Scene]:

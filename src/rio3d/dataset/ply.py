@@ -63,7 +63,12 @@ class LabelledMesh:
         return ids[ids != 0]
 
     def instance_mask(self, instance: int) -> np.ndarray:
+        """Which vertices belong to an instance."""
         return self.object_id == instance
+
+    def instance_points(self, instance: int) -> np.ndarray:
+        """The vertices of one instance, ``(M, 3)`` float64 (empty when it has none)."""
+        return self.vertices[self.object_id == instance].astype(np.float64)
 
 
 _FIELD_OF = {"objectId": "object_id", "globalId": "global_id", "NYU40": "nyu40",

@@ -75,8 +75,7 @@ class Scan:
 
     def instance_points(self, instance: int) -> np.ndarray:
         """The labelled vertices of one instance, ``(M, 3)`` float64."""
-        lab = self.labels
-        return lab.vertices[lab.object_id == instance].astype(np.float64)
+        return self.labels.instance_points(instance)
 
     def instance_centre(self, instance: int) -> np.ndarray:
         """Mean of the instance's labelled vertices.

@@ -8,9 +8,8 @@ from typing import Any
 
 import numpy as np
 
-from rio3d.dataset.meta import load_json
 from rio3d.errors import DatasetError
-from rio3d.utils.io import write_json_atomic
+from rio3d.utils.io import load_json, write_json_atomic
 
 
 @dataclass

@@ -11,19 +11,14 @@ import torch
 
 from rio3d.descriptors.base import check_points
 from rio3d.errors import RioError
-from rio3d.models.networks import NetConfig, build_network
+from rio3d.models.checkpoint import load_checkpoint
+from rio3d.models.networks import VOXEL_OF_SCALE, NetConfig
 from rio3d.volumes.patches import PatchSampler, locality_order
 from rio3d.volumes.scene import SceneGeometry
 
 LEARNED_METHODS = ("rio", "rio-static", "rio-60", "rio-120", "3dmatch")
 """``rio`` is the multi-scale network after dynamic fine-tuning, ``rio-static`` the same after
 the static stage only; ``rio-60`` and ``rio-120`` its single-scale variants (static)."""
-VOXEL_OF_SCALE = {0.6: 0.01875, 1.2: 0.0375, 0.3: 0.01875}
-"""The TSDF grid each patch scale samples: the paper's grids for 0.6 m and 1.2 m; the 0.3 m
-3DMatch patches (30^3 at 1 cm) are sampled trilinearly from the 1.875 cm grid, since a whole
-room at 1 cm does not fit a laptop's memory comfortably."""
-
-
 def shipped_weights(method: str) -> Path | None:
     """The weights that ship with the package for a method, if any."""
     name = f"{method}.pt"
@@ -32,27 +27,6 @@ def shipped_weights(method: str) -> Path | None:
     except (ModuleNotFoundError, FileNotFoundError):
         return None
     return Path(str(ref)) if ref.is_file() else None
-
-
-def load_checkpoint(path: str | Path) -> tuple[torch.nn.Module, NetConfig, dict]:
-    """A network from a checkpoint written by training (``{"config", "state_dict", ...}``)."""
-    path = Path(path)
-    try:
-        ck = torch.load(path, map_location="cpu", weights_only=False)
-    except FileNotFoundError:
-        raise RioError(f"{path}: checkpoint not found") from None
-    except Exception as exc:  # torch raises pickling, zip and runtime errors alike
-        raise RioError(f"{path}: not a readable checkpoint ({type(exc).__name__})") from None
-    if not isinstance(ck, dict) or "config" not in ck or "state_dict" not in ck:
-        raise RioError(f"{path}: not a rio3d checkpoint")
-    c = dict(ck["config"])
-    c["widths"] = tuple(c["widths"])
-    c["scales"] = tuple(c["scales"])
-    cfg = NetConfig(**c)
-    net = build_network(cfg)
-    net.load_state_dict(ck["state_dict"])
-    net.eval()
-    return net, cfg, ck
 
 
 @dataclass

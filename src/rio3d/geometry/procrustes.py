@@ -75,3 +75,27 @@ def kabsch(
     if np.any(empty):
         T[empty] = np.eye(4)
     return T
+
+
+def yaw_kabsch(P: np.ndarray, Q: np.ndarray, w: np.ndarray | None = None) -> np.ndarray:
+    """Least-squares rotation about +z and translation mapping ``P`` onto ``Q`` (weighted,
+    batched ``(..., N, 3)``): the 4-DoF Kabsch of gravity-aligned scans."""
+    if w is None:
+        w = np.ones(P.shape[:-1])
+    wn = w / np.maximum(w.sum(-1, keepdims=True), 1e-12)
+    mp = np.einsum("...n,...nd->...d", wn, P)
+    mq = np.einsum("...n,...nd->...d", wn, Q)
+    a = P[..., :2] - mp[..., None, :2]
+    b = Q[..., :2] - mq[..., None, :2]
+    s = np.einsum("...n,...n->...", wn, a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0])
+    c = np.einsum("...n,...n->...", wn, a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1])
+    th = np.arctan2(s, c)
+    T = np.zeros((*th.shape, 4, 4))
+    T[..., 0, 0] = np.cos(th)
+    T[..., 0, 1] = -np.sin(th)
+    T[..., 1, 0] = np.sin(th)
+    T[..., 1, 1] = np.cos(th)
+    T[..., 2, 2] = 1.0
+    T[..., 3, 3] = 1.0
+    T[..., :3, 3] = mq - np.einsum("...ij,...j->...i", T[..., :3, :3], mp)
+    return T

@@ -26,6 +26,12 @@ from torch import nn
 CPU_WIDTHS = (8, 8, 16, 32)
 PAPER_WIDTHS = (64, 128, 256, 512)
 
+VOXEL_OF_SCALE = {0.6: 0.01875, 1.2: 0.0375, 0.3: 0.01875}
+"""The TSDF grid each patch scale samples: the paper's grids for 0.6 m and 1.2 m; the 0.3 m
+3DMatch patches (30^3 at 1 cm) are sampled trilinearly from the 1.875 cm grid, since a whole
+room at 1 cm does not fit a laptop's memory comfortably."""
+
+
 
 @dataclass
 class NetConfig:

@@ -10,7 +10,7 @@ started again with the same settings resumes from the last one.
 from __future__ import annotations
 
 import json
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -18,8 +18,11 @@ import torch
 import torch.nn.functional as F
 
 from rio3d.errors import RioError
+from rio3d.models.build import build_patch_set
+from rio3d.models.mining import PairConfig
 from rio3d.models.networks import NetConfig, build_network
-from rio3d.models.pairs import PairConfig, PatchSet, build_patch_set, dequantize, kind_name
+from rio3d.models.patchset import PatchSet, dequantize, kind_name
+from rio3d.utils.config import config_to_dict
 from rio3d.utils.io import atomic_open, write_json_atomic
 
 
@@ -64,12 +67,9 @@ class TrainConfig:
 
     def identity(self) -> dict:
         """What must match for a run to resume."""
-        d = {k: v for k, v in asdict(self).items() if k not in ("epochs", "threads", "out",
-                                                                   "cache", "pairs",
-                                                                   "workers")}
-        d["root"] = str(self.root)
-        d["init"] = None if self.init is None else str(self.init)
-        d["pairs"] = self.pairs.key()
+        d = config_to_dict(self)
+        for k in ("epochs", "threads", "out", "cache", "workers"):
+            del d[k]
         return d
 
 
@@ -141,7 +141,7 @@ def train(cfg: TrainConfig, progress: bool = True, data: PatchSet | None = None)
     from tqdm import tqdm
 
     from rio3d.dataset.root import Dataset
-    from rio3d.descriptors.learned import load_checkpoint
+    from rio3d.models.checkpoint import load_checkpoint
 
     torch.set_num_threads(cfg.threads)
     if cfg.stage not in ("static", "dynamic"):
@@ -214,7 +214,7 @@ def train(cfg: TrainConfig, progress: bool = True, data: PatchSet | None = None)
                                       cfg.margin)) for a, p, n in val_batches]
         history.append({"epoch": epoch + 1, "loss": float(np.mean(losses)),
                         "validation_loss": float(np.mean(val)) if val else None})
-        state = {"config": asdict(net_cfg), "state_dict": net.state_dict(),
+        state = {"config": config_to_dict(net_cfg), "state_dict": net.state_dict(),
                  "optimizer": opt.state_dict(), "epoch": epoch, "history": history,
                  "identity": json.loads(json.dumps(cfg.identity()))}
         _save(out / f"epoch-{epoch + 1:03d}.pt", state)
@@ -225,7 +225,7 @@ def train(cfg: TrainConfig, progress: bool = True, data: PatchSet | None = None)
             print(f"epoch {epoch + 1}: loss {history[-1]['loss']:.4f}, validation "
                   f"{history[-1]['validation_loss']}")
     model = out / "model.pt"
-    _save(model, {"config": asdict(net_cfg), "state_dict": net.state_dict(),
+    _save(model, {"config": config_to_dict(net_cfg), "state_dict": net.state_dict(),
                   "meta": {"model": cfg.model, "stage": cfg.stage, "epochs": cfg.epochs,
                            "pairs": len(data), "history": history,
                            "dataset": str(cfg.root)}})

@@ -8,8 +8,8 @@ from rio3d.pose.relocalize import (
     ObjectPose,
     Relocalizer,
     RelocalizerConfig,
-    Timer,
 )
+from rio3d.utils.timing import Timer
 
 __all__ = [
     "KeypointConfig",

@@ -4,13 +4,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numpy as np
-
-from rio3d.benchmark.predictions import Prediction
+from rio3d.dataset.predictions import Prediction
 from rio3d.dataset.root import Dataset
+from rio3d.dataset.scan import LABELS_FILE
 from rio3d.descriptors.base import Descriptor
 from rio3d.errors import DatasetError
-from rio3d.pose.relocalize import ObjectPose, Relocalizer, RelocalizerConfig, Timer
+from rio3d.pose.relocalize import ObjectPose, Relocalizer, RelocalizerConfig
+from rio3d.utils.timing import Timer
 from rio3d.volumes.scene import SceneGeometry
 
 
@@ -75,12 +75,11 @@ def relocalize_pair(ds: Dataset, reference: str, rescan: str, descriptor: Descri
                 G.response()
     reloc = Relocalizer(descriptor, cfg, timer)
     target = reloc.index_target(G_res)
-    labels = ref_scan.labels
     poses = []
     for inst in instances:
-        pts = labels.vertices[labels.object_id == inst].astype(np.float64)
+        pts = ref_scan.instance_points(inst)
         if len(pts) == 0:
-            raise DatasetError(ref_scan.path / "labels.instances.annotated.v2.ply",
+            raise DatasetError(ref_scan.path / LABELS_FILE,
                                f"instance {inst} has no labelled vertex")
         poses.append(reloc.localize(G_ref, pts, target, inst))
     return PairResult(reference, rescan, poses)

@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from rio3d.geometry.procrustes import kabsch
+from rio3d.geometry.procrustes import kabsch, yaw_kabsch
 from rio3d.geometry.transforms import apply_transform
 
 
@@ -71,31 +71,8 @@ class RansacResult:
         return self.num_inliers > 0
 
 
-def _yaw_kabsch(P: np.ndarray, Q: np.ndarray, w: np.ndarray | None = None) -> np.ndarray:
-    """Best rotation about +z and translation (batched ``(..., N, 3)``)."""
-    if w is None:
-        w = np.ones(P.shape[:-1])
-    wn = w / np.maximum(w.sum(-1, keepdims=True), 1e-12)
-    mp = np.einsum("...n,...nd->...d", wn, P)
-    mq = np.einsum("...n,...nd->...d", wn, Q)
-    a = P[..., :2] - mp[..., None, :2]
-    b = Q[..., :2] - mq[..., None, :2]
-    s = np.einsum("...n,...n->...", wn, a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0])
-    c = np.einsum("...n,...n->...", wn, a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1])
-    th = np.arctan2(s, c)
-    T = np.zeros((*th.shape, 4, 4))
-    T[..., 0, 0] = np.cos(th)
-    T[..., 0, 1] = -np.sin(th)
-    T[..., 1, 0] = np.sin(th)
-    T[..., 1, 1] = np.cos(th)
-    T[..., 2, 2] = 1.0
-    T[..., 3, 3] = 1.0
-    T[..., :3, 3] = mq - np.einsum("...ij,...j->...i", T[..., :3, :3], mp)
-    return T
-
-
 def _fit(P: np.ndarray, Q: np.ndarray, dof: int, w: np.ndarray | None = None) -> np.ndarray:
-    return kabsch(P, Q, w) if dof == 6 else _yaw_kabsch(P, Q, w)
+    return kabsch(P, Q, w) if dof == 6 else yaw_kabsch(P, Q, w)
 
 
 def ransac_rigid(source: np.ndarray, target: np.ndarray, cfg: RansacConfig | None = None,

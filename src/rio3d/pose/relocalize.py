@@ -10,7 +10,6 @@ benchmark scores.
 from __future__ import annotations
 
 import time
-from collections import defaultdict
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -20,6 +19,7 @@ from rio3d.geometry.icp import icp_refine
 from rio3d.geometry.transforms import apply_transform
 from rio3d.pose.matching import match_features
 from rio3d.pose.ransac import RansacConfig, ransac_rigid
+from rio3d.utils.timing import Timer
 from rio3d.volumes.keypoints import detect_keypoints, object_keypoints, uniform_keypoints
 from rio3d.volumes.scene import GeometryConfig, SceneGeometry
 
@@ -103,32 +103,6 @@ class TargetIndex:
     keypoints: np.ndarray
     features: np.ndarray
     geometry: SceneGeometry
-
-
-class Timer:
-    """Seconds spent per named stage."""
-
-    def __init__(self) -> None:
-        self.seconds: dict[str, float] = defaultdict(float)
-        self.counts: dict[str, int] = defaultdict(int)
-
-    def add(self, stage: str, seconds: float, n: int = 0) -> None:
-        self.seconds[stage] += seconds
-        self.counts[stage] += n
-
-    class _Ctx:
-        def __init__(self, timer: Timer, stage: str) -> None:
-            self.timer, self.stage = timer, stage
-
-        def __enter__(self):
-            self.t = time.perf_counter()
-            return self
-
-        def __exit__(self, *exc):
-            self.timer.add(self.stage, time.perf_counter() - self.t)
-
-    def __call__(self, stage: str) -> Timer._Ctx:
-        return Timer._Ctx(self, stage)
 
 
 class Relocalizer:

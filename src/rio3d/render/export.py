@@ -7,8 +7,8 @@ from pathlib import Path
 import numpy as np
 import open3d as o3d
 
+from rio3d.dataset.colors import instance_color
 from rio3d.geometry.transforms import apply_transform
-from rio3d.render.palette import instance_color
 from rio3d.render.results import instance_mesh
 
 

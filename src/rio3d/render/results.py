@@ -6,8 +6,8 @@ from __future__ import annotations
 import numpy as np
 from PIL import Image, ImageDraw
 
+from rio3d.dataset.colors import instance_color
 from rio3d.geometry.transforms import apply_transform
-from rio3d.render.palette import instance_color
 from rio3d.render.raycast import Camera, render_layers
 
 

@@ -16,8 +16,8 @@ import numpy as np
 from rio3d.geometry.rotations import axis_angle_matrix, rotation_z
 from rio3d.geometry.transforms import apply_transform, invert_transform, make_transform
 from rio3d.synth import real_stats as rs
-from rio3d.synth.layout import Furnisher
-from rio3d.synth.models import blanket, curtain, make_model
+from rio3d.synth.furnisher import Furnisher
+from rio3d.synth.furniture import blanket, curtain, make_model
 from rio3d.synth.scene import Instance, SceneState, footprint
 
 

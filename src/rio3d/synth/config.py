@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 
 from rio3d.synth.annotate import AnnotationConfig
 from rio3d.synth.layout import LayoutConfig
 from rio3d.synth.scanner import SensorConfig
+from rio3d.utils.config import config_to_dict
 
 
 @dataclass
@@ -68,11 +69,5 @@ class SynthConfig:
         return cfg
 
     def to_dict(self) -> dict:
-        d = asdict(self)
-        d["split"] = list(self.split)
-        d["layout"]["side"] = list(self.layout.side)
-        d["layout"]["height"] = list(self.layout.height)
-        d["layout"]["items"] = list(self.layout.items)
-        d["layout"]["room_types"] = list(self.layout.room_types)
-        d["layout"]["windows"] = list(self.layout.windows)
-        return d
+        """Plain JSON data of the settings (:func:`rio3d.utils.config.config_to_dict`)."""
+        return config_to_dict(self)

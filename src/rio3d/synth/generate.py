@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 import open3d as o3d
 
+from rio3d.dataset.colors import hex_color, instance_color, instance_colors
 from rio3d.dataset.conventions import matrix_to_json
 from rio3d.dataset.labels import label_table
 from rio3d.dataset.meta import ObjectInfo, parse_scenes, write_objects, write_scenes, write_splits
@@ -28,7 +29,6 @@ from rio3d.dataset.sequence import SequenceInfo, write_frame, write_info
 from rio3d.errors import RioError
 from rio3d.geometry.rotations import axis_angle_matrix, rotation_z
 from rio3d.geometry.transforms import apply_transform, invert_transform, make_transform
-from rio3d.render.palette import display_colors, hex_color, instance_color, instance_colors
 from rio3d.synth import real_stats as rs
 from rio3d.synth.annotate import FusedScan, annotate_rescan
 from rio3d.synth.changes import SceneChanger
@@ -47,7 +47,9 @@ from rio3d.synth.scanner import (
     upsample_color,
 )
 from rio3d.synth.scene import SceneState
+from rio3d.utils.config import config_from_dict as _from_dict
 from rio3d.utils.io import atomic_dir, write_json_atomic
+from rio3d.utils.parallel import parallel_map
 from rio3d.volumes.fusion import Fusion, FusionConfig
 
 STATE_DIR = ".synth"
@@ -155,6 +157,7 @@ def _write_scan(folder: Path, scan_id: str, state: SceneState, W: np.ndarray,
               for i in sorted(present)]
     write_semseg(folder / SEMSEG_FILE, SemSeg(scan_id, groups))
     if preview_dir is not None:
+        from rio3d.render.palette import display_colors
         from rio3d.render.raycast import Camera, render_layers, save_png
 
         img = render_layers([(v, f, display_colors(oid, per_vertex("rio27_id")))],
@@ -291,19 +294,8 @@ def _worker(args: tuple[str, dict, int, bool]) -> dict:
 
 
 def config_from_dict(d: dict) -> SynthConfig:
-    from rio3d.synth.annotate import AnnotationConfig
-    from rio3d.synth.layout import LayoutConfig
-    from rio3d.synth.scanner import SensorConfig
-
-    d = dict(d)
-    lay = dict(d.pop("layout"))
-    for k in ("side", "height", "items", "windows", "room_types"):
-        lay[k] = tuple(lay[k])
-    sen = d.pop("sensor")
-    ann = d.pop("annotation")
-    d["split"] = tuple(d["split"])
-    return SynthConfig(layout=LayoutConfig(**lay), sensor=SensorConfig(**sen),
-                       annotation=AnnotationConfig(**ann), **d)
+    """The :class:`SynthConfig` of :meth:`SynthConfig.to_dict`'s data."""
+    return _from_dict(SynthConfig, d)
 
 
 def generate_dataset(root: str | Path, cfg: SynthConfig, workers: int = 1,
@@ -313,8 +305,6 @@ def generate_dataset(root: str | Path, cfg: SynthConfig, workers: int = 1,
     Raises:
         RioError: ``root`` holds a dataset made with other settings.
     """
-    from tqdm import tqdm
-
     root = Path(root)
     root.mkdir(parents=True, exist_ok=True)
     cfg_path = _config_path(root)
@@ -337,27 +327,12 @@ def generate_dataset(root: str | Path, cfg: SynthConfig, workers: int = 1,
             records[i] = rec
         else:
             todo.append(i)
-    bar = tqdm(total=cfg.scenes, initial=len(records), desc="synth", unit="scene",
-               disable=not progress)
-
-    def done(rec: dict) -> None:
+    if records and not todo:
+        write_metadata(root, list(records.values()), cfg)
+    jobs = [(str(root), want, i, preview) for i in todo]
+    for rec in parallel_map(_worker, jobs, workers, progress=progress, desc="synth",
+                            unit="scene", total=cfg.scenes, initial=len(records)):
         write_json_atomic(_record_path(root, rec["index"]), rec, indent=None)
         records[rec["index"]] = rec
         write_metadata(root, list(records.values()), cfg)
-        bar.update(1)
-
-    if records and not todo:
-        write_metadata(root, list(records.values()), cfg)
-    if workers <= 1 or len(todo) <= 1:
-        for i in todo:
-            done(generate_scene(root, cfg, i, preview))
-    else:
-        import multiprocessing as mp
-
-        ctx = mp.get_context("spawn")
-        with ctx.Pool(min(workers, len(todo))) as pool:
-            jobs = [(str(root), cfg.to_dict(), i, preview) for i in todo]
-            for rec in pool.imap_unordered(_worker, jobs):
-                done(rec)
-    bar.close()
     return [records[i] for i in sorted(records)]

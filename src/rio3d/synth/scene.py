@@ -11,7 +11,7 @@ from scipy.spatial import ConvexHull
 
 from rio3d.geometry.transforms import apply_transform
 from rio3d.synth import primitives as P
-from rio3d.synth.models import ObjectModel
+from rio3d.synth.furniture import ObjectModel
 
 
 def _ccw(polygon: np.ndarray) -> np.ndarray:

@@ -15,6 +15,8 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import IO, Any
 
+from rio3d.errors import DatasetError
+
 
 @contextlib.contextmanager
 def atomic_open(path: str | Path, mode: str = "w", **kwargs: Any) -> Iterator[IO]:
@@ -74,3 +76,25 @@ def atomic_dir(path: str | Path) -> Iterator[Path]:
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
+
+
+def load_json(path: str | Path) -> Any:
+    """Read a JSON file, raising :class:`DatasetError` naming the file on any problem."""
+    try:
+        with open(path, "rb") as f:
+            raw = f.read()
+    except FileNotFoundError:
+        raise DatasetError(path, "file not found") from None
+    except IsADirectoryError:
+        raise DatasetError(path, "is a folder, expected a JSON file") from None
+    except OSError as exc:
+        raise DatasetError(path, f"cannot read: {exc.strerror}") from None
+    try:
+        return json.loads(raw.decode("utf-8"))
+    except UnicodeDecodeError:
+        raise DatasetError(path, "not UTF-8 text") from None
+    except json.JSONDecodeError as exc:
+        raise DatasetError(path, f"malformed JSON at line {exc.lineno} column {exc.colno}: "
+                                 f"{exc.msg}") from None
+    except RecursionError:
+        raise DatasetError(path, "malformed JSON: nested too deeply") from None

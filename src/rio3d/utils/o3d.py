@@ -27,7 +27,8 @@ class _LazyModule(types.ModuleType):
 
 
 def install_lazy_open3d_ml() -> None:
-    """Make a later ``import open3d`` skip the eager Open3D-ML dataset imports (called when
-    rio3d is imported; does nothing if Open3D was imported already)."""
+    """Make a later ``import open3d`` skip the eager Open3D-ML dataset imports (called by the
+    ``rio3d`` command and in its worker processes, never on ``import rio3d``; does nothing if
+    Open3D was imported already)."""
     if "open3d" not in sys.modules and _LAZY not in sys.modules:
         sys.modules[_LAZY] = _LazyModule(_LAZY)

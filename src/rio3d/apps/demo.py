@@ -79,8 +79,8 @@ def write_pictures(root: Path, bench_out: Path, methods: tuple[str, ...], out: P
                    max_pairs: int = 6) -> list[Path]:
     """One picture per (method, pair): predicted poses next to the ground truth."""
     from rio3d.benchmark.evaluate import evaluate
-    from rio3d.benchmark.predictions import read_predictions
     from rio3d.dataset.conventions import instance_pose_in_rescan
+    from rio3d.dataset.predictions import read_predictions
     from rio3d.dataset.root import Dataset
     from rio3d.render.raycast import save_png
     from rio3d.render.results import relocalization_picture

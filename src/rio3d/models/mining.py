@@ -16,18 +16,18 @@ on the data and the settings, so that it is never silently stale.
 
 from __future__ import annotations
 
-import hashlib
-import json
-from dataclasses import asdict, dataclass
-from pathlib import Path
+from dataclasses import dataclass
 
 import numpy as np
 
+from rio3d.dataset.ply import LabelledMesh
+from rio3d.dataset.records import Rescan
 from rio3d.dataset.root import Dataset
-from rio3d.descriptors.learned import VOXEL_OF_SCALE
 from rio3d.geometry.rotations import axis_angle_matrix, rotation_z
 from rio3d.geometry.transforms import apply_transform
-from rio3d.utils.io import atomic_open
+from rio3d.models.networks import VOXEL_OF_SCALE
+from rio3d.models.patchset import kind_name, quantize
+from rio3d.utils.config import config_to_dict
 from rio3d.volumes.fusion import fuse_sequence
 from rio3d.volumes.keypoints import (
     HarrisConfig,
@@ -40,8 +40,6 @@ from rio3d.volumes.keypoints import (
 from rio3d.volumes.patches import PatchSampler
 from rio3d.volumes.scene import GeometryConfig, SceneGeometry
 from rio3d.volumes.tsdf import TSDFVolume
-
-CACHE_VERSION = 2
 
 
 @dataclass
@@ -80,61 +78,8 @@ class PairConfig:
                                        min_object=20)
 
     def key(self) -> dict:
-        d = asdict(self)
-        d["patches"] = [list(p) for p in self.patches]
-        return d
-
-
-def kind_name(size: float, resolution: int) -> str:
-    """The name of a patch kind in a :class:`PatchSet` (``0.6m32``)."""
-    return f"{size:g}m{resolution}"
-
-
-@dataclass
-class PatchSet:
-    """Patches of keypoint pairs, per patch kind: ``anchor[kind]`` and ``positive[kind]``
-    ``(N, R, R, R)`` uint8 (TSDF quantised to [-1, 1] by 127.5), and a pool of
-    ``negatives[kind]``, with the scene of every anchor and negative."""
-
-    anchor: dict[str, np.ndarray]
-    positive: dict[str, np.ndarray]
-    anchor_scene: np.ndarray
-    negatives: dict[str, np.ndarray]
-    negative_scene: np.ndarray
-    kind: np.ndarray
-    """0 static, 1 dynamic, per pair."""
-
-    def __len__(self) -> int:
-        return len(self.anchor_scene)
-
-    def save(self, path: Path) -> None:
-        arrays = {"anchor_scene": self.anchor_scene, "negative_scene": self.negative_scene,
-                  "kind": self.kind}
-        for name in ("anchor", "positive", "negatives"):
-            for k, v in getattr(self, name).items():
-                arrays[f"{name}/{k}"] = v
-        with atomic_open(path, "wb") as f:
-            np.savez(f, **arrays)
-
-    @staticmethod
-    def load(path: Path) -> PatchSet:
-        z = np.load(path)
-        parts: dict[str, dict[str, np.ndarray]] = {"anchor": {}, "positive": {},
-                                                   "negatives": {}}
-        for key in z.files:
-            if "/" in key:
-                name, k = key.split("/", 1)
-                parts[name][k] = z[key]
-        return PatchSet(parts["anchor"], parts["positive"], z["anchor_scene"],
-                        parts["negatives"], z["negative_scene"], z["kind"])
-
-
-def quantize(p) -> np.ndarray:
-    return np.clip(np.rint((np.asarray(p) + 1.0) * 127.5), 0, 255).astype(np.uint8)
-
-
-def dequantize(q: np.ndarray) -> np.ndarray:
-    return q.astype(np.float32) / 127.5 - 1.0
+        """Plain JSON data of the settings (what the cache key hashes)."""
+        return config_to_dict(self)
 
 
 def _patches(vols: dict[float, TSDFVolume], cfg: PairConfig, points: np.ndarray,
@@ -208,6 +153,49 @@ def static_pairs(scan, cfg: PairConfig, rng: np.random.Generator
     return anchors, positives
 
 
+def moved_object_pairs(v0: TSDFVolume, r0: np.ndarray, v1: TSDFVolume, r1: np.ndarray,
+                       labels: LabelledMesh, rescan: Rescan, harris: HarrisConfig,
+                       per_object: int, refine_radius: float, max_shift: float | None = None,
+                       min_points: int = 10) -> tuple[np.ndarray, np.ndarray]:
+    """Keypoint pairs on the moved objects of a rescan: the one miner of dynamic pairs, used
+    by training (:func:`dynamic_pairs`) and by Table 2 (:mod:`rio3d.benchmark.match_eval`).
+
+    Harris keypoints on each moved object of the reference (at most ``per_object``), carried
+    into the rescan by the ground truth and refined there to the strongest response within
+    ``refine_radius`` (on the voxel grid, so a refined point may lie up to about one voxel
+    more away). With ``max_shift``, refinements that leave the object's true location by
+    more than that are dropped (training does; Table 2 keeps every pair, as the paper's
+    protocol balances each positive with one negative).
+
+    Args:
+        v0, r0: the reference's keypoint volume and its Harris response.
+        v1, r1: the same for the rescan.
+        labels: the reference's labels (the objects' vertices).
+        rescan: its rigid entries (those without a transform are skipped).
+
+    Returns:
+        ``(anchors (N, 3) in the reference, positives (N, 3) in the rescan)``.
+    """
+    A, B = [], []
+    for e in rescan.rigid:
+        if e.transform is None:
+            continue
+        pts = labels.instance_points(e.instance_reference)
+        if len(pts) < min_points:
+            continue
+        kp = object_keypoints(v0, r0, pts, harris)[:per_object]
+        carried = apply_transform(e.transform, kp)
+        ref, _ = refine_keypoints(v1, r1, carried, refine_radius)
+        if max_shift is not None:
+            ok = np.linalg.norm(ref - carried, axis=1) <= max_shift
+            kp, ref = kp[ok], ref[ok]
+        A.append(kp)
+        B.append(ref)
+    if not A:
+        return np.zeros((0, 3)), np.zeros((0, 3))
+    return np.concatenate(A), np.concatenate(B)
+
+
 def dynamic_pairs(ds: Dataset, scene, rescan, cfg: PairConfig, geoms: dict,
                   gcfg: GeometryConfig
                   ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]] | None:
@@ -219,24 +207,11 @@ def dynamic_pairs(ds: Dataset, scene, rescan, cfg: PairConfig, geoms: dict,
     v0, v1 = G0.volume(cfg.keypoint_voxel), G1.volume(cfg.keypoint_voxel)
     r0 = harris_response(v0, cfg.harris)
     r1 = harris_response(v1, cfg.harris)
-    labels = ds.scan(scene.reference).labels
-    A, B = [], []
-    for e in rescan.rigid:
-        if e.transform is None:
-            continue
-        pts = labels.vertices[labels.object_id == e.instance_reference].astype(np.float64)
-        if len(pts) < 10:
-            continue
-        kp = object_keypoints(v0, r0, pts, cfg.harris)[: cfg.dynamic_per_object]
-        carried = apply_transform(e.transform, kp)
-        ref, _ = refine_keypoints(v1, r1, carried, cfg.refine_radius)
-        # keep refinements that stay on the object's true location
-        ok = np.linalg.norm(ref - carried, axis=1) <= cfg.refine_radius
-        A.append(kp[ok])
-        B.append(ref[ok])
-    if not A or sum(len(a) for a in A) == 0:
+    kp, ref = moved_object_pairs(v0, r0, v1, r1, ds.scan(scene.reference).labels, rescan,
+                                 cfg.harris, cfg.dynamic_per_object, cfg.refine_radius,
+                                 max_shift=cfg.refine_radius)
+    if len(kp) == 0:
         return None
-    kp, ref = np.concatenate(A), np.concatenate(B)
     return _patches(_volumes_of(G0, cfg), cfg, kp), _patches(_volumes_of(G1, cfg), cfg, ref)
 
 
@@ -256,110 +231,3 @@ def negative_patches(ds: Dataset, scene, cfg: PairConfig, rng: np.random.Generat
     n = min(cfg.negatives_per_scan, len(pts))
     sel = np.sort(rng.choice(len(pts), n, replace=False))
     return _patches(_volumes_of(G, cfg), cfg, pts[sel])
-
-
-def cache_key(ds: Dataset, split: str, stage: str, cfg: PairConfig) -> str:
-    """A key over the dataset's metadata, the scans used and the settings."""
-    meta = (ds.root / "3RScan.json").read_bytes()
-    scenes = [s.reference for s in ds.scenes_in(split)]
-    h = hashlib.sha256()
-    h.update(meta)
-    h.update(json.dumps([CACHE_VERSION, split, stage, scenes, cfg.key()],
-                        sort_keys=True).encode())
-    return h.hexdigest()[:16]
-
-
-def _scene_patches(ds: Dataset, stage: str, cfg: PairConfig, si: int, scene) -> dict:
-    """The pairs and negatives of one scene, drawn with the scene's own random stream (the
-    result does not depend on how many workers build the set)."""
-    rng = np.random.default_rng(np.random.SeedSequence([cfg.seed, si]))
-    gcfg = GeometryConfig()
-    geoms: dict = {}
-    pairs = []
-    if stage == "static":
-        for sid in scene.scan_ids:
-            out = static_pairs(ds.scan(sid), cfg, rng)
-            if out is not None:
-                pairs.append((out, 0))
-    else:
-        for r in scene.scans:
-            out = dynamic_pairs(ds, scene, r, cfg, geoms, gcfg)
-            if out is not None:
-                pairs.append((out, 1))
-    return {"index": si, "pairs": pairs,
-            "negatives": negative_patches(ds, scene, cfg, rng, geoms, gcfg)}
-
-
-def _scene_worker(job: tuple) -> dict:
-    root, stage, cfg_dict, si, split = job
-    ds = Dataset(root)
-    cfg = PairConfig(**{**cfg_dict, "harris": HarrisConfig(**cfg_dict["harris"]),
-                        "patches": tuple(tuple(p) for p in cfg_dict["patches"])})
-    return _scene_patches(ds, stage, cfg, si, ds.scenes_in(split)[si])
-
-
-def build_patch_set(ds: Dataset, stage: str, cfg: PairConfig, split: str = "train",
-                    cache_dir: Path | None = None, progress: bool = True,
-                    workers: int = 1) -> PatchSet:
-    """The training patches of a stage (``static`` or ``dynamic``) from one split, from the
-    cache when it holds them for exactly these data and settings.
-
-    ``workers`` processes build scenes in parallel; each scene draws from its own seeded
-    stream, so the set is the same for any number of workers.
-    """
-    from tqdm import tqdm
-
-    if stage not in ("static", "dynamic"):
-        raise ValueError(f"stage must be static or dynamic, not {stage!r}")
-    path = None
-    if cache_dir is not None:
-        path = Path(cache_dir) / f"{stage}-{cache_key(ds, split, stage, cfg)}.npz"
-        if path.is_file():
-            return PatchSet.load(path)
-    kinds = [kind_name(s, r) for s, r in cfg.patches]
-    scenes = ds.scenes_in(split)
-    results: dict[int, dict] = {}
-    bar = tqdm(total=len(scenes), desc=f"{stage} pairs", unit="scene", disable=not progress)
-    if workers <= 1 or len(scenes) <= 1:
-        for si, scene in enumerate(scenes):
-            results[si] = _scene_patches(ds, stage, cfg, si, scene)
-            bar.update(1)
-    else:
-        import multiprocessing as mp
-
-        ctx = mp.get_context("spawn")
-        jobs = [(str(ds.root), stage, asdict(cfg), si, split) for si in range(len(scenes))]
-        with ctx.Pool(min(workers, len(scenes))) as pool:
-            for rec in pool.imap_unordered(_scene_worker, jobs):
-                results[rec["index"]] = rec
-                bar.update(1)
-    bar.close()
-    A: dict[str, list] = {k: [] for k in kinds}
-    P: dict[str, list] = {k: [] for k in kinds}
-    N: dict[str, list] = {k: [] for k in kinds}
-    S, K, NS = [], [], []
-    for si in sorted(results):
-        rec = results[si]
-        for (anchors, positives), kind in rec["pairs"]:
-            for k in kinds:
-                A[k].append(anchors[k])
-                P[k].append(positives[k])
-            n = len(anchors[kinds[0]])
-            S.append(np.full(n, si))
-            K.append(np.full(n, kind, np.uint8))
-        neg = rec["negatives"]
-        for k in kinds:
-            N[k].append(neg[k])
-        NS.append(np.full(len(neg[kinds[0]]), si))
-    if not S:
-        raise ValueError(f"no {stage} training pairs in the {split} split of {ds.root} "
-                         "(static pairs need RGB-D sequences; dynamic pairs need moved "
-                         "objects)")
-    ps = PatchSet({k: np.concatenate(v) for k, v in A.items()},
-                  {k: np.concatenate(v) for k, v in P.items()}, np.concatenate(S),
-                  {k: np.concatenate(v) for k, v in N.items()}, np.concatenate(NS),
-                  np.concatenate(K))
-    if path is not None:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        ps.save(path)
-    return ps

@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from rio3d.dataset.root import Dataset
-from rio3d.models.pairs import PairConfig, build_patch_set, cache_key, static_pairs
+from rio3d.models.build import build_patch_set, cache_key
+from rio3d.models.mining import PairConfig, static_pairs
 
 
 @pytest.fixture(scope="module")

@@ -1,4 +1,4 @@
-from rio3d.benchmark.demo import DemoConfig, available_methods, run_demo
+from rio3d.apps.demo import DemoConfig, available_methods, run_demo
 
 
 def test_demo_on_a_tiny_dataset(tmp_path, capsys):

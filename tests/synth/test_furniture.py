@@ -6,7 +6,7 @@ import pytest
 from rio3d.dataset.labels import label_table
 from rio3d.geometry.rotations import rotation_z
 from rio3d.geometry.symmetry import Symmetry
-from rio3d.synth.models import FAMILIES, make_model
+from rio3d.synth.furniture import FAMILIES, make_model
 from rio3d.synth.primitives import sample_surface
 
 SEEDS = (1, 2, 3)

@@ -1,0 +1,112 @@
+"""Building the training patch set of a split, scene by scene in parallel, with a cache keyed
+on the data and the settings, so that it is never silently stale."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from pathlib import Path
+
+import numpy as np
+
+from rio3d.dataset.root import Dataset
+from rio3d.models.mining import PairConfig, dynamic_pairs, negative_patches, static_pairs
+from rio3d.models.patchset import PatchSet, kind_name
+from rio3d.utils.config import config_from_dict
+from rio3d.utils.parallel import parallel_map
+from rio3d.volumes.scene import GeometryConfig
+
+CACHE_VERSION = 2
+
+
+def cache_key(ds: Dataset, split: str, stage: str, cfg: PairConfig) -> str:
+    """A key over the dataset's metadata, the scans used and the settings."""
+    meta = (ds.root / "3RScan.json").read_bytes()
+    scenes = [s.reference for s in ds.scenes_in(split)]
+    h = hashlib.sha256()
+    h.update(meta)
+    h.update(json.dumps([CACHE_VERSION, split, stage, scenes, cfg.key()],
+                        sort_keys=True).encode())
+    return h.hexdigest()[:16]
+
+
+def _scene_patches(ds: Dataset, stage: str, cfg: PairConfig, si: int, scene) -> dict:
+    """The pairs and negatives of one scene, drawn with the scene's own random stream (the
+    result does not depend on how many workers build the set)."""
+    rng = np.random.default_rng(np.random.SeedSequence([cfg.seed, si]))
+    gcfg = GeometryConfig()
+    geoms: dict = {}
+    pairs = []
+    if stage == "static":
+        for sid in scene.scan_ids:
+            out = static_pairs(ds.scan(sid), cfg, rng)
+            if out is not None:
+                pairs.append((out, 0))
+    else:
+        for r in scene.scans:
+            out = dynamic_pairs(ds, scene, r, cfg, geoms, gcfg)
+            if out is not None:
+                pairs.append((out, 1))
+    return {"index": si, "pairs": pairs,
+            "negatives": negative_patches(ds, scene, cfg, rng, geoms, gcfg)}
+
+
+def _scene_worker(job: tuple) -> dict:
+    root, stage, cfg_dict, si, split = job
+    ds = Dataset(root)
+    cfg = config_from_dict(PairConfig, cfg_dict)
+    return _scene_patches(ds, stage, cfg, si, ds.scenes_in(split)[si])
+
+
+def build_patch_set(ds: Dataset, stage: str, cfg: PairConfig, split: str = "train",
+                    cache_dir: Path | None = None, progress: bool = True,
+                    workers: int = 1) -> PatchSet:
+    """The training patches of a stage (``static`` or ``dynamic``) from one split, from the
+    cache when it holds them for exactly these data and settings.
+
+    ``workers`` processes build scenes in parallel; each scene draws from its own seeded
+    stream, so the set is the same for any number of workers.
+    """
+    if stage not in ("static", "dynamic"):
+        raise ValueError(f"stage must be static or dynamic, not {stage!r}")
+    path = None
+    if cache_dir is not None:
+        path = Path(cache_dir) / f"{stage}-{cache_key(ds, split, stage, cfg)}.npz"
+        if path.is_file():
+            return PatchSet.load(path)
+    kinds = [kind_name(s, r) for s, r in cfg.patches]
+    scenes = ds.scenes_in(split)
+    results: dict[int, dict] = {}
+    jobs = [(str(ds.root), stage, cfg.key(), si, split) for si in range(len(scenes))]
+    for rec in parallel_map(_scene_worker, jobs, workers, progress=progress,
+                            desc=f"{stage} pairs", unit="scene"):
+        results[rec["index"]] = rec
+    A: dict[str, list] = {k: [] for k in kinds}
+    P: dict[str, list] = {k: [] for k in kinds}
+    N: dict[str, list] = {k: [] for k in kinds}
+    S, K, NS = [], [], []
+    for si in sorted(results):
+        rec = results[si]
+        for (anchors, positives), kind in rec["pairs"]:
+            for k in kinds:
+                A[k].append(anchors[k])
+                P[k].append(positives[k])
+            n = len(anchors[kinds[0]])
+            S.append(np.full(n, si))
+            K.append(np.full(n, kind, np.uint8))
+        neg = rec["negatives"]
+        for k in kinds:
+            N[k].append(neg[k])
+        NS.append(np.full(len(neg[kinds[0]]), si))
+    if not S:
+        raise ValueError(f"no {stage} training pairs in the {split} split of {ds.root} "
+                         "(static pairs need RGB-D sequences; dynamic pairs need moved "
+                         "objects)")
+    ps = PatchSet({k: np.concatenate(v) for k, v in A.items()},
+                  {k: np.concatenate(v) for k, v in P.items()}, np.concatenate(S),
+                  {k: np.concatenate(v) for k, v in N.items()}, np.concatenate(NS),
+                  np.concatenate(K))
+    if path is not None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        ps.save(path)
+    return ps

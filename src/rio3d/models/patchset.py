@@ -1,0 +1,63 @@
+"""The training patch set: anchor, positive and negative TSDF patches of every patch kind, as
+8-bit arrays in one ``.npz`` file."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from rio3d.utils.io import atomic_open
+
+
+def kind_name(size: float, resolution: int) -> str:
+    """The name of a patch kind in a :class:`PatchSet` (``0.6m32``)."""
+    return f"{size:g}m{resolution}"
+
+
+@dataclass
+class PatchSet:
+    """Patches of keypoint pairs, per patch kind: ``anchor[kind]`` and ``positive[kind]``
+    ``(N, R, R, R)`` uint8 (TSDF quantised to [-1, 1] by 127.5), and a pool of
+    ``negatives[kind]``, with the scene of every anchor and negative."""
+
+    anchor: dict[str, np.ndarray]
+    positive: dict[str, np.ndarray]
+    anchor_scene: np.ndarray
+    negatives: dict[str, np.ndarray]
+    negative_scene: np.ndarray
+    kind: np.ndarray
+    """0 static, 1 dynamic, per pair."""
+
+    def __len__(self) -> int:
+        return len(self.anchor_scene)
+
+    def save(self, path: Path) -> None:
+        arrays = {"anchor_scene": self.anchor_scene, "negative_scene": self.negative_scene,
+                  "kind": self.kind}
+        for name in ("anchor", "positive", "negatives"):
+            for k, v in getattr(self, name).items():
+                arrays[f"{name}/{k}"] = v
+        with atomic_open(path, "wb") as f:
+            np.savez(f, **arrays)
+
+    @staticmethod
+    def load(path: Path) -> PatchSet:
+        z = np.load(path)
+        parts: dict[str, dict[str, np.ndarray]] = {"anchor": {}, "positive": {},
+                                                   "negatives": {}}
+        for key in z.files:
+            if "/" in key:
+                name, k = key.split("/", 1)
+                parts[name][k] = z[key]
+        return PatchSet(parts["anchor"], parts["positive"], z["anchor_scene"],
+                        parts["negatives"], z["negative_scene"], z["kind"])
+
+
+def quantize(p) -> np.ndarray:
+    return np.clip(np.rint((np.asarray(p) + 1.0) * 127.5), 0, 255).astype(np.uint8)
+
+
+def dequantize(q: np.ndarray) -> np.ndarray:
+    return q.astype(np.float32) / 127.5 - 1.0

@@ -1,0 +1,36 @@
+"""The one parallel-map helper: same results for any number of workers, any executor."""
+
+import os
+
+from rio3d.utils.parallel import parallel_map, serial
+
+
+def square_and_pid(x: int) -> tuple[int, int]:
+    return x * x, os.getpid()
+
+
+def test_serial_keeps_order_and_runs_here():
+    out = list(parallel_map(square_and_pid, [3, 1, 2], workers=1))
+    assert [r for r, _ in out] == [9, 1, 4]
+    assert {p for _, p in out} == {os.getpid()}
+
+
+def test_processes_give_the_same_results():
+    out = list(parallel_map(square_and_pid, list(range(6)), workers=2))
+    assert sorted(r for r, _ in out) == [x * x for x in range(6)]
+    assert os.getpid() not in {p for _, p in out}
+
+
+def test_a_custom_executor_plugs_in():
+    seen = []
+
+    def executor(fn, jobs):
+        seen.append(len(jobs))
+        return serial(fn, list(reversed(jobs)))
+
+    out = list(parallel_map(square_and_pid, [1, 2, 3], workers=8, executor=executor))
+    assert [r for r, _ in out] == [9, 4, 1] and seen == [3]
+
+
+def test_no_jobs():
+    assert list(parallel_map(square_and_pid, [], workers=2)) == []
