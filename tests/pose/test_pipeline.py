@@ -5,9 +5,11 @@ import json
 import numpy as np
 import pytest
 
+from rio3d.benchmark.evaluate import evaluate
 from rio3d.benchmark.runner import BenchmarkConfig, run_benchmark
 from rio3d.cli.main import main
 from rio3d.dataset.obj import Mesh, read_obj, write_obj
+from rio3d.dataset.predictions import Prediction
 from rio3d.dataset.root import Dataset
 from rio3d.descriptors import make_descriptor
 from rio3d.errors import DatasetError
@@ -85,6 +87,13 @@ def test_tiny_benchmark_and_resume(tiny_dataset, tmp_path):
             sum(v for k, v in timing["seconds_per_pair"].items() if k != "total"))
     tables = (tmp_path / "bench" / "tables.md").read_text()
     assert "| fpfh |" in tables and "| shot |" in tables
+    # a recall floor: the pipeline must beat leaving every object where it was
+    ds = Dataset(tiny_dataset)
+    unmoved = [Prediction(sc.reference, r.scan_id, e.instance_reference,
+                          np.linalg.inv(r.transform)) for sc, r in ds.pairs() for e in r.rigid]
+    floor = evaluate(ds, unmoved).summary["at_20cm_20deg"]["recall"]
+    for m in ("fpfh", "shot"):
+        assert summaries[m]["at_20cm_20deg"]["recall"] >= max(floor + 15.0, 30.0), m
     # a second run finds every pair done and writes the same predictions
     before = (tmp_path / "bench" / "fpfh" / "predictions.json").read_text()
     pair_file = next((tmp_path / "bench" / "fpfh" / "pairs").iterdir())

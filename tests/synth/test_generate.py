@@ -61,8 +61,9 @@ def test_rigid_transforms_map_reference_onto_rescan(tiny):
         instances = set(ref.labels.instance_ids()) & set(res.labels.instance_ids())
         labels = ref.instance_labels()
         for inst in instances:
-            if labels.get(int(inst)) in ("wall", "floor", "ceiling"):
-                continue  # large planes: each scan sees other parts of them
+            if labels.get(int(inst)) in ("wall", "floor", "ceiling", "door", "doorframe",
+                                         "window"):
+                continue  # structure: each scan sees other parts of it
             T = instance_pose_in_rescan(rescan, int(inst))
             if T is None:
                 continue
@@ -70,9 +71,10 @@ def test_rigid_transforms_map_reference_onto_rescan(tiny):
             b = res.instance_points(int(inst))
             if len(a) < 30 or len(b) < 30:
                 continue
-            d = cKDTree(b).query(a)[0]
-            # the two reconstructions differ by noise and coverage, not by the pose
-            assert np.median(d) < 2.5 * cfg.voxel_size, (inst, np.median(d))
+            # the two reconstructions differ by noise and coverage, not by the pose: where one
+            # scan saw less of the object, its points still lie on the other's
+            d = min(np.median(cKDTree(b).query(a)[0]), np.median(cKDTree(a).query(b)[0]))
+            assert d < 2.5 * cfg.voxel_size, (inst, d)
             checked += 1
     assert checked >= 5
     assert sum(len(r.rigid) for _, r in ds.pairs()) >= 1

@@ -18,6 +18,24 @@ def test_each_programme_furnishes_its_room(room_type):
     assert got == room_type
     movable = [i for i in state.instances.values() if not i.structure]
     assert len(movable) >= 3
+    # the room's main furniture, which stands against a wall, is there in most rooms
+    key = {"bedroom": "bed", "living": "sofa", "office": "desk", "bathroom": "toilet",
+           "dining": "refrigerator"}[room_type]
+    found = 0
+    for seed in range(4):
+        st, _, _ = build_scene(np.random.default_rng(seed), seed, LayoutConfig(), room_type)
+        found += any(i.model.label == key for i in st.instances.values())
+    assert found >= 2, key
+
+
+def test_wall_gap_keeps_furniture_off_the_walls():
+    """Generator version 1's rooms (the ``simple`` preset): clearance kept from the walls
+    too, so the wall furniture of a bedroom never fits."""
+    for seed in range(3):
+        st, _, _ = build_scene(np.random.default_rng(seed), seed, LayoutConfig(wall_gap=True),
+                               "bedroom")
+        labels = {i.model.label for i in st.instances.values()}
+        assert not labels & {"bed", "wardrobe", "nightstand", "desk"}
 
 
 def test_unknown_room_type_is_refused():

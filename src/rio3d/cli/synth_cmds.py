@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 
 from rio3d.errors import DatasetError
+from rio3d.synth.config import PRESETS
 
 
 def cmd_synth(args: argparse.Namespace) -> int:
@@ -56,8 +57,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("out", type=Path, help="output folder (new or a previous run to resume)")
     p.add_argument("--scenes", type=int, required=True, help="number of scenes")
     p.add_argument("--seed", type=int, default=0, help="master seed (default 0)")
-    p.add_argument("--preset", choices=("tiny", "default"), default="default",
-                   help="tiny: a small room in seconds (tests); default: realistic rooms")
+    p.add_argument("--preset", choices=PRESETS, default="default",
+                   help="tiny: a small room in seconds (tests); default: realistic rooms; "
+                        "simple: the rooms of generator version 1 (furniture off the walls)")
     p.add_argument("--rescans", type=int, default=None,
                    help="rescans per scene (default: drawn from the real distribution, at "
                         "most 4)")

@@ -1,7 +1,9 @@
 """Synthetic changing indoor scenes written in the 3RScan format (``rio3d synth``)."""
 
-GENERATOR_VERSION = 2
+GENERATOR_VERSION = 3
 """Bumped whenever the generator's output changes, so that cached datasets are remade.
 
 2: the ground truth is the best fit to the fused scans plus annotation noise
-(:mod:`rio3d.synth.annotate`); version 1 wrote the exact simulation poses."""
+(:mod:`rio3d.synth.annotate`); version 1 wrote the exact simulation poses.
+3: furniture stands against walls (version 1's rooms, where nothing fitted against a wall,
+are the ``simple`` preset)."""

@@ -50,16 +50,19 @@ class SceneChanger:
     ADDABLE = ("chair", "box_item", "bag", "backpack", "trash_can", "plant", "suitcase",
                "cushion", "stool_round", "floor_lamp", "ottoman")
 
-    def __init__(self, reference: SceneState, rng: np.random.Generator, seed: int) -> None:
+    def __init__(self, reference: SceneState, rng: np.random.Generator, seed: int,
+                 wall_gap: bool = False) -> None:
         self.ref = reference
         self.rng = rng
         self.seed = seed
+        self.wall_gap = wall_gap
+        """Keep clearances from walls too (see :class:`rio3d.synth.scene.Occupancy`)."""
 
     def draw(self, n_moved: int | None = None) -> tuple[SceneState, ChangeSummary]:
         rng = self.rng
         state = self.ref.copy()
         state.first_new_id = max(self.ref.instances) + 1
-        f = Furnisher(state, rng, self.seed)
+        f = Furnisher(state, rng, self.seed, self.wall_gap)
         for inst in state.instances.values():
             if inst.parent is None and not inst.structure and inst.model.placement != "door":
                 f.occ.place(footprint(inst.model, inst.pose), inst.id)

@@ -9,6 +9,8 @@ from rio3d.synth.layout import LayoutConfig
 from rio3d.synth.scanner import SensorConfig
 from rio3d.utils.config import config_to_dict
 
+PRESETS = ("tiny", "default", "simple")
+
 
 @dataclass
 class SynthConfig:
@@ -51,7 +53,16 @@ class SynthConfig:
 
     @staticmethod
     def preset_config(name: str, **overrides) -> SynthConfig:
-        """``tiny`` (a small room in seconds, for tests) or ``default`` (realistic rooms)."""
+        """A named preset.
+
+        ``tiny``: a small room in seconds, for tests. ``default``: realistic rooms.
+        ``simple``: the default rooms of generator version 1 (furniture kept off the walls,
+        see :attr:`LayoutConfig.wall_gap`), for results comparable with earlier runs; its
+        ground truth is fitted to the scans like every preset's.
+
+        Raises:
+            ValueError: an unknown name.
+        """
         if name == "tiny":
             cfg = SynthConfig(preset="tiny", frames=80, voxel_size=0.04, truncation=0.12,
                               max_rescans=2, min_vertices=15, min_weight=0.0,
@@ -61,8 +72,10 @@ class SynthConfig:
                                                   windows=(1, 1)))
         elif name == "default":
             cfg = SynthConfig()
+        elif name == "simple":
+            cfg = SynthConfig(preset="simple", layout=LayoutConfig(wall_gap=True))
         else:
-            raise ValueError(f"unknown preset {name!r} (expected tiny or default)")
+            raise ValueError(f"unknown preset {name!r} (expected one of {', '.join(PRESETS)})")
         for k, v in overrides.items():
             if v is not None:
                 setattr(cfg, k, v)

@@ -33,11 +33,12 @@ def _wall_frame(room: Room, k: int, s: float, offset: float = 0.0) -> np.ndarray
 class Furnisher:
     """Places instances into a room, keeping the floor grid and support surfaces up to date."""
 
-    def __init__(self, state: SceneState, rng: np.random.Generator, seed: int) -> None:
+    def __init__(self, state: SceneState, rng: np.random.Generator, seed: int,
+                 wall_gap: bool = False) -> None:
         self.state = state
         self.rng = rng
         self.seed = seed
-        self.occ = Occupancy(state.room)
+        self.occ = Occupancy(state.room, wall_gap=wall_gap)
         self.surface_items: dict[tuple[int, int], list[tuple[np.ndarray, float]]] = {}
         self._model_count = 0
         self._groups = 0

@@ -41,6 +41,9 @@ class LayoutConfig:
         items: (min, max) small items spread over support surfaces and the floor.
         room_types: which room programmes may be drawn.
         windows: (min, max) windows per room.
+        wall_gap: keep placement clearances from the walls as well as from other objects,
+            as generator version 1 did (then almost nothing fits against a wall: no beds,
+            sofas, wardrobes, desks or toilets); only the ``simple`` preset sets it.
     """
 
     side: tuple[float, float] = (2.5, 8.0)
@@ -50,6 +53,7 @@ class LayoutConfig:
     items: tuple[int, int] = (6, 14)
     room_types: tuple[str, ...] = ROOM_TYPES
     windows: tuple[int, int] = (1, 3)
+    wall_gap: bool = False
 
 
 def make_room(rng: np.random.Generator, cfg: LayoutConfig, room_type: str) -> Room:
@@ -78,7 +82,7 @@ def build_scene(rng: np.random.Generator, seed: int, cfg: LayoutConfig,
         room_type = str(rng.choice(cfg.room_types, p=w / w.sum()))
     room = make_room(rng, cfg, room_type)
     state = SceneState(room)
-    f = Furnisher(state, rng, seed)
+    f = Furnisher(state, rng, seed, cfg.wall_gap)
     for fam, label, (v, fc), color in structure_models(room, rng):
         model = ObjectModel(fam, label, [Part(v, fc, color, fam)], placement="fixed",
                             mobility=0.0)

@@ -126,11 +126,15 @@ class Occupancy:
     """A floor grid of which cells are taken, for collision-free placement.
 
     Cells inside the room start free; ``reserve`` keeps areas clear (a door's swing).
+    A placement's clearance keeps it away from other objects; only with ``wall_gap`` does it
+    keep it away from the walls too (generator version 1 did, so that in practice nothing
+    fitted against a wall; the ``simple`` preset keeps that).
     """
 
-    def __init__(self, room: Room, resolution: float = 0.025) -> None:
+    def __init__(self, room: Room, resolution: float = 0.025, wall_gap: bool = False) -> None:
         self.room = room
         self.res = resolution
+        self.wall_gap = wall_gap
         lo, hi = room.bounds
         self.origin = lo - 2 * resolution
         shape = np.ceil((hi - lo) / resolution).astype(int) + 4
@@ -168,8 +172,13 @@ class Occupancy:
         win, m = self.mask(polygon, clearance)
         if m.size == 0 or not m.any():
             return False
-        if not np.all(self.inside[win][m]):
-            return False
+        if self.wall_gap or clearance == 0:
+            if not np.all(self.inside[win][m]):
+                return False
+        else:  # the object itself inside the room; its clearance only from other objects
+            win0, m0 = self.mask(polygon)
+            if not m0.any() or not np.all(self.inside[win0][m0]):
+                return False
         taken = self.taken[win][m]
         if ignore:
             taken = taken & ~np.isin(self.owner[win][m], list(ignore))
