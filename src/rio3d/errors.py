@@ -14,6 +14,11 @@ class RioError(Exception):
     """Base class of every error rio3d raises on purpose."""
 
 
+class UsageError(RioError, ValueError):
+    """A command or function was asked for something it does not offer: an unknown method,
+    split, preset or mode, or a count out of range. The command line exits with status 2."""
+
+
 class DatasetError(RioError):
     """Bad or missing input data.
 

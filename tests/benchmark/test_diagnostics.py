@@ -196,3 +196,38 @@ def test_pair_files_of_an_older_format_are_recomputed(tiny_dataset, tmp_path):
     new = json.loads(path.read_text())
     assert new["format"] == PAIR_FORMAT
     assert new["instances"] == rec["instances"] and new["predictions"] == rec["predictions"]
+
+
+def test_changed_settings_or_inputs_are_never_reused(tiny_dataset, tmp_path):
+    """The same command again reuses every pair file; other settings, or a scan file that
+    changed, recompute them (the stale-resume case: --refine none --seed 7)."""
+    import os
+
+    from rio3d.pose.relocalize import RelocalizerConfig
+
+    out = tmp_path / "b"
+    cfg = BenchmarkConfig(root=tiny_dataset, out=out, methods=("fpfh",), limit=1)
+    run_benchmark(cfg, progress=False)
+    (path,) = (out / "fpfh" / "pairs").glob("*.json")
+    first = json.loads(path.read_text())
+    run_benchmark(cfg, progress=False)
+    assert json.loads(path.read_text()) == first  # reused as it was
+    other = RelocalizerConfig(refine="none")
+    other.ransac.seed = 7
+    run_benchmark(BenchmarkConfig(root=tiny_dataset, out=out, methods=("fpfh",), limit=1,
+                                  reloc=other), progress=False)
+    second = json.loads(path.read_text())
+    assert second["stamp"] != first["stamp"]
+    assert second["predictions"] != first["predictions"]
+    preds = json.loads((out / "fpfh" / "predictions.json").read_text())["predictions"]
+    assert preds == second["predictions"]
+    # a scan file that changed (its modification time) is a new input
+    mesh = tiny_dataset / first["rescan"] / "mesh.refined.v2.obj"
+    st = mesh.stat()
+    try:
+        os.utime(mesh, ns=(st.st_atime_ns, st.st_mtime_ns + 10**9))
+        run_benchmark(BenchmarkConfig(root=tiny_dataset, out=out, methods=("fpfh",), limit=1,
+                                      reloc=other), progress=False)
+        assert json.loads(path.read_text())["stamp"] != second["stamp"]
+    finally:
+        os.utime(mesh, ns=(st.st_atime_ns, st.st_mtime_ns))

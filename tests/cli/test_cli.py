@@ -45,10 +45,10 @@ def test_evaluate_json_exact_keys(toy, tmp_path, capsys):
 
 def test_bad_input_is_one_line(toy, tmp_path, capsys):
     (tmp_path / "p.json").write_text("{oops")
-    assert main(["evaluate", str(toy.root), str(tmp_path / "p.json")]) == 2
+    assert main(["evaluate", str(toy.root), str(tmp_path / "p.json")]) == 1
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "p.json" in err and "malformed JSON" in err
-    assert main(["info", str(tmp_path / "missing")]) == 2
+    assert main(["info", str(tmp_path / "missing")]) == 1
     from rio3d.errors import DatasetError
 
     with pytest.raises(DatasetError):  # --debug lets the exception through

@@ -5,11 +5,9 @@ import json
 import numpy as np
 import pytest
 
-from rio3d.benchmark.evaluate import evaluate
 from rio3d.benchmark.runner import BenchmarkConfig, run_benchmark
 from rio3d.cli.main import main
 from rio3d.dataset.obj import Mesh, read_obj, write_obj
-from rio3d.dataset.predictions import Prediction
 from rio3d.dataset.root import Dataset
 from rio3d.descriptors import make_descriptor
 from rio3d.errors import DatasetError
@@ -87,13 +85,6 @@ def test_tiny_benchmark_and_resume(tiny_dataset, tmp_path):
             sum(v for k, v in timing["seconds_per_pair"].items() if k != "total"))
     tables = (tmp_path / "bench" / "tables.md").read_text()
     assert "| fpfh |" in tables and "| shot |" in tables
-    # a recall floor: the pipeline must beat leaving every object where it was
-    ds = Dataset(tiny_dataset)
-    unmoved = [Prediction(sc.reference, r.scan_id, e.instance_reference,
-                          np.linalg.inv(r.transform)) for sc, r in ds.pairs() for e in r.rigid]
-    floor = evaluate(ds, unmoved).summary["at_20cm_20deg"]["recall"]
-    for m in ("fpfh", "shot"):
-        assert summaries[m]["at_20cm_20deg"]["recall"] >= max(floor + 15.0, 30.0), m
     # a second run finds every pair done and writes the same predictions
     before = (tmp_path / "bench" / "fpfh" / "predictions.json").read_text()
     pair_file = next((tmp_path / "bench" / "fpfh" / "pairs").iterdir())
@@ -101,3 +92,60 @@ def test_tiny_benchmark_and_resume(tiny_dataset, tmp_path):
     run_benchmark(cfg, progress=False)
     assert pair_file.stat().st_mtime_ns == mtime
     assert (tmp_path / "bench" / "fpfh" / "predictions.json").read_text() == before
+
+
+def moved_copy(tiny_dataset, tmp_path):
+    """A constructed pair: the first reference scan of the tiny dataset, and a rescan that is
+    the same mesh with its largest movable object moved 0.8 m and turned by 60 degrees (in
+    a frame of its own), so that leaving it in place is far from right."""
+    import shutil
+
+    from rio3d.dataset.meta import Rescan, RigidEntry, Scene, write_scenes, write_splits
+    from rio3d.dataset.ply import LabelledMesh, write_labels_ply
+    from rio3d.dataset.scan import Scan
+    from rio3d.geometry.rotations import rotation_z
+    from rio3d.geometry.transforms import apply_transform, invert_transform, make_transform
+
+    ds = Dataset(tiny_dataset)
+    ref_id = ds.scenes[0].reference
+    root = tmp_path / "moved"
+    shutil.copytree(tiny_dataset / ref_id, root / ref_id)
+    ref = Scan(root / ref_id)
+    labels = ref.labels
+    skip = {"wall", "floor", "ceiling", "door", "doorframe", "window", "curtain"}
+    names = ref.instance_labels()
+    ids = [i for i in labels.instance_ids() if names.get(int(i)) not in skip]
+    inst = int(max(ids, key=lambda i: labels.instance_mask(int(i)).sum()))
+    mask = labels.instance_mask(inst)
+    c = labels.vertices[mask].mean(0)
+    motion = make_transform(rotation_z(np.radians(60)), c - rotation_z(np.radians(60)) @ c
+                            + np.array([0.8, -0.3, 0.0]))
+    M = make_transform(rotation_z(np.radians(25)), [0.5, 0.2, 0.0])  # rescan -> reference
+    to_rescan = invert_transform(M)
+    v = apply_transform(to_rescan, labels.vertices.astype(np.float64))
+    v[mask] = apply_transform(to_rescan @ motion, labels.vertices[mask].astype(np.float64))
+    res_id = "moved-rescan"
+    (root / res_id).mkdir()
+    m = ref.mesh
+    write_obj(root / res_id / "mesh.refined.v2.obj", Mesh(v, m.faces, m.colors))
+    write_labels_ply(root / res_id / "labels.instances.annotated.v2.ply", LabelledMesh(
+        v.astype(np.float32), labels.colors, labels.faces, labels.object_id, labels.global_id,
+        labels.nyu40, labels.eigen13, labels.rio27))
+    shutil.copy(root / ref_id / "semseg.v2.json", root / res_id / "semseg.v2.json")
+    scene = Scene(ref_id, "test", [Rescan(res_id, M, [RigidEntry(inst, inst, transform=(
+        to_rescan @ motion))], [], [])])
+    write_scenes(root / "3RScan.json", [scene])
+    write_splits(root / "splits", [scene])
+    return root
+
+
+@pytest.mark.parametrize("method", ["fpfh", "rio"])
+def test_a_moved_object_is_found(tiny_dataset, tmp_path, method):
+    """End to end on a constructed pair: the pipeline finds an object moved far (the
+    identity pose is wrong by metres), with the hand-crafted and the shipped learned
+    descriptor alike."""
+    root = moved_copy(tiny_dataset, tmp_path)
+    s = run_benchmark(BenchmarkConfig(root=root, out=tmp_path / "b", methods=(method,)),
+                      progress=False)[method]
+    assert s["instances"] == 1
+    assert s["at_10cm_10deg"]["recall"] == 100.0

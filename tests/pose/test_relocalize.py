@@ -52,3 +52,27 @@ def test_localize_refines_against_the_index_it_is_given():
     assert pose.coarse_transform is not None and pose.correspondences is not None
     src, tgt = pose.correspondences
     assert len(src) == len(tgt) == pose.matches
+
+
+def test_modes_are_validated_with_the_setting_named():
+    import pytest
+
+    from rio3d.errors import UsageError
+    from rio3d.pose.ransac import RansacConfig
+    from rio3d.pose.relocalize import KeypointConfig, RelocalizerConfig
+    from rio3d.volumes.scene import GeometryConfig
+
+    with pytest.raises(UsageError, match=r"KeypointConfig\.method"):
+        KeypointConfig(method="sift")
+    with pytest.raises(UsageError, match=r"RelocalizerConfig\.refine"):
+        RelocalizerConfig(refine="gicp")
+    with pytest.raises(UsageError, match=r"GeometryConfig\.tsdf_source"):
+        GeometryConfig(tsdf_source="lidar")
+    with pytest.raises(UsageError, match=r"RansacConfig\.dof"):
+        RansacConfig(dof=5)
+    with pytest.raises(UsageError, match=r"RelocalizerConfig\.candidates"):
+        RelocalizerConfig(ransac=RansacConfig(candidates=5))
+    cfg = RelocalizerConfig()
+    cfg.refine = "nope"  # changed after it was made: the re-localizer checks it
+    with pytest.raises(UsageError, match="refine"):
+        Relocalizer(make_descriptor("fpfh"), cfg)

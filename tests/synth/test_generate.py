@@ -124,4 +124,4 @@ def test_cli_synth_and_render(tmp_path, capsys):
     with Image.open(png) as im:
         assert im.size == (200, 150)
         assert np.asarray(im).std() > 5  # not a blank picture
-    assert main(["render", str(tmp_path / "nope"), "--out", str(png)]) == 2
+    assert main(["render", str(tmp_path / "nope"), "--out", str(png)]) == 1

@@ -42,3 +42,16 @@ def test_unknown_room_type_is_refused():
     _, f, _ = build_scene(np.random.default_rng(0), 1, LayoutConfig(), "bedroom")
     with pytest.raises(ValueError, match="unknown room type 'garage'"):
         furnish(f, "garage")
+
+
+def test_clutter_adds_its_families_only_when_asked():
+    from rio3d.synth.rooms import CLUTTER_FLOOR, CLUTTER_SURFACE
+
+    extra = {f for f, _ in CLUTTER_SURFACE + CLUTTER_FLOOR}
+    with_c, without = set(), set()
+    for seed in range(4):
+        for clutter, seen in ((True, with_c), (False, without)):
+            st, _, _ = build_scene(np.random.default_rng(seed), seed,
+                                   LayoutConfig(clutter=clutter), "office")
+            seen |= {i.model.family for i in st.instances.values()}
+    assert with_c & extra and not without & extra

@@ -4,17 +4,21 @@ Output, per method, in ``OUT/<method>/``: ``predictions.json`` (the evaluator's 
 ``metrics.json`` (the evaluator's ``--json`` summary), ``timing.json``, ``instances.json``
 (one entry per scored instance with its errors, what the pipeline saw and why it was lost;
 see :mod:`rio3d.benchmark.diagnostics`), and ``pairs/`` with one file per finished pair,
-which is what makes an interrupted run resume where it stopped. ``OUT/tables.md`` holds
-Tables 3 and 4 of the paper and the failure causes for the methods run. Every file is
-written atomically.
+which is what makes an interrupted run resume where it stopped: each pair file carries a
+stamp of what it depends on (:func:`pair_stamp`), and one whose stamp differs from the
+current run's is computed again, so a resumed run never mixes in stale results.
+``OUT/tables.md`` holds Tables 3 and 4 of the paper and the failure causes for the methods
+run. Every file is written atomically.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 from collections import defaultdict
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
 
@@ -25,8 +29,10 @@ from rio3d.benchmark.tables import causes_table, paper_tables, table3, table4
 from rio3d.dataset.conventions import matrix_from_json, matrix_to_json, valid_ground_truth_poses
 from rio3d.dataset.predictions import Prediction, parse_predictions, write_predictions
 from rio3d.dataset.root import Dataset
+from rio3d.errors import DatasetError, UsageError
 from rio3d.geometry.symmetry import Symmetry
 from rio3d.pose.relocalize import RelocalizerConfig
+from rio3d.utils.config import check_choice, config_to_dict
 from rio3d.utils.io import write_json_atomic, write_text_atomic
 from rio3d.utils.parallel import parallel_map
 from rio3d.utils.timing import Timer
@@ -57,23 +63,74 @@ class BenchmarkConfig:
     methods: tuple[str, ...] = ("fpfh", "shot")
     workers: int = 1
     reloc: RelocalizerConfig = field(default_factory=RelocalizerConfig)
-    translation_error: str = "centre"
+    translation_error: Literal["centre", "literal"] = "centre"
     limit: int | None = None
+
+    def __post_init__(self) -> None:
+        check_choice("BenchmarkConfig", "split", self.split,
+                     ("train", "validation", "val", "test", "all"))
+        check_choice("BenchmarkConfig", "translation_error", self.translation_error,
+                     ("centre", "literal"))
+        if self.workers < 1 or (self.limit is not None and self.limit < 1) or not self.methods:
+            raise UsageError("BenchmarkConfig: workers and limit must be at least 1, and "
+                             "methods must not be empty")
 
 
 def _pair_file(out: Path, method: str, rescan: str) -> Path:
     return out / method / "pairs" / f"{rescan}.json"
 
 
-def _pair_done(out: Path, method: str, rescan: str) -> bool:
-    """A finished pair file of the current format (older ones lack the diagnostics)."""
+def _file_sig(path: Path) -> list:
+    """A file's name, size and modification time (None where it is missing)."""
+    try:
+        st = path.stat()
+    except OSError:
+        return [path.name, None, None]
+    return [path.name, st.st_size, st.st_mtime_ns]
+
+
+_WEIGHTS_HASH: dict[str, str | None] = {}
+
+
+def weights_digest(method: str) -> str | None:
+    """The SHA-256 of the weights a learned method loads (None for hand-crafted ones)."""
+    if method not in _WEIGHTS_HASH:
+        from rio3d.descriptors.learned import LEARNED_METHODS, shipped_weights
+
+        path = shipped_weights(method) if method in LEARNED_METHODS else None
+        _WEIGHTS_HASH[method] = (None if path is None
+                                 else hashlib.sha256(path.read_bytes()).hexdigest())
+    return _WEIGHTS_HASH[method]
+
+
+def pair_stamp(cfg: BenchmarkConfig, method: str, reference: str, rescan: str) -> str:
+    """What a pair file's content depends on, hashed: the pipeline settings, the method and
+    its weights' content, the size and modification time of the dataset's metadata and of
+    both scans' files, the pair file format and the package version. A pair file whose
+    stamp differs is computed again."""
+    from rio3d import __version__
+    from rio3d.dataset.scan import LABELS_FILE, MESH_FILE, SEMSEG_FILE
+
+    root = Path(cfg.root)
+    files = [_file_sig(root / "3RScan.json")]
+    for sid in (reference, rescan):
+        files += [_file_sig(root / sid / f) for f in (MESH_FILE, LABELS_FILE, SEMSEG_FILE)]
+    key = [PAIR_FORMAT, __version__, method, weights_digest(method),
+           config_to_dict(cfg.reloc), files]
+    return hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()[:20]
+
+
+def _pair_done(out: Path, method: str, rescan: str, stamp: str) -> bool:
+    """A finished pair file made with exactly these settings, weights and inputs."""
     path = _pair_file(out, method, rescan)
     if not path.is_file():
         return False
     try:
-        return json.loads(path.read_text()).get("format") == PAIR_FORMAT
-    except (OSError, json.JSONDecodeError, AttributeError):
+        rec = json.loads(path.read_text())
+    except (OSError, json.JSONDecodeError):
         return False
+    return isinstance(rec, dict) and rec.get("format") == PAIR_FORMAT \
+        and rec.get("stamp") == stamp
 
 
 class _TruthOfPair:
@@ -150,7 +207,8 @@ def run_scene(cfg: BenchmarkConfig, reference: str, rescans: list[str]) -> list[
         truth = None
         for method in cfg.methods:
             path = _pair_file(cfg.out, method, rid)
-            if _pair_done(cfg.out, method, rid):
+            stamp = pair_stamp(cfg, method, reference, rid)
+            if _pair_done(cfg.out, method, rid, stamp):
                 continue
             if method not in descriptors:
                 descriptors[method] = make_descriptor(method)
@@ -165,7 +223,7 @@ def run_scene(cfg: BenchmarkConfig, reference: str, rescans: list[str]) -> list[
             if truth is None:  # after the pipeline, so that it is not timed as a stage
                 truth = _TruthOfPair(ds, reference, rid, geoms[rid].vertices)
             write_json_atomic(path, {
-                "format": PAIR_FORMAT,
+                "format": PAIR_FORMAT, "stamp": stamp,
                 "reference": reference, "rescan": rid, "method": method,
                 "predictions": [p.to_json() for p in res.predictions()],
                 "instances": [truth.diagnose(p, cfg.reloc.ransac.threshold) for p in res.poses],
@@ -251,13 +309,17 @@ def run_benchmark(cfg: BenchmarkConfig, progress: bool = True) -> dict[str, dict
     ds = Dataset(cfg.root)
     jobs = _scene_jobs(ds, cfg.split, cfg.limit)
     pairs = [r for _, rs in jobs for r in rs]
+    if not pairs:
+        raise DatasetError(ds.root / "3RScan.json", f"the {cfg.split} split has no rescans")
     cfg.out.mkdir(parents=True, exist_ok=True)
     bars = {m: tqdm(total=len(pairs), desc=f"{m:>8}", unit="pair", position=i,
                     disable=not progress, leave=True)
             for i, m in enumerate(cfg.methods)}
+    stamps = {(m, r): pair_stamp(cfg, m, ref, r) for ref, rs in jobs for r in rs
+              for m in cfg.methods}
     for m in cfg.methods:
-        bars[m].update(sum(_pair_done(cfg.out, m, r) for r in pairs))
-    todo = [(ref, [r for r in rs if any(not _pair_done(cfg.out, m, r)
+        bars[m].update(sum(_pair_done(cfg.out, m, r, stamps[m, r]) for r in pairs))
+    todo = [(ref, [r for r in rs if any(not _pair_done(cfg.out, m, r, stamps[m, r])
                                         for m in cfg.methods)]) for ref, rs in jobs]
     todo = [(ref, rs) for ref, rs in todo if rs]
     for done in parallel_map(_worker, [(cfg, ref, rs) for ref, rs in todo], cfg.workers):

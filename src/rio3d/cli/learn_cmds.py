@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from rio3d.cli.types import SPLIT_CHOICES, positive_float, positive_int
+
 
 def cmd_train(args: argparse.Namespace) -> int:
     from rio3d.dataset.root import Dataset
@@ -56,17 +58,20 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="training data: static pairs, or dynamic pairs on moved objects")
     p.add_argument("--init", type=Path, default=None, help="checkpoint to start from")
     p.add_argument("--out", type=Path, required=True, help="run folder")
-    p.add_argument("--epochs", type=int, default=10, help="epochs (default 10)")
-    p.add_argument("--steps", type=int, default=150, help="batches per epoch (default 150)")
-    p.add_argument("--batch-size", type=int, default=32, help="triplets per batch (default 32)")
-    p.add_argument("--lr", type=float, default=1e-3, help="Adam learning rate (default 1e-3)")
+    p.add_argument("--epochs", type=positive_int, default=10, help="epochs (default 10)")
+    p.add_argument("--steps", type=positive_int, default=150,
+                   help="batches per epoch (default 150)")
+    p.add_argument("--batch-size", type=positive_int, default=32,
+                   help="triplets per batch (default 32)")
+    p.add_argument("--lr", type=positive_float, default=1e-3,
+                   help="Adam learning rate (default 1e-3)")
     p.add_argument("--paper-width", action="store_true",
                    help="the paper-sized network (for a GPU) instead of the CPU size")
     p.add_argument("--seed", type=int, default=0, help="seed (default 0)")
-    p.add_argument("--threads", type=int, default=2, help="torch threads (default 2)")
+    p.add_argument("--threads", type=positive_int, default=2, help="torch threads (default 2)")
     p.add_argument("--cache", type=Path, default=None,
                    help="training patch cache (default OUT/cache)")
-    p.add_argument("--workers", type=int, default=1,
+    p.add_argument("--workers", type=positive_int, default=1,
                    help="processes that build the training patches, one scene each "
                         "(default 1; the patches are the same for any number)")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
@@ -79,12 +84,13 @@ def register(sub: argparse._SubParsersAction) -> None:
                                    "top-1/3/5/10 against 50 negatives. Writes "
                                    "OUT/match_metrics.json and a precision-recall picture.")
     p.add_argument("root", type=Path, help="dataset root")
-    p.add_argument("--split", default="test", help="split (default test)")
+    p.add_argument("--split", default="test", choices=SPLIT_CHOICES, help="split (default test)")
     p.add_argument("--methods", default="fpfh,shot",
                    help="comma-separated methods (default fpfh,shot): fpfh, shot, rio, "
                         "rio-static, rio-60, rio-120, 3dmatch")
     p.add_argument("--out", type=Path, required=True, help="output folder")
     p.add_argument("--seed", type=int, default=0, help="seed of the negatives (default 0)")
-    p.add_argument("--max-pairs", type=int, default=3000, help="pairs at most (default 3000)")
+    p.add_argument("--max-pairs", type=positive_int, default=3000,
+                   help="pairs at most (default 3000)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_match_eval)

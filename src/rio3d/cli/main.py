@@ -1,8 +1,9 @@
 """Entry point of the ``rio3d`` command.
 
 Every command is registered by a module of this package and implemented as a thin function
-over the library; errors in the input become one line on standard error (``--debug`` shows
-the traceback instead).
+over the library; errors become one line on standard error (``--debug`` shows the traceback
+instead) and the exit status says which kind: 2 for a usage error (an unknown option value,
+method, split or preset, a count out of range), 1 for bad input data or a failed write.
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ import sys
 from collections.abc import Sequence
 
 from rio3d import __version__
-from rio3d.errors import RioError
+from rio3d.errors import RioError, UsageError
 
 COMMAND_MODULES = ("rio3d.cli.dataset_cmds", "rio3d.cli.synth_cmds", "rio3d.cli.pipeline_cmds",
                    "rio3d.cli.learn_cmds")
@@ -56,7 +57,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.debug:
             raise
         print(f"rio3d {args.command}: error: {exc}", file=sys.stderr)
-        return 2
+        return 2 if isinstance(exc, UsageError) else 1
+    except OSError as exc:  # an unwritable output folder, a full disk...
+        if args.debug:
+            raise
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"rio3d {args.command}: error: {where}{exc.strerror or exc}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
         if args.debug:
             raise

@@ -5,7 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from rio3d.errors import RioError
+from rio3d.cli.types import SPLIT_CHOICES, positive_int
+from rio3d.errors import UsageError
 
 
 def _reloc_config(args: argparse.Namespace):
@@ -27,7 +28,7 @@ def _methods(text: str) -> tuple[str, ...]:
     methods = tuple(m.strip() for m in text.split(",") if m.strip())
     bad = [m for m in methods if m not in known]
     if bad or not methods:
-        raise RioError(f"unknown method(s) {', '.join(bad) or text!r}; expected some of "
+        raise UsageError(f"unknown method(s) {', '.join(bad) or text!r}; expected some of "
                        f"{', '.join(known)}")
     return methods
 
@@ -44,7 +45,7 @@ def cmd_relocalize(args: argparse.Namespace) -> int:
         try:
             instances = [int(x) for x in args.instances.split(",") if x.strip()]
         except ValueError:
-            raise RioError(f"--instances must be comma-separated ids, not {args.instances!r}"
+            raise UsageError(f"--instances must be comma-separated ids, not {args.instances!r}"
                            ) from None
     method = _methods(args.method)[0]
     res = relocalize_pair(ds, args.reference, args.rescan, make_descriptor(method),
@@ -92,7 +93,7 @@ def _add_pipeline_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--refine", choices=("icp", "none"), default="icp",
                    help="icp: refine each RANSAC pose by point-to-plane ICP (default); none: "
                         "the paper's RANSAC and Kabsch pose")
-    p.add_argument("--k", type=int, default=3,
+    p.add_argument("--k", type=positive_int, default=3,
                    help="nearest neighbours in descriptor space per keypoint (default 3)")
     p.add_argument("--mutual", action="store_true", help="keep mutual nearest neighbours only")
     p.add_argument("--seed", type=int, default=0, help="RANSAC seed (default 0)")
@@ -126,13 +127,13 @@ def register(sub: argparse._SubParsersAction) -> None:
                                    "OUT/tables.md; an interrupted run resumes where it "
                                    "stopped.")
     p.add_argument("root", type=Path, help="dataset root")
-    p.add_argument("--split", default="test",
+    p.add_argument("--split", default="test", choices=SPLIT_CHOICES,
                    help="train, validation, test (default) or all")
     p.add_argument("--methods", default="fpfh,shot",
                    help="comma-separated methods (default fpfh,shot)")
     p.add_argument("--out", type=Path, required=True, help="output folder")
-    p.add_argument("--workers", type=int, default=1, help="scenes processed in parallel")
-    p.add_argument("--limit", type=int, default=None, help="at most this many pairs")
+    p.add_argument("--workers", type=positive_int, default=1, help="scenes processed in parallel")
+    p.add_argument("--limit", type=positive_int, default=None, help="at most this many pairs")
     p.add_argument("--translation-error", choices=("centre", "literal"), default="centre",
                    help="translation error of the evaluator (see rio3d evaluate --help)")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
@@ -151,6 +152,6 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="dataset cache (default $RIO3D_CACHE or ~/.cache/rio3d)")
     p.add_argument("--methods", default=None,
                    help="comma-separated methods (default: every method that is built)")
-    p.add_argument("--workers", type=int, default=2, help="parallel scenes (default 2)")
+    p.add_argument("--workers", type=positive_int, default=2, help="parallel scenes (default 2)")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     p.set_defaults(func=cmd_demo)

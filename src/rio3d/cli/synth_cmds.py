@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from rio3d.cli.types import non_negative_int, positive_int
 from rio3d.errors import DatasetError
 from rio3d.synth.config import PRESETS
 
@@ -55,19 +56,19 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "same options give byte-identical output; an interrupted run resumes when "
                     "started again with the same options.")
     p.add_argument("out", type=Path, help="output folder (new or a previous run to resume)")
-    p.add_argument("--scenes", type=int, required=True, help="number of scenes")
+    p.add_argument("--scenes", type=positive_int, required=True, help="number of scenes")
     p.add_argument("--seed", type=int, default=0, help="master seed (default 0)")
     p.add_argument("--preset", choices=PRESETS, default="default",
                    help="tiny: a small room in seconds (tests); default: realistic rooms; "
                         "simple: the rooms of generator version 1 (furniture off the walls)")
-    p.add_argument("--rescans", type=int, default=None,
+    p.add_argument("--rescans", type=non_negative_int, default=None,
                    help="rescans per scene (default: drawn from the real distribution, at "
                         "most 4)")
-    p.add_argument("--frames", type=int, default=None,
+    p.add_argument("--frames", type=positive_int, default=None,
                    help="frames per scan (default: 220, tiny 80)")
     p.add_argument("--no-sequence", action="store_true",
                    help="do not write the RGB-D frames (meshes and labels only; much smaller)")
-    p.add_argument("--workers", type=int, default=1, help="scenes generated in parallel")
+    p.add_argument("--workers", type=positive_int, default=1, help="scenes generated in parallel")
     p.add_argument("--preview", action="store_true",
                    help="also write a top view of each scan to OUT/previews/")
     p.add_argument("--quiet", action="store_true", help="no progress bar or summary")
@@ -83,8 +84,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="top: straight down (orthographic); perspective: from above a corner")
     p.add_argument("--color", choices=("instance", "rgb"), default="instance",
                    help="instance colours of the labels PLY, or the mesh's colours")
-    p.add_argument("--width", type=int, default=800, help="image width in pixels")
-    p.add_argument("--height", type=int, default=600, help="image height in pixels")
+    p.add_argument("--width", type=positive_int, default=800, help="image width in pixels")
+    p.add_argument("--height", type=positive_int, default=600, help="image height in pixels")
     p.add_argument("--clip", type=float, default=2.0,
                    help="cut away geometry this far above the floor (metres; default 2.0)")
     p.set_defaults(func=cmd_render)

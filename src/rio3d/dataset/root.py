@@ -17,7 +17,7 @@ from rio3d.dataset.meta import (
     read_split_file,
 )
 from rio3d.dataset.scan import Scan
-from rio3d.errors import DatasetError
+from rio3d.errors import DatasetError, UsageError
 
 META_FILE = "3RScan.json"
 OBJECTS_FILE = "objects.json"
@@ -90,7 +90,7 @@ class Dataset:
             return list(self.scenes)
         split = "validation" if split == "val" else split
         if split not in SPLITS:
-            raise ValueError(f"unknown split {split!r}, expected one of {SPLITS} or 'all'")
+            raise UsageError(f"unknown split {split!r}, expected one of {SPLITS} or 'all'")
         return [s for s in self.scenes if s.split == split]
 
     def pairs(self, split: str | None = None) -> list[tuple[Scene, Rescan]]:

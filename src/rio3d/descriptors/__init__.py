@@ -4,6 +4,7 @@ TSDF-patch networks. :func:`make_descriptor` builds one by name."""
 from rio3d.descriptors.base import Descriptor
 from rio3d.descriptors.fpfh import FPFH
 from rio3d.descriptors.shot import SHOT
+from rio3d.errors import UsageError
 
 
 def make_descriptor(name: str, **kwargs) -> Descriptor:
@@ -17,7 +18,7 @@ def make_descriptor(name: str, **kwargs) -> Descriptor:
 
     if name in LEARNED_METHODS:
         return LearnedDescriptor.load(name, **kwargs)
-    raise ValueError(f"unknown method {name!r}")
+    raise UsageError(f"unknown method {name!r}")
 
 
 __all__ = ["FPFH", "SHOT", "Descriptor", "make_descriptor"]

@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from rio3d.dataset.root import Dataset
+from rio3d.errors import DatasetError, UsageError
 from rio3d.models.mining import PairConfig, dynamic_pairs, negative_patches, static_pairs
 from rio3d.models.patchset import PatchSet, kind_name
 from rio3d.utils.config import config_from_dict
@@ -68,7 +69,7 @@ def build_patch_set(ds: Dataset, stage: str, cfg: PairConfig, split: str = "trai
     stream, so the set is the same for any number of workers.
     """
     if stage not in ("static", "dynamic"):
-        raise ValueError(f"stage must be static or dynamic, not {stage!r}")
+        raise UsageError(f"stage must be static or dynamic, not {stage!r}")
     path = None
     if cache_dir is not None:
         path = Path(cache_dir) / f"{stage}-{cache_key(ds, split, stage, cfg)}.npz"
@@ -99,7 +100,7 @@ def build_patch_set(ds: Dataset, stage: str, cfg: PairConfig, split: str = "trai
             N[k].append(neg[k])
         NS.append(np.full(len(neg[kinds[0]]), si))
     if not S:
-        raise ValueError(f"no {stage} training pairs in the {split} split of {ds.root} "
+        raise DatasetError(ds.root, f"no {stage} training pairs in its {split} split "
                          "(static pairs need RGB-D sequences; dynamic pairs need moved "
                          "objects)")
     ps = PatchSet({k: np.concatenate(v) for k, v in A.items()},

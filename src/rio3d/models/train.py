@@ -19,6 +19,7 @@ import torch.nn.functional as F
 
 from rio3d.errors import RioError
 from rio3d.models.build import build_patch_set
+from rio3d.models.checkpoint import load_checkpoint, load_state
 from rio3d.models.mining import PairConfig
 from rio3d.models.networks import NetConfig, build_network
 from rio3d.models.patchset import PatchSet, dequantize, kind_name
@@ -141,8 +142,6 @@ def train(cfg: TrainConfig, progress: bool = True, data: PatchSet | None = None)
     from tqdm import tqdm
 
     from rio3d.dataset.root import Dataset
-    from rio3d.models.checkpoint import load_checkpoint
-
     torch.set_num_threads(cfg.threads)
     if cfg.stage not in ("static", "dynamic"):
         raise RioError(f"--stage must be static or dynamic, not {cfg.stage!r}")
@@ -166,7 +165,7 @@ def train(cfg: TrainConfig, progress: bool = True, data: PatchSet | None = None)
     start = 0
     last = out / "last.pt"
     if last.is_file():
-        ck = torch.load(last, map_location="cpu", weights_only=False)
+        ck = load_state(last)
         if ck.get("identity") != json.loads(json.dumps(cfg.identity())):
             raise RioError(f"{out} holds a training run with other settings; use another "
                            "--out or the same options to resume")

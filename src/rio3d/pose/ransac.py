@@ -12,8 +12,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from rio3d.errors import UsageError
 from rio3d.geometry.procrustes import kabsch, yaw_kabsch
 from rio3d.geometry.transforms import apply_transform
+from rio3d.utils.config import check_choice
 
 
 @dataclass
@@ -48,6 +50,16 @@ class RansacConfig:
     edge_ratio: float = 0.9
     candidates: int = 1
     seed: int = 0
+
+    def __post_init__(self) -> None:
+        self.validate()
+
+    def validate(self) -> None:
+        """Refuse unknown modes and counts out of range (:class:`~rio3d.errors.UsageError`)."""
+        check_choice("RansacConfig", "dof", self.dof, (4, 6))
+        if self.threshold <= 0 or self.iterations < 1 or self.batch < 1 or self.candidates < 1:
+            raise UsageError("RansacConfig.threshold, .iterations, .batch and .candidates must "
+                             "be above 0")
 
 
 @dataclass

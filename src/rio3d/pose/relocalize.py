@@ -11,14 +11,17 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from typing import Literal
 
 import numpy as np
 
 from rio3d.descriptors.base import Descriptor
+from rio3d.errors import UsageError
 from rio3d.geometry.icp import icp_refine
 from rio3d.geometry.transforms import apply_transform
 from rio3d.pose.matching import match_features
 from rio3d.pose.ransac import RansacConfig, ransac_rigid
+from rio3d.utils.config import check_choice
 from rio3d.utils.timing import Timer
 from rio3d.volumes.keypoints import detect_keypoints, object_keypoints, uniform_keypoints
 from rio3d.volumes.scene import GeometryConfig, SceneGeometry
@@ -35,11 +38,21 @@ class KeypointConfig:
         max_source, max_target: caps per object and per rescan.
     """
 
-    method: str = "uniform"
+    method: Literal["uniform", "harris"] = "uniform"
     source_spacing: float = 0.04
     target_spacing: float = 0.05
     max_source: int = 400
     max_target: int = 20000
+
+    def __post_init__(self) -> None:
+        self.validate()
+
+    def validate(self) -> None:
+        """Refuse unknown modes and counts out of range (:class:`~rio3d.errors.UsageError`)."""
+        check_choice("KeypointConfig", "method", self.method, ("uniform", "harris"))
+        for name in ("source_spacing", "target_spacing", "max_source", "max_target"):
+            if not getattr(self, name) > 0:
+                raise UsageError(f"KeypointConfig.{name} must be above 0")
 
 
 @dataclass
@@ -68,8 +81,26 @@ class RelocalizerConfig:
     mutual: bool = False
     ransac: RansacConfig = field(default_factory=RansacConfig)
     candidates: int = 10
-    refine: str = "icp"
+    refine: Literal["icp", "none"] = "icp"
     icp_distance: float = 0.05
+
+    def __post_init__(self) -> None:
+        self.validate()
+
+    def validate(self) -> None:
+        """Refuse unknown modes, counts out of range, and a RANSAC candidate count set in
+        the wrong place (:class:`~rio3d.errors.UsageError`). Also run by the re-localizer,
+        so that a config changed after it was made is checked too."""
+        check_choice("RelocalizerConfig", "refine", self.refine, ("icp", "none"))
+        if self.k < 1 or self.candidates < 1:
+            raise UsageError("RelocalizerConfig.k and .candidates must be at least 1")
+        if self.ransac.candidates not in (1, self.candidates):
+            raise UsageError("set the number of RANSAC hypotheses as RelocalizerConfig."
+                             f"candidates ({self.candidates}), not RansacConfig.candidates "
+                             f"({self.ransac.candidates})")
+        self.keypoints.validate()
+        self.geometry.validate()
+        self.ransac.validate()
 
 
 @dataclass
@@ -118,6 +149,7 @@ class Relocalizer:
                  timer: Timer | None = None) -> None:
         self.descriptor = descriptor
         self.cfg = cfg or RelocalizerConfig()
+        self.cfg.validate()
         self.timer = timer or Timer()
 
     def index_target(self, target: SceneGeometry) -> TargetIndex:

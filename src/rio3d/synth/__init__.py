@@ -5,5 +5,6 @@ GENERATOR_VERSION = 3
 
 2: the ground truth is the best fit to the fused scans plus annotation noise
 (:mod:`rio3d.synth.annotate`); version 1 wrote the exact simulation poses.
-3: furniture stands against walls (version 1's rooms, where nothing fitted against a wall,
-are the ``simple`` preset)."""
+3: furniture stands against walls, more small items and clutter (books, monitors, vases,
+shoes, baskets), large furniture moves four times as readily; version 1's rooms are the
+``simple`` preset."""

@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from rio3d.dataset.labels import label_table
 from rio3d.geometry.rotations import axis_angle_matrix, rotation_z
 from rio3d.geometry.transforms import apply_transform, invert_transform, make_transform
 from rio3d.synth import real_stats as rs
@@ -44,6 +45,14 @@ def _seat(inst: Instance, pose: np.ndarray, z: float) -> np.ndarray:
     return out
 
 
+LARGE_CLASSES = ("table / cabinet", "bed / sofa", "appliances")
+"""The RIO7 classes of large furniture."""
+
+
+def _is_large(inst: Instance) -> bool:
+    return label_table().rio7(inst.model.label) in LARGE_CLASSES
+
+
 class SceneChanger:
     """Draws one rescan's state from the reference state."""
 
@@ -51,12 +60,14 @@ class SceneChanger:
                "cushion", "stool_round", "floor_lamp", "ottoman")
 
     def __init__(self, reference: SceneState, rng: np.random.Generator, seed: int,
-                 wall_gap: bool = False) -> None:
+                 wall_gap: bool = False, large_weight: float = 1.0) -> None:
         self.ref = reference
         self.rng = rng
         self.seed = seed
         self.wall_gap = wall_gap
         """Keep clearances from walls too (see :class:`rio3d.synth.scene.Occupancy`)."""
+        self.large_weight = large_weight
+        """Multiplies the chance of moving large furniture (:data:`LARGE_CLASSES`)."""
 
     def draw(self, n_moved: int | None = None) -> tuple[SceneState, ChangeSummary]:
         rng = self.rng
@@ -83,7 +94,8 @@ class SceneChanger:
         target = rs.sample_count(rng, rs.RIGID_PER_RESCAN) if n_moved is None else n_moved
         movable = [i for i in state.instances.values()
                    if not i.structure and i.model.mobility > 0 and not i.model.nonrigid]
-        w = np.array([i.model.mobility for i in movable])
+        w = np.array([i.model.mobility * (self.large_weight if _is_large(i) else 1.0)
+                      for i in movable])
         order = list(rng.choice(len(movable), size=len(movable), replace=False,
                                 p=w / w.sum())) if movable else []
         moved: set[int] = set()

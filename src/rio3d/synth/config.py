@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from rio3d.errors import UsageError
 from rio3d.synth.annotate import AnnotationConfig
 from rio3d.synth.layout import LayoutConfig
 from rio3d.synth.scanner import SensorConfig
@@ -33,6 +34,11 @@ class SynthConfig:
             noise (see :mod:`rio3d.synth.annotate`).
         min_vertices: an instance needs this many labelled vertices to be annotated in a scan.
         min_weight: mesh only voxels fused from more than this many frames.
+        large_furniture_weight: multiplies the chance that a table, cabinet, bed, sofa or
+            appliance is among the moved objects (1 in generator version 1 and the
+            ``simple`` preset). In the paper's real test set they are 107 of the 374 changed
+            instances (29%: 75 table / cabinet, 23 bed / sofa, 9 appliances, counted from
+            Table 4's recalls).
     """
 
     scenes: int = 10
@@ -50,6 +56,7 @@ class SynthConfig:
     annotation: AnnotationConfig = field(default_factory=AnnotationConfig)
     min_vertices: int = 40
     min_weight: float = 1.0
+    large_furniture_weight: float = 4.0
 
     @staticmethod
     def preset_config(name: str, **overrides) -> SynthConfig:
@@ -73,9 +80,10 @@ class SynthConfig:
         elif name == "default":
             cfg = SynthConfig()
         elif name == "simple":
-            cfg = SynthConfig(preset="simple", layout=LayoutConfig(wall_gap=True))
+            cfg = SynthConfig(preset="simple", large_furniture_weight=1.0,
+                              layout=LayoutConfig(items=(6, 14), wall_gap=True, clutter=False))
         else:
-            raise ValueError(f"unknown preset {name!r} (expected one of {', '.join(PRESETS)})")
+            raise UsageError(f"unknown preset {name!r} (expected one of {', '.join(PRESETS)})")
         for k, v in overrides.items():
             if v is not None:
                 setattr(cfg, k, v)

@@ -180,7 +180,8 @@ def generate_scene(root: Path, cfg: SynthConfig, index: int, preview: bool = Fal
     states: list[SceneState] = [ref]
     changes = []
     for k in range(n_rescans):
-        st, ch = SceneChanger(ref, rng, seed + 1000 * (k + 1), cfg.layout.wall_gap).draw()
+        st, ch = SceneChanger(ref, rng, seed + 1000 * (k + 1), cfg.layout.wall_gap,
+                              cfg.large_furniture_weight).draw()
         states.append(st)
         changes.append(ch)
     ids = [_scan_id(rng) for _ in states]

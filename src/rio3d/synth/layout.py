@@ -41,6 +41,7 @@ class LayoutConfig:
         items: (min, max) small items spread over support surfaces and the floor.
         room_types: which room programmes may be drawn.
         windows: (min, max) windows per room.
+        clutter: add books, monitors, vases, shoes and baskets to the small items.
         wall_gap: keep placement clearances from the walls as well as from other objects,
             as generator version 1 did (then almost nothing fits against a wall: no beds,
             sofas, wardrobes, desks or toilets); only the ``simple`` preset sets it.
@@ -50,10 +51,11 @@ class LayoutConfig:
     height: tuple[float, float] = (2.4, 3.0)
     l_shape: float = 0.3
     furniture_scale: float = 1.0
-    items: tuple[int, int] = (6, 14)
+    items: tuple[int, int] = (16, 28)
     room_types: tuple[str, ...] = ROOM_TYPES
     windows: tuple[int, int] = (1, 3)
     wall_gap: bool = False
+    clutter: bool = True
 
 
 def make_room(rng: np.random.Generator, cfg: LayoutConfig, room_type: str) -> Room:
@@ -88,7 +90,7 @@ def build_scene(rng: np.random.Generator, seed: int, cfg: LayoutConfig,
                             mobility=0.0)
         f.add(model, np.eye(4), structure=True, occupy=False)
     f.doors_and_windows(int(rng.integers(cfg.windows[0], cfg.windows[1] + 1)))
-    furnish(f, room_type, cfg.furniture_scale, cfg.items)
+    furnish(f, room_type, cfg.furniture_scale, cfg.items, cfg.clutter)
     return state, f, room_type
 
 

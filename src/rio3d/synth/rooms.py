@@ -35,6 +35,11 @@ DINING_WALL_EXTRAS = (("sink", 0.4), ("washing_machine", 0.3), ("shelf", 0.5), (
 """dining: (family, probability)."""
 OFFICE_STORAGE = (("shelf", 1, 2), ("cabinet", 0, 2), ("commode", 0, 1))
 """office: (family, min, max) count at furniture_scale 1."""
+CLUTTER_SURFACE = (("book_stack", 0.25), ("monitor", 0.1), ("vase", 0.1))
+"""Clutter on support surfaces: (family, weight beside the base items' 0.4, 0.2, 0.15, 0.15,
+0.1 for boxes, plants, table lamps, laptops and bags)."""
+CLUTTER_FLOOR = (("shoes", 2.0), ("basket", 1.5))
+"""Clutter on the floor: (family, weight beside the base floor items' weights)."""
 BATHROOM_EXTRAS = (("washing_machine", 0.5), ("cabinet", 0.5), ("shelf", 0.4))
 """bathroom: (family, probability)."""
 
@@ -233,25 +238,34 @@ ROOMS: dict[str, Callable[[Furnisher, Furnished], None]] = {
 ROOM_TYPES = tuple(ROOMS)
 
 
-def small_items(f: Furnisher, out: Furnished, room_type: str, items: tuple[int, int]) -> None:
+def small_items(f: Furnisher, out: Furnished, room_type: str, items: tuple[int, int],
+                clutter: bool = True) -> None:
     """Items on the support surfaces, cushions on soft furniture, clutter on the floor, and
-    sometimes a set of identical boxes (an ambiguity group)."""
+    sometimes a set of identical boxes (an ambiguity group). ``clutter`` adds the families
+    of :data:`CLUTTER_SURFACE` and :data:`CLUTTER_FLOOR` (generator version 3; the
+    ``simple`` preset has none)."""
     rng = f.rng
     tables, soft = out.tables, out.soft
     surface_families = ["box_item", "plant", "table_lamp", "laptop", "bag"]
+    sw = np.array([0.4, 0.2, 0.15, 0.15, 0.1])
     if room_type == "bathroom":
         floor_families = ["trash_can", "box_item", "bag", "plant"]
         floor_weights = np.array([3, 2, 1, 0.5])
         surface_families = ["box_item", "plant"]
+        sw = sw[:2]
     else:
         floor_families = ["trash_can", "box_item", "bag", "backpack", "suitcase", "plant",
                           "floor_lamp", "bean_bag", "ottoman", "chair", "stool_round"]
         floor_weights = np.array([1.5, 4, 2, 2, 1, 1.5, 0.6, 0.5, 0.5, 1.5, 0.3])
+    if clutter:
+        surface_families += [fam for fam, _ in CLUTTER_SURFACE]
+        sw = np.r_[sw, [w for _, w in CLUTTER_SURFACE]]
+        floor_families += [fam for fam, _ in CLUTTER_FLOOR]
+        floor_weights = np.r_[floor_weights, [w for _, w in CLUTTER_FLOOR]]
     n_items = int(rng.integers(items[0], items[1] + 1))
     lamp_done = set()
     for _ in range(n_items):
         if tables and rng.random() < 0.5:
-            sw = np.array([0.4, 0.2, 0.15, 0.15, 0.1][:len(surface_families)])
             fam = str(rng.choice(surface_families, p=sw / sw.sum()))
             if fam == "table_lamp":
                 cands = [t for t in tables if t.id not in lamp_done]
@@ -294,7 +308,7 @@ def small_items(f: Furnisher, out: Furnished, room_type: str, items: tuple[int, 
 
 
 def furnish(f: Furnisher, room_type: str, scale: float = 1.0,
-            items: tuple[int, int] = (6, 14)) -> None:
+            items: tuple[int, int] = (6, 14), clutter: bool = True) -> None:
     """Fill a room: its type's programme, then the small items.
 
     Raises:
@@ -305,4 +319,4 @@ def furnish(f: Furnisher, room_type: str, scale: float = 1.0,
                          f"{', '.join(ROOMS)})")
     out = Furnished(scale)
     ROOMS[room_type](f, out)
-    small_items(f, out, room_type, items)
+    small_items(f, out, room_type, items, clutter)

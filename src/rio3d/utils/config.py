@@ -70,3 +70,16 @@ def config_from_dict(cls: type[T], data: dict) -> T:
     if unknown:
         raise TypeError(f"{cls.__name__} has no field {', '.join(unknown)}")
     return cls(**{k: _convert(hints.get(k, Any), v) for k, v in data.items()})
+
+
+def check_choice(owner: str, name: str, value: Any, choices: tuple) -> None:
+    """Refuse a mode that is not one of ``choices``, naming the setting.
+
+    Raises:
+        UsageError: ``owner.name`` is not one of the choices.
+    """
+    if value not in choices:
+        from rio3d.errors import UsageError
+
+        raise UsageError(f"{owner}.{name} must be one of "
+                         f"{', '.join(repr(c) for c in choices)}, not {value!r}")

@@ -9,11 +9,13 @@ Harris response.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Literal
 
 import numpy as np
 import open3d as o3d
 
 from rio3d.geometry.icp import vertex_normals
+from rio3d.utils.config import check_choice
 from rio3d.volumes.keypoints import HarrisConfig, harris_response
 from rio3d.volumes.tsdf import TSDFVolume, tsdf_from_mesh, tsdf_from_points
 
@@ -36,10 +38,17 @@ class GeometryConfig:
     voxel_sizes: tuple[float, ...] = (0.01875, 0.0375)
     truncation_voxels: float = 3.0
     keypoint_voxel: float = 0.0375
-    tsdf_source: str = "mesh"
+    tsdf_source: Literal["mesh", "sequence"] = "mesh"
     cloud_voxel: float = 0.025
     normal_radius: float = 0.075
     harris: HarrisConfig = field(default_factory=HarrisConfig)
+
+    def __post_init__(self) -> None:
+        self.validate()
+
+    def validate(self) -> None:
+        """Refuse unknown modes (:class:`~rio3d.errors.UsageError`)."""
+        check_choice("GeometryConfig", "tsdf_source", self.tsdf_source, ("mesh", "sequence"))
 
 
 class SceneGeometry:

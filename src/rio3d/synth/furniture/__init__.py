@@ -22,13 +22,18 @@ from rio3d.synth.furniture.cushions import bean_bag, cushion, ottoman, pillow
 from rio3d.synth.furniture.items import (
     backpack,
     bag,
+    basket,
+    book_stack,
     box_item,
     floor_lamp,
     laptop,
+    monitor,
     plant,
+    shoes,
     suitcase,
     table_lamp,
     trash_can,
+    vase,
 )
 from rio3d.synth.furniture.seating import (
     armchair,
@@ -62,7 +67,7 @@ FAMILIES: dict[str, Callable[[np.random.Generator], ObjectModel]] = {
         nightstand, commode, wardrobe, tv_stand, bed, sofa, refrigerator, toilet, sink, tv,
         washing_machine, pillow, cushion, bean_bag, ottoman, box_item, trash_can, floor_lamp,
         table_lamp, plant, bag, backpack, suitcase, laptop, blanket, curtain, door, doorframe,
-        window,
+        window, book_stack, monitor, vase, shoes, basket,
     )
 }
 """Every model family by name; each returns a fresh model drawn from a generator."""

@@ -1,4 +1,5 @@
-"""Items: boxes, bins, lamps, plants, bags, suitcases, laptops."""
+"""Items: boxes, bins, lamps, plants, bags, suitcases, laptops, books, monitors, vases, shoes,
+baskets."""
 
 from __future__ import annotations
 
@@ -139,3 +140,80 @@ def laptop(rng: np.random.Generator) -> ObjectModel:
     R = np.array([[1, 0, 0], [0, np.cos(a), -np.sin(a)], [0, np.sin(a), np.cos(a)]])
     b.add(P.transform_geometry(lid, R, (0, -d / 2, 0.02)), c, "lid")
     return ObjectModel("laptop", "laptop", b.parts, placement="surface", mobility=3.0)
+
+
+def book_stack(rng: np.random.Generator) -> ObjectModel:
+    """Two to five books lying on one another, each a little turned and shifted."""
+    b = Builder()
+    z = 0.0
+    w0, d0 = uniform(rng, 0.17, 0.28), uniform(rng, 0.12, 0.2)
+    for i in range(int(rng.integers(2, 6))):
+        w, d, t = w0 * uniform(rng, 0.8, 1.1), d0 * uniform(rng, 0.8, 1.1), uniform(rng, 0.02,
+                                                                                  0.05)
+        box = P.box_from_bounds((-w / 2, -d / 2, 0), (w / 2, d / 2, t))
+        yaw = np.radians(uniform(rng, -12, 12)) + (0.3 if i == 0 else 0.0)
+        c, s = np.cos(yaw), np.sin(yaw)
+        R = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1.0]])
+        off = (uniform(rng, -0.02, 0.02) + (0.03 if i == 0 else 0.0), uniform(rng, -0.02, 0.02),
+               z)
+        b.add(P.transform_geometry(box, R, off), pick_color(rng, FABRIC + WHITE + BLACK),
+              "book")
+        z += t
+    return ObjectModel("book_stack", "book", b.parts, placement="surface", mobility=2.5)
+
+
+def monitor(rng: np.random.Generator) -> ObjectModel:
+    """A flat screen on a foot and a neck."""
+    b = Builder()
+    w, h = uniform(rng, 0.45, 0.65), uniform(rng, 0.28, 0.4)
+    c = pick_color(rng, BLACK + GREY)
+    b.box((-0.1, -0.09, 0), (0.1, 0.07, 0.015), c, "foot")
+    b.box((-0.025, -0.03, 0.015), (0.025, -0.005, 0.12), c, "neck")
+    b.box((-w / 2, -0.005, 0.1), (w / 2, 0.02, 0.1 + h), c, "screen")
+    b.add(P.box_from_bounds((-w / 2 + 0.01, 0.02, 0.11), (w / 2 - 0.01, 0.022, 0.09 + h)),
+          (25, 25, 30), "glass", dropout=0.7)
+    return ObjectModel("monitor", "monitor", b.parts, placement="surface", mobility=1.5)
+
+
+def vase(rng: np.random.Generator) -> ObjectModel:
+    """A turned vase: wider in the middle, open at the top."""
+    b = Builder()
+    r, h = uniform(rng, 0.06, 0.1), uniform(rng, 0.2, 0.35)
+    c = pick_color(rng, POT + WHITE)
+    b.add(P.frustum(r * 0.7, r, h * 0.5, (0, 0, 0), 32, True, False), c, "body")
+    b.add(P.frustum(r, r * 0.6, h * 0.5, (0, 0, h * 0.5), 32, False, False), c, "neck")
+    return ObjectModel("vase", "vase", b.parts, Symmetry.CINF, placement="surface",
+                       mobility=1.5, tippable=True)
+
+
+def shoes(rng: np.random.Generator) -> ObjectModel:
+    """A pair of shoes side by side, toes a little apart."""
+    b = Builder()
+    L, w, h = uniform(rng, 0.26, 0.32), uniform(rng, 0.09, 0.11), uniform(rng, 0.08, 0.12)
+    c = pick_color(rng, BLACK + FABRIC + WHITE)
+    for sx, yaw in ((-1, np.radians(uniform(rng, 2, 8))), (1, -np.radians(uniform(rng, 10, 16)))):
+        body = P.superellipsoid((w / 2, L / 2, h / 2), (0, 0, h / 2), 0.4, 0.6, 8, 20)
+        heel = P.box_from_bounds((-w / 2, -L / 2, 0), (w / 2, -L / 4, h * 1.3))
+        cz, sz = np.cos(yaw), np.sin(yaw)
+        R = np.array([[cz, -sz, 0], [sz, cz, 0], [0, 0, 1.0]])
+        off = (sx * (w * 0.65 + 0.01), 0.0, 0.0)
+        b.add(P.transform_geometry(body, R, off), c, "shoe")
+        b.add(P.transform_geometry(heel, R, off), c, "heel")
+    return ObjectModel("shoes", "shoe", b.parts, placement="floor", mobility=3.0)
+
+
+def basket(rng: np.random.Generator) -> ObjectModel:
+    """An open rectangular basket: a floor and four walls."""
+    b = Builder()
+    w, d = sorted((uniform(rng, 0.3, 0.5), uniform(rng, 0.22, 0.35)), reverse=True)
+    if w - d < 0.06:
+        w += 0.08
+    h, t = uniform(rng, 0.2, 0.32), 0.012
+    c = pick_color(rng, [(190, 150, 100), (205, 175, 135)] + FABRIC)
+    b.box((-w / 2, -d / 2, 0), (w / 2, d / 2, t), c, "bottom")
+    for sx in (-1, 1):
+        b.box((sx * w / 2 - t / 2, -d / 2, 0), (sx * w / 2 + t / 2, d / 2, h), c, "side")
+    for sy in (-1, 1):
+        b.box((-w / 2, sy * d / 2 - t / 2, 0), (w / 2, sy * d / 2 + t / 2, h), c, "side")
+    return ObjectModel("basket", "basket", b.parts, Symmetry.C2, placement="floor",
+                       mobility=1.5, tippable=True)

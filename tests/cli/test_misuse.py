@@ -1,0 +1,77 @@
+"""No traceback from misuse: one line naming the problem, exit status 2 for usage errors and
+1 for bad data; ``--debug`` keeps the traceback."""
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from rio3d.cli.main import main
+from rio3d.errors import UsageError
+
+
+def run(capsys, argv):
+    code = main(argv)
+    err = capsys.readouterr().err
+    return code, err
+
+
+@pytest.mark.parametrize("argv", [
+    ["benchmark", "{root}", "--split", "foo", "--out", "{tmp}/b"],
+    ["benchmark", "{root}", "--k", "0", "--out", "{tmp}/b"],
+    ["benchmark", "{root}", "--workers", "-1", "--out", "{tmp}/b"],
+    ["benchmark", "{root}", "--methods", "sift", "--out", "{tmp}/b"],
+    ["benchmark", "{root}", "--methods", ",", "--out", "{tmp}/b"],
+    ["synth", "{tmp}/s", "--scenes", "0"],
+    ["synth", "{tmp}/s", "--scenes", "2", "--preset", "huge"],
+    ["train", "{root}", "--epochs", "0", "--out", "{tmp}/t"],
+    ["match-eval", "{root}", "--split", "nope", "--methods", "fpfh", "--out", "{tmp}/m"],
+])
+def test_usage_errors_exit_2_in_one_line(toy, tmp_path, capsys, argv):
+    argv = [a.format(root=toy.root, tmp=tmp_path) for a in argv]
+    with pytest.raises(SystemExit) as e:  # argparse refuses the value itself...
+        raise SystemExit(main(argv))  # ...or the command does, returning its status
+    assert e.value.code == 2
+    err = capsys.readouterr().err
+    assert "Traceback" not in err
+
+
+def test_command_level_usage_errors(toy, tmp_path, capsys):
+    code, err = run(capsys, ["benchmark", str(toy.root), "--methods", "sift",
+                             "--out", str(tmp_path / "b")])
+    assert code == 2 and len(err.strip().splitlines()) == 1 and "sift" in err
+
+
+def test_data_errors_exit_1(toy, tmp_path, capsys):
+    code, err = run(capsys, ["benchmark", str(toy.root), "--split", "train",
+                             "--out", str(tmp_path / "b")])
+    assert code == 1 and "no rescans" in err and len(err.strip().splitlines()) == 1
+    code, err = run(capsys, ["train", str(toy.root), "--init", str(tmp_path / "none.pt"),
+                             "--out", str(tmp_path / "t"), "--epochs", "1"])
+    assert code == 1 and "none.pt" in err and len(err.strip().splitlines()) == 1
+
+
+def test_unwritable_output_is_one_line(toy, tmp_path, capsys):
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    code, err = run(capsys, ["evaluate", str(toy.root), str(tmp_path / "missing.json")])
+    assert code == 1 and "missing.json" in err
+    code, err = run(capsys, ["synth", str(blocker / "sub"), "--scenes", "1", "--preset",
+                             "tiny"])
+    assert code == 1 and "Traceback" not in err and len(err.strip().splitlines()) == 1
+
+
+def test_debug_keeps_the_traceback(toy, tmp_path):
+    with pytest.raises(UsageError):
+        main(["--debug", "benchmark", str(toy.root), "--methods", "sift",
+              "--out", str(tmp_path / "b")])
+
+
+@settings(max_examples=25, deadline=None)
+@given(k=st.integers(-5, 0), workers=st.integers(-5, 0))
+def test_fuzzed_counts_never_trace(k, workers):
+    for argv in (["benchmark", "/nonexistent", "--k", str(k), "--out", "/tmp/x"],
+                 ["benchmark", "/nonexistent", "--workers", str(workers), "--out", "/tmp/x"],
+                 ["synth", "/tmp/x", "--scenes", str(k)]):
+        with pytest.raises(SystemExit) as e:
+            main(argv)
+        assert e.value.code == 2
