@@ -54,6 +54,18 @@ def test_patch_sets_and_their_cache(seq_dataset, tmp_path):
     other = small_cfg()
     other.refine_radius = 0.09
     assert cache_key(ds, "train", "static", other) != cache_key(ds, "train", "static", cfg)
+    # a scan file that changed: another key too
+    import os
+
+    key = cache_key(ds, "train", "static", cfg)
+    mesh = seq_dataset / ds.scenes[0].reference / "mesh.refined.v2.obj"
+    st = mesh.stat()
+    os.utime(mesh, ns=(st.st_atime_ns, st.st_mtime_ns + 10**9))
+    try:
+        assert cache_key(ds, "train", "static", cfg) != key
+    finally:
+        os.utime(mesh, ns=(st.st_atime_ns, st.st_mtime_ns))
+    assert cache_key(ds, "train", "static", cfg) == key
     if any(e.transform is not None for _, r in ds.pairs() for e in r.rigid):
         dyn = build_patch_set(ds, "dynamic", cfg, cache_dir=tmp_path, progress=False)
         assert np.all(dyn.kind == 1)

@@ -17,16 +17,32 @@ from rio3d.utils.config import config_from_dict
 from rio3d.utils.parallel import parallel_map
 from rio3d.volumes.scene import GeometryConfig
 
-CACHE_VERSION = 2
+CACHE_VERSION = 3
+
+
+def _file_sig(path: Path) -> list:
+    try:
+        st = path.stat()
+    except OSError:
+        return [path.name, None, None]
+    return [path.name, st.st_size, st.st_mtime_ns]
 
 
 def cache_key(ds: Dataset, split: str, stage: str, cfg: PairConfig) -> str:
-    """A key over the dataset's metadata, the scans used and the settings."""
+    """A key over the dataset's metadata, the settings and the files of every scan used
+    (size and modification time of the mesh, labels, semseg and sequence), so that a
+    cache is never reused once any of them changes."""
+    from rio3d.dataset.scan import LABELS_FILE, MESH_FILE, SEMSEG_FILE, SEQUENCE_DIR, SEQUENCE_ZIP
+
     meta = (ds.root / "3RScan.json").read_bytes()
     scenes = [s.reference for s in ds.scenes_in(split)]
+    files = [[sid] + [_file_sig(ds.root / sid / f) for f in
+                      (MESH_FILE, LABELS_FILE, SEMSEG_FILE, SEQUENCE_ZIP,
+                       f"{SEQUENCE_DIR}/_info.txt")]
+             for s in ds.scenes_in(split) for sid in s.scan_ids]
     h = hashlib.sha256()
     h.update(meta)
-    h.update(json.dumps([CACHE_VERSION, split, stage, scenes, cfg.key()],
+    h.update(json.dumps([CACHE_VERSION, split, stage, scenes, cfg.key(), files],
                         sort_keys=True).encode())
     return h.hexdigest()[:16]
 
