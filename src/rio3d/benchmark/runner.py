@@ -28,12 +28,17 @@ from rio3d.benchmark.metrics import THRESHOLDS
 from rio3d.benchmark.tables import causes_table, paper_tables, table3, table4
 from rio3d.dataset.conventions import matrix_from_json, matrix_to_json, valid_ground_truth_poses
 from rio3d.dataset.predictions import Prediction, parse_predictions, write_predictions
-from rio3d.dataset.root import Dataset
+from rio3d.dataset.root import SPLIT_NAMES, Dataset
 from rio3d.errors import DatasetError, UsageError
 from rio3d.geometry.symmetry import Symmetry
 from rio3d.pose.relocalize import RelocalizerConfig
 from rio3d.utils.config import check_choice, config_to_dict
-from rio3d.utils.io import write_json_atomic, write_text_atomic
+from rio3d.utils.io import (
+    file_signature,
+    read_json_or_none,
+    write_json_atomic,
+    write_text_atomic,
+)
 from rio3d.utils.parallel import parallel_map
 from rio3d.utils.timing import Timer
 
@@ -67,8 +72,7 @@ class BenchmarkConfig:
     limit: int | None = None
 
     def __post_init__(self) -> None:
-        check_choice("BenchmarkConfig", "split", self.split,
-                     ("train", "validation", "val", "test", "all"))
+        check_choice("BenchmarkConfig", "split", self.split, SPLIT_NAMES)
         check_choice("BenchmarkConfig", "translation_error", self.translation_error,
                      ("centre", "literal"))
         if self.workers < 1 or (self.limit is not None and self.limit < 1) or not self.methods:
@@ -78,15 +82,6 @@ class BenchmarkConfig:
 
 def _pair_file(out: Path, method: str, rescan: str) -> Path:
     return out / method / "pairs" / f"{rescan}.json"
-
-
-def _file_sig(path: Path) -> list:
-    """A file's name, size and modification time (None where it is missing)."""
-    try:
-        st = path.stat()
-    except OSError:
-        return [path.name, None, None]
-    return [path.name, st.st_size, st.st_mtime_ns]
 
 
 _WEIGHTS_HASH: dict[str, str | None] = {}
@@ -112,9 +107,9 @@ def pair_stamp(cfg: BenchmarkConfig, method: str, reference: str, rescan: str) -
     from rio3d.dataset.scan import LABELS_FILE, MESH_FILE, SEMSEG_FILE
 
     root = Path(cfg.root)
-    files = [_file_sig(root / "3RScan.json")]
+    files = [file_signature(root / "3RScan.json")]
     for sid in (reference, rescan):
-        files += [_file_sig(root / sid / f) for f in (MESH_FILE, LABELS_FILE, SEMSEG_FILE)]
+        files += [file_signature(root / sid / f) for f in (MESH_FILE, LABELS_FILE, SEMSEG_FILE)]
     key = [PAIR_FORMAT, __version__, method, weights_digest(method),
            config_to_dict(cfg.reloc), files]
     return hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()[:20]
@@ -122,13 +117,7 @@ def pair_stamp(cfg: BenchmarkConfig, method: str, reference: str, rescan: str) -
 
 def _pair_done(out: Path, method: str, rescan: str, stamp: str) -> bool:
     """A finished pair file made with exactly these settings, weights and inputs."""
-    path = _pair_file(out, method, rescan)
-    if not path.is_file():
-        return False
-    try:
-        rec = json.loads(path.read_text())
-    except (OSError, json.JSONDecodeError):
-        return False
+    rec = read_json_or_none(_pair_file(out, method, rescan))
     return isinstance(rec, dict) and rec.get("format") == PAIR_FORMAT \
         and rec.get("stamp") == stamp
 
@@ -142,14 +131,14 @@ class _TruthOfPair:
                  ) -> None:
         from scipy.spatial import cKDTree
 
-        scene, entry_of = ds.scene_of(rescan), {e.instance_reference: e
-                                                for e in ds.rescan(rescan).rigid}
+        scene, record = ds.scene_of(rescan), ds.rescan(rescan)
         ref = ds.scan(reference)
         tree = cKDTree(rescan_vertices)
         self.hypotheses: dict[int, np.ndarray] = {}
         self.visible: dict[int, float | None] = {}
-        for inst, e in entry_of.items():
-            gts = valid_ground_truth_poses(scene, ds.rescan(rescan), inst)
+        for e in record.rigid:
+            inst = e.instance_reference
+            gts = valid_ground_truth_poses(scene, record, inst)
             pts = ref.instance_points(inst)
             if e.transform is None or not gts or len(pts) == 0:
                 self.visible[inst] = None
@@ -315,12 +304,12 @@ def run_benchmark(cfg: BenchmarkConfig, progress: bool = True) -> dict[str, dict
     bars = {m: tqdm(total=len(pairs), desc=f"{m:>8}", unit="pair", position=i,
                     disable=not progress, leave=True)
             for i, m in enumerate(cfg.methods)}
-    stamps = {(m, r): pair_stamp(cfg, m, ref, r) for ref, rs in jobs for r in rs
-              for m in cfg.methods}
+    done = {(m, r): _pair_done(cfg.out, m, r, pair_stamp(cfg, m, ref, r))
+            for ref, rs in jobs for r in rs for m in cfg.methods}
     for m in cfg.methods:
-        bars[m].update(sum(_pair_done(cfg.out, m, r, stamps[m, r]) for r in pairs))
-    todo = [(ref, [r for r in rs if any(not _pair_done(cfg.out, m, r, stamps[m, r])
-                                        for m in cfg.methods)]) for ref, rs in jobs]
+        bars[m].update(sum(done[m, r] for r in pairs))
+    todo = [(ref, [r for r in rs if not all(done[m, r] for m in cfg.methods)])
+            for ref, rs in jobs]
     todo = [(ref, rs) for ref, rs in todo if rs]
     for done in parallel_map(_worker, [(cfg, ref, rs) for ref, rs in todo], cfg.workers):
         for m, _ in done:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from rio3d.cli.types import SPLIT_CHOICES, positive_float, positive_int
+from rio3d.cli.types import SPLIT_NAMES, positive_float, positive_int
 
 
 def cmd_train(args: argparse.Namespace) -> int:
@@ -84,7 +84,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                                    "top-1/3/5/10 against 50 negatives. Writes "
                                    "OUT/match_metrics.json and a precision-recall picture.")
     p.add_argument("root", type=Path, help="dataset root")
-    p.add_argument("--split", default="test", choices=SPLIT_CHOICES, help="split (default test)")
+    p.add_argument("--split", default="test", choices=SPLIT_NAMES, help="split (default test)")
     p.add_argument("--methods", default="fpfh,shot",
                    help="comma-separated methods (default fpfh,shot): fpfh, shot, rio, "
                         "rio-static, rio-60, rio-120, 3dmatch")

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from rio3d.cli.types import SPLIT_CHOICES, positive_int
+from rio3d.cli.types import SPLIT_NAMES, positive_int
 from rio3d.errors import UsageError
 
 
@@ -127,7 +127,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                                    "OUT/tables.md; an interrupted run resumes where it "
                                    "stopped.")
     p.add_argument("root", type=Path, help="dataset root")
-    p.add_argument("--split", default="test", choices=SPLIT_CHOICES,
+    p.add_argument("--split", default="test", choices=SPLIT_NAMES,
                    help="train, validation, test (default) or all")
     p.add_argument("--methods", default="fpfh,shot",
                    help="comma-separated methods (default fpfh,shot)")

@@ -3,38 +3,34 @@
 from __future__ import annotations
 
 import argparse
+from collections.abc import Callable
 
-SPLIT_CHOICES = ("train", "validation", "val", "test", "all")
+from rio3d.dataset.root import SPLIT_NAMES
 
-
-def positive_int(text: str) -> int:
-    """An integer of at least 1."""
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"must be at least 1, got {v}")
-    return v
+__all__ = ["SPLIT_NAMES", "non_negative_int", "positive_float", "positive_int"]
 
 
-def non_negative_int(text: str) -> int:
-    """An integer of at least 0."""
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-    if v < 0:
-        raise argparse.ArgumentTypeError(f"must not be negative, got {v}")
-    return v
+def _bounded(kind: type, lo: float, inclusive: bool, what: str) -> Callable[[str], float]:
+    """An argparse type: ``kind(text)``, refused below ``lo`` (or at it, unless
+    ``inclusive``)."""
+
+    def parse(text: str):
+        try:
+            v = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}") from None
+        if v < lo or (v == lo and not inclusive):
+            bound = f"at least {lo}" if inclusive else f"above {lo}"
+            raise argparse.ArgumentTypeError(f"must be {bound}, got {v}")
+        return v
+
+    parse.__name__ = kind.__name__  # argparse names the type in its messages
+    return parse
 
 
-def positive_float(text: str) -> float:
-    """A number above 0."""
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not v > 0:
-        raise argparse.ArgumentTypeError(f"must be above 0, got {v}")
-    return v
+positive_int = _bounded(int, 1, True, "a whole number")
+"""An integer of at least 1."""
+non_negative_int = _bounded(int, 0, True, "a whole number")
+"""An integer of at least 0."""
+positive_float = _bounded(float, 0.0, False, "a number")
+"""A number above 0."""

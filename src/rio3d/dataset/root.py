@@ -23,6 +23,10 @@ META_FILE = "3RScan.json"
 OBJECTS_FILE = "objects.json"
 SPLITS_DIR = "splits"
 
+SPLIT_NAMES = (*SPLITS, "val", "all")
+"""Every split name :meth:`Dataset.scenes_in` accepts (``val`` is ``validation``, ``all``
+every scene)."""
+
 
 class Dataset:
     """A dataset root holding ``3RScan.json``, optionally ``objects.json`` and ``splits/``,
@@ -90,7 +94,8 @@ class Dataset:
             return list(self.scenes)
         split = "validation" if split == "val" else split
         if split not in SPLITS:
-            raise UsageError(f"unknown split {split!r}, expected one of {SPLITS} or 'all'")
+            raise UsageError(f"unknown split {split!r}, expected one of "
+                             f"{', '.join(SPLIT_NAMES)}")
         return [s for s in self.scenes if s.split == split]
 
     def pairs(self, split: str | None = None) -> list[tuple[Scene, Rescan]]:

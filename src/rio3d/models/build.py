@@ -14,18 +14,11 @@ from rio3d.errors import DatasetError, UsageError
 from rio3d.models.mining import PairConfig, dynamic_pairs, negative_patches, static_pairs
 from rio3d.models.patchset import PatchSet, kind_name
 from rio3d.utils.config import config_from_dict
+from rio3d.utils.io import file_signature
 from rio3d.utils.parallel import parallel_map
 from rio3d.volumes.scene import GeometryConfig
 
 CACHE_VERSION = 3
-
-
-def _file_sig(path: Path) -> list:
-    try:
-        st = path.stat()
-    except OSError:
-        return [path.name, None, None]
-    return [path.name, st.st_size, st.st_mtime_ns]
 
 
 def cache_key(ds: Dataset, split: str, stage: str, cfg: PairConfig) -> str:
@@ -36,7 +29,7 @@ def cache_key(ds: Dataset, split: str, stage: str, cfg: PairConfig) -> str:
 
     meta = (ds.root / "3RScan.json").read_bytes()
     scenes = [s.reference for s in ds.scenes_in(split)]
-    files = [[sid] + [_file_sig(ds.root / sid / f) for f in
+    files = [[sid] + [file_signature(ds.root / sid / f) for f in
                       (MESH_FILE, LABELS_FILE, SEMSEG_FILE, SEQUENCE_ZIP,
                        f"{SEQUENCE_DIR}/_info.txt")]
              for s in ds.scenes_in(split) for sid in s.scan_ids]

@@ -24,6 +24,7 @@ on a fused mesh of 2.5 cm voxels lands within a few millimetres of the intended 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -68,10 +69,10 @@ class FusedScan:
     faces: np.ndarray
     instance: np.ndarray
 
+    @cached_property
     def normals(self) -> np.ndarray:
-        if not hasattr(self, "_normals"):
-            self._normals = vertex_normals(self.vertices, self.faces)
-        return self._normals
+        """Unit vertex normals (computed once)."""
+        return vertex_normals(self.vertices, self.faces)
 
     def select(self, instances: np.ndarray | list[int]) -> np.ndarray:
         """A mask of the vertices of the given instances."""
@@ -139,7 +140,7 @@ def annotate_rescan(reference: FusedScan, rescan: FusedScan, scan_transform: np.
         return np.asarray(scan_transform, np.float64), dict(moved)
     src = rescan.vertices[rescan.select(static)]
     tmask = reference.select(static)
-    M = best_fit(src, reference.vertices[tmask], reference.normals()[tmask], scan_transform,
+    M = best_fit(src, reference.vertices[tmask], reference.normals[tmask], scan_transform,
                  cfg)
     if len(src) >= cfg.min_points:
         M = click_noise(src, M, rng, cfg)
@@ -147,7 +148,7 @@ def annotate_rescan(reference: FusedScan, rescan: FusedScan, scan_transform: np.
     for inst in sorted(moved):
         src = reference.vertices[reference.instance == inst]
         tmask = rescan.instance == inst
-        T = best_fit(src, rescan.vertices[tmask], rescan.normals()[tmask], moved[inst], cfg)
+        T = best_fit(src, rescan.vertices[tmask], rescan.normals[tmask], moved[inst], cfg)
         if len(src) >= cfg.min_points and tmask.sum() >= cfg.min_points:
             T = click_noise(src, T, rng, cfg)
         out[inst] = T

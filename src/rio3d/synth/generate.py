@@ -48,7 +48,7 @@ from rio3d.synth.scanner import (
 )
 from rio3d.synth.scene import SceneState
 from rio3d.utils.config import config_from_dict as _from_dict
-from rio3d.utils.io import atomic_dir, write_json_atomic
+from rio3d.utils.io import atomic_dir, read_json_or_none, write_json_atomic
 from rio3d.utils.parallel import parallel_map
 from rio3d.volumes.fusion import Fusion, FusionConfig
 
@@ -256,12 +256,8 @@ def _record_path(root: Path, index: int) -> Path:
 
 
 def _finished(root: Path, index: int) -> dict | None:
-    p = _record_path(root, index)
-    if not p.is_file():
-        return None
-    try:
-        rec = json.loads(p.read_text())
-    except (OSError, json.JSONDecodeError):
+    rec = read_json_or_none(_record_path(root, index))
+    if not isinstance(rec, dict):
         return None
     sc = rec["scene"]
     ids = [sc["reference"]] + [r["reference"] for r in sc["scans"]]

@@ -172,13 +172,11 @@ class Occupancy:
         win, m = self.mask(polygon, clearance)
         if m.size == 0 or not m.any():
             return False
-        if self.wall_gap or clearance == 0:
-            if not np.all(self.inside[win][m]):
-                return False
-        else:  # the object itself inside the room; its clearance only from other objects
-            win0, m0 = self.mask(polygon)
-            if not m0.any() or not np.all(self.inside[win0][m0]):
-                return False
+        # the object inside the room; its clearance is kept from other objects, and from the
+        # walls only with wall_gap
+        win0, m0 = (win, m) if self.wall_gap or clearance == 0 else self.mask(polygon)
+        if not m0.any() or not np.all(self.inside[win0][m0]):
+            return False
         taken = self.taken[win][m]
         if ignore:
             taken = taken & ~np.isin(self.owner[win][m], list(ignore))

@@ -98,3 +98,23 @@ def load_json(path: str | Path) -> Any:
                                  f"{exc.msg}") from None
     except RecursionError:
         raise DatasetError(path, "malformed JSON: nested too deeply") from None
+
+
+def read_json_or_none(path: str | Path) -> Any:
+    """The decoded content of a JSON file, or None when it is missing, unreadable or
+    malformed (for records a resumed job may find half-written or absent)."""
+    try:
+        return json.loads(Path(path).read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError):
+        return None
+
+
+def file_signature(path: str | Path) -> list:
+    """A file's name, size and modification time (None for both when it is missing): what a
+    cache key records of an input file."""
+    path = Path(path)
+    try:
+        st = path.stat()
+    except OSError:
+        return [path.name, None, None]
+    return [path.name, st.st_size, st.st_mtime_ns]
