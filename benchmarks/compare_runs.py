@@ -30,9 +30,10 @@ def load(run: Path, method: str) -> dict[tuple[str, int], dict] | None:
     return {(r["rescan"], r["instance"]): r for r in json.loads(p.read_text())}
 
 
-def interval(x: np.ndarray, rng: np.random.Generator) -> tuple[float, float, float]:
-    """Mean (percent) and its 95% bootstrap interval."""
-    idx = rng.integers(0, len(x), (B, len(x)))
+def interval(x: np.ndarray, seed: int) -> tuple[float, float, float]:
+    """Mean (percent) and its 95% bootstrap interval (its own seeded stream, so a row's
+    interval does not depend on the rows printed before it)."""
+    idx = np.random.default_rng(seed).integers(0, len(x), (B, len(x)))
     m = x[idx].mean(1)
     return 100 * x.mean(), 100 * np.percentile(m, 2.5), 100 * np.percentile(m, 97.5)
 
@@ -48,7 +49,6 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0, help="bootstrap seed")
     args = ap.parse_args()
     methods = [m for m in args.methods.split(",") if m]
-    rng = np.random.default_rng(args.seed)
     data = {(run, m): d for run in args.runs for m in methods
             if (d := load(run, m)) is not None}
     print("| run | method | instances | recall 10 cm (95% CI) | recall 20 cm (95% CI) | "
@@ -59,8 +59,8 @@ def main() -> None:
         c10 = np.array([x["correct_10"] for x in r], float)
         c20 = np.array([x["correct_20"] for x in r], float)
         causes = [sum(x["cause"] == c for x in r) for c in CAUSES]
-        print(f"| {run.name} | {m} | {len(r)} | {fmt(interval(c10, rng))} | "
-              f"{fmt(interval(c20, rng))} | " + " | ".join(map(str, causes)) + " |")
+        print(f"| {run.name} | {m} | {len(r)} | {fmt(interval(c10, args.seed))} | "
+              f"{fmt(interval(c20, args.seed))} | " + " | ".join(map(str, causes)) + " |")
     print("\nMargins at 20 cm, 20 deg (paired bootstrap over shared instances):\n")
     print("| A | B | shared instances | A - B (95% CI) |")
     print("|---|---|---|---|")
@@ -72,7 +72,7 @@ def main() -> None:
             continue
         diff = np.array([float(a[k]["correct_20"]) - float(b[k]["correct_20"]) for k in keys])
         print(f"| {ka[0].name}/{ka[1]} | {kb[0].name}/{kb[1]} | {len(keys)} | "
-              f"{fmt(interval(diff, rng))} |")
+              f"{fmt(interval(diff, args.seed))} |")
 
 
 if __name__ == "__main__":
