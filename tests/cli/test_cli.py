@@ -53,3 +53,25 @@ def test_bad_input_is_one_line(toy, tmp_path, capsys):
 
     with pytest.raises(DatasetError):  # --debug lets the exception through
         main(["--debug", "info", str(tmp_path / "missing")])
+
+
+def test_pipeline_option_defaults_are_the_pipelines():
+    """With no pose options, the command line builds exactly RelocalizerConfig(); each
+    pose-stage switch reaches the config, and --paper-pose gives the paper's pose stage."""
+    from rio3d.cli.pipeline_cmds import _reloc_config
+    from rio3d.pose.relocalize import RelocalizerConfig
+    from rio3d.utils.config import config_to_dict
+
+    parser = build_parser()
+    args = parser.parse_args(["benchmark", "root", "--out", "o"])
+    assert config_to_dict(_reloc_config(args)) == config_to_dict(RelocalizerConfig())
+    args = parser.parse_args(["benchmark", "root", "--out", "o", "--hypotheses", "6dof",
+                              "--verify", "surface", "--verify-refine", "0",
+                              "--candidates", "4"])
+    cfg = _reloc_config(args)
+    assert (cfg.ransac.dof, cfg.verify.score, cfg.verify.refine_top, cfg.candidates) == \
+        (6, "surface", 0, 4)
+    cfg = _reloc_config(parser.parse_args(["benchmark", "root", "--out", "o",
+                                           "--paper-pose"]))
+    assert (cfg.ransac.dof, cfg.candidates, cfg.refine, cfg.verify.refine_top) == \
+        (6, 1, "none", 0)

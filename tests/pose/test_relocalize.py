@@ -1,12 +1,14 @@
-"""The re-localizer: re-ranking of RANSAC hypotheses, and a target index that carries its own
-geometry."""
+"""The re-localizer: a target index that carries its own geometry, and each pose-stage mode
+end to end on a constructed pair (the scores themselves: tests/pose/test_verify.py)."""
 
 import numpy as np
+import pytest
 
-from rio3d.descriptors import make_descriptor
+from rio3d.descriptors import make_descriptor, make_descriptors
 from rio3d.geometry.rotations import rotation_z
 from rio3d.geometry.transforms import apply_transform, make_transform
-from rio3d.pose.relocalize import Relocalizer
+from rio3d.pose.relocalize import Relocalizer, RelocalizerConfig
+from rio3d.pose.verify import VerifyConfig
 from rio3d.volumes.scene import SceneGeometry
 
 
@@ -16,24 +18,12 @@ def grid_cloud(lo, hi, step=0.02):
     return g
 
 
-def test_reranking_prefers_the_pose_that_puts_the_object_on_the_surface():
-    """Two hypotheses: the first (more RANSAC inliers) puts the object where the rescan is
-    empty, the second onto the rescan's copy of it; re-ranking picks the second."""
-    obj = grid_cloud((0, 0, 0), (0.4, 0.3, 0.02))
-    right = make_transform(rotation_z(0.3), [2.0, 1.0, 0.0])
-    wrong = make_transform(rotation_z(1.2), [-3.0, 0.5, 0.0])
-    rescan = SceneGeometry(np.concatenate([apply_transform(right, obj),
-                                           grid_cloud((5, 5, 0), (6, 6, 0.02))]))
-    n = 50
-    cands = [(wrong, np.ones(n, bool)), (right, np.arange(n) < 10)]
-    T, mask = Relocalizer._best_on_surface(rescan, obj, cands, 0.03)
-    np.testing.assert_array_equal(T, right)
-    assert mask.sum() == 10
-
-
-def test_localize_refines_against_the_index_it_is_given():
+@pytest.mark.parametrize("verify", [VerifyConfig(), VerifyConfig("free-space", refine_top=3)])
+@pytest.mark.parametrize("dof", [6, 4])
+def test_localize_refines_against_the_index_it_is_given(verify, dof):
     """Index two rescans; localizing in the first uses the first's geometry, whatever was
-    indexed last (the relocalizer keeps no per-target state)."""
+    indexed last (the relocalizer keeps no per-target state). Every verification mode and
+    hypothesis model finds the pose."""
     obj = grid_cloud((0, 0, 0), (0.3, 0.3, 0.3), 0.03)
     obj = obj[(obj == 0).any(1) | (np.isclose(obj, 0.3)).any(1)]  # the surface of a cube
     ref = SceneGeometry(np.concatenate([obj, grid_cloud((-1, -1, -0.05), (1.5, 1.5, -0.03),
@@ -42,7 +32,9 @@ def test_localize_refines_against_the_index_it_is_given():
     res1 = SceneGeometry(apply_transform(T1, ref.vertices))
     res2 = SceneGeometry(apply_transform(make_transform(translation=[3.0, 0, 0]),
                                          ref.vertices))
-    reloc = Relocalizer(make_descriptor("fpfh"))
+    cfg = RelocalizerConfig(verify=verify)
+    cfg.ransac.dof = dof
+    reloc = Relocalizer(make_descriptor("fpfh"), cfg)
     idx1 = reloc.index_target(res1)
     reloc.index_target(res2)
     assert idx1.geometry is res1
@@ -52,6 +44,30 @@ def test_localize_refines_against_the_index_it_is_given():
     assert pose.coarse_transform is not None and pose.correspondences is not None
     src, tgt = pose.correspondences
     assert len(src) == len(tgt) == pose.matches
+
+
+@pytest.mark.parametrize("combine", ["hypotheses", "matches"])
+def test_a_combination_of_descriptors_finds_the_pose(combine):
+    """fpfh+shot: both describe the same keypoints; the pose is found and the diagnostics see
+    the matches of both."""
+    obj = grid_cloud((0, 0, 0), (0.3, 0.3, 0.3), 0.03)
+    obj = obj[(obj == 0).any(1) | (np.isclose(obj, 0.3)).any(1)]
+    ref = SceneGeometry(np.concatenate([obj, grid_cloud((-1, -1, -0.05), (1.5, 1.5, -0.03),
+                                                        0.03)]))
+    T1 = make_transform(rotation_z(-0.7), [0.3, -0.2, 0.0])
+    res = SceneGeometry(apply_transform(T1, ref.vertices))
+    reloc = Relocalizer(make_descriptors("fpfh+shot"),
+                        RelocalizerConfig(combine=combine,
+                                          verify=VerifyConfig("free-space", refine_top=3)))
+    idx = reloc.index_target(res)
+    assert len(idx.all_features) == 2 and idx.all_features[1].shape[1] == 352
+    kp, matches = reloc.correspondences(ref, obj, idx)
+    assert len(kp) > 0
+    assert len(matches) == 2
+    pose = reloc.localize(ref, obj, idx, instance=2)
+    c = obj.mean(0, keepdims=True)
+    assert np.linalg.norm(apply_transform(pose.transform, c) - apply_transform(T1, c)) < 0.05
+    assert pose.matches == sum(len(a) for a, _ in matches)
 
 
 def test_modes_are_validated_with_the_setting_named():
@@ -70,6 +86,12 @@ def test_modes_are_validated_with_the_setting_named():
         GeometryConfig(tsdf_source="lidar")
     with pytest.raises(UsageError, match=r"RansacConfig\.dof"):
         RansacConfig(dof=5)
+    with pytest.raises(UsageError, match=r"RelocalizerConfig\.combine"):
+        RelocalizerConfig(combine="votes")
+    with pytest.raises(UsageError, match="distinct"):
+        make_descriptors("fpfh+fpfh")
+    with pytest.raises(UsageError, match="at least one"):
+        Relocalizer([])
     with pytest.raises(UsageError, match=r"RelocalizerConfig\.candidates"):
         RelocalizerConfig(ransac=RansacConfig(candidates=5))
     cfg = RelocalizerConfig()

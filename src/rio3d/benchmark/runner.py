@@ -88,13 +88,21 @@ _WEIGHTS_HASH: dict[str, str | None] = {}
 
 
 def weights_digest(method: str) -> str | None:
-    """The SHA-256 of the weights a learned method loads (None for hand-crafted ones)."""
+    """The SHA-256 of the weights a learned method loads (None for hand-crafted ones); of a
+    combination, the digests of its parts joined by ``+``."""
     if method not in _WEIGHTS_HASH:
+        from rio3d.descriptors import method_parts
         from rio3d.descriptors.learned import LEARNED_METHODS, shipped_weights
 
-        path = shipped_weights(method) if method in LEARNED_METHODS else None
-        _WEIGHTS_HASH[method] = (None if path is None
-                                 else hashlib.sha256(path.read_bytes()).hexdigest())
+        parts = method_parts(method)
+        if len(parts) > 1:
+            digests = [weights_digest(p) for p in parts]
+            _WEIGHTS_HASH[method] = (None if all(d is None for d in digests)
+                                     else "+".join(str(d) for d in digests))
+        else:
+            path = shipped_weights(method) if method in LEARNED_METHODS else None
+            _WEIGHTS_HASH[method] = (None if path is None
+                                     else hashlib.sha256(path.read_bytes()).hexdigest())
     return _WEIGHTS_HASH[method]
 
 
@@ -184,7 +192,7 @@ def _scene_jobs(ds: Dataset, split: str, limit: int | None) -> list[tuple[str, l
 def run_scene(cfg: BenchmarkConfig, reference: str, rescans: list[str]) -> list[tuple[str, str]]:
     """Run every method on the rescans of one scene, writing one file per pair; returns the
     (method, rescan) pairs it wrote. Geometry is shared between methods and rescans."""
-    from rio3d.descriptors import make_descriptor
+    from rio3d.descriptors import make_descriptors
     from rio3d.pose.pipeline import relocalize_pair
 
     ds = Dataset(cfg.root)
@@ -200,7 +208,7 @@ def run_scene(cfg: BenchmarkConfig, reference: str, rescans: list[str]) -> list[
             if _pair_done(cfg.out, method, rid, stamp):
                 continue
             if method not in descriptors:
-                descriptors[method] = make_descriptor(method)
+                descriptors[method] = make_descriptors(method)
             timer = Timer()
             res = relocalize_pair(ds, reference, rid, descriptors[method], cfg.reloc,
                                   geometries=geoms, timer=timer)
@@ -329,7 +337,10 @@ def tables_markdown(summaries: dict[str, dict], cfg: BenchmarkConfig,
     tables for comparison."""
     return (f"# Re-localization benchmark\n\nDataset `{cfg.root}`, split `{cfg.split}`, "
             f"translation error `{cfg.translation_error}`, keypoints "
-            f"`{cfg.reloc.keypoints.method}`, refinement `{cfg.reloc.refine}`.\n\n"
+            f"`{cfg.reloc.keypoints.method}`, hypotheses "
+            f"`{'gravity' if cfg.reloc.ransac.dof == 4 else '6dof'}`, {cfg.reloc.candidates} "
+            f"candidates scored by `{cfg.reloc.verify.score}`, refinement "
+            f"`{cfg.reloc.refine}`.\n\n"
             "## Table 3: recall and median errors of the correct predictions\n\n"
             f"{table3(summaries)}\n\n## Table 4: recall per class at 20 cm, 20 deg\n\n"
             f"{table4(summaries)}\n\n"

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from rio3d.cli.types import SPLIT_NAMES, positive_int
+from rio3d.cli.types import SPLIT_NAMES, non_negative_int, positive_float, positive_int
 from rio3d.errors import UsageError
 
 
@@ -18,15 +18,25 @@ def _reloc_config(args: argparse.Namespace):
     cfg.ransac.seed = args.seed
     cfg.k = args.k
     cfg.mutual = args.mutual
+    cfg.ransac.dof = 4 if args.hypotheses == "gravity" else 6
+    cfg.candidates = args.candidates
+    cfg.verify.score = args.verify
+    cfg.verify.refine_top = args.verify_refine
+    cfg.verify.distance = args.verify_distance
+    if args.paper_pose:
+        cfg.ransac.dof, cfg.candidates, cfg.refine = 6, 1, "none"
+        cfg.verify.refine_top = 0
+    cfg.validate()
     return cfg
 
 
 def _methods(text: str) -> tuple[str, ...]:
+    from rio3d.descriptors import method_parts
     from rio3d.descriptors.learned import LEARNED_METHODS
 
     known = ("fpfh", "shot", *LEARNED_METHODS)
     methods = tuple(m.strip() for m in text.split(",") if m.strip())
-    bad = [m for m in methods if m not in known]
+    bad = [m for m in methods if any(p not in known for p in method_parts(m))]
     if bad or not methods:
         raise UsageError(f"unknown method(s) {', '.join(bad) or text!r}; expected some of "
                        f"{', '.join(known)}")
@@ -36,7 +46,7 @@ def _methods(text: str) -> tuple[str, ...]:
 def cmd_relocalize(args: argparse.Namespace) -> int:
     from rio3d.dataset.predictions import write_predictions
     from rio3d.dataset.root import Dataset
-    from rio3d.descriptors import make_descriptor
+    from rio3d.descriptors import make_descriptors
     from rio3d.pose.pipeline import relocalize_pair
 
     ds = Dataset(args.root)
@@ -48,7 +58,7 @@ def cmd_relocalize(args: argparse.Namespace) -> int:
             raise UsageError(f"--instances must be comma-separated ids, not {args.instances!r}"
                            ) from None
     method = _methods(args.method)[0]
-    res = relocalize_pair(ds, args.reference, args.rescan, make_descriptor(method),
+    res = relocalize_pair(ds, args.reference, args.rescan, make_descriptors(method),
                           _reloc_config(args), instances)
     write_predictions(args.out, res.predictions())
     for p in res.poses:
@@ -86,6 +96,18 @@ def cmd_demo(args: argparse.Namespace) -> int:
     return 0
 
 
+class _DEFAULT:
+    """The pose-stage defaults as the command line names them: those of
+    :class:`~rio3d.pose.relocalize.RelocalizerConfig` (written out so that ``--help`` does
+    not import the pipeline; a test checks that they agree)."""
+
+    hypotheses = "gravity"
+    candidates = 10
+    verify = "free-space"
+    verify_refine = 0
+    verify_distance = 0.03
+
+
 def _add_pipeline_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--keypoints", choices=("uniform", "harris"), default="uniform",
                    help="uniform: one keypoint per 4 cm (objects) / 5 cm (rescan) cell of the "
@@ -93,6 +115,28 @@ def _add_pipeline_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--refine", choices=("icp", "none"), default="icp",
                    help="icp: refine each RANSAC pose by point-to-plane ICP (default); none: "
                         "the paper's RANSAC and Kabsch pose")
+    p.add_argument("--hypotheses", choices=("gravity", "6dof"), default=_DEFAULT.hypotheses,
+                   help="gravity: RANSAC fits a turn about the vertical from 2-point samples "
+                        "(ICP then allows tilts); 6dof: any rotation from 3-point samples "
+                        f"(default {_DEFAULT.hypotheses})")
+    p.add_argument("--candidates", type=positive_int, default=_DEFAULT.candidates,
+                   help="RANSAC hypotheses kept for verification per descriptor "
+                        f"(default {_DEFAULT.candidates}; 1 keeps RANSAC's own choice)")
+    p.add_argument("--verify", choices=("free-space", "surface"), default=_DEFAULT.verify,
+                   help="how hypotheses are scored: free-space (points on the rescan's surface "
+                        "with agreeing normals, less those in space the rescan saw empty) or "
+                        f"surface (share of points near the rescan) (default {_DEFAULT.verify})")
+    p.add_argument("--verify-refine", type=non_negative_int, default=_DEFAULT.verify_refine,
+                   help="refine this many of the best hypotheses by ICP and score them again "
+                        f"before choosing (default {_DEFAULT.verify_refine}; 0: refine only the "
+                        "chosen one)")
+    p.add_argument("--verify-distance", type=positive_float, default=_DEFAULT.verify_distance,
+                   help="distance within which an object point is on the rescan's surface when "
+                        f"scoring (metres, default {_DEFAULT.verify_distance}; the first wave "
+                        "used 0.06, the RANSAC threshold)")
+    p.add_argument("--paper-pose", action="store_true",
+                   help="the paper's pose stage: 6-DoF RANSAC's own choice, no ICP (overrides "
+                        "--hypotheses, --candidates, --verify-refine and --refine)")
     p.add_argument("--k", type=positive_int, default=3,
                    help="nearest neighbours in descriptor space per keypoint (default 3)")
     p.add_argument("--mutual", action="store_true", help="keep mutual nearest neighbours only")

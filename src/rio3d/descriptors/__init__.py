@@ -21,4 +21,21 @@ def make_descriptor(name: str, **kwargs) -> Descriptor:
     raise UsageError(f"unknown method {name!r}")
 
 
-__all__ = ["FPFH", "SHOT", "Descriptor", "make_descriptor"]
+def method_parts(name: str) -> list[str]:
+    """The descriptors of a method name: ``fpfh`` is one, ``fpfh+shot+rio`` a combination
+    of three (each described, matched and searched on its own; the verification chooses
+    among all their hypotheses, see :class:`~rio3d.pose.relocalize.Relocalizer`)."""
+    parts = [p.strip() for p in name.split("+")]
+    if not all(parts) or len(set(parts)) != len(parts):
+        raise UsageError(f"method {name!r}: a combination joins distinct descriptor names "
+                         "with '+'")
+    return parts
+
+
+def make_descriptors(name: str) -> list[Descriptor]:
+    """The descriptors of a method name (see :func:`method_parts`)."""
+    return [make_descriptor(p) for p in method_parts(name)]
+
+
+__all__ = ["FPFH", "SHOT", "Descriptor", "make_descriptor", "make_descriptors",
+           "method_parts"]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 from rio3d.dataset.predictions import Prediction
@@ -33,7 +34,8 @@ def default_instances(ds: Dataset, rescan_id: str) -> list[int]:
     return [e.instance_reference for e in ds.rescan(rescan_id).rigid]
 
 
-def relocalize_pair(ds: Dataset, reference: str, rescan: str, descriptor: Descriptor,
+def relocalize_pair(ds: Dataset, reference: str, rescan: str,
+                    descriptor: Descriptor | Sequence[Descriptor],
                     cfg: RelocalizerConfig | None = None, instances: list[int] | None = None,
                     geometries: dict[str, SceneGeometry] | None = None,
                     timer: Timer | None = None) -> PairResult:
@@ -42,7 +44,7 @@ def relocalize_pair(ds: Dataset, reference: str, rescan: str, descriptor: Descri
     Args:
         ds: the dataset.
         reference, rescan: scan ids (the rescan must belong to the reference's scene).
-        descriptor: the method.
+        descriptor: the method: one descriptor, or the descriptors of a combination.
         instances: reference instance ids (default: the rescan's rigid entries).
         geometries: a cache of :class:`SceneGeometry` by scan id, shared between methods and
             pairs of a scene (filled as needed).

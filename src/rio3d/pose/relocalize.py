@@ -10,6 +10,7 @@ benchmark scores.
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -18,9 +19,9 @@ import numpy as np
 from rio3d.descriptors.base import Descriptor
 from rio3d.errors import UsageError
 from rio3d.geometry.icp import icp_refine
-from rio3d.geometry.transforms import apply_transform
 from rio3d.pose.matching import match_features
 from rio3d.pose.ransac import RansacConfig, ransac_rigid
+from rio3d.pose.verify import VerifyConfig, hypothesis_scores
 from rio3d.utils.config import check_choice
 from rio3d.utils.timing import Timer
 from rio3d.volumes.keypoints import detect_keypoints, object_keypoints, uniform_keypoints
@@ -65,24 +66,32 @@ class RelocalizerConfig:
         k: target neighbours per source keypoint in descriptor space.
         mutual: keep only mutual nearest neighbours.
         ransac: RANSAC settings (its seed is combined with the instance id; its number of
-            candidates is ``candidates``).
+            candidates is ``candidates``). By default gravity-aware: ``dof=4`` fits a turn
+            about the vertical from 2-point samples, and ICP then allows the small tilts of
+            real objects (6-DoF RANSAC, ``dof=6``, is the paper's).
         candidates: RANSAC returns this many of its best distinct hypotheses and the one that
-            puts the most of the object's points onto the rescan's surface (within the RANSAC
-            threshold) wins, as in Open3D's registration; 1 keeps RANSAC's own choice (the
-            most correspondence inliers).
+            ``verify`` scores best wins (by default the one that puts the most of the
+            object's points onto the rescan's surface, as in Open3D's registration); 1 keeps
+            RANSAC's own choice (the most correspondence inliers).
+        verify: how the hypotheses are scored (see :mod:`rio3d.pose.verify`).
         refine: ``icp`` refines the RANSAC pose by point-to-plane ICP of the object's points
             against the rescan; ``none`` keeps the paper's RANSAC + Kabsch pose.
         icp_distance: ICP correspondence distance (metres).
+        combine: for a combination of descriptors, ``hypotheses`` (RANSAC on each
+            descriptor's matches, the verification chooses among all their hypotheses) or
+            ``matches`` (one RANSAC on the union of the matches).
     """
 
     geometry: GeometryConfig = field(default_factory=GeometryConfig)
     keypoints: KeypointConfig = field(default_factory=KeypointConfig)
     k: int = 3
     mutual: bool = False
-    ransac: RansacConfig = field(default_factory=RansacConfig)
+    ransac: RansacConfig = field(default_factory=lambda: RansacConfig(dof=4))
     candidates: int = 10
+    verify: VerifyConfig = field(default_factory=lambda: VerifyConfig("free-space"))
     refine: Literal["icp", "none"] = "icp"
     icp_distance: float = 0.05
+    combine: Literal["hypotheses", "matches"] = "hypotheses"
 
     def __post_init__(self) -> None:
         self.validate()
@@ -92,6 +101,7 @@ class RelocalizerConfig:
         the wrong place (:class:`~rio3d.errors.UsageError`). Also run by the re-localizer,
         so that a config changed after it was made is checked too."""
         check_choice("RelocalizerConfig", "refine", self.refine, ("icp", "none"))
+        check_choice("RelocalizerConfig", "combine", self.combine, ("hypotheses", "matches"))
         if self.k < 1 or self.candidates < 1:
             raise UsageError("RelocalizerConfig.k and .candidates must be at least 1")
         if self.ransac.candidates not in (1, self.candidates):
@@ -101,6 +111,7 @@ class RelocalizerConfig:
         self.keypoints.validate()
         self.geometry.validate()
         self.ransac.validate()
+        self.verify.validate()
 
 
 @dataclass
@@ -129,15 +140,28 @@ class ObjectPose:
 @dataclass
 class TargetIndex:
     """The rescan's keypoints and their features, computed once per rescan, with the
-    geometry they came from (what refinement and re-ranking fit against)."""
+    geometry they came from (what refinement and re-ranking fit against). A combination of
+    descriptors has one feature array per descriptor, on the same keypoints."""
 
     keypoints: np.ndarray
     features: np.ndarray
+    """The features of the (first) descriptor."""
     geometry: SceneGeometry
+    more_features: tuple[np.ndarray, ...] = ()
+    """The features of the other descriptors of a combination, in order."""
+
+    @property
+    def all_features(self) -> tuple[np.ndarray, ...]:
+        return (self.features, *self.more_features)
 
 
 class Relocalizer:
-    """The pipeline for one descriptor.
+    """The pipeline for one descriptor, or for a combination of several.
+
+    A combination describes the same keypoints with each descriptor, matches each on its
+    own, runs RANSAC on each descriptor's matches, and lets the verification choose among
+    all their hypotheses together (``combine="hypotheses"``), or runs one RANSAC on the
+    union of the matches (``combine="matches"``).
 
     Example:
         >>> reloc = Relocalizer(make_descriptor("fpfh"))          # doctest: +SKIP
@@ -145,9 +169,13 @@ class Relocalizer:
         >>> pose = reloc.localize(reference_geometry, points, target, instance=7)  # +SKIP
     """
 
-    def __init__(self, descriptor: Descriptor, cfg: RelocalizerConfig | None = None,
-                 timer: Timer | None = None) -> None:
-        self.descriptor = descriptor
+    def __init__(self, descriptor: Descriptor | Sequence[Descriptor],
+                 cfg: RelocalizerConfig | None = None, timer: Timer | None = None) -> None:
+        self.descriptors = list(descriptor) if isinstance(descriptor, (list, tuple)) \
+            else [descriptor]
+        if not self.descriptors:
+            raise UsageError("a Relocalizer needs at least one descriptor")
+        self.descriptor = self.descriptors[0]
         self.cfg = cfg or RelocalizerConfig()
         self.cfg.validate()
         self.timer = timer or Timer()
@@ -161,10 +189,15 @@ class Relocalizer:
             else:
                 kp = detect_keypoints(target.keypoint_volume(), target.response(),
                                       self.cfg.geometry.harris, max_points=kc.max_target)
+        feats = [self._describe(d, target, kp) for d in self.descriptors]
+        return TargetIndex(kp, feats[0], target, tuple(feats[1:]))
+
+    def _describe(self, descriptor: Descriptor, scene: SceneGeometry, kp: np.ndarray
+                  ) -> np.ndarray:
         t = time.perf_counter()
-        feats = self.descriptor.compute(target, kp)
+        feats = descriptor.compute(scene, kp)
         self.timer.add("descriptors", time.perf_counter() - t, len(kp))
-        return TargetIndex(kp, feats, target)
+        return feats
 
     def object_keypoints(self, source: SceneGeometry, object_points: np.ndarray) -> np.ndarray:
         """Keypoints of one object, from its labelled points."""
@@ -178,42 +211,82 @@ class Relocalizer:
     def localize(self, source: SceneGeometry, object_points: np.ndarray, target: TargetIndex,
                  instance: int = 0) -> ObjectPose:
         """The pose of one object of ``source`` (given by its points) in the indexed target."""
-        kp = self.object_keypoints(source, object_points)
-        t = time.perf_counter()
-        feats = self.descriptor.compute(source, kp)
-        self.timer.add("descriptors", time.perf_counter() - t, len(kp))
-        with self.timer("matching"):
-            si, ti, _ = match_features(feats, target.features, self.cfg.k, self.cfg.mutual)
-        with self.timer("ransac"):
-            rc = RansacConfig(**{**self.cfg.ransac.__dict__,
-                                 "seed": self.cfg.ransac.seed * 100003 + int(instance),
-                                 "candidates": self.cfg.candidates})
-            res = ransac_rigid(kp[si], target.keypoints[ti], rc)
-        T, inliers = res.transform, res.num_inliers
-        obj = uniform_keypoints(object_points, self.cfg.geometry.cloud_voxel)
-        if len(res.candidates) > 1:
-            with self.timer("ransac"):
-                T, mask = self._best_on_surface(target.geometry, obj, res.candidates,
-                                                rc.threshold)
-                inliers = int(mask.sum())
-        fitness = 0.0
-        coarse = T.copy()
-        if self.cfg.refine == "icp" and res.success:
-            with self.timer("refine"):
-                pts, nrm = target.geometry.cloud()
-                T, fitness = icp_refine(obj, pts, nrm, T, self.cfg.icp_distance,
-                                        tree=target.geometry.cloud_tree())
-        return ObjectPose(instance, T, inliers, len(si), len(kp), fitness, coarse,
-                          (kp[si], target.keypoints[ti]))
+        kp, matches = self.correspondences(source, object_points, target)
+        return self.estimate_pose(source, object_points, matches, target.geometry, instance,
+                                  keypoints=len(kp))
 
-    @staticmethod
-    def _best_on_surface(target: SceneGeometry, obj: np.ndarray, candidates: list,
-                         threshold: float) -> tuple[np.ndarray, np.ndarray]:
-        """The hypothesis that puts the largest share of ``obj`` within ``threshold`` of the
-        rescan's points (the first among equals)."""
-        tree = target.cloud_tree()
-        shares = []
-        for T, _ in candidates:
-            d, _ = tree.query(apply_transform(T, obj), distance_upper_bound=threshold)
-            shares.append(float(np.mean(d < threshold)))
-        return candidates[int(np.argmax(shares))]
+    def correspondences(self, source: SceneGeometry, object_points: np.ndarray,
+                        target: TargetIndex
+                        ) -> tuple[np.ndarray, list[tuple[np.ndarray, np.ndarray]]]:
+        """The object's keypoints and, per descriptor, its putative matches into the target:
+        ``(keypoints, [(object points matched, rescan points matched), ...])``."""
+        kp = self.object_keypoints(source, object_points)
+        out = []
+        for d, tf in zip(self.descriptors, target.all_features, strict=True):
+            feats = self._describe(d, source, kp)
+            with self.timer("matching"):
+                si, ti, _ = match_features(feats, tf, self.cfg.k, self.cfg.mutual)
+            out.append((kp[si], target.keypoints[ti]))
+        return kp, out
+
+    def estimate_pose(self, source: SceneGeometry, object_points: np.ndarray,
+                      matches: Sequence[tuple[np.ndarray, np.ndarray]],
+                      geometry: SceneGeometry, instance: int = 0,
+                      keypoints: int = 0) -> ObjectPose:
+        """The pose stage, shared by every descriptor: RANSAC on each set of matches
+        ``src[i] -> tgt[i]`` (one set per descriptor), the choice among the hypotheses
+        (``cfg.verify``) and the refinement against the rescan ``geometry``."""
+        cfg = self.cfg
+        sets = [(np.asarray(a, np.float64).reshape(-1, 3), np.asarray(b, np.float64)
+                 .reshape(-1, 3)) for a, b in matches]
+        src = np.concatenate([a for a, _ in sets])
+        tgt = np.concatenate([b for _, b in sets])
+        if cfg.combine == "matches":
+            sets = [(src, tgt)]
+        results = []
+        with self.timer("ransac"):
+            for j, (a, b) in enumerate(sets):
+                rc = RansacConfig(**{**cfg.ransac.__dict__,
+                                     "seed": cfg.ransac.seed * 100003 + int(instance)
+                                     + 7919 * j,
+                                     "candidates": cfg.candidates})
+                results.append(ransac_rigid(a, b, rc))
+        first = results[0]
+        pose = ObjectPose(instance, first.transform, first.num_inliers, len(src), keypoints,
+                          0.0, first.transform.copy(), (src, tgt))
+        cands = [c for r in results if r.success for c in r.candidates]
+        if not cands:
+            return pose
+        obj = uniform_keypoints(object_points, cfg.geometry.cloud_voxel)
+        tree = geometry.cloud_tree()
+        pts, nrm = geometry.cloud()
+        vc = cfg.verify
+        thr = vc.distance or cfg.ransac.threshold
+        obj_n = source.normals_at(obj) if vc.score == "free-space" else None
+        if len(cands) > 1:
+            with self.timer("ransac"):
+                scores = hypothesis_scores(np.stack([T for T, _ in cands]), obj, obj_n, pts,
+                                           nrm, thr, vc, tree)
+        else:
+            scores = np.zeros(1)
+        icp = cfg.refine == "icp"
+        if icp and vc.refine_top > 0 and len(cands) > 1:
+            top = [int(i) for i in np.argsort(-scores, kind="stable")[:vc.refine_top]]
+            with self.timer("refine"):
+                fits = [icp_refine(obj, pts, nrm, cands[i][0], cfg.icp_distance, tree=tree)
+                        for i in top]
+                again = hypothesis_scores(np.stack([T for T, _ in fits]), obj, obj_n, pts,
+                                          nrm, thr, vc, tree)
+            b = int(np.argmax(again))
+            pose.coarse_transform = cands[top[b]][0].copy()
+            pose.inliers = int(cands[top[b]][1].sum())
+            pose.transform, pose.fitness = fits[b]
+            return pose
+        b = int(np.argmax(scores))
+        pose.transform, pose.inliers = cands[b][0], int(cands[b][1].sum())
+        pose.coarse_transform = pose.transform.copy()
+        if icp:
+            with self.timer("refine"):
+                pose.transform, pose.fitness = icp_refine(obj, pts, nrm, pose.transform,
+                                                          cfg.icp_distance, tree=tree)
+        return pose

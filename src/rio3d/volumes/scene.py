@@ -119,6 +119,16 @@ class SceneGeometry:
             self.cache["cloud-tree"] = cKDTree(self.cloud()[0])
         return self.cache["cloud-tree"]
 
+    def normals_at(self, points: np.ndarray) -> np.ndarray:
+        """The vertex normal of the scan vertex nearest each point (for points taken from
+        the scan's own vertices, their normals)."""
+        if "vertex-tree" not in self.cache:
+            from scipy.spatial import cKDTree
+
+            self.cache["vertex-tree"] = cKDTree(self.vertices)
+        _, j = self.cache["vertex-tree"].query(np.asarray(points, dtype=np.float64))
+        return self.vertex_normals()[j]
+
     # volumes --------------------------------------------------------------------------------
     def volume(self, voxel_size: float) -> TSDFVolume:
         """The TSDF volume at one voxel size (computed once)."""

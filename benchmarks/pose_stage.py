@@ -1,0 +1,226 @@
+"""The pose stage on its own: each verification and hypothesis setting, on the same matches.
+
+The descriptors and their matches are computed once per (method, pair) and cached; then every
+named variant of the pose stage (RANSAC's hypothesis model, the hypothesis score, the number
+of candidates, refinement before the choice) runs on exactly those matches, and is scored by
+the evaluator. Every variant sees the same correspondences, so the differences are the pose
+stage's alone. Use it on development data to choose defaults; report on other sets with
+``rio3d benchmark``.
+
+    python benchmarks/pose_stage.py --root data/dev12-new --methods fpfh shot \
+        --cache runs/pose-cache --variants paper first-wave free free-top5 dof4-free-top5
+
+Prints recall at both thresholds per (method, variant), the instances a variant wins and
+loses against the first named one, and the pose stage's seconds per pair; ``--json`` writes
+the same as a file.
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import hashlib
+import json
+import pickle
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from rio3d.benchmark.evaluate import evaluate
+from rio3d.benchmark.metrics import THRESHOLDS
+from rio3d.dataset.predictions import Prediction
+from rio3d.dataset.root import Dataset
+from rio3d.pose.pipeline import default_instances
+from rio3d.pose.relocalize import Relocalizer, RelocalizerConfig
+from rio3d.utils.config import config_to_dict
+from rio3d.utils.io import file_signature
+from rio3d.utils.timing import Timer
+from rio3d.volumes.scene import SceneGeometry
+
+
+def _v(description: str, dof: int = 4, candidates: int = 10, score: str = "free-space",
+       distance: float | None = 0.03, refine_top: int = 0, **more) -> tuple[str, dict]:
+    """A variant with every pose-stage setting spelt out (so that it does not follow the
+    defaults as they change)."""
+    return description, {"ransac.dof": dof, "candidates": candidates, "verify.score": score,
+                         "verify.distance": distance, "verify.refine_top": refine_top,
+                         **more}
+
+
+# name -> (description, changes to the default RelocalizerConfig)
+VARIANTS: dict[str, tuple[str, dict]] = {
+    "paper": _v("RANSAC's own choice, no refinement (the paper)", dof=6, candidates=1,
+                refine="none"),
+    "first-wave": _v("6-DoF, 10 candidates by surface share within 6 cm, then ICP", dof=6,
+                     score="surface", distance=None),
+    "free": _v("6-DoF, 10 candidates by the free-space score (6 cm), then ICP", dof=6,
+               distance=None),
+    "free-top5": _v("6-DoF, the 5 best by the free-space score (6 cm) refined, then chosen",
+                    dof=6, distance=None, refine_top=5),
+    "dof4": _v("yaw-only hypotheses, 10 by surface share within 6 cm, then ICP",
+               score="surface", distance=None),
+    "dof4-top5": _v("yaw-only, the 5 best by surface share (6 cm) refined, then chosen",
+                    score="surface", distance=None, refine_top=5),
+    "dof4-top3-d3": _v("yaw-only, the 3 best by surface share within 3 cm refined",
+                       score="surface", refine_top=3),
+    "dof4-top10-d3": _v("yaw-only, all 10 refined, chosen by surface share within 3 cm",
+                        score="surface", refine_top=10),
+    "dof4-free": _v("yaw-only, 10 by the free-space score within 6 cm, then ICP",
+                    distance=None),
+    "dof4-free-d3": _v("yaw-only, 10 by the free-space score within 3 cm, then ICP (the "
+                       "default)"),
+    "dof4-free-top3-d3": _v("yaw-only, the 3 best by the free-space score (3 cm) refined",
+                            refine_top=3),
+    "dof4-free-top10-d3": _v("yaw-only, all 10 refined, chosen by the free-space score (3 cm)",
+                             refine_top=10),
+    "dof4-free30-d3": _v("yaw-only, 30 candidates by the free-space score (3 cm)",
+                         candidates=30),
+    "free-d3": _v("6-DoF, 10 candidates by the free-space score within 3 cm, then ICP",
+                  dof=6),
+    "matches-union": _v("a combination's matches joined into one RANSAC (defaults "
+                        "otherwise)", combine="matches"),
+}
+
+
+def variant_config(changes: dict) -> RelocalizerConfig:
+    """The default config with dotted-key changes applied (``"verify.score": "surface"``)."""
+    cfg = RelocalizerConfig()
+    for key, value in changes.items():
+        obj = cfg
+        *path, last = key.split(".")
+        for p in path:
+            obj = getattr(obj, p)
+        setattr(obj, last, value)
+    cfg.validate()
+    return cfg
+
+
+def _stamp(root: Path, method: str, reference: str, rescan: str, cfg: RelocalizerConfig
+           ) -> str:
+    from rio3d import __version__
+    from rio3d.benchmark.runner import weights_digest
+    from rio3d.dataset.scan import LABELS_FILE, MESH_FILE
+
+    files = [file_signature(root / "3RScan.json")] + [
+        file_signature(root / s / f) for s in (reference, rescan) for f in (MESH_FILE,
+                                                                             LABELS_FILE)]
+    key = [__version__, method, weights_digest(method), config_to_dict(cfg.geometry),
+           config_to_dict(cfg.keypoints), cfg.k, cfg.mutual, files]
+    return hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()[:20]
+
+
+def cached_matches(ds: Dataset, method: str, reference: str, rescan: str, cache: Path,
+                   geoms: dict) -> dict:
+    """Each instance's object points and matches for one pair, computed once (a cache file
+    whose stamp differs is computed again)."""
+    from rio3d.descriptors import make_descriptor
+
+    cfg = RelocalizerConfig()
+    stamp = _stamp(ds.root, method, reference, rescan, cfg)
+    path = cache / method / f"{rescan}.pkl"
+    if path.exists():
+        rec = pickle.loads(path.read_bytes())
+        if rec.get("stamp") == stamp:
+            return rec
+    reloc = Relocalizer(make_descriptor(method), cfg)
+    target = reloc.index_target(_geometry(ds, rescan, geoms, cfg))
+    G_ref = _geometry(ds, reference, geoms, cfg)
+    scan = ds.scan(reference)
+    items = []
+    for inst in default_instances(ds, rescan):
+        pts = scan.instance_points(inst)
+        kp, [(src, tgt)] = reloc.correspondences(G_ref, pts, target)
+        items.append({"instance": inst, "points": pts, "keypoints": len(kp), "src": src,
+                      "tgt": tgt})
+    rec = {"stamp": stamp, "reference": reference, "rescan": rescan, "items": items}
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".tmp")
+    tmp.write_bytes(pickle.dumps(rec))
+    tmp.replace(path)
+    return rec
+
+
+def _geometry(ds: Dataset, sid: str, geoms: dict, cfg: RelocalizerConfig) -> SceneGeometry:
+    if sid not in geoms:
+        geoms[sid] = SceneGeometry.from_scan(ds.scan(sid), cfg.geometry)
+    return geoms[sid]
+
+
+def run_variant(ds: Dataset, records: list[list[dict]], cfg: RelocalizerConfig, geoms: dict
+                ) -> tuple[list[Prediction], float]:
+    """The predictions of one pose-stage variant on cached matches, and its seconds.
+    ``records[k]`` holds pair ``k``'s record of each descriptor of the method (one, or the
+    parts of a combination)."""
+    from rio3d.descriptors import make_descriptor
+
+    timer = Timer()
+    reloc = Relocalizer(make_descriptor("fpfh"), cfg, timer)  # the descriptor is not used
+    preds = []
+    t0 = time.perf_counter()
+    for parts in records:
+        rec = parts[0]
+        G_ref = _geometry(ds, rec["reference"], geoms, cfg)
+        G_res = _geometry(ds, rec["rescan"], geoms, cfg)
+        for j, it in enumerate(rec["items"]):
+            matches = [(p["items"][j]["src"], p["items"][j]["tgt"]) for p in parts]
+            pose = reloc.estimate_pose(G_ref, it["points"], matches, G_res, it["instance"],
+                                       it["keypoints"])
+            preds.append(Prediction(rec["reference"], rec["rescan"], pose.instance,
+                                    pose.transform, pose.score))
+    return preds, time.perf_counter() - t0
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--root", type=Path, required=True, help="dataset root")
+    ap.add_argument("--split", default="all", help="split to run (default all)")
+    ap.add_argument("--methods", nargs="+", default=["fpfh"],
+                    help="descriptor methods; a combination joins them with + (fpfh+shot)")
+    ap.add_argument("--variants", nargs="+", default=list(VARIANTS),
+                    choices=list(VARIANTS), help="pose-stage variants; the first is the base")
+    ap.add_argument("--cache", type=Path, default=Path("runs/pose-cache"),
+                    help="where the matches are cached (default runs/pose-cache)")
+    ap.add_argument("--json", type=Path, help="also write the results to this file")
+    ap.add_argument("--list", action="store_true", help="list the variants and stop")
+    args = ap.parse_args(argv)
+    if args.list:
+        for k, (d, _) in VARIANTS.items():
+            print(f"{k:>18}: {d}")
+        return 0
+    from tqdm import tqdm
+
+    ds = Dataset(args.root)
+    pairs = [(sc.reference, r.scan_id) for sc in ds.scenes_in(args.split) for r in sc.scans]
+    out: dict = {}
+    for method in args.methods:
+        geoms: dict = {}
+        records = [[cached_matches(ds, m, ref, rid, args.cache, geoms)
+                    for m in method.split("+")]
+                   for ref, rid in tqdm(pairs, desc=f"{method} matches", unit="pair")]
+        base_ok = None
+        for name in args.variants:
+            cfg = variant_config(VARIANTS[name][1])
+            preds, secs = run_variant(ds, records, copy.deepcopy(cfg), geoms)
+            ev = evaluate(ds, preds, rescans=[r for _, r in pairs])
+            ok = np.array([r.error is not None and r.error.correct(THRESHOLDS[1])
+                           for r in ev.results])
+            s = ev.summary
+            row = {"recall_10": s["at_10cm_10deg"]["recall"],
+                   "recall_20": s["at_20cm_20deg"]["recall"], "instances": len(ok),
+                   "pose_seconds_per_pair": secs / max(len(pairs), 1)}
+            if base_ok is None:
+                base_ok = ok
+            row["won"], row["lost"] = int((ok & ~base_ok).sum()), int((~ok & base_ok).sum())
+            out.setdefault(method, {})[name] = row
+            print(f"{method:>6} {name:>18}: {row['recall_10']:5.1f} / {row['recall_20']:5.1f}"
+                  f"  (+{row['won']} -{row['lost']} vs {args.variants[0]}), "
+                  f"{row['pose_seconds_per_pair']:.2f} s/pair", flush=True)
+    if args.json:
+        args.json.write_text(json.dumps(out, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,123 @@
+"""Scoring pose hypotheses against the rescan's geometry: which of RANSAC's candidates wins.
+
+RANSAC ranks its hypotheses by correspondence inliers, which a repeated pattern (the other
+side of a symmetric-looking chair, a door turned round) can win. The re-localizer therefore
+moves the whole object by each candidate and scores how it sits in the rescan:
+
+``surface``
+    the share of the object's points within the threshold of a rescan point (Open3D's
+    registration fitness; the first wave's choice).
+``free-space``
+    the same share, counting only points whose normal agrees with the rescan's there, less
+    ``free_weight`` times the share of points that land in space the rescan saw as empty: in
+    front of a rescan surface (on the side its normal faces, the side the scanner looked
+    from), further than the threshold and at most ``free_range`` from it. A pose that puts
+    the object's surface where the rescan looked through free space is penalised, not just
+    one that fails to reach a surface. Points far from every rescan surface, or beside one
+    (past its edge), are unknown and count neither way.
+
+The rescan's normals face the free side (the fused mesh's faces do, and estimated normals of
+a point cloud are turned towards the room's middle; see
+:class:`~rio3d.volumes.scene.SceneGeometry`), so this needs neither the RGB-D sequence nor a
+volume: the signed distance is taken to the nearest down-sampled rescan point's tangent plane.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from rio3d.errors import UsageError
+from rio3d.geometry.transforms import apply_transform
+from rio3d.utils.config import check_choice
+
+SCORES = ("surface", "free-space")
+
+
+@dataclass
+class VerifyConfig:
+    """How the re-localizer picks among RANSAC's hypotheses.
+
+    Attributes:
+        score: ``surface`` or ``free-space`` (see the module docstring).
+        normal_cos: in ``free-space``, a point counts as on the surface only where its
+            normal and the rescan's agree to this cosine.
+        free_range: how far in front of a rescan surface space counts as seen empty (metres).
+        free_weight: the penalty per share of points in seen free space.
+        refine_top: refine this many of the best-scored hypotheses by ICP and score them
+            again before choosing (0: choose, then refine the chosen one).
+        distance: the distance within which a point is on the rescan's surface (metres);
+            None takes the RANSAC threshold (the first wave's choice, 6 cm).
+    """
+
+    score: Literal["surface", "free-space"] = "surface"
+    normal_cos: float = 0.5
+    free_range: float = 0.5
+    free_weight: float = 1.0
+    refine_top: int = 0
+    distance: float | None = 0.03
+
+    def __post_init__(self) -> None:
+        self.validate()
+
+    def validate(self) -> None:
+        """Refuse unknown scores and values out of range (:class:`~rio3d.errors.UsageError`)."""
+        check_choice("VerifyConfig", "score", self.score, SCORES)
+        if not -1 <= self.normal_cos <= 1:
+            raise UsageError("VerifyConfig.normal_cos must lie in [-1, 1]")
+        if self.free_range < 0 or self.free_weight < 0 or self.refine_top < 0:
+            raise UsageError("VerifyConfig.free_range, .free_weight and .refine_top must not "
+                             "be negative")
+        if self.distance is not None and not self.distance > 0:
+            raise UsageError("VerifyConfig.distance must be above 0 (or None)")
+
+
+def hypothesis_scores(transforms: np.ndarray, points: np.ndarray, normals: np.ndarray | None,
+                      target_points: np.ndarray, target_normals: np.ndarray | None,
+                      threshold: float, cfg: VerifyConfig | None = None,
+                      tree: cKDTree | None = None) -> np.ndarray:
+    """The score of each hypothesis (higher is better).
+
+    Args:
+        transforms: ``(H, 4, 4)`` object-to-rescan poses.
+        points, normals: the object's points ``(N, 3)`` and unit normals (normals may be None
+            for ``surface``).
+        target_points, target_normals: the rescan's points and unit normals (normals may be
+            None for ``surface``).
+        threshold: the distance within which a point is on the rescan's surface (metres).
+        tree: a KD-tree of ``target_points`` (built when not given).
+    """
+    cfg = cfg or VerifyConfig()
+    Ts = np.asarray(transforms, dtype=np.float64).reshape(-1, 4, 4)
+    P = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    if len(P) == 0:
+        return np.zeros(len(Ts))
+    tree = tree or cKDTree(target_points)
+    if cfg.score == "surface":
+        out = []
+        for T in Ts:
+            d, _ = tree.query(apply_transform(T, P), distance_upper_bound=threshold)
+            out.append(float(np.mean(d < threshold)))
+        return np.array(out)
+    if normals is None or target_normals is None:
+        raise UsageError("the free-space score needs the normals of the object and the rescan")
+    Q = np.asarray(target_points, dtype=np.float64)
+    QN = np.asarray(target_normals, dtype=np.float64)
+    N = np.asarray(normals, dtype=np.float64).reshape(-1, 3)
+    reach = max(cfg.free_range, threshold)
+    out = []
+    for T in Ts:
+        moved = apply_transform(T, P)
+        d, j = tree.query(moved, distance_upper_bound=reach)
+        found = np.isfinite(d)
+        jj = np.where(found, j, 0)
+        near = found & (d < threshold)
+        agree = np.einsum("ij,ij->i", N @ T[:3, :3].T, QN[jj]) >= cfg.normal_cos
+        signed = np.einsum("ij,ij->i", moved - Q[jj], QN[jj])
+        # in front of the surface (mostly along its normal, not past its edge)
+        free = found & ~near & (signed > threshold) & (signed >= np.sqrt(0.5) * d)
+        out.append(float(np.mean(near & agree)) - cfg.free_weight * float(np.mean(free)))
+    return np.array(out)

@@ -1,0 +1,94 @@
+"""Hypothesis scores (rio3d.pose.verify) on constructed cases: the surface share, and the
+free-space score's three regions (on the surface, in front of it, behind or beside it)."""
+
+import numpy as np
+import pytest
+
+from rio3d.errors import UsageError
+from rio3d.geometry.rotations import axis_angle_matrix, rotation_z
+from rio3d.geometry.transforms import apply_transform, make_transform
+from rio3d.pose.verify import VerifyConfig, hypothesis_scores
+
+
+def grid(lo, hi, step=0.02):
+    axes = [np.arange(a, b + 1e-9, step) for a, b in zip(lo, hi, strict=True)]
+    return np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3)
+
+
+@pytest.fixture()
+def floor():
+    """A 4 m floor at z = 0 seen from above, and a 0.3 m patch of it as the object."""
+    pts = grid((-2, -2, 0), (2, 2, 0), 0.02)
+    nrm = np.tile([0.0, 0.0, 1.0], (len(pts), 1))
+    obj = grid((0, 0, 0), (0.3, 0.3, 0), 0.02)
+    return pts, nrm, obj, np.tile([0.0, 0.0, 1.0], (len(obj), 1))
+
+
+def poses():
+    on = np.eye(4)
+    above = make_transform(translation=[0, 0, 0.2])
+    below = make_transform(translation=[0, 0, -0.2])
+    beside = make_transform(translation=[3.0, 0, 0])
+    # on the floor, upside down
+    flipped = make_transform(axis_angle_matrix(np.array([1.0, 0, 0]), np.pi), [0, 0.3, 0])
+    return np.stack([on, above, below, beside, flipped])
+
+
+def test_surface_share_counts_points_near_the_rescan(floor):
+    pts, _, obj, _ = floor
+    s = hypothesis_scores(poses(), obj, None, pts, None, 0.03)
+    np.testing.assert_allclose(s, [1, 0, 0, 0, 1])
+
+
+def test_free_space_penalises_only_seen_empty_space(floor):
+    """On the surface: 1; hovering in front of the floor: -free_weight; under it (behind the
+    surface) or beside the room: unknown, 0; on it but upside down: normals disagree, 0."""
+    pts, nrm, obj, on = floor
+    cfg = VerifyConfig("free-space", free_weight=0.5)
+    s = hypothesis_scores(poses(), obj, on, pts, nrm, 0.03, cfg)
+    np.testing.assert_allclose(s, [1, -0.5, 0, 0, 0])
+
+
+def test_free_range_bounds_the_space_known_to_be_empty(floor):
+    pts, nrm, obj, on = floor
+    s = hypothesis_scores(poses()[1:2], obj, on, pts, nrm, 0.03,
+                          VerifyConfig("free-space", free_range=0.1))
+    np.testing.assert_allclose(s, [0])
+
+
+def test_free_space_picks_the_right_hypothesis_where_the_share_ties():
+    """A chair-like L (seat and back) in front of a wall: turned by 180 degrees about the
+    vertical, its seat still lies on the rescan's seat (half the points, on the surface
+    either way) but its back stands in the free space in front of the true back; the
+    free-space score widens the right pose's lead."""
+    seat = grid((0, 0, 0.45), (0.4, 0.4, 0.45))
+    back = grid((0, 0, 0.45), (0, 0.4, 0.85))
+    obj = np.concatenate([seat, back])
+    obj_n = np.concatenate([np.tile([0, 0, 1.0], (len(seat), 1)),
+                            np.tile([1.0, 0, 0], (len(back), 1))])
+    wall = grid((-0.6, -1, 0), (-0.6, 1.4, 1.5))
+    rescan = np.concatenate([obj, wall])
+    rescan_n = np.concatenate([obj_n, np.tile([1.0, 0, 0], (len(wall), 1))])
+    c = np.array([0.2, 0.2, 0])
+    R = rotation_z(np.pi)
+    turned = make_transform(R, c - R @ c)  # the back now at x = 0.4, facing -x
+    Ts = np.stack([turned, np.eye(4)])
+    surf = hypothesis_scores(Ts, obj, None, rescan, None, 0.03)
+    assert surf[0] < surf[1] and surf[0] > 0.5  # the seat: most points of both
+    s = hypothesis_scores(Ts, obj, obj_n, rescan, rescan_n, 0.03, VerifyConfig("free-space"))
+    assert np.argmax(s) == 1 and s[1] - s[0] > surf[1] - surf[0]
+    moved = apply_transform(turned, back)
+    assert np.all(moved[:, 0] > 0.35)
+
+
+@pytest.mark.parametrize("kwargs", [{"score": "volume"}, {"normal_cos": 2.0},
+                                    {"free_weight": -1.0}, {"refine_top": -1}])
+def test_modes_are_validated(kwargs):
+    with pytest.raises(UsageError, match="VerifyConfig"):
+        VerifyConfig(**kwargs)
+
+
+def test_free_space_needs_normals(floor):
+    pts, _, obj, _ = floor
+    with pytest.raises(UsageError, match="normals"):
+        hypothesis_scores(poses(), obj, None, pts, None, 0.03, VerifyConfig("free-space"))
