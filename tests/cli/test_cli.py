@@ -75,3 +75,14 @@ def test_pipeline_option_defaults_are_the_pipelines():
                                            "--paper-pose"]))
     assert (cfg.ransac.dof, cfg.candidates, cfg.refine, cfg.verify.refine_top) == \
         (6, 1, "none", 0)
+
+
+def test_combined_methods_are_checked_part_by_part():
+    from rio3d.cli.pipeline_cmds import _methods
+    from rio3d.errors import UsageError
+
+    assert _methods("fpfh,fpfh+rio") == ("fpfh", "fpfh+rio")
+    with pytest.raises(UsageError, match="unknown method"):
+        _methods("fpfh+sift")
+    with pytest.raises(UsageError, match="distinct"):
+        _methods("shot+shot")

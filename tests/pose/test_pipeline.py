@@ -149,3 +149,22 @@ def test_a_moved_object_is_found(tiny_dataset, tmp_path, method):
                       progress=False)[method]
     assert s["instances"] == 1
     assert s["at_10cm_10deg"]["recall"] == 100.0
+
+
+@pytest.mark.parametrize("method", ["fpfh", "rio"])
+def test_one_or_two_threads_give_the_same_predictions(tiny_dataset, tmp_path, method):
+    """`--threads 1` and `--threads 2`, each in its own process (Open3D reads its thread
+    count when it loads): the predictions files are identical byte for byte."""
+    import subprocess
+    import sys
+
+    _, ref, res = first_pair(tiny_dataset)
+    outs = []
+    for n in (1, 2):
+        out = tmp_path / f"p{n}.json"
+        subprocess.run([sys.executable, "-m", "rio3d.cli.main", "relocalize",
+                        str(tiny_dataset), "--reference", ref, "--rescan", res, "--method",
+                        method, "--threads", str(n), "--out", str(out)], check=True,
+                       capture_output=True)
+        outs.append(out.read_bytes())
+    assert outs[0] == outs[1]

@@ -44,6 +44,9 @@ def _methods(text: str) -> tuple[str, ...]:
 
 
 def cmd_relocalize(args: argparse.Namespace) -> int:
+    from rio3d.utils.threads import set_threads
+
+    set_threads(args.threads)
     from rio3d.dataset.predictions import write_predictions
     from rio3d.dataset.root import Dataset
     from rio3d.descriptors import make_descriptors
@@ -75,6 +78,9 @@ def cmd_relocalize(args: argparse.Namespace) -> int:
 
 
 def cmd_benchmark(args: argparse.Namespace) -> int:
+    from rio3d.utils.threads import set_threads
+
+    set_threads(args.threads)
     from rio3d.benchmark.runner import BenchmarkConfig, run_benchmark
 
     cfg = BenchmarkConfig(root=args.root, out=args.out, split=args.split,
@@ -141,6 +147,9 @@ def _add_pipeline_options(p: argparse.ArgumentParser) -> None:
                    help="nearest neighbours in descriptor space per keypoint (default 3)")
     p.add_argument("--mutual", action="store_true", help="keep mutual nearest neighbours only")
     p.add_argument("--seed", type=int, default=0, help="RANSAC seed (default 0)")
+    p.add_argument("--threads", type=positive_int, default=None,
+                   help="threads for PyTorch, Open3D and BLAS, in each worker (default: the "
+                        "libraries' own choice); the results do not depend on it")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -153,7 +162,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--reference", required=True, help="reference scan id")
     p.add_argument("--rescan", required=True, help="rescan id")
     p.add_argument("--method", default="fpfh",
-                   help="descriptor: fpfh, shot, rio, rio-60, rio-120, 3dmatch")
+                   help="descriptor: fpfh, shot, rio, rio-static, rio-60, rio-120, 3dmatch, "
+                        "or a combination joined by + (fpfh+rio)")
     p.add_argument("--instances", default=None,
                    help="comma-separated reference instance ids (default: the rescan's rigid "
                         "entries)")
@@ -174,7 +184,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--split", default="test", choices=SPLIT_NAMES,
                    help="train, validation, test (default) or all")
     p.add_argument("--methods", default="fpfh,shot",
-                   help="comma-separated methods (default fpfh,shot)")
+                   help="comma-separated methods (default fpfh,shot); a combination joins "
+                        "descriptors with + (fpfh+rio)")
     p.add_argument("--out", type=Path, required=True, help="output folder")
     p.add_argument("--workers", type=positive_int, default=1, help="scenes processed in parallel")
     p.add_argument("--limit", type=positive_int, default=None, help="at most this many pairs")

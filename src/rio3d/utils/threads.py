@@ -1,0 +1,31 @@
+"""How many threads the numerical libraries use (``--threads N``).
+
+PyTorch is told directly; Open3D and the BLAS behind numpy read ``OMP_NUM_THREADS`` (and
+their own variables) when their runtime starts, so the variables are set too, and the
+processes a command spawns inherit them. Call :func:`set_threads` before the work starts:
+the command line does so before it imports Open3D. The pipeline's results do not depend on
+the thread count (seeded streams, deterministic reductions), which a test checks.
+"""
+
+from __future__ import annotations
+
+import os
+
+_VARIABLES = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS")
+
+
+def set_threads(n: int | None) -> None:
+    """Use at most ``n`` threads in PyTorch, Open3D and BLAS (None leaves the defaults)."""
+    if n is None:
+        return
+    if n < 1:
+        from rio3d.errors import UsageError
+
+        raise UsageError(f"the number of threads must be at least 1, not {n}")
+    for var in _VARIABLES:
+        os.environ[var] = str(n)
+    try:
+        import torch
+    except ImportError:  # pragma: no cover - torch is a dependency
+        return
+    torch.set_num_threads(n)
