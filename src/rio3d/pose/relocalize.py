@@ -270,23 +270,20 @@ class Relocalizer:
         else:
             scores = np.zeros(1)
         icp = cfg.refine == "icp"
-        if icp and vc.refine_top > 0 and len(cands) > 1:
-            top = [int(i) for i in np.argsort(-scores, kind="stable")[:vc.refine_top]]
-            with self.timer("refine"):
-                fits = [icp_refine(obj, pts, nrm, cands[i][0], cfg.icp_distance, tree=tree)
-                        for i in top]
-                again = hypothesis_scores(np.stack([T for T, _ in fits]), obj, obj_n, pts,
-                                          nrm, thr, vc, tree)
-            b = int(np.argmax(again))
-            pose.coarse_transform = cands[top[b]][0].copy()
-            pose.inliers = int(cands[top[b]][1].sum())
-            pose.transform, pose.fitness = fits[b]
-            return pose
-        b = int(np.argmax(scores))
-        pose.transform, pose.inliers = cands[b][0], int(cands[b][1].sum())
-        pose.coarse_transform = pose.transform.copy()
+        # the hypotheses refined before the choice (by default only the best-scored one)
+        many = icp and vc.refine_top > 0 and len(cands) > 1
+        top = [int(i) for i in np.argsort(-scores, kind="stable")[:vc.refine_top if many else 1]]
+        fits = [(cands[i][0], 0.0) for i in top]
         if icp:
             with self.timer("refine"):
-                pose.transform, pose.fitness = icp_refine(obj, pts, nrm, pose.transform,
-                                                          cfg.icp_distance, tree=tree)
+                fits = [icp_refine(obj, pts, nrm, T, cfg.icp_distance, tree=tree)
+                        for T, _ in fits]
+                if many:  # score the refined poses again and take the best
+                    again = hypothesis_scores(np.stack([T for T, _ in fits]), obj, obj_n, pts,
+                                              nrm, thr, vc, tree)
+                    b = int(np.argmax(again))
+                    top, fits = top[b:b + 1], fits[b:b + 1]
+        pose.coarse_transform = cands[top[0]][0].copy()
+        pose.inliers = int(cands[top[0]][1].sum())
+        pose.transform, pose.fitness = fits[0]
         return pose
