@@ -111,6 +111,21 @@ def build_toy(root: Path) -> Toy:
     return Toy(root, ref, res, M, centres, motions, T, amb)
 
 
+@pytest.fixture(autouse=True, scope="session")
+def _own_user_cache(tmp_path_factory):
+    """The tests' own user cache: models installed by a user (``rio3d train --install``)
+    must not change what the tests load, and the tests must not install into the user's."""
+    import os
+
+    old = os.environ.get("RIO3D_CACHE")
+    os.environ["RIO3D_CACHE"] = str(tmp_path_factory.mktemp("user-cache"))
+    yield
+    if old is None:
+        os.environ.pop("RIO3D_CACHE", None)
+    else:
+        os.environ["RIO3D_CACHE"] = old
+
+
 @pytest.fixture
 def toy(tmp_path: Path) -> Toy:
     return build_toy(tmp_path / "toy")
@@ -129,3 +144,35 @@ def tiny_dataset(tmp_path_factory) -> Path:
     cfg.split = (0.0, 0.0, 1.0)
     generate_dataset(root, cfg, progress=False)
     return root
+
+
+def run_killed(args: list[str], ready, timeout: float = 300.0) -> None:
+    """Run ``python -m rio3d.cli.main ARGS`` (or ``python ARGS`` when ``args[0]`` is ``-c``)
+    and SIGKILL it, with any worker it started, as soon as ``ready()`` is true; fail when it
+    ends by itself first, since the test then proves nothing."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    cmd = [sys.executable, *args] if args[0] == "-c" else [sys.executable, "-m",
+                                                           "rio3d.cli.main", *args]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            start_new_session=True, cwd=Path(__file__).resolve().parent.parent)
+    start = time.monotonic()
+    try:
+        while not ready():
+            if proc.poll() is not None:
+                raise AssertionError("the run ended before it could be killed: "
+                                     + proc.stderr.read().decode()[-2000:])
+            if time.monotonic() - start > timeout:
+                raise AssertionError("the run never reached the point to kill it at")
+            time.sleep(0.05)
+        os.killpg(proc.pid, signal.SIGKILL)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+        proc.stderr.close()
+    assert proc.returncode == -signal.SIGKILL

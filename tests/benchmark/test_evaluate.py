@@ -59,3 +59,46 @@ def test_predictions_file_errors(tmp_path):
     p.write_text('{"predictions": [{"reference": "a", "rescan": "b", "instance": "x"}]}')
     with pytest.raises(DatasetError, match="instance"):
         read_predictions(p)
+
+
+def _partly_scanned_table(toy, with_box: bool) -> None:
+    """Rewrite the toy's reference so that only the -x part of table 5 (C4, 0.8 m wide) was
+    scanned: its labelled vertices' box is centred 0.15 m off the table's axis. The
+    annotation's box (when kept) is the whole table's, centred on the axis."""
+    from rio3d.dataset.semseg import OrientedBox, read_semseg, write_semseg
+    from tests.conftest import box_mesh, write_scan
+
+    sizes = {1: (0.5, 0.4, 1.0), 2: (0.4, 0.3, 0.15), 3: (0.4, 0.3, 0.15), 4: (0.3, 0.3, 0.3)}
+    labels = {1: "chair", 2: "pillow", 3: "pillow", 4: "box", 5: "table"}
+    parts = [(i, labels[i], *box_mesh(toy.centres[i], sizes[i])) for i in sizes]
+    c = toy.centres[5]
+    parts.append((5, "table", *box_mesh(c + [-0.15, 0.0, 0.0], (0.5, 0.8, 0.8))))
+    folder = toy.root / toy.ref
+    write_scan(folder, toy.ref, parts)
+    s = read_semseg(folder / "semseg.v2.json")
+    for g in s.groups:
+        if g.object_id == 5:
+            g.obb = OrientedBox(c.copy(), np.array([0.8, 0.8, 0.8]), np.eye(3)) if with_box \
+                else None
+    write_semseg(folder / "semseg.v2.json", s)
+
+
+@pytest.mark.parametrize("with_box", [True, False])
+def test_symmetry_axis_from_the_annotated_box(toy, with_box):
+    """A quarter turn of a C4 table about its true axis is correct when the annotation has a
+    box; without one the axis comes from the partly scanned vertices, 15 cm off, and the
+    same prediction is scored 21 cm off."""
+    _partly_scanned_table(toy, with_box)
+    c = toy.centres[5]
+    R = rotation_z(np.pi / 2)
+    pred = toy.T[5] @ make_transform(R, c - R @ c)
+    ev = evaluate(Dataset(toy.root), [Prediction(toy.ref, toy.rescan, 5, pred)])
+    r5 = next(r for r in ev.results if r.instance == 5)
+    assert r5.error.rotation_deg == pytest.approx(0, abs=1e-5)
+    if with_box:
+        np.testing.assert_allclose(r5.centre[:2], c[:2], atol=1e-9)
+        assert r5.error.translation_m == pytest.approx(0, abs=1e-6)
+        assert r5.error.correct((0.1, 10.0))
+    else:
+        assert r5.error.translation_m == pytest.approx(0.15 * np.sqrt(2), abs=1e-3)
+        assert not r5.error.correct((0.2, 20.0))

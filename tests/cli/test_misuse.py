@@ -25,6 +25,12 @@ def run(capsys, argv):
     ["synth", "{tmp}/s", "--scenes", "2", "--preset", "huge"],
     ["train", "{root}", "--epochs", "0", "--out", "{tmp}/t"],
     ["match-eval", "{root}", "--split", "nope", "--methods", "fpfh", "--out", "{tmp}/m"],
+    ["benchmark", "{root}", "--weights", "rio", "--out", "{tmp}/b"],
+    ["benchmark", "{root}", "--weights", "fpfh={root}/3RScan.json", "--out", "{tmp}/b"],
+    ["benchmark", "{root}", "--weights", "rio={tmp}/none.pt", "--out", "{tmp}/b"],
+    ["relocalize", "{root}", "--reference", "r", "--rescan", "s", "--out", "{tmp}/p.json",
+     "--weights", "rio={tmp}/none.pt"],
+    ["match-eval", "{root}", "--weights", "rio=", "--out", "{tmp}/m"],
 ])
 def test_usage_errors_exit_2_in_one_line(toy, tmp_path, capsys, argv):
     argv = [a.format(root=toy.root, tmp=tmp_path) for a in argv]

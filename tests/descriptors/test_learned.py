@@ -2,7 +2,8 @@ import numpy as np
 import pytest
 import torch
 
-from rio3d.descriptors.learned import LearnedDescriptor, load_checkpoint, shipped_weights
+from rio3d.descriptors.learned import LearnedDescriptor, load_checkpoint
+from rio3d.descriptors.weights import shipped_weights
 from rio3d.errors import RioError
 from rio3d.models.networks import NetConfig, build_network
 from rio3d.synth.primitives import box

@@ -5,7 +5,7 @@ from pathlib import Path
 import pytest
 import torch
 
-from rio3d.descriptors.learned import LEARNED_METHODS, shipped_weights
+from rio3d.descriptors.weights import LEARNED_METHODS, shipped_weights
 from rio3d.errors import RioError
 from rio3d.models.checkpoint import load_checkpoint, load_state
 

@@ -78,7 +78,7 @@ def test_resume_gives_the_same_model(tmp_path):
     other.lr = 0.5
     from rio3d.errors import RioError
 
-    with pytest.raises(RioError, match="other settings"):
+    with pytest.raises(RioError, match=r"other lr; pass --fresh"):
         train(other, progress=False, data=data)
 
 
@@ -94,3 +94,54 @@ def test_dynamic_stage_trains_only_the_head(tmp_path):
     head = [k for k in a if k.startswith("head.")]
     assert all(torch.equal(a[k], b[k]) for k in enc)
     assert any(not torch.equal(a[k], b[k]) for k in head)
+
+
+_TRAIN_SCRIPT = """
+import sys
+from pathlib import Path
+from tests.models.test_train import blob_set, cfg_for
+from rio3d.models.train import train
+train(cfg_for(Path(sys.argv[1]), "run", 3), progress=False, data=blob_set(48))
+"""
+
+
+def test_a_training_killed_midway_resumes_exactly(tmp_path):
+    """SIGKILL a training run after its first epoch's checkpoint, start it again, and its
+    model equals that of an uninterrupted run."""
+    from tests.conftest import run_killed
+
+    data = blob_set(48)
+    whole = torch.load(train(cfg_for(tmp_path / "a", "run", 3), progress=False, data=data),
+                       weights_only=True)["state_dict"]
+    run_killed(["-c", _TRAIN_SCRIPT, str(tmp_path / "b")],
+               lambda: (tmp_path / "b" / "run" / "epoch-001.pt").is_file())
+    assert not (tmp_path / "b" / "run" / "model.pt").exists()
+    resumed = torch.load(train(cfg_for(tmp_path / "b", "run", 3), progress=False, data=data),
+                         weights_only=True)["state_dict"]
+    for k in whole:
+        torch.testing.assert_close(whole[k], resumed[k], rtol=0, atol=0)
+
+
+def test_a_run_with_other_settings_or_init_is_refused_until_fresh(tmp_path):
+    """The run's stamp covers the settings and the --init checkpoint's content; the error
+    names what differs and the flag that starts afresh."""
+    from rio3d.errors import RioError
+    from rio3d.models.train import discard_run
+
+    data = blob_set(48)
+    init = train(cfg_for(tmp_path, "init", 1), progress=False, data=data)
+    cfg = cfg_for(tmp_path, "run", 1)
+    cfg.init = tmp_path / "init.pt"
+    cfg.init.write_bytes(init.read_bytes())
+    train(cfg, progress=False, data=data)
+    cfg.epochs = 2
+    ck = torch.load(init, weights_only=True)  # same path, other content
+    ck["state_dict"] = {k: v + 0.01 if v.is_floating_point() else v
+                        for k, v in ck["state_dict"].items()}
+    torch.save(ck, cfg.init)
+    with pytest.raises(RioError, match=r"other init_sha256.*--fresh"):
+        train(cfg, progress=False, data=data)
+    discard_run(cfg.out)
+    assert not (cfg.out / "last.pt").exists()
+    train(cfg, progress=False, data=data)
+    assert len(json.loads((cfg.out / "loss.json").read_text())) == 2

@@ -1,5 +1,6 @@
 """The pipeline end to end on a tiny synthetic dataset."""
 
+import hashlib
 import json
 
 import numpy as np
@@ -168,3 +169,61 @@ def test_one_or_two_threads_give_the_same_predictions(tiny_dataset, tmp_path, me
                        capture_output=True)
         outs.append(out.read_bytes())
     assert outs[0] == outs[1]
+
+
+def test_a_benchmark_killed_midway_resumes_exactly(tiny_dataset, tmp_path):
+    """SIGKILL a benchmark as soon as its first pair file is written, start it again, and
+    it ends with the predictions, metrics and diagnostics of an uninterrupted run."""
+    from tests.conftest import run_killed
+
+    args = ["benchmark", str(tiny_dataset), "--methods", "fpfh,shot", "--quiet"]
+    whole, killed = tmp_path / "whole", tmp_path / "killed"
+    assert main([*args, "--out", str(whole)]) == 0
+    run_killed([*args, "--out", str(killed)],
+               lambda: any((killed / "fpfh" / "pairs").glob("*.json")))
+    assert not (killed / "tables.md").exists()
+    assert main([*args, "--out", str(killed)]) == 0
+    for m in ("fpfh", "shot"):
+        for f in ("predictions.json", "metrics.json", "instances.json"):
+            assert (killed / m / f).read_bytes() == (whole / m / f).read_bytes(), (m, f)
+
+
+def test_the_weights_used_are_recorded_and_other_weights_recompute(tiny_dataset, tmp_path,
+                                                                   monkeypatch):
+    """A benchmark records which weights each learned method loaded. Installing a model
+    (in the user cache) or naming one with --weights changes the pair stamps, so that no
+    pair made with other weights is reused; a copy of the shipped file stamps as the
+    shipped file does."""
+    import shutil
+
+    from rio3d.benchmark.runner import pair_stamp
+    from rio3d.descriptors.weights import shipped_weights
+    from rio3d.utils.cache import installed_model_path
+
+    monkeypatch.setenv("RIO3D_CACHE", str(tmp_path / "cache"))
+    root = moved_copy(tiny_dataset, tmp_path)
+    ds = Dataset(root)
+    ref, rid = ds.scenes[0].reference, ds.scenes[0].scans[0].scan_id
+    copy = tmp_path / "rio-copy.pt"
+    shutil.copyfile(shipped_weights("rio"), copy)
+    out = tmp_path / "b"
+    assert main(["benchmark", str(root), "--methods", "fpfh+rio", "--out", str(out),
+                 "--quiet", "--weights", f"rio={copy}"]) == 0
+    w = json.loads((out / "fpfh+rio" / "weights.json").read_text())
+    assert list(w) == ["rio"] and w["rio"]["source"] == "--weights"
+    assert w["rio"]["path"] == str(copy)
+    assert w["rio"]["sha256"] == hashlib.sha256(copy.read_bytes()).hexdigest()
+    assert f"`rio` --weights (`{copy}`" in (out / "tables.md").read_text()
+
+    def stamp(weights=None, method="rio"):
+        return pair_stamp(BenchmarkConfig(root=root, out=out, weights=weights or {}),
+                          method, ref, rid)
+
+    shipped, fpfh = stamp(), stamp(method="fpfh")
+    assert stamp({"rio": copy}) == shipped
+    assert stamp({"rio": shipped_weights("rio-static")}) != shipped
+    installed = installed_model_path("rio")
+    installed.parent.mkdir(parents=True)
+    shutil.copyfile(shipped_weights("rio-static"), installed)
+    assert stamp() != shipped and stamp(method="fpfh+rio") != stamp({"rio": copy}, "fpfh+rio")
+    assert stamp({"rio": copy}) == shipped and stamp(method="fpfh") == fpfh

@@ -75,3 +75,16 @@ def test_symmetry_label_matches_geometry(family):
             assert dist(deg) < 0.004, (family, seed, deg, dist(deg))
         if m.symmetry is Symmetry.C2:  # and not more than C2
             assert dist(90) > 0.01
+
+
+@pytest.mark.parametrize("family", sorted(FAMILIES))
+def test_symmetric_models_are_centred_on_their_axis(family):
+    """The generator writes each instance's annotated box from its model's bounds; for a
+    symmetric model the box's centre must lie on the symmetry axis (local x = y = 0), since
+    the evaluator measures translation errors there."""
+    for seed in SEEDS:
+        m = make_model(family, seed)
+        if m.symmetry is Symmetry.NONE:
+            continue
+        lo, hi = m.bounds()
+        assert np.abs((lo + hi)[:2] / 2).max() < 0.004, (family, seed, (lo + hi) / 2)

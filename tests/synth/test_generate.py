@@ -125,3 +125,49 @@ def test_cli_synth_and_render(tmp_path, capsys):
         assert im.size == (200, 150)
         assert np.asarray(im).std() > 5  # not a blank picture
     assert main(["render", str(tmp_path / "nope"), "--out", str(png)]) == 1
+
+
+def test_annotated_boxes_hold_the_labelled_vertices(tiny):
+    """Each instance's semseg box is its model's box at its true pose: the labelled vertices
+    (which carry the scan's noise and drift) lie inside it, grown by a few centimetres."""
+    root, _ = tiny
+    ds = Dataset(root)
+    checked = 0
+    for sid in ds.scan_ids:
+        scan = ds.scan(sid)
+        for g in scan.semseg.groups:
+            assert g.obb is not None
+            pts = scan.instance_points(g.object_id)
+            local = (pts - g.obb.centroid) @ g.obb.axes
+            inside = np.all(np.abs(local) <= g.obb.axes_lengths / 2 + 0.05, axis=1)
+            assert inside.mean() > 0.95, (sid, g.object_id, g.label, inside.mean())
+            checked += 1
+    assert checked >= 10
+
+
+def test_another_generator_version_is_refused(tiny, tmp_path):
+    root, cfg = tiny
+    again = tmp_path / "old"
+    shutil.copytree(root, again)
+    path = again / ".synth" / "config.json"
+    rec = json.loads(path.read_text())
+    rec["generator_version"] = 3
+    path.write_text(json.dumps(rec))
+    with pytest.raises(RioError, match="generator version 3"):
+        generate_dataset(again, cfg, progress=False)
+
+
+def test_a_generation_killed_midway_resumes_exactly(tmp_path):
+    """SIGKILL `rio3d synth` once its first scene is finished, while the second is being
+    made, start it again, and the dataset is byte for byte an uninterrupted one."""
+    from tests.conftest import run_killed
+
+    args = ["synth", "--preset", "tiny", "--scenes", "2", "--seed", "11", "--rescans", "1",
+            "--no-sequence", "--quiet"]
+    whole, killed = tmp_path / "whole", tmp_path / "killed"
+    assert main([*args[:1], str(whole), *args[1:]]) == 0
+    run_killed([*args[:1], str(killed), *args[1:]],
+               lambda: (killed / ".synth" / "scenes" / "scene-00000.json").is_file())
+    assert not (killed / ".synth" / "scenes" / "scene-00001.json").is_file()
+    assert main([*args[:1], str(killed), *args[1:]]) == 0
+    assert digest(killed) == digest(whole)

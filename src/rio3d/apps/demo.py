@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import hashlib
+import importlib.util
 import json
-import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -12,23 +12,24 @@ from rio3d.benchmark.diagnostics import cause_counts
 from rio3d.benchmark.runner import BenchmarkConfig, run_benchmark
 from rio3d.benchmark.tables import causes_table, table3, table4
 from rio3d.synth.config import SynthConfig
+from rio3d.utils.cache import user_cache
 
 
 def available_methods() -> tuple[str, ...]:
-    """Every method that can run here: the hand-crafted ones and each learned one whose
-    weights ship with the package."""
+    """Every method that can run here: the hand-crafted ones and each learned one with
+    weights installed or shipped with the package."""
     methods = ["fpfh", "shot"]
-    try:
-        from rio3d.descriptors.learned import LEARNED_METHODS, shipped_weights
-    except ImportError:
+    if importlib.util.find_spec("torch") is None:  # the learned methods need it
         return tuple(methods)
-    methods += [m for m in ("3dmatch", "rio-static", "rio") if m in LEARNED_METHODS
-                and shipped_weights(m)]
+    from rio3d.descriptors.weights import resolve_weights
+
+    methods += [m for m in ("3dmatch", "rio-static", "rio") if resolve_weights(m)]
     return tuple(methods)
 
 
 def default_cache() -> Path:
-    return Path(os.environ.get("RIO3D_CACHE", Path.home() / ".cache" / "rio3d"))
+    """The demo's dataset cache: the user cache (:func:`rio3d.utils.cache.user_cache`)."""
+    return user_cache()
 
 
 @dataclass

@@ -57,15 +57,21 @@ class Evaluation:
 def instance_centre(scan, instance: int, symmetry: Symmetry) -> np.ndarray:
     """The point of an instance whose displacement is its translation error.
 
-    The mean of its labelled vertices in the reference scan; for a symmetric object that
-    point is moved onto the symmetry axis (the vertical through the centre of the vertices'
-    gravity-aligned bounding box), since any point off the axis moves under the symmetry and
-    a pose turned about the true axis would otherwise show a translation error.
+    Without symmetry: the mean of its labelled vertices in the reference scan. For a C2, C4
+    or C-infinity object that point is moved onto the symmetry axis, since any point off the
+    axis moves under the symmetry and a pose turned about the true axis would otherwise show
+    a translation error. The axis is the vertical through the centroid of the object's
+    annotated box (``semseg.v2.json``, ``segGroups[].obb.centroid``); only where the
+    annotation has no box is it the vertical through the centre of the labelled vertices'
+    gravity-aligned box, which a partly scanned object can shift by centimetres.
     """
     c = scan.instance_centre(instance)
     if Symmetry.parse(int(symmetry)) is not Symmetry.NONE:
         c = c.copy()
-        c[:2] = OrientedBox.from_points(scan.instance_points(instance)).centroid[:2]
+        box = scan.instance_box(instance)
+        if box is None:
+            box = OrientedBox.from_points(scan.instance_points(instance))
+        c[:2] = box.centroid[:2]
     return c
 
 

@@ -10,7 +10,7 @@ positive ranks among the k nearest against 50 random negatives. All in percent.
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -131,16 +131,19 @@ def precision_recall(d_pos: np.ndarray, d_neg: np.ndarray) -> tuple[np.ndarray, 
 
 
 def run_match_eval(root: Path, methods: tuple[str, ...], out: Path, split: str = "test",
-                   seed: int = 0, max_pairs: int = 3000, progress: bool = True
-                   ) -> dict[str, dict]:
-    """Evaluate each method on the same pairs; write ``match_metrics.json`` and a
-    precision-recall picture into ``out``."""
+                   seed: int = 0, max_pairs: int = 3000, progress: bool = True,
+                   weights: Mapping[str, str | Path] | None = None) -> dict[str, dict]:
+    """Evaluate each method on the same pairs; write ``match_metrics.json`` (with the weights
+    each learned method loaded) and a precision-recall picture into ``out``. ``weights``
+    overrides a learned method's installed or shipped weights."""
     from tqdm import tqdm
 
     from rio3d.descriptors import make_descriptor
 
     ds = Dataset(root)
-    descriptors = {m: make_descriptor(m) for m in methods}
+    from rio3d.descriptors.weights import weights_record
+
+    descriptors = {m: make_descriptor(m, weights) for m in methods}
     dists: dict[str, list[tuple[np.ndarray, np.ndarray, np.ndarray]]] = {m: [] for m in methods}
     n_pairs = 0
     with tqdm(total=max_pairs, desc="match-eval", unit="pair", disable=not progress) as bar:
@@ -158,7 +161,9 @@ def run_match_eval(root: Path, methods: tuple[str, ...], out: Path, split: str =
         dp, dn, dpool = (np.concatenate(x) for x in zip(*dists[m], strict=True))
         results[m] = matching_metrics(dp, dn, dpool)
         curves[m] = precision_recall(dp, dn)
-    results_meta = {"pairs": n_pairs, "split": split}
+    used = {m: weights_record(m, weights) for m in methods}
+    results_meta = {"pairs": n_pairs, "split": split,
+                    "weights": {m: r for m, r in used.items() if r is not None}}
     out.mkdir(parents=True, exist_ok=True)
     write_json_atomic(out / "match_metrics.json", {**results, "_pairs": results_meta})
     _plot(curves, out / "precision_recall.png")

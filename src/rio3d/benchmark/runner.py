@@ -16,6 +16,7 @@ from __future__ import annotations
 import hashlib
 import json
 from collections import defaultdict
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal
@@ -60,6 +61,8 @@ class BenchmarkConfig:
         reloc: the re-localization settings shared by all methods.
         translation_error: the evaluator's translation error (``centre`` or ``literal``).
         limit: process at most this many pairs (None for all).
+        weights: learned method -> weights file, over the installed and shipped ones
+            (``--weights METHOD=PATH``).
     """
 
     root: Path
@@ -70,6 +73,7 @@ class BenchmarkConfig:
     reloc: RelocalizerConfig = field(default_factory=RelocalizerConfig)
     translation_error: Literal["centre", "literal"] = "centre"
     limit: int | None = None
+    weights: dict[str, Path] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         check_choice("BenchmarkConfig", "split", self.split, SPLIT_NAMES)
@@ -84,26 +88,35 @@ def _pair_file(out: Path, method: str, rescan: str) -> Path:
     return out / method / "pairs" / f"{rescan}.json"
 
 
-_WEIGHTS_HASH: dict[str, str | None] = {}
-
-
-def weights_digest(method: str) -> str | None:
+def weights_digest(method: str, overrides: Mapping[str, str | Path] | None = None
+                   ) -> str | None:
     """The SHA-256 of the weights a learned method loads (None for hand-crafted ones); of a
-    combination, the digests of its parts joined by ``+``."""
-    if method not in _WEIGHTS_HASH:
-        from rio3d.descriptors import method_parts
-        from rio3d.descriptors.learned import LEARNED_METHODS, shipped_weights
+    combination, the digests of its parts joined by ``+``. ``overrides`` are the
+    ``--weights`` files (see :func:`rio3d.descriptors.weights.resolve_weights`)."""
+    from rio3d.descriptors import method_parts
+    from rio3d.descriptors.weights import weights_record
 
-        parts = method_parts(method)
-        if len(parts) > 1:
-            digests = [weights_digest(p) for p in parts]
-            _WEIGHTS_HASH[method] = (None if all(d is None for d in digests)
-                                     else "+".join(str(d) for d in digests))
-        else:
-            path = shipped_weights(method) if method in LEARNED_METHODS else None
-            _WEIGHTS_HASH[method] = (None if path is None
-                                     else hashlib.sha256(path.read_bytes()).hexdigest())
-    return _WEIGHTS_HASH[method]
+    parts = method_parts(method)
+    if len(parts) > 1:
+        digests = [weights_digest(p, overrides) for p in parts]
+        return None if all(d is None for d in digests) else "+".join(str(d) for d in digests)
+    rec = weights_record(method, overrides)
+    return None if rec is None else rec["sha256"]
+
+
+def weights_used(method: str, overrides: Mapping[str, str | Path] | None = None
+                 ) -> dict[str, dict]:
+    """Each learned descriptor of a method with the weights it loads (source, path,
+    SHA-256): what ``OUT/<method>/weights.json`` records."""
+    from rio3d.descriptors import method_parts
+    from rio3d.descriptors.weights import weights_record
+
+    out = {}
+    for p in method_parts(method):
+        rec = weights_record(p, overrides)
+        if rec is not None:
+            out[p] = rec
+    return out
 
 
 def pair_stamp(cfg: BenchmarkConfig, method: str, reference: str, rescan: str) -> str:
@@ -118,7 +131,7 @@ def pair_stamp(cfg: BenchmarkConfig, method: str, reference: str, rescan: str) -
     files = [file_signature(root / "3RScan.json")]
     for sid in (reference, rescan):
         files += [file_signature(root / sid / f) for f in (MESH_FILE, LABELS_FILE, SEMSEG_FILE)]
-    key = [PAIR_FORMAT, __version__, method, weights_digest(method),
+    key = [PAIR_FORMAT, __version__, method, weights_digest(method, cfg.weights),
            config_to_dict(cfg.reloc), files]
     return hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()[:20]
 
@@ -208,7 +221,7 @@ def run_scene(cfg: BenchmarkConfig, reference: str, rescans: list[str]) -> list[
             if _pair_done(cfg.out, method, rid, stamp):
                 continue
             if method not in descriptors:
-                descriptors[method] = make_descriptors(method)
+                descriptors[method] = make_descriptors(method, cfg.weights)
             timer = Timer()
             res = relocalize_pair(ds, reference, rid, descriptors[method], cfg.reloc,
                                   geometries=geoms, timer=timer)
@@ -293,6 +306,7 @@ def summarize_method(cfg: BenchmarkConfig, method: str, ds: Dataset,
     per_pair = {s: seconds.get(s, 0.0) / n for s in STAGES}
     per_pair["total"] = sum(per_pair.values())
     desc_s = seconds.get("descriptors", 0.0)
+    write_json_atomic(mdir / "weights.json", weights_used(method, cfg.weights))
     write_json_atomic(mdir / "timing.json", {
         "pairs": len(pairs), "seconds_per_pair": per_pair,
         "keypoints_per_second": keypoints / desc_s if desc_s > 0 else 0.0})
@@ -331,6 +345,18 @@ def run_benchmark(cfg: BenchmarkConfig, progress: bool = True) -> dict[str, dict
     return summaries
 
 
+def _weights_line(cfg: BenchmarkConfig) -> str:
+    """The weights the learned methods of a run loaded, as a sentence (empty for none)."""
+    seen: dict[str, dict] = {}
+    for m in cfg.methods:
+        seen.update(weights_used(m, cfg.weights))
+    if not seen:
+        return ""
+    parts = [f"`{d}` {r['source']} (`{r['path']}`, sha256 {str(r['sha256'])[:12]})"
+             for d, r in seen.items()]
+    return " Weights: " + "; ".join(parts) + "."
+
+
 def tables_markdown(summaries: dict[str, dict], cfg: BenchmarkConfig,
                     causes: dict[str, dict[str, int]] | None = None) -> str:
     """The tables file: this run's Tables 3 and 4 and failure causes, then the paper's
@@ -340,7 +366,7 @@ def tables_markdown(summaries: dict[str, dict], cfg: BenchmarkConfig,
             f"`{cfg.reloc.keypoints.method}`, hypotheses "
             f"`{'gravity' if cfg.reloc.ransac.dof == 4 else '6dof'}`, {cfg.reloc.candidates} "
             f"candidates scored by `{cfg.reloc.verify.score}`, refinement "
-            f"`{cfg.reloc.refine}`.\n\n"
+            f"`{cfg.reloc.refine}`.{_weights_line(cfg)}\n\n"
             "## Table 3: recall and median errors of the correct predictions\n\n"
             f"{table3(summaries)}\n\n## Table 4: recall per class at 20 cm, 20 deg\n\n"
             f"{table4(summaries)}\n\n"

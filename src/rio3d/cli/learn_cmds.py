@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from rio3d.cli.pipeline_cmds import add_weights_option
 from rio3d.cli.types import SPLIT_NAMES, positive_float, positive_int
 
 
@@ -18,6 +19,10 @@ def cmd_train(args: argparse.Namespace) -> int:
                       batch_size=args.batch_size, lr=args.lr, paper_width=args.paper_width,
                       seed=args.seed, threads=args.threads, cache=args.cache,
                       workers=args.workers)
+    if args.fresh:
+        from rio3d.models.train import discard_run
+
+        discard_run(args.out)
     if args.stage == "dynamic" and args.init is None:
         print("note: a dynamic stage usually starts from a static model (--init)")
     model = train(cfg, progress=not args.quiet)
@@ -25,16 +30,19 @@ def cmd_train(args: argparse.Namespace) -> int:
     if args.install:
         from rio3d.models.train import install_model
 
-        print(f"installed as {install_model(model, cfg)}")
+        print(f"installed as {install_model(model, cfg)}: the methods load it from now on, "
+              "over the shipped weights (delete the file to go back to them)")
     return 0
 
 
 def cmd_match_eval(args: argparse.Namespace) -> int:
     from rio3d.benchmark.match_eval import run_match_eval, table2
     from rio3d.cli.pipeline_cmds import _methods
+    from rio3d.descriptors.weights import parse_weights_options
 
     res = run_match_eval(args.root, _methods(args.methods), args.out, args.split, args.seed,
-                         args.max_pairs, progress=not args.quiet)
+                         args.max_pairs, progress=not args.quiet,
+                         weights=parse_weights_options(args.weights))
     print(table2(res))
     print(f"\nwrote {args.out / 'match_metrics.json'} and {args.out / 'precision_recall.png'}")
     return 0
@@ -52,8 +60,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--model", choices=("rio", "rio-60", "rio-120", "3dmatch"), default="rio",
                    help="rio (multi-scale), rio-60 / rio-120 (single scale), 3dmatch")
     p.add_argument("--install", action="store_true",
-                   help="also copy the final model into the package as the default weights "
-                        "of its method (rio-static for a static rio run)")
+                   help="also install the final model as the weights of its method (rio-static "
+                        "for a static rio run) in the user cache, $RIO3D_CACHE/models or "
+                        "~/.cache/rio3d/models, where the methods look before the shipped "
+                        "weights")
+    p.add_argument("--fresh", action="store_true",
+                   help="start afresh: discard the checkpoints of an earlier run in OUT "
+                        "instead of resuming it")
     p.add_argument("--stage", choices=("static", "dynamic"), default="static",
                    help="training data: static pairs, or dynamic pairs on moved objects")
     p.add_argument("--init", type=Path, default=None, help="checkpoint to start from")
@@ -93,4 +106,5 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--max-pairs", type=positive_int, default=3000,
                    help="pairs at most (default 3000)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_weights_option(p)
     p.set_defaults(func=cmd_match_eval)

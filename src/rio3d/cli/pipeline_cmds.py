@@ -50,6 +50,7 @@ def cmd_relocalize(args: argparse.Namespace) -> int:
     from rio3d.dataset.predictions import write_predictions
     from rio3d.dataset.root import Dataset
     from rio3d.descriptors import make_descriptors
+    from rio3d.descriptors.weights import parse_weights_options
     from rio3d.pose.pipeline import relocalize_pair
 
     ds = Dataset(args.root)
@@ -61,7 +62,8 @@ def cmd_relocalize(args: argparse.Namespace) -> int:
             raise UsageError(f"--instances must be comma-separated ids, not {args.instances!r}"
                            ) from None
     method = _methods(args.method)[0]
-    res = relocalize_pair(ds, args.reference, args.rescan, make_descriptors(method),
+    weights = parse_weights_options(args.weights)
+    res = relocalize_pair(ds, args.reference, args.rescan, make_descriptors(method, weights),
                           _reloc_config(args), instances)
     write_predictions(args.out, res.predictions())
     for p in res.poses:
@@ -82,11 +84,12 @@ def cmd_benchmark(args: argparse.Namespace) -> int:
 
     set_threads(args.threads)
     from rio3d.benchmark.runner import BenchmarkConfig, run_benchmark
+    from rio3d.descriptors.weights import parse_weights_options
 
     cfg = BenchmarkConfig(root=args.root, out=args.out, split=args.split,
                           methods=_methods(args.methods), workers=args.workers,
                           reloc=_reloc_config(args), translation_error=args.translation_error,
-                          limit=args.limit)
+                          limit=args.limit, weights=parse_weights_options(args.weights))
     run_benchmark(cfg, progress=not args.quiet)
     print((cfg.out / "tables.md").read_text())
     return 0
@@ -112,6 +115,14 @@ class _DEFAULT:
     verify = "free-space"
     verify_refine = 0
     verify_distance = 0.03
+
+
+def add_weights_option(p: argparse.ArgumentParser) -> None:
+    """``--weights METHOD=PATH``, repeatable."""
+    p.add_argument("--weights", action="append", default=None, metavar="METHOD=PATH",
+                   help="weights file of a learned method, over the installed (rio3d train "
+                        "--install) and shipped ones; repeat for several methods "
+                        "(rio=runs/rio-dynamic/model.pt)")
 
 
 def _add_pipeline_options(p: argparse.ArgumentParser) -> None:
@@ -147,6 +158,7 @@ def _add_pipeline_options(p: argparse.ArgumentParser) -> None:
                    help="nearest neighbours in descriptor space per keypoint (default 3)")
     p.add_argument("--mutual", action="store_true", help="keep mutual nearest neighbours only")
     p.add_argument("--seed", type=int, default=0, help="RANSAC seed (default 0)")
+    add_weights_option(p)
     p.add_argument("--threads", type=positive_int, default=None,
                    help="threads for PyTorch, Open3D and BLAS, in each worker (default: the "
                         "libraries' own choice); the results do not depend on it")

@@ -9,7 +9,7 @@ import numpy as np
 
 from rio3d.dataset.obj import Mesh, read_obj
 from rio3d.dataset.ply import LabelledMesh, read_labels_ply
-from rio3d.dataset.semseg import SemSeg, read_semseg
+from rio3d.dataset.semseg import OrientedBox, SemSeg, read_semseg
 from rio3d.dataset.sequence import Sequence
 from rio3d.errors import DatasetError
 
@@ -72,6 +72,14 @@ class Scan:
     def instance_labels(self) -> dict[int, str]:
         """Instance id -> label name, from ``semseg.v2.json``."""
         return {g.object_id: g.label for g in self.semseg.groups}
+
+    def instance_box(self, instance: int) -> OrientedBox | None:
+        """The annotated oriented box of an instance (``segGroups[].obb``), or None when its
+        group has no box or the scan does not annotate the instance."""
+        for g in self.semseg.groups:
+            if g.object_id == instance and g.obb is not None:
+                return g.obb
+        return None
 
     def instance_points(self, instance: int) -> np.ndarray:
         """The labelled vertices of one instance, ``(M, 3)`` float64."""

@@ -1,23 +1,31 @@
 """Local descriptors behind one interface (:class:`Descriptor`): FPFH, SHOT and the learned
 TSDF-patch networks. :func:`make_descriptor` builds one by name."""
 
+from collections.abc import Mapping
+from pathlib import Path
+
 from rio3d.descriptors.base import Descriptor
 from rio3d.descriptors.fpfh import FPFH
 from rio3d.descriptors.shot import SHOT
 from rio3d.errors import UsageError
 
 
-def make_descriptor(name: str, **kwargs) -> Descriptor:
-    """A descriptor by method name: ``fpfh``, ``shot``, or a learned one (``rio``, ``rio-60``,
-    ``rio-120``, ``3dmatch``, loading the shipped weights unless ``checkpoint`` is given)."""
+def make_descriptor(name: str, weights: Mapping[str, str | Path] | None = None,
+                    **kwargs) -> Descriptor:
+    """A descriptor by method name: ``fpfh``, ``shot``, or a learned one (``rio``,
+    ``rio-static``, ``rio-60``, ``rio-120``, ``3dmatch``), which loads ``weights[name]`` when
+    given, else its installed or shipped weights (:mod:`rio3d.descriptors.weights`)."""
     if name == "fpfh":
         return FPFH(**kwargs)
     if name == "shot":
         return SHOT(**kwargs)
-    from rio3d.descriptors.learned import LEARNED_METHODS, LearnedDescriptor
+    from rio3d.descriptors.weights import LEARNED_METHODS
 
     if name in LEARNED_METHODS:
-        return LearnedDescriptor.load(name, **kwargs)
+        from rio3d.descriptors.learned import LearnedDescriptor
+
+        checkpoint = (weights or {}).get(name)
+        return LearnedDescriptor.load(name, checkpoint, **kwargs)
     raise UsageError(f"unknown method {name!r}")
 
 
@@ -32,9 +40,11 @@ def method_parts(name: str) -> list[str]:
     return parts
 
 
-def make_descriptors(name: str) -> list[Descriptor]:
-    """The descriptors of a method name (see :func:`method_parts`)."""
-    return [make_descriptor(p) for p in method_parts(name)]
+def make_descriptors(name: str, weights: Mapping[str, str | Path] | None = None
+                     ) -> list[Descriptor]:
+    """The descriptors of a method name (see :func:`method_parts`), the learned ones with
+    ``weights`` as in :func:`make_descriptor`."""
+    return [make_descriptor(p, weights) for p in method_parts(name)]
 
 
 __all__ = ["FPFH", "SHOT", "Descriptor", "make_descriptor", "make_descriptors",

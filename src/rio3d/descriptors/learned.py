@@ -3,30 +3,20 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from importlib import resources
 from pathlib import Path
 
 import numpy as np
 import torch
 
 from rio3d.descriptors.base import check_points
+from rio3d.descriptors.weights import LEARNED_METHODS, resolve_weights
 from rio3d.errors import RioError
 from rio3d.models.checkpoint import load_checkpoint
 from rio3d.models.networks import VOXEL_OF_SCALE, NetConfig
 from rio3d.volumes.patches import PatchSampler, locality_order
 from rio3d.volumes.scene import SceneGeometry
 
-LEARNED_METHODS = ("rio", "rio-static", "rio-60", "rio-120", "3dmatch")
-"""``rio`` is the multi-scale network after dynamic fine-tuning, ``rio-static`` the same after
-the static stage only; ``rio-60`` and ``rio-120`` its single-scale variants (static)."""
-def shipped_weights(method: str) -> Path | None:
-    """The weights that ship with the package for a method, if any."""
-    name = f"{method}.pt"
-    try:
-        ref = resources.files("rio3d").joinpath(f"data/{name}")
-    except (ModuleNotFoundError, FileNotFoundError):
-        return None
-    return Path(str(ref)) if ref.is_file() else None
+__all__ = ["LEARNED_METHODS", "LearnedDescriptor"]
 
 
 @dataclass
@@ -46,13 +36,19 @@ class LearnedDescriptor:
     @classmethod
     def load(cls, method: str, checkpoint: str | Path | None = None,
              batch_size: int = 64) -> LearnedDescriptor:
-        """The shipped model of a method, or a checkpoint's."""
+        """A checkpoint's model, or else the method's installed or shipped one (see
+        :mod:`rio3d.descriptors.weights`)."""
         if method not in LEARNED_METHODS:
             raise ValueError(f"unknown learned method {method!r}")
-        path = Path(checkpoint) if checkpoint else shipped_weights(method)
-        if path is None:
-            raise RioError(f"no trained weights ship for {method!r}; train them with "
-                           f"'rio3d train ... --model {method}' and pass the checkpoint")
+        if checkpoint:
+            path = Path(checkpoint)
+        else:
+            found = resolve_weights(method)
+            if found is None:
+                raise RioError(f"no trained weights for {method!r} ship or are installed; "
+                               f"train them with 'rio3d train ... --model {method} --install' "
+                               f"or pass --weights {method}=PATH")
+            path = found.path
         net, cfg, _ = load_checkpoint(path)
         return cls(net, cfg, method, cfg.feature_dim, batch_size)
 

@@ -18,7 +18,7 @@ import torch
 import torch.nn.functional as F
 
 from rio3d.errors import RioError
-from rio3d.models.build import build_patch_set
+from rio3d.models.build import build_patch_set, cache_key
 from rio3d.models.checkpoint import load_checkpoint, load_state
 from rio3d.models.mining import PairConfig
 from rio3d.models.networks import NetConfig, build_network
@@ -67,11 +67,37 @@ class TrainConfig:
     pairs: PairConfig = field(default_factory=PairConfig)
 
     def identity(self) -> dict:
-        """What must match for a run to resume."""
+        """The settings that must match for a run to resume (the schedule's length, the
+        threads and the folders may change)."""
         d = config_to_dict(self)
         for k in ("epochs", "threads", "out", "cache", "workers"):
             del d[k]
         return d
+
+
+def run_stamp(cfg: TrainConfig, data_key: str | None) -> dict:
+    """What a training run's checkpoints depend on: its settings, the content of the
+    ``--init`` checkpoint, the training data (the patch set's key: the dataset's metadata
+    and its scan files' sizes and times) and the package version."""
+    import hashlib
+
+    from rio3d import __version__
+
+    init = None
+    if cfg.init is not None and Path(cfg.init).is_file():
+        init = hashlib.sha256(Path(cfg.init).read_bytes()).hexdigest()
+    return json.loads(json.dumps({**cfg.identity(), "init_sha256": init, "data": data_key,
+                                  "package_version": __version__}))
+
+
+def discard_run(out: Path) -> None:
+    """Remove an earlier run's checkpoints, loss log and model from ``out`` (``--fresh``);
+    the patch cache stays, since its own key decides its reuse."""
+    out = Path(out)
+    for p in [out / "last.pt", out / "model.pt", out / "loss.json", out / "loss.png",
+              *out.glob("epoch-*.pt")]:
+        if p.is_file():
+            p.unlink()
 
 
 def triplet_loss(fa: torch.Tensor, fp: torch.Tensor, fn: torch.Tensor,
@@ -163,20 +189,23 @@ def train(cfg: TrainConfig, progress: bool = True, data: PatchSet | None = None)
     opt = torch.optim.Adam(params, lr=cfg.lr)
     history: list[dict] = []
     start = 0
+    ds = Dataset(cfg.root) if data is None else None
+    stamp = run_stamp(cfg, None if ds is None else cache_key(ds, "train", cfg.stage, cfg.pairs))
     last = out / "last.pt"
     if last.is_file():
         ck = load_state(last)
-        if ck.get("identity") != json.loads(json.dumps(cfg.identity())):
-            raise RioError(f"{out} holds a training run with other settings; use another "
-                           "--out or the same options to resume")
+        have = ck.get("identity") or {}
+        if have != stamp:
+            diff = sorted(k for k in set(have) | set(stamp) if have.get(k) != stamp.get(k))
+            raise RioError(f"{out} holds a training run made with other {', '.join(diff)}; "
+                           "pass --fresh to discard it and start afresh, or use another --out")
         net.load_state_dict(ck["state_dict"])
         opt.load_state_dict(ck["optimizer"])
         history = ck["history"]
         start = ck["epoch"] + 1
     if data is None:
-        data = build_patch_set(Dataset(cfg.root), cfg.stage, cfg.pairs,
-                               cache_dir=cfg.cache or out / "cache", progress=progress,
-                               workers=cfg.workers)
+        data = build_patch_set(ds, cfg.stage, cfg.pairs, cache_dir=cfg.cache or out / "cache",
+                               progress=progress, workers=cfg.workers)
     missing = [k for k in kinds if k not in data.anchor]
     if missing:
         raise RioError(f"the training patches hold no {', '.join(missing)} patches "
@@ -215,7 +244,7 @@ def train(cfg: TrainConfig, progress: bool = True, data: PatchSet | None = None)
                         "validation_loss": float(np.mean(val)) if val else None})
         state = {"config": config_to_dict(net_cfg), "state_dict": net.state_dict(),
                  "optimizer": opt.state_dict(), "epoch": epoch, "history": history,
-                 "identity": json.loads(json.dumps(cfg.identity()))}
+                 "identity": stamp}
         _save(out / f"epoch-{epoch + 1:03d}.pt", state)
         _save(last, state)
         write_json_atomic(out / "loss.json", history)
@@ -249,13 +278,16 @@ def plot_loss(history: list[dict], path: Path, title: str) -> None:
 
 
 def install_model(model: Path, cfg: TrainConfig) -> Path:
-    """Copy a trained model into the package as its method's shipped weights."""
-    import shutil
-    from importlib import resources
+    """Install a trained model as its method's weights in the user cache
+    (``$RIO3D_CACHE/models/<method>.pt``), where the methods look before the shipped weights
+    (:mod:`rio3d.descriptors.weights`); the package itself is never written."""
+    from rio3d.utils.cache import installed_model_path
+    from rio3d.utils.io import write_bytes_atomic
 
     name = cfg.model
     if cfg.model == "rio" and cfg.stage == "static":
         name = "rio-static"
-    dest = Path(str(resources.files("rio3d").joinpath(f"data/{name}.pt")))
-    shutil.copyfile(model, dest)
+    dest = installed_model_path(name)
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    write_bytes_atomic(dest, Path(model).read_bytes())
     return dest

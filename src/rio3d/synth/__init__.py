@@ -1,10 +1,15 @@
 """Synthetic changing indoor scenes written in the 3RScan format (``rio3d synth``)."""
 
-GENERATOR_VERSION = 3
+GENERATOR_VERSION = 4
 """Bumped whenever the generator's output changes, so that cached datasets are remade.
 
 2: the ground truth is the best fit to the fused scans plus annotation noise
 (:mod:`rio3d.synth.annotate`); version 1 wrote the exact simulation poses.
 3: furniture stands against walls, more small items and clutter (books, monitors, vases,
 shoes, baskets), large furniture moves four times as readily; version 1's rooms are the
-``simple`` preset."""
+``simple`` preset.
+4: each instance's annotated box (``semseg.v2.json`` obb) is its whole model's box at its
+true pose, centred on the symmetry axis of a symmetric model; version 3 wrote the box of the
+labelled vertices, which a partly scanned object shifts. The rooms and scans are those of
+version 3. A dataset folder records its version, and resuming one of another version is
+refused."""

@@ -29,6 +29,7 @@ from rio3d.dataset.sequence import SequenceInfo, write_frame, write_info
 from rio3d.errors import RioError
 from rio3d.geometry.rotations import axis_angle_matrix, rotation_z
 from rio3d.geometry.transforms import apply_transform, invert_transform, make_transform
+from rio3d.synth import GENERATOR_VERSION
 from rio3d.synth import real_stats as rs
 from rio3d.synth.annotate import FusedScan, annotate_rescan
 from rio3d.synth.changes import SceneChanger
@@ -46,7 +47,7 @@ from rio3d.synth.scanner import (
     trajectory,
     upsample_color,
 )
-from rio3d.synth.scene import SceneState
+from rio3d.synth.scene import Instance, SceneState
 from rio3d.utils.config import config_from_dict as _from_dict
 from rio3d.utils.io import atomic_dir, read_json_or_none, write_json_atomic
 from rio3d.utils.parallel import parallel_map
@@ -95,6 +96,16 @@ def _rescan_transform(rng: np.random.Generator) -> np.ndarray:
     d = rs.sample_quantiles(rng, rs.SCAN_TRANSLATION_M)
     b = rng.uniform(0, 2 * np.pi)
     return make_transform(R, [d * np.cos(b), d * np.sin(b), rng.normal(0, 0.02)])
+
+
+def model_box(instance: Instance, scan_from_world: np.ndarray) -> OrientedBox:
+    """An instance's annotated box, as an annotator would draw it: the box of its whole
+    model (seen or not) at its true pose, in the scan's coordinates. A symmetric model turns
+    about its local vertical through the origin, which is the centre of its box, so the
+    box's centroid lies on the symmetry axis."""
+    lo, hi = instance.model.bounds()
+    T = scan_from_world @ instance.pose
+    return OrientedBox(apply_transform(T, ((lo + hi) / 2)[None])[0], hi - lo, T[:3, :3].copy())
 
 
 class _ScanResult:
@@ -153,7 +164,7 @@ def _write_scan(folder: Path, scan_id: str, state: SceneState, W: np.ndarray,
     write_labels_ply(folder / LABELS_FILE, LabelledMesh(
         v.astype(np.float32), instance_colors(oid), f, oid, per_vertex("global_id"),
         per_vertex("nyu40_id"), per_vertex("eigen13_id"), per_vertex("rio27_id")))
-    groups = [SegGroup(i, i, labels[i], [i], OrientedBox.from_points(v[oid == i]))
+    groups = [SegGroup(i, i, labels[i], [i], model_box(state.instances[i], W_inv))
               for i in sorted(present)]
     write_semseg(folder / SEMSEG_FILE, SemSeg(scan_id, groups))
     if preview_dir is not None:
@@ -305,9 +316,15 @@ def generate_dataset(root: str | Path, cfg: SynthConfig, workers: int = 1,
     root = Path(root)
     root.mkdir(parents=True, exist_ok=True)
     cfg_path = _config_path(root)
-    want = cfg.to_dict()
+    settings = cfg.to_dict()
+    want = {**settings, "generator_version": GENERATOR_VERSION}
     if cfg_path.is_file():
         have = json.loads(cfg_path.read_text())
+        if have.get("generator_version") != GENERATOR_VERSION:
+            raise RioError(f"{root} holds a dataset made by generator version "
+                           f"{have.get('generator_version', 'before 4')}, and this is version "
+                           f"{GENERATOR_VERSION}; generate into another folder (or delete "
+                           "this one) to start afresh")
         if have != want:
             diff = sorted(k for k in set(have) | set(want) if have.get(k) != want.get(k))
             raise RioError(f"{root} holds a dataset generated with other settings "
@@ -326,7 +343,7 @@ def generate_dataset(root: str | Path, cfg: SynthConfig, workers: int = 1,
             todo.append(i)
     if records and not todo:
         write_metadata(root, list(records.values()), cfg)
-    jobs = [(str(root), want, i, preview) for i in todo]
+    jobs = [(str(root), settings, i, preview) for i in todo]
     for rec in parallel_map(_worker, jobs, workers, progress=progress, desc="synth",
                             unit="scene", total=cfg.scenes, initial=len(records)):
         write_json_atomic(_record_path(root, rec["index"]), rec, indent=None)
