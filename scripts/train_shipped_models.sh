@@ -10,9 +10,17 @@ O=${2:-runs/shipped}
 C=$O/cache
 # 40 default scenes with RGB-D sequences; only the 32 of the train split are used
 $R synth "$D" --scenes 40 --seed 100 --workers 2
-$R train "$D" --model rio --stage static --out "$O/rio-static" --epochs 6 --steps 200 --cache "$C" --workers 2 --install
-$R train "$D" --model rio --stage dynamic --init "$O/rio-static/model.pt" --out "$O/rio-dynamic" --epochs 5 --steps 200 --cache "$C" --workers 2 --install
+$R train "$D" --model rio --stage static --out "$O/rio-static" --epochs 6 --steps 200 --cache "$C" --workers 2
+$R train "$D" --model rio --stage dynamic --init "$O/rio-static/model.pt" --out "$O/rio-dynamic" --epochs 5 --steps 200 --cache "$C" --workers 2
 $R train "$D" --model 3dmatch --stage static --out "$O/3dmatch-static" --epochs 4 --steps 200 --cache "$C"
-$R train "$D" --model 3dmatch --stage dynamic --init "$O/3dmatch-static/model.pt" --out "$O/3dmatch-dynamic" --epochs 4 --steps 200 --cache "$C" --install
-$R train "$D" --model rio-60 --stage static --out "$O/rio60" --epochs 4 --steps 200 --cache "$C" --install
-$R train "$D" --model rio-120 --stage static --out "$O/rio120" --epochs 4 --steps 200 --cache "$C" --install
+$R train "$D" --model 3dmatch --stage dynamic --init "$O/3dmatch-static/model.pt" --out "$O/3dmatch-dynamic" --epochs 4 --steps 200 --cache "$C"
+$R train "$D" --model rio-60 --stage static --out "$O/rio60" --epochs 4 --steps 200 --cache "$C"
+$R train "$D" --model rio-120 --stage static --out "$O/rio120" --epochs 4 --steps 200 --cache "$C"
+# the package's weights are copied in by hand (rio3d train --install writes only to the
+# user cache, $RIO3D_CACHE/models)
+P=src/rio3d/data
+cp "$O/rio-static/model.pt" "$P/rio-static.pt"
+cp "$O/rio-dynamic/model.pt" "$P/rio.pt"
+cp "$O/3dmatch-dynamic/model.pt" "$P/3dmatch.pt"
+cp "$O/rio60/model.pt" "$P/rio-60.pt"
+cp "$O/rio120/model.pt" "$P/rio-120.pt"
