@@ -79,15 +79,22 @@ VARIANTS: dict[str, tuple[str, dict]] = {
                          candidates=30),
     "free-d3": _v("6-DoF, 10 candidates by the free-space score within 3 cm, then ICP",
                   dof=6),
+    "search": _v("the default stage, with the correspondence-free search's hypotheses "
+                 "added (fpfh+search)", search={}),
+    "search-only": _v("the correspondence-free search alone, chosen by the free-space "
+                      "score (the search method)", search={}, matches=False),
     "matches-union": _v("a combination's matches joined into one RANSAC (defaults "
                         "otherwise)", combine="matches"),
 }
 
 
 def variant_config(changes: dict) -> RelocalizerConfig:
-    """The default config with dotted-key changes applied (``"verify.score": "surface"``)."""
+    """The default config with dotted-key changes applied (``"verify.score": "surface"``);
+    ``search`` and ``matches`` are the variant's, not the config's."""
     cfg = RelocalizerConfig()
     for key, value in changes.items():
+        if key in ("search", "matches"):
+            continue
         obj = cfg
         *path, last = key.split(".")
         for p in path:
@@ -148,15 +155,19 @@ def _geometry(ds: Dataset, sid: str, geoms: dict, cfg: RelocalizerConfig) -> Sce
     return geoms[sid]
 
 
-def run_variant(ds: Dataset, records: list[list[dict]], cfg: RelocalizerConfig, geoms: dict
+def run_variant(ds: Dataset, records: list[list[dict]], cfg: RelocalizerConfig, geoms: dict,
+                search: dict | None = None, use_matches: bool = True
                 ) -> tuple[list[Prediction], float]:
     """The predictions of one pose-stage variant on cached matches, and its seconds.
     ``records[k]`` holds pair ``k``'s record of each descriptor of the method (one, or the
-    parts of a combination)."""
+    parts of a combination). ``search`` (SearchConfig settings) adds the correspondence-free
+    search's hypotheses; without ``use_matches`` they are the only ones."""
     from rio3d.descriptors import make_descriptor
+    from rio3d.pose.search import SearchConfig
 
     timer = Timer()
-    reloc = Relocalizer(make_descriptor("fpfh"), cfg, timer)  # the descriptor is not used
+    reloc = Relocalizer(make_descriptor("fpfh"), cfg, timer,  # the descriptor is not used
+                        search=None if search is None else SearchConfig(**search))
     preds = []
     t0 = time.perf_counter()
     for parts in records:
@@ -164,7 +175,8 @@ def run_variant(ds: Dataset, records: list[list[dict]], cfg: RelocalizerConfig, 
         G_ref = _geometry(ds, rec["reference"], geoms, cfg)
         G_res = _geometry(ds, rec["rescan"], geoms, cfg)
         for j, it in enumerate(rec["items"]):
-            matches = [(p["items"][j]["src"], p["items"][j]["tgt"]) for p in parts]
+            matches = [(p["items"][j]["src"], p["items"][j]["tgt"]) for p in parts
+                       if use_matches]
             pose = reloc.estimate_pose(G_ref, it["points"], matches, G_res, it["instance"],
                                        it["keypoints"])
             preds.append(Prediction(rec["reference"], rec["rescan"], pose.instance,
@@ -202,7 +214,9 @@ def main(argv: list[str] | None = None) -> int:
         base_ok = None
         for name in args.variants:
             cfg = variant_config(VARIANTS[name][1])
-            preds, secs = run_variant(ds, records, copy.deepcopy(cfg), geoms)
+            changes = VARIANTS[name][1]
+            preds, secs = run_variant(ds, records, copy.deepcopy(cfg), geoms,
+                                      changes.get("search"), changes.get("matches", True))
             ev = evaluate(ds, preds, rescans=[r for _, r in pairs])
             ok = np.array([r.error is not None and r.error.correct(THRESHOLDS[1])
                            for r in ev.results])

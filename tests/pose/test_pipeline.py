@@ -140,11 +140,11 @@ def moved_copy(tiny_dataset, tmp_path):
     return root
 
 
-@pytest.mark.parametrize("method", ["fpfh", "rio"])
+@pytest.mark.parametrize("method", ["fpfh", "rio", "search", "fpfh+search"])
 def test_a_moved_object_is_found(tiny_dataset, tmp_path, method):
     """End to end on a constructed pair: the pipeline finds an object moved far (the
     identity pose is wrong by metres), with the hand-crafted and the shipped learned
-    descriptor alike."""
+    descriptor alike, and with the correspondence-free search alone or added."""
     root = moved_copy(tiny_dataset, tmp_path)
     s = run_benchmark(BenchmarkConfig(root=root, out=tmp_path / "b", methods=(method,)),
                       progress=False)[method]

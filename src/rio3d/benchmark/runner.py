@@ -43,7 +43,7 @@ from rio3d.utils.io import (
 from rio3d.utils.parallel import parallel_map
 from rio3d.utils.timing import Timer
 
-STAGES = ("geometry", "keypoints", "descriptors", "matching", "ransac", "refine")
+STAGES = ("geometry", "keypoints", "descriptors", "matching", "ransac", "search", "refine")
 PAIR_FORMAT = 2
 """Version of the pair files; a pair file of another version is computed again."""
 
@@ -205,7 +205,7 @@ def _scene_jobs(ds: Dataset, split: str, limit: int | None) -> list[tuple[str, l
 def run_scene(cfg: BenchmarkConfig, reference: str, rescans: list[str]) -> list[tuple[str, str]]:
     """Run every method on the rescans of one scene, writing one file per pair; returns the
     (method, rescan) pairs it wrote. Geometry is shared between methods and rescans."""
-    from rio3d.descriptors import make_descriptors
+    from rio3d.pose.methods import method_components
     from rio3d.pose.pipeline import relocalize_pair
 
     ds = Dataset(cfg.root)
@@ -221,10 +221,11 @@ def run_scene(cfg: BenchmarkConfig, reference: str, rescans: list[str]) -> list[
             if _pair_done(cfg.out, method, rid, stamp):
                 continue
             if method not in descriptors:
-                descriptors[method] = make_descriptors(method, cfg.weights)
+                descriptors[method] = method_components(method, cfg.weights)
             timer = Timer()
-            res = relocalize_pair(ds, reference, rid, descriptors[method], cfg.reloc,
-                                  geometries=geoms, timer=timer)
+            descs, search = descriptors[method]
+            res = relocalize_pair(ds, reference, rid, descs, cfg.reloc, geometries=geoms,
+                                  timer=timer, search=search)
             # building a scan's geometry is paid once for all methods: charge each method
             # the cost of the first build (what it would pay on its own)
             if timer.seconds.get("geometry", 0.0) > geom_seconds:

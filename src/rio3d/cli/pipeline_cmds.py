@@ -34,7 +34,7 @@ def _methods(text: str) -> tuple[str, ...]:
     from rio3d.descriptors import method_parts
     from rio3d.descriptors.learned import LEARNED_METHODS
 
-    known = ("fpfh", "shot", *LEARNED_METHODS)
+    known = ("fpfh", "shot", *LEARNED_METHODS, "search")
     methods = tuple(m.strip() for m in text.split(",") if m.strip())
     bad = [m for m in methods if any(p not in known for p in method_parts(m))]
     if bad or not methods:
@@ -49,8 +49,8 @@ def cmd_relocalize(args: argparse.Namespace) -> int:
     set_threads(args.threads)
     from rio3d.dataset.predictions import write_predictions
     from rio3d.dataset.root import Dataset
-    from rio3d.descriptors import make_descriptors
     from rio3d.descriptors.weights import parse_weights_options
+    from rio3d.pose.methods import method_components
     from rio3d.pose.pipeline import relocalize_pair
 
     ds = Dataset(args.root)
@@ -63,8 +63,9 @@ def cmd_relocalize(args: argparse.Namespace) -> int:
                            ) from None
     method = _methods(args.method)[0]
     weights = parse_weights_options(args.weights)
-    res = relocalize_pair(ds, args.reference, args.rescan, make_descriptors(method, weights),
-                          _reloc_config(args), instances)
+    descriptors, search = method_components(method, weights)
+    res = relocalize_pair(ds, args.reference, args.rescan, descriptors, _reloc_config(args),
+                          instances, search=search)
     write_predictions(args.out, res.predictions())
     for p in res.poses:
         print(f"instance {p.instance}: {p.inliers} inliers of {p.matches} matches "
@@ -175,7 +176,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--rescan", required=True, help="rescan id")
     p.add_argument("--method", default="fpfh",
                    help="descriptor: fpfh, shot, rio, rio-static, rio-60, rio-120, 3dmatch, "
-                        "or a combination joined by + (fpfh+rio)")
+                        "search (no descriptor: yaw and position searched against the "
+                        "rescan), or a combination joined by + (fpfh+rio, fpfh+search)")
     p.add_argument("--instances", default=None,
                    help="comma-separated reference instance ids (default: the rescan's rigid "
                         "entries)")
@@ -196,8 +198,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--split", default="test", choices=SPLIT_NAMES,
                    help="train, validation, test (default) or all")
     p.add_argument("--methods", default="fpfh,shot",
-                   help="comma-separated methods (default fpfh,shot); a combination joins "
-                        "descriptors with + (fpfh+rio)")
+                   help="comma-separated methods (default fpfh,shot): fpfh, shot, rio, "
+                        "rio-static, rio-60, rio-120, 3dmatch, search; a combination joins "
+                        "them with + (fpfh+rio, fpfh+search)")
     p.add_argument("--out", type=Path, required=True, help="output folder")
     p.add_argument("--workers", type=positive_int, default=1, help="scenes processed in parallel")
     p.add_argument("--limit", type=positive_int, default=None, help="at most this many pairs")

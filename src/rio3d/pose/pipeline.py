@@ -11,6 +11,7 @@ from rio3d.dataset.scan import LABELS_FILE
 from rio3d.descriptors.base import Descriptor
 from rio3d.errors import DatasetError
 from rio3d.pose.relocalize import ObjectPose, Relocalizer, RelocalizerConfig
+from rio3d.pose.search import SearchConfig
 from rio3d.utils.timing import Timer
 from rio3d.volumes.scene import SceneGeometry
 
@@ -38,18 +39,22 @@ def relocalize_pair(ds: Dataset, reference: str, rescan: str,
                     descriptor: Descriptor | Sequence[Descriptor],
                     cfg: RelocalizerConfig | None = None, instances: list[int] | None = None,
                     geometries: dict[str, SceneGeometry] | None = None,
-                    timer: Timer | None = None) -> PairResult:
+                    timer: Timer | None = None, search: SearchConfig | None = None
+                    ) -> PairResult:
     """Find the poses of reference instances in a rescan.
 
     Args:
         ds: the dataset.
         reference, rescan: scan ids (the rescan must belong to the reference's scene).
-        descriptor: the method: one descriptor, or the descriptors of a combination.
+        descriptor: the method: one descriptor, or the descriptors of a combination (none
+            for the search alone).
         instances: reference instance ids (default: the rescan's rigid entries).
         geometries: a cache of :class:`SceneGeometry` by scan id, shared between methods and
             pairs of a scene (filled as needed).
         timer: collects seconds per stage (``geometry``, ``keypoints``, ``descriptors``,
-            ``matching``, ``ransac``, ``refine``).
+            ``matching``, ``ransac``, ``search``, ``refine``).
+        search: the correspondence-free search's settings, for a method that has it
+            (:func:`rio3d.pose.methods.method_components`).
 
     Raises:
         DatasetError: unknown ids, a rescan of another scene, an instance without labelled
@@ -75,7 +80,7 @@ def relocalize_pair(ds: Dataset, reference: str, rescan: str,
             G.cloud()
             if cfg.keypoints.method == "harris":
                 G.response()
-    reloc = Relocalizer(descriptor, cfg, timer)
+    reloc = Relocalizer(descriptor, cfg, timer, search)
     target = reloc.index_target(G_res)
     poses = []
     for inst in instances:

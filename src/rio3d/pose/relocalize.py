@@ -21,6 +21,7 @@ from rio3d.errors import UsageError
 from rio3d.geometry.icp import icp_refine
 from rio3d.pose.matching import match_features
 from rio3d.pose.ransac import RansacConfig, ransac_rigid
+from rio3d.pose.search import SearchConfig, search_field, search_hypotheses
 from rio3d.pose.verify import VerifyConfig, hypothesis_scores
 from rio3d.utils.config import check_choice
 from rio3d.utils.timing import Timer
@@ -170,19 +171,27 @@ class Relocalizer:
     """
 
     def __init__(self, descriptor: Descriptor | Sequence[Descriptor],
-                 cfg: RelocalizerConfig | None = None, timer: Timer | None = None) -> None:
+                 cfg: RelocalizerConfig | None = None, timer: Timer | None = None,
+                 search: SearchConfig | None = None) -> None:
         self.descriptors = list(descriptor) if isinstance(descriptor, (list, tuple)) \
             else [descriptor]
-        if not self.descriptors:
-            raise UsageError("a Relocalizer needs at least one descriptor")
-        self.descriptor = self.descriptors[0]
+        if not self.descriptors and search is None:
+            raise UsageError("a Relocalizer needs at least one descriptor or the search")
+        self.descriptor = self.descriptors[0] if self.descriptors else None
         self.cfg = cfg or RelocalizerConfig()
         self.cfg.validate()
         self.timer = timer or Timer()
+        self.search = search
+        """The correspondence-free search (:mod:`rio3d.pose.search`), whose hypotheses join
+        the descriptors' for the verification; None: descriptors only."""
+        if search is not None:
+            search.validate()
 
     def index_target(self, target: SceneGeometry) -> TargetIndex:
         """Keypoints and features of a whole rescan."""
         kc = self.cfg.keypoints
+        if not self.descriptors:  # the search alone describes nothing
+            return TargetIndex(np.zeros((0, 3)), np.zeros((0, 0), np.float32), target)
         with self.timer("keypoints"):
             if kc.method == "uniform":
                 kp = uniform_keypoints(target.vertices, kc.target_spacing, kc.max_target)
@@ -220,6 +229,8 @@ class Relocalizer:
                         ) -> tuple[np.ndarray, list[tuple[np.ndarray, np.ndarray]]]:
         """The object's keypoints and, per descriptor, its putative matches into the target:
         ``(keypoints, [(object points matched, rescan points matched), ...])``."""
+        if not self.descriptors:
+            return np.zeros((0, 3)), []
         kp = self.object_keypoints(source, object_points)
         out = []
         for d, tf in zip(self.descriptors, target.all_features, strict=True):
@@ -239,9 +250,9 @@ class Relocalizer:
         cfg = self.cfg
         sets = [(np.asarray(a, np.float64).reshape(-1, 3), np.asarray(b, np.float64)
                  .reshape(-1, 3)) for a, b in matches]
-        src = np.concatenate([a for a, _ in sets])
-        tgt = np.concatenate([b for _, b in sets])
-        if cfg.combine == "matches":
+        src = np.concatenate([a for a, _ in sets] + [np.zeros((0, 3))])
+        tgt = np.concatenate([b for _, b in sets] + [np.zeros((0, 3))])
+        if cfg.combine == "matches" and sets:
             sets = [(src, tgt)]
         results = []
         with self.timer("ransac"):
@@ -251,15 +262,20 @@ class Relocalizer:
                                      + 7919 * j,
                                      "candidates": cfg.candidates})
                 results.append(ransac_rigid(a, b, rc))
-        first = results[0]
-        pose = ObjectPose(instance, first.transform, first.num_inliers, len(src), keypoints,
-                          0.0, first.transform.copy(), (src, tgt))
+        first_T = results[0].transform if results else np.eye(4)
+        pose = ObjectPose(instance, first_T, results[0].num_inliers if results else 0,
+                          len(src), keypoints, 0.0, first_T.copy(), (src, tgt))
         cands = [c for r in results if r.success for c in r.candidates]
-        if not cands:
-            return pose
         obj = uniform_keypoints(object_points, cfg.geometry.cloud_voxel)
         tree = geometry.cloud_tree()
         pts, nrm = geometry.cloud()
+        if self.search is not None:
+            with self.timer("search"):
+                field = search_field(geometry, self.search)
+                cands += [(T, np.zeros(0, bool)) for T in
+                          search_hypotheses(obj, field, pts, nrm, self.search, tree)]
+        if not cands:
+            return pose
         vc = cfg.verify
         thr = vc.distance or cfg.ransac.threshold
         obj_n = source.normals_at(obj) if vc.score == "free-space" else None
