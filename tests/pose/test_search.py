@@ -107,3 +107,31 @@ def test_the_search_finds_a_moved_and_turned_object(scene):
 def test_settings_are_checked(change):
     with pytest.raises(UsageError, match="SearchConfig"):
         SearchConfig(**change)
+
+
+def test_the_search_replaces_a_descriptor_pose_only_by_the_margin(scene):
+    """In a combination, the verifier keeps the descriptor's pose unless the search's scores
+    higher by the margin: with matches that all point 0.6 m off, the search's pose wins at
+    margin 0 and loses at margin 2 (beyond any score difference)."""
+    from rio3d.pose.relocalize import Relocalizer, RelocalizerConfig
+    from rio3d.volumes.scene import SceneGeometry
+
+    obj, _, pts, _, truth = scene
+    G_ref, G_res = SceneGeometry(obj), SceneGeometry(pts)
+    c = obj.mean(axis=0)
+
+    def off(T):
+        return float(np.linalg.norm(apply_transform(T, c[None]) - apply_transform(truth,
+                                                                                  c[None])))
+
+    cfg = RelocalizerConfig(refine="none")
+    alone = Relocalizer([], cfg, search=SearchConfig()).estimate_pose(G_ref, obj, [], G_res)
+    assert off(alone.transform) < 0.03 and alone.inliers == 0
+    wrong = make_transform(translation=[0.6, 0.0, 0.0]) @ truth
+    src = obj[::7]
+    matches = [(src, apply_transform(wrong, src))]
+    for margin, search_wins in ((0.0, True), (2.0, False)):
+        reloc = Relocalizer([], cfg, search=SearchConfig(margin=margin))
+        pose = reloc.estimate_pose(G_ref, obj, matches, G_res)
+        assert (off(pose.transform) < 0.03) is search_wins
+        assert (pose.inliers == 0) is search_wins

@@ -267,39 +267,60 @@ class Relocalizer:
                           len(src), keypoints, 0.0, first_T.copy(), (src, tgt))
         cands = [c for r in results if r.success for c in r.candidates]
         obj = uniform_keypoints(object_points, cfg.geometry.cloud_voxel)
-        tree = geometry.cloud_tree()
-        pts, nrm = geometry.cloud()
+        obj_n = source.normals_at(obj) if cfg.verify.score == "free-space" else None
+        searched = []
         if self.search is not None:
+            tree = geometry.cloud_tree()
+            pts, nrm = geometry.cloud()
             with self.timer("search"):
                 field = search_field(geometry, self.search)
-                cands += [(T, np.zeros(0, bool)) for T in
-                          search_hypotheses(obj, field, pts, nrm, self.search, tree)]
-        if not cands:
+                searched = [(T, np.zeros(0, bool)) for T in
+                            search_hypotheses(obj, field, pts, nrm, self.search, tree)]
+        chosen = self._choose(cands, obj, obj_n, geometry)
+        if searched:
+            found = self._choose(searched, obj, obj_n, geometry)
+            # the search's pose replaces the descriptors' only when clearly better
+            if chosen is None or found[3] > chosen[3] + self.search.margin:
+                chosen = found
+        if chosen is None:
             return pose
+        coarse, inliers, (pose.transform, pose.fitness), _ = chosen
+        pose.coarse_transform = coarse.copy()
+        pose.inliers = inliers
+        return pose
+
+    def _choose(self, cands: list[tuple[np.ndarray, np.ndarray]], obj: np.ndarray,
+                obj_n: np.ndarray | None, geometry: SceneGeometry
+                ) -> tuple[np.ndarray, int, tuple[np.ndarray, float], float] | None:
+        """The verifier's choice among hypotheses ``(transform, inlier mask)`` and its
+        refinement: ``(coarse transform, inliers, (refined transform, ICP fitness), score
+        of the refined pose)``, or None without hypotheses."""
+        if not cands:
+            return None
+        cfg = self.cfg
+        tree = geometry.cloud_tree()
+        pts, nrm = geometry.cloud()
         vc = cfg.verify
         thr = vc.distance or cfg.ransac.threshold
-        obj_n = source.normals_at(obj) if vc.score == "free-space" else None
-        if len(cands) > 1:
+
+        def scores(Ts: list[np.ndarray]) -> np.ndarray:
             with self.timer("ransac"):
-                scores = hypothesis_scores(np.stack([T for T, _ in cands]), obj, obj_n, pts,
-                                           nrm, thr, vc, tree)
-        else:
-            scores = np.zeros(1)
+                return hypothesis_scores(np.stack(Ts), obj, obj_n, pts, nrm, thr, vc, tree)
+
+        first = scores([T for T, _ in cands]) if len(cands) > 1 or self.search else None
         icp = cfg.refine == "icp"
         # the hypotheses refined before the choice (by default only the best-scored one)
         many = icp and vc.refine_top > 0 and len(cands) > 1
-        top = [int(i) for i in np.argsort(-scores, kind="stable")[:vc.refine_top if many else 1]]
+        order = np.argsort(-first, kind="stable") if first is not None else np.zeros(1, int)
+        top = [int(i) for i in order[:vc.refine_top if many else 1]]
         fits = [(cands[i][0], 0.0) for i in top]
+        again = None if first is None else first[top]
         if icp:
             with self.timer("refine"):
                 fits = [icp_refine(obj, pts, nrm, T, cfg.icp_distance, tree=tree)
                         for T, _ in fits]
-                if many:  # score the refined poses again and take the best
-                    again = hypothesis_scores(np.stack([T for T, _ in fits]), obj, obj_n, pts,
-                                              nrm, thr, vc, tree)
-                    b = int(np.argmax(again))
-                    top, fits = top[b:b + 1], fits[b:b + 1]
-        pose.coarse_transform = cands[top[0]][0].copy()
-        pose.inliers = int(cands[top[0]][1].sum())
-        pose.transform, pose.fitness = fits[0]
-        return pose
+            if many or self.search is not None:  # score the refined poses again
+                again = scores([T for T, _ in fits])
+        b = int(np.argmax(again)) if again is not None and len(fits) > 1 else 0
+        score = float(again[b]) if again is not None else 0.0
+        return cands[top[b]][0], int(cands[top[b]][1].sum()), fits[b], score

@@ -51,6 +51,11 @@ class SearchConfig:
             are one (non-maximum suppression).
         icp_distances: the ICP correspondence distances, wide to narrow (metres).
         max_target_points: rescan points used to build the field (a subsample beyond).
+        margin: in a combination, the search's pose replaces the descriptors' only where the
+            verifier scores it (refined) at least this much higher; the search's poses often
+            fit the rescan's surface nearly as well in a wrong place, while a descriptor's
+            pose also has its matches for it. Chosen on development data
+            (docs/benchmarks.md).
     """
 
     voxel: float = 0.08
@@ -62,6 +67,7 @@ class SearchConfig:
     min_distance: float = 0.2
     icp_distances: tuple[float, ...] = (0.15, 0.05)
     max_target_points: int = 60000
+    margin: float = 0.3
 
     def __post_init__(self) -> None:
         self.validate()
@@ -72,8 +78,9 @@ class SearchConfig:
                      "min_distance", "max_target_points"):
             if not getattr(self, name) > 0:
                 raise UsageError(f"SearchConfig.{name} must be above 0")
-        if self.free_weight < 0 or not all(d > 0 for d in self.icp_distances):
-            raise UsageError("SearchConfig.free_weight must not be negative and "
+        if self.free_weight < 0 or self.margin < 0 or not all(d > 0 for d in
+                                                               self.icp_distances):
+            raise UsageError("SearchConfig.free_weight and .margin must not be negative and "
                              ".icp_distances must be above 0")
 
 
