@@ -81,3 +81,53 @@ def test_fuzzed_counts_never_trace(k, workers):
         with pytest.raises(SystemExit) as e:
             main(argv)
         assert e.value.code == 2
+
+
+def _value_options(command: str) -> list[str]:
+    """The options of a subcommand that take a value."""
+    import argparse
+
+    from rio3d.cli.main import build_parser
+
+    sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
+    return [a.option_strings[-1] for a in sub.choices[command]._actions
+            if a.option_strings and a.nargs != 0 and a.dest != "help"]
+
+
+# every subcommand with options that take a value, but demo (which, given valid values,
+# would run; info and validate take none), each with arguments that
+# point nowhere, so that a value the parser accepts still ends in a data error, not a run
+_NOWHERE = {
+    "evaluate": ["/nonexistent/root", "/nonexistent/p.json"],
+    "synth": ["/dev/null/out", "--scenes", "1"],
+    "render": ["/nonexistent/scan", "--out", "/dev/null/x.png"],
+    "relocalize": ["/nonexistent/root", "--reference", "a", "--rescan", "b",
+                   "--out", "/dev/null/p.json"],
+    "benchmark": ["/nonexistent/root", "--out", "/dev/null/b"],
+    "train": ["/nonexistent/root", "--out", "/dev/null/t"],
+    "match-eval": ["/nonexistent/root", "--out", "/dev/null/m"],
+}
+_VALUES = st.one_of(st.integers(-3, 3).map(str), st.sampled_from(
+    ["", "foo", "0.0", "-1e9", "nan", "rio=", "=x", "fpfh,,shot", "fpfh+fpfh", "a=b=c"]))
+
+
+@pytest.mark.parametrize("command", sorted(_NOWHERE))
+def test_fuzzed_options_of_every_command_never_trace(command, capsys):
+    """Any value for any option of any command: exit status 2 (usage) or 1 (data), with an
+    error message and never a traceback."""
+    options = _value_options(command)
+    assert options
+
+    @settings(max_examples=20, deadline=None)
+    @given(opt=st.sampled_from(options), value=_VALUES)
+    def check(opt, value):
+        argv = [command, *_NOWHERE[command], f"{opt}={value}"]
+        try:
+            code = main(argv)
+        except SystemExit as e:  # argparse refused the value
+            code = e.code
+        err = capsys.readouterr().err
+        assert code in (1, 2), (argv, code, err)
+        assert "Traceback" not in err and "error" in err, (argv, err)
+
+    check()
