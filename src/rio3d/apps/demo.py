@@ -27,11 +27,6 @@ def available_methods() -> tuple[str, ...]:
     return tuple(methods)
 
 
-def default_cache() -> Path:
-    """The demo's dataset cache: the user cache (:func:`rio3d.utils.cache.user_cache`)."""
-    return user_cache()
-
-
 @dataclass
 class DemoConfig:
     """The demo's settings.
@@ -71,7 +66,7 @@ def demo_dataset(cfg: DemoConfig, progress: bool = True) -> Path:
     scfg = cfg.synth_config()
     key = hashlib.sha256(json.dumps([GENERATOR_VERSION, scfg.to_dict()],
                                     sort_keys=True).encode()).hexdigest()[:12]
-    root = (cfg.cache or default_cache()) / f"demo-{key}"
+    root = (cfg.cache or user_cache()) / f"demo-{key}"
     generate_dataset(root, scfg, workers=cfg.workers, progress=progress)
     return root
 

@@ -32,9 +32,10 @@ def _reloc_config(args: argparse.Namespace):
 
 def _methods(text: str) -> tuple[str, ...]:
     from rio3d.descriptors import method_parts
-    from rio3d.descriptors.learned import LEARNED_METHODS
+    from rio3d.descriptors.weights import LEARNED_METHODS
+    from rio3d.pose.methods import SEARCH
 
-    known = ("fpfh", "shot", *LEARNED_METHODS, "search")
+    known = ("fpfh", "shot", *LEARNED_METHODS, SEARCH)
     methods = tuple(m.strip() for m in text.split(",") if m.strip())
     bad = [m for m in methods if any(p not in known for p in method_parts(m))]
     if bad or not methods:

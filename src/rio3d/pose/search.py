@@ -32,7 +32,7 @@ from scipy.ndimage import gaussian_filter, maximum_filter
 
 from rio3d.errors import UsageError
 from rio3d.geometry.icp import icp_refine
-from rio3d.geometry.rotations import rotation_z
+from rio3d.geometry.rotations import rotation_angle_deg, rotation_z
 from rio3d.geometry.transforms import make_transform
 
 
@@ -198,9 +198,7 @@ def search_poses(object_points: np.ndarray, field: RescanField, cfg: SearchConfi
 def _same(a: np.ndarray, b: np.ndarray, min_distance: float, max_yaw: float) -> bool:
     if np.linalg.norm(a[:3, 3] - b[:3, 3]) >= min_distance:
         return False
-    R = a[:3, :3].T @ b[:3, :3]
-    ang = np.degrees(np.arccos(np.clip((np.trace(R) - 1) / 2, -1.0, 1.0)))
-    return ang <= max_yaw
+    return rotation_angle_deg(a[:3, :3].T @ b[:3, :3]) <= max_yaw
 
 
 def search_hypotheses(object_points: np.ndarray, field: RescanField, target_points: np.ndarray,
