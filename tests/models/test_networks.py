@@ -57,3 +57,34 @@ def test_scales_do_not_share_weights():
     net = build_network(NetConfig.for_method("rio"))
     a, b = net.encoders
     assert a.body[1].weight.data_ptr() != b.body[1].weight.data_ptr()
+
+
+@pytest.mark.parametrize("step", [1, 2])
+def test_front_over_a_block_equals_the_patch_network(step):
+    """The front run over a block gives, at each patch's cells, what the patch network's
+    layers before the second convolution stage give for that patch alone, and the back
+    finishes the encoder."""
+    torch.manual_seed(0)
+    enc = build_network(NetConfig.for_method("rio")).encoders[0].eval()
+    block = torch.rand(1, 1, 40, 38, 36) * 2 - 1
+    out = enc.front(block, step)
+    for s in [(0, 0, 0), (2, 4, 2), (step * 3, step, 0)]:
+        patch = block[:, :, s[0]:s[0] + 32, s[1]:s[1] + 32, s[2]:s[2] + 32]
+        want = enc.body[:enc.FRONT](patch)
+        j = [x // step for x in s]
+        sp = 4 // step
+        got = out[:, :, j[0]:j[0] + 6 * sp:sp, j[1]:j[1] + 6 * sp:sp, j[2]:j[2] + 6 * sp:sp]
+        assert got.shape == want.shape == (1, enc.front_channels, enc.front_side,
+                                           enc.front_side, enc.front_side)
+        torch.testing.assert_close(got, want, atol=1e-5, rtol=1e-5)
+        torch.testing.assert_close(enc.back(got), enc(patch[:, 0]), atol=1e-5, rtol=1e-5)
+
+
+def test_front_needs_the_stem_and_a_valid_step():
+    paper = build_network(NetConfig.for_method("rio", paper=True)).encoders[0]
+    assert not paper.supports_dense
+    with pytest.raises(ValueError, match="stem"):
+        paper.front(torch.zeros(1, 1, 40, 40, 40), 2)
+    cpu = build_network(NetConfig.for_method("rio")).encoders[0]
+    with pytest.raises(ValueError, match="step"):
+        cpu.front(torch.zeros(1, 1, 40, 40, 40), 3)

@@ -221,7 +221,8 @@ def run_scene(cfg: BenchmarkConfig, reference: str, rescans: list[str]) -> list[
             if _pair_done(cfg.out, method, rid, stamp):
                 continue
             if method not in descriptors:
-                descriptors[method] = method_components(method, cfg.weights)
+                descriptors[method] = method_components(
+                    method, cfg.weights, cfg.reloc.learned_evaluation)
             timer = Timer()
             descs, search = descriptors[method]
             res = relocalize_pair(ds, reference, rid, descs, cfg.reloc, geometries=geoms,

@@ -23,6 +23,7 @@ def _reloc_config(args: argparse.Namespace):
     cfg.verify.score = args.verify
     cfg.verify.refine_top = args.verify_refine
     cfg.verify.distance = args.verify_distance
+    cfg.learned_evaluation = args.learned_evaluation
     if args.paper_pose:
         cfg.ransac.dof, cfg.candidates, cfg.refine = 6, 1, "none"
         cfg.verify.refine_top = 0
@@ -64,9 +65,10 @@ def cmd_relocalize(args: argparse.Namespace) -> int:
                            ) from None
     method = _methods(args.method)[0]
     weights = parse_weights_options(args.weights)
-    descriptors, search = method_components(method, weights)
-    res = relocalize_pair(ds, args.reference, args.rescan, descriptors, _reloc_config(args),
-                          instances, search=search)
+    cfg = _reloc_config(args)
+    descriptors, search = method_components(method, weights, cfg.learned_evaluation)
+    res = relocalize_pair(ds, args.reference, args.rescan, descriptors, cfg, instances,
+                          search=search)
     write_predictions(args.out, res.predictions())
     for p in res.poses:
         print(f"instance {p.instance}: {p.inliers} inliers of {p.matches} matches "
@@ -117,6 +119,7 @@ class _DEFAULT:
     verify = "free-space"
     verify_refine = 0
     verify_distance = 0.03
+    learned_evaluation = "dense"
 
 
 def add_weights_option(p: argparse.ArgumentParser) -> None:
@@ -156,6 +159,12 @@ def _add_pipeline_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--paper-pose", action="store_true",
                    help="the paper's pose stage: 6-DoF RANSAC's own choice, no ICP (overrides "
                         "--hypotheses, --candidates, --verify-refine and --refine)")
+    p.add_argument("--learned-evaluation", choices=("dense", "patch"),
+                   default=_DEFAULT.learned_evaluation,
+                   help="dense: the RIO networks' early layers run once over each scan and "
+                        "keypoints move to the nearest point of a 3.75 cm lattice (several "
+                        "times faster); patch: one TSDF patch per keypoint, at the keypoint "
+                        f"(default {_DEFAULT.learned_evaluation}; 3dmatch is always per patch)")
     p.add_argument("--k", type=positive_int, default=3,
                    help="nearest neighbours in descriptor space per keypoint (default 3)")
     p.add_argument("--mutual", action="store_true", help="keep mutual nearest neighbours only")

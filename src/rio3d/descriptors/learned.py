@@ -9,14 +9,19 @@ import numpy as np
 import torch
 
 from rio3d.descriptors.base import check_points
+from rio3d.descriptors.dense import LATTICE, front_map, lattice_points
 from rio3d.descriptors.weights import LEARNED_METHODS, resolve_weights
 from rio3d.errors import RioError
 from rio3d.models.checkpoint import load_checkpoint
 from rio3d.models.networks import VOXEL_OF_SCALE, NetConfig
+from rio3d.utils.config import check_choice
 from rio3d.volumes.patches import PatchSampler, locality_order
 from rio3d.volumes.scene import SceneGeometry
 
-__all__ = ["LEARNED_METHODS", "LearnedDescriptor"]
+__all__ = ["EVALUATIONS", "LEARNED_METHODS", "LearnedDescriptor"]
+
+EVALUATIONS = ("dense", "patch")
+"""How a learned descriptor is evaluated (:attr:`LearnedDescriptor.evaluation`)."""
 
 
 @dataclass
@@ -32,10 +37,18 @@ class LearnedDescriptor:
     name: str = "rio"
     dim: int = 512
     batch_size: int = 64
+    evaluation: str = "dense"
+    """``dense``: the RIO networks' early layers run once over the scan's volumes and the
+    keypoints move to the nearest point of a 3.75 cm lattice (:mod:`rio3d.descriptors.dense`;
+    several times faster); ``patch``: one patch per keypoint, at the keypoint itself. 3DMatch
+    and the paper-sized networks are always evaluated per patch."""
+
+    def __post_init__(self) -> None:
+        check_choice("LearnedDescriptor", "evaluation", self.evaluation, EVALUATIONS)
 
     @classmethod
     def load(cls, method: str, checkpoint: str | Path | None = None,
-             batch_size: int = 64) -> LearnedDescriptor:
+             batch_size: int = 64, evaluation: str = "dense") -> LearnedDescriptor:
         """A checkpoint's model, or else the method's installed or shipped one (see
         :mod:`rio3d.descriptors.weights`)."""
         if method not in LEARNED_METHODS:
@@ -50,7 +63,7 @@ class LearnedDescriptor:
                                f"or pass --weights {method}=PATH")
             path = found.path
         net, cfg, _ = load_checkpoint(path)
-        return cls(net, cfg, method, cfg.feature_dim, batch_size)
+        return cls(net, cfg, method, cfg.feature_dim, batch_size, evaluation)
 
     def samplers(self, scene: SceneGeometry) -> list[PatchSampler]:
         """One patch sampler per scale of the network (cached on the scene)."""
@@ -63,9 +76,65 @@ class LearnedDescriptor:
             out.append(scene.cache[key])
         return out
 
-    @torch.no_grad()
+    @property
+    def dense(self) -> bool:
+        """Whether :meth:`compute` evaluates densely (see ``evaluation``)."""
+        encoders = getattr(self.net, "encoders", None)
+        return (self.evaluation == "dense" and encoders is not None
+                and all(e.supports_dense for e in encoders))
+
     def compute(self, scene: SceneGeometry, points: np.ndarray) -> np.ndarray:
         p = check_points(points)
+        if self.dense and len(p):
+            return self._compute_dense(scene, p)
+        return self._compute_patches(scene, p)
+
+    @torch.inference_mode()
+    def _compute_dense(self, scene: SceneGeometry, p: np.ndarray) -> np.ndarray:
+        """Features at the lattice points nearest ``p``, each distinct one computed once."""
+        lattice, inverse = np.unique(lattice_points(p), axis=0, return_inverse=True)
+        inverse = inverse.reshape(-1)
+        samplers = self.samplers(scene)
+        cells = []
+        for scale, encoder, sampler in zip(self.config.scales, self.net.encoders, samplers,
+                                           strict=True):
+            found = self._front_map(scene, scale, encoder, sampler, lattice)
+            if found is None:  # not exact here (a volume off the lattice): per patch
+                return self._compute_patches(scene, lattice)[inverse]
+            cells.append(found)
+        self.net.eval()
+        out = np.zeros((len(lattice), self.dim), np.float32)
+        for fmap, c in cells:
+            fmap.ensure(c)
+        order = locality_order(np.floor(lattice / LATTICE))
+        step = 4 * self.batch_size
+        for s in range(0, len(lattice), step):
+            rows = order[s:s + step]
+            z = [enc.back(fmap.fronts(c[rows], ensure=False))
+                 for enc, (fmap, c) in zip(self.net.encoders, cells, strict=True)]
+            out[rows] = self.net.head(torch.cat(z, dim=1)).numpy()
+        return out[inverse]
+
+    def _front_map(self, scene: SceneGeometry, scale: float, encoder, sampler,
+                   lattice: np.ndarray):
+        """The scene's front map of one encoder (made once, kept on the scene) and the map
+        cells of the lattice points; None where dense evaluation is not exact."""
+        key = ("dense-front", self.name, id(self.net), scale)
+        fmap = scene.cache.get(key)
+        if fmap is None:
+            found = front_map(encoder, sampler, lattice)
+            if found is not None:
+                scene.cache[key] = found[0]
+            return found
+        plan = sampler.lattice_crops(lattice)
+        if plan is None or plan[0] is not fmap.volume:
+            return None
+        if (plan[1] % fmap.step != np.array(fmap.phase)).any():
+            return None
+        return fmap, fmap.index(plan[1])
+
+    @torch.inference_mode()
+    def _compute_patches(self, scene: SceneGeometry, p: np.ndarray) -> np.ndarray:
         samplers = self.samplers(scene)
         out = np.zeros((len(p), self.dim), np.float32)
         self.net.eval()

@@ -99,6 +99,8 @@ class SingleScaleEncoder(nn.Module):
             layers += _conv(w0, w1) + _conv(w1, w1) + [nn.MaxPool3d(2)]
             layers += _conv(w1, w2) + _conv(w2, w3)
         self.body = nn.Sequential(*layers)
+        self.stem = stem
+        self.resolution = resolution
         with torch.no_grad():
             self.out_dim = int(self.body(torch.zeros(1, 1, resolution, resolution,
                                                      resolution)).numel())
@@ -107,6 +109,54 @@ class SingleScaleEncoder(nn.Module):
         # channels-last activations make the small 3D convolutions much faster on CPUs
         x = patches.unsqueeze(1).contiguous(memory_format=torch.channels_last_3d)
         return self.body(x).flatten(1)
+
+    # dense evaluation: the layers up to the first pooling, run over a whole volume -------
+    FRONT = 8
+    """``body[:FRONT]`` (the inversion, the stem, two convolutions and the first pooling) is
+    the front: a patch of side R becomes ``front_side`` cells of ``front_channels``
+    channels."""
+
+    @property
+    def supports_dense(self) -> bool:
+        """The front can run over a volume (the CPU size, which starts with the stem)."""
+        return self.stem
+
+    @property
+    def front_side(self) -> int:
+        """The front's output side for one patch (32 -> 16 -> 14 -> 12 -> 6)."""
+        return (self.resolution // 2 - 4) // 2
+
+    @property
+    def front_channels(self) -> int:
+        return int(self.body[5].out_channels)
+
+    def front(self, volume: torch.Tensor, step: int) -> torch.Tensor:
+        """The front over a volume block ``(B, 1, X, Y, Z)``, for patches whose first voxels
+        are ``step`` (1 or 2) voxels apart.
+
+        Cell ``j`` of the front of the patch starting at voxel ``s`` (a multiple of ``step``
+        from the block's start) is ``out[s // step + 4 * j // step]``. With ``step`` 2 the
+        stem and the convolutions run as in the patch network, over the whole block; with 1,
+        the stem runs at stride 1 and the convolutions are dilated by 2, which evaluates
+        every phase of the stride-2 grid at once. The pooling is a stride-1 maximum over
+        pairs (dilated likewise), so that patches of either phase of the pooling grid find
+        their values."""
+        if not self.supports_dense:
+            raise ValueError("dense evaluation needs the network with a stem")
+        if step not in (1, 2):
+            raise ValueError(f"front step must be 1 or 2, not {step}")
+        stem, c1, c2 = self.body[1], self.body[3], self.body[5]
+        d = 2 // step
+        x = (1.0 - volume.abs()).contiguous(memory_format=torch.channels_last_3d)
+        x = F.relu(F.conv3d(x, stem.weight, stem.bias, stride=step), inplace=True)
+        x = F.relu(F.conv3d(x, c1.weight, c1.bias, dilation=d), inplace=True)
+        x = F.relu(F.conv3d(x, c2.weight, c2.bias, dilation=d), inplace=True)
+        return F.max_pool3d(x, 2, stride=1, dilation=d)
+
+    def back(self, fronts: torch.Tensor) -> torch.Tensor:
+        """The rest of the encoder on front outputs ``(B, C, S, S, S)``: ``(B, out_dim)``."""
+        x = fronts.contiguous(memory_format=torch.channels_last_3d)
+        return self.body[self.FRONT:](x).flatten(1)
 
 
 class Head(nn.Module):

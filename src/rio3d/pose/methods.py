@@ -19,14 +19,21 @@ SEARCH = "search"
 """The name of the correspondence-free search, alone or in a combination."""
 
 
-def method_components(name: str, weights: Mapping[str, str | Path] | None = None
+def method_components(name: str, weights: Mapping[str, str | Path] | None = None,
+                      learned_evaluation: str = "dense"
                       ) -> tuple[list[Descriptor], SearchConfig | None]:
     """The descriptors of a method (the learned ones with ``weights`` over their installed
-    or shipped ones) and the search's settings, or None where it has no search.
+    or shipped ones, evaluated ``dense`` or per ``patch``, see
+    :class:`~rio3d.descriptors.learned.LearnedDescriptor`) and the search's settings, or
+    None where it has no search.
 
     Raises:
         UsageError: an unknown name, or a malformed combination.
     """
+    from rio3d.descriptors.weights import LEARNED_METHODS
+
     parts = method_parts(name)
-    descriptors = [make_descriptor(p, weights) for p in parts if p != SEARCH]
+    descriptors = [make_descriptor(p, weights, **({"evaluation": learned_evaluation}
+                                                  if p in LEARNED_METHODS else {}))
+                   for p in parts if p != SEARCH]
     return descriptors, (SearchConfig() if SEARCH in parts else None)

@@ -81,6 +81,10 @@ class RelocalizerConfig:
         combine: for a combination of descriptors, ``hypotheses`` (RANSAC on each
             descriptor's matches, the verification chooses among all their hypotheses) or
             ``matches`` (one RANSAC on the union of the matches).
+        learned_evaluation: how the learned descriptors are computed: ``dense`` (the RIO
+            networks' early layers once over each scan, keypoints on a 3.75 cm lattice,
+            :mod:`rio3d.descriptors.dense`) or ``patch`` (one patch per keypoint); see
+            :func:`rio3d.pose.methods.method_components`.
     """
 
     geometry: GeometryConfig = field(default_factory=GeometryConfig)
@@ -93,6 +97,7 @@ class RelocalizerConfig:
     refine: Literal["icp", "none"] = "icp"
     icp_distance: float = 0.05
     combine: Literal["hypotheses", "matches"] = "hypotheses"
+    learned_evaluation: Literal["dense", "patch"] = "dense"
 
     def __post_init__(self) -> None:
         self.validate()
@@ -103,6 +108,8 @@ class RelocalizerConfig:
         so that a config changed after it was made is checked too."""
         check_choice("RelocalizerConfig", "refine", self.refine, ("icp", "none"))
         check_choice("RelocalizerConfig", "combine", self.combine, ("hypotheses", "matches"))
+        check_choice("RelocalizerConfig", "learned_evaluation", self.learned_evaluation,
+                     ("dense", "patch"))
         if self.k < 1 or self.candidates < 1:
             raise UsageError("RelocalizerConfig.k and .candidates must be at least 1")
         if self.ransac.candidates not in (1, self.candidates):

@@ -37,7 +37,7 @@ def locality_order(k: np.ndarray, tile: int = 16) -> np.ndarray:
     return np.lexsort((k[:, 2], k[:, 1] // tile, k[:, 0] // tile))
 
 
-def _split_over_threads(work, n: int) -> None:
+def split_over_threads(work, n: int) -> None:
     """Run ``work(range)`` over ``range(n)`` split into one contiguous part per torch thread
     (the work must release the GIL, as numpy copies and arithmetic do)."""
     threads = max(1, min(torch.get_num_threads(), 8, n))
@@ -93,13 +93,7 @@ class PatchSampler:
                     out[s:s + batch_size] = self._resampled_patches(c[s:s + batch_size])
             return out
         out_np = np.empty((len(c), self.res, self.res, self.res), np.float32)
-        q0 = self.volume.world_to_index(c) + 0.5 - self.res / 2  # index of the first sample
-        floor = np.floor(q0).astype(np.int64)
-        frac = q0 - floor
-        half = np.rint(frac * 2).astype(np.int64)  # 0, 1 (a half) or 2 (next voxel)
-        on_lattice = np.all(np.abs(frac * 2 - half) < 1e-4, axis=1)
-        k0 = floor + (half == 2)
-        half = np.where(half == 2, 0, half)
+        floor, frac, half, on_lattice, k0 = self._offsets(c)
         idx_fast = np.flatnonzero(on_lattice)
         idx_slow = np.flatnonzero(~on_lattice)
         if len(idx_fast):
@@ -111,6 +105,35 @@ class PatchSampler:
         if len(idx_slow):
             self._lerp_into(floor[idx_slow], frac[idx_slow], out_np, idx_slow)
         return torch.from_numpy(out_np)
+
+    def _offsets(self, c: np.ndarray) -> tuple[np.ndarray, ...]:
+        """Per centre: the first sample's voxel (``floor``) and sub-voxel offset (``frac``);
+        the half offsets (``half``, 0 or 1 per axis), whether the offsets are all 0 or 1/2
+        (``on_lattice``), and then the crop's first voxel ``k0`` in that variant."""
+        q0 = self.volume.world_to_index(c) + 0.5 - self.res / 2  # index of the first sample
+        floor = np.floor(q0).astype(np.int64)
+        frac = q0 - floor
+        half = np.rint(frac * 2).astype(np.int64)  # 0, 1 (a half) or 2 (next voxel)
+        on_lattice = np.all(np.abs(frac * 2 - half) < 1e-4, axis=1)
+        k0 = floor + (half == 2)
+        half = np.where(half == 2, 0, half)
+        return floor, frac, half, on_lattice, k0
+
+    def lattice_crops(self, centres: np.ndarray) -> tuple[torch.Tensor, np.ndarray] | None:
+        """Where every centre's patch is a plain crop of one and the same padded volume
+        (of the volume itself, or of its average over voxel pairs along the half-offset
+        axes): that volume ``(X, Y, Z)`` and the crops' first voxels in it ``(N, 3)``, so
+        that ``patch_i = volume[s_i : s_i + R]`` on each axis. None where the centres are
+        off the lattice or need different variants (dense evaluation,
+        :mod:`rio3d.descriptors.dense`, relies on this to be exact)."""
+        c = np.asarray(centres, dtype=np.float64).reshape(-1, 3)
+        if not self._aligned or len(c) == 0:
+            return None
+        _, _, half, on_lattice, k0 = self._offsets(c)
+        if not on_lattice.all() or (half != half[0]).any():
+            return None
+        vol = self._variant(tuple(int(h) for h in half[0]))
+        return vol, np.clip(k0 + self.pad, 0, np.array(vol.shape) - self.res)
 
     def _variant(self, halves: tuple[int, int, int]) -> torch.Tensor:
         """The padded volume averaged over neighbouring voxels along the half-offset axes."""
@@ -143,7 +166,7 @@ class PatchSampler:
                 a, b, c = k[i]
                 out[dst[i]] = src[a:a + n, b:b + n, c:c + n]
 
-        _split_over_threads(work, len(k))
+        split_over_threads(work, len(k))
 
     def _crop(self, vol: torch.Tensor, k0: np.ndarray, n: int | None = None) -> torch.Tensor:
         n = n or self.res
@@ -194,7 +217,7 @@ class PatchSampler:
                 xa += ya[:-1]
                 out[rows[i]] = xa[:, :, :n]
 
-        _split_over_threads(work, len(k))
+        split_over_threads(work, len(k))
 
     def _resampled_patches(self, centres: np.ndarray) -> torch.Tensor:
         """Axis-aligned patches whose step differs from the voxel size: trilinear sampling

@@ -109,6 +109,32 @@ def grid_for_bounds(lo: np.ndarray, hi: np.ndarray, voxel_size: float, margin: f
     return lo, shape  # type: ignore[return-value]
 
 
+def ball_dilation(mask: np.ndarray, radius: float) -> np.ndarray:
+    """The voxels within ``radius`` voxels (centre to centre) of a voxel of ``mask``: the
+    binary dilation by a ball, computed as a union of runs along the last axis (one
+    maximum filter per run length) shifted across the first two; about eight times faster
+    than ``scipy.ndimage.binary_dilation`` with the ball as its structure, and the same."""
+    from scipy.ndimage import maximum_filter1d
+
+    r = int(np.floor(radius))
+    u = mask.view(np.uint8) if mask.dtype == bool else mask.astype(np.uint8)
+    runs: dict[int, np.ndarray] = {}
+    out = np.zeros(mask.shape, bool)
+    X, Y = mask.shape[:2]
+    for dx in range(-r, r + 1):
+        for dy in range(-r, r + 1):
+            rest = radius * radius - dx * dx - dy * dy
+            if rest < 0:
+                continue
+            h = int(np.floor(np.sqrt(rest)))
+            if h not in runs:
+                runs[h] = maximum_filter1d(u, 2 * h + 1, axis=2, mode="constant").view(bool)
+            src = runs[h]
+            out[max(-dx, 0):X + min(-dx, 0), max(-dy, 0):Y + min(-dy, 0)] |= \
+                src[max(dx, 0):X + min(dx, 0), max(dy, 0):Y + min(dy, 0)]
+    return out
+
+
 def tsdf_from_points(points: np.ndarray, normals: np.ndarray | None, voxel_size: float,
                      truncation: float, bounds: tuple[np.ndarray, np.ndarray] | None = None,
                      spacing: float | None = None) -> TSDFVolume:
@@ -129,18 +155,16 @@ def tsdf_from_points(points: np.ndarray, normals: np.ndarray | None, voxel_size:
         bounds = (pts.min(axis=0), pts.max(axis=0))
     origin, shape = grid_for_bounds(bounds[0], bounds[1], voxel_size, truncation + voxel_size)
     # candidate voxels: those within the band of some point (a dilation on the dense grid)
-    from scipy.ndimage import binary_dilation
-
     band = int(np.ceil(truncation / voxel_size))
     base = np.rint((pts - origin) / voxel_size).astype(np.int64)
     base = base[np.all((base >= 0) & (base < np.array(shape)), axis=1)]
     occ = np.zeros(shape, bool)
     occ[base[:, 0], base[:, 1], base[:, 2]] = True
-    r = np.arange(-band, band + 1)
-    ball = (r[:, None, None] ** 2 + r[None, :, None] ** 2 + r[None, None, :] ** 2) <= \
-        (band + 0.5) ** 2
-    ijk = np.argwhere(binary_dilation(occ, structure=ball))
+    ijk = np.argwhere(ball_dilation(occ, band + 0.5))
     del occ
+    # queried tile by tile, so that consecutive queries walk the same branches of the tree
+    tile = ijk // 8
+    ijk = ijk[np.lexsort((tile[:, 2], tile[:, 1], tile[:, 0]))]
     centres = origin + ijk * voxel_size
     tree = cKDTree(pts)
     dist, nn = tree.query(centres, k=1, distance_upper_bound=truncation * 1.5, workers=-1)

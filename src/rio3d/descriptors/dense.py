@@ -1,0 +1,152 @@
+"""Dense evaluation of the RIO networks: the early convolutions run once per scan.
+
+Per patch, the network's first layers (the stem and two 3x3x3 convolutions, about nine
+tenths of its arithmetic) are computed again for every keypoint, although the patches of
+neighbouring keypoints overlap almost entirely. Here they run once over the blocks of a
+scan's volume that some patch needs (tiles of :data:`TILE` cells, each computed the first
+time it is needed and kept on the scene), and each keypoint's front is then cut from that
+map; only the rest of the network (two convolutions, the pooling and the fully connected
+head) runs per keypoint.
+
+This is exact where a patch is a plain crop of the volume at a fixed stride, so keypoints
+are moved to the nearest point of the lattice :data:`LATTICE` (the corners of the 3.75 cm
+grid: at most 1.6 cm from the keypoint on each axis). There the 1.2 m patch is a crop of
+the 3.75 cm volume and the 0.6 m patch a crop of the 1.875 cm volume averaged over voxel
+pairs (the trilinear sample at a voxel centre), and the features equal those of
+:class:`~rio3d.volumes.patches.PatchSampler` patches at the same points up to float
+rounding (a test checks this).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import torch
+
+from rio3d.models.networks import SingleScaleEncoder
+from rio3d.volumes.patches import PatchSampler, locality_order, split_over_threads
+
+LATTICE = 0.0375
+"""Spacing of the lattice of dense keypoints (metres): points ``(n + 1/2) * LATTICE``."""
+
+TILE = 32
+"""Side of the blocks of the front's output computed at once (cells)."""
+
+GROUP = 4
+"""Tiles per call of the network's front."""
+
+
+def lattice_points(points: np.ndarray) -> np.ndarray:
+    """The lattice point nearest each point (``(N, 3)``, metres)."""
+    p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    return (np.floor(p / LATTICE) + 0.5) * LATTICE
+
+
+@dataclass
+class FrontMap:
+    """The front of one encoder over one scan's volume at one patch scale, computed tile by
+    tile as keypoints need it.
+
+    Attributes:
+        encoder: the encoder whose front this is.
+        volume: the padded volume (or its pair-averaged variant) the patches are cut from.
+        step: voxels between the first voxels of neighbouring lattice patches (1 or 2).
+        phase: the first voxels' index modulo ``step``.
+    """
+
+    encoder: SingleScaleEncoder
+    volume: torch.Tensor
+    step: int
+    phase: tuple[int, int, int]
+    cells: np.ndarray = field(init=False)
+    done: np.ndarray = field(init=False)
+
+    def __post_init__(self) -> None:
+        self.dil = 2 // self.step
+        self.side = self.encoder.front_side
+        self.spacing = 2 * self.dil  # map cells between a front's cells
+        self.extent = (self.side - 1) * self.spacing + 1
+        res = self.encoder.resolution
+        shape = np.array(self.volume.shape)
+        n = (shape - res - np.array(self.phase)) // self.step + self.extent
+        tiles = -(-n // TILE)
+        self.cells = np.zeros((*(tiles * TILE), self.encoder.front_channels), np.float32)
+        self.done = np.zeros(tuple(tiles), bool)
+
+    def index(self, starts: np.ndarray) -> np.ndarray:
+        """Map cells of the patches whose first voxels are ``starts (N, 3)``."""
+        return (starts - np.array(self.phase)) // self.step
+
+    def ensure(self, cells: np.ndarray) -> None:
+        """Compute the tiles that the fronts starting at map cells ``cells (N, 3)`` cover."""
+        lo = cells // TILE
+        hi = (cells + self.extent - 1) // TILE
+        need = np.zeros_like(self.done)
+        for dx in range(int((hi - lo)[:, 0].max()) + 1):
+            for dy in range(int((hi - lo)[:, 1].max()) + 1):
+                for dz in range(int((hi - lo)[:, 2].max()) + 1):
+                    t = np.minimum(lo + [dx, dy, dz], hi)
+                    need[t[:, 0], t[:, 1], t[:, 2]] = True
+        todo = np.argwhere(need & ~self.done)
+        if len(todo) == 0:
+            return
+        vol = self.volume.numpy()
+        halo = 5 * self.dil  # two 3x3x3 convolutions and the pooling
+        span = self.step * (TILE + halo - 1) + 2  # the stem's 2x2x2 kernel
+        # tiles go GROUP at a time: PyTorch runs small convolutions on a path about ten
+        # times slower than its oneDNN one, which it takes for larger inputs only
+        block = np.ones((GROUP, 1, span, span, span), np.float32)
+        with torch.inference_mode():
+            for g in range(0, len(todo), GROUP):
+                group = todo[g:g + GROUP]
+                block.fill(1.0)  # outside the volume (and unused slots): unobserved
+                for i, t in enumerate(group):
+                    a = np.array(self.phase) + self.step * t * TILE  # first input voxel
+                    b = np.minimum(a + span, vol.shape)
+                    if (b > a).all():
+                        block[i, 0, :b[0] - a[0], :b[1] - a[1], :b[2] - a[2]] = \
+                            vol[a[0]:b[0], a[1]:b[1], a[2]:b[2]]
+                out = self.encoder.front(torch.from_numpy(block), self.step)
+                out = out.permute(0, 2, 3, 4, 1).numpy()
+                for i, t in enumerate(group):
+                    c = t * TILE
+                    self.cells[c[0]:c[0] + TILE, c[1]:c[1] + TILE, c[2]:c[2] + TILE] = out[i]
+                    self.done[tuple(t)] = True
+
+    def fronts(self, cells: np.ndarray, ensure: bool = True) -> torch.Tensor:
+        """The fronts of the patches starting at map cells ``cells (N, 3)``:
+        ``(N, C, S, S, S)`` (computing the tiles they need first, unless ``ensure`` is
+        False because :meth:`ensure` has been called for them)."""
+        if ensure:
+            self.ensure(cells)
+        s, d = self.side, self.spacing
+        out = np.empty((len(cells), s, s, s, self.cells.shape[-1]), np.float32)
+        src = self.cells
+        order = locality_order(cells)
+
+        def work(part: range) -> None:
+            for i in order[part.start:part.stop]:
+                a, b, c = cells[i]
+                out[i] = src[a:a + self.extent:d, b:b + self.extent:d, c:c + self.extent:d]
+
+        split_over_threads(work, len(cells))
+        return torch.from_numpy(out).permute(0, 4, 1, 2, 3)
+
+
+def front_map(encoder: SingleScaleEncoder, sampler: PatchSampler, points: np.ndarray
+              ) -> tuple[FrontMap, np.ndarray] | None:
+    """A new front map of ``encoder`` over the sampler's volume, and the map cells of
+    lattice ``points``; None where their patches are not plain crops at a step of 1 or 2
+    voxels (then dense evaluation would not be exact)."""
+    plan = sampler.lattice_crops(points)
+    step = int(round(LATTICE / sampler.volume.voxel_size))
+    if plan is None or step not in (1, 2) or abs(step * sampler.volume.voxel_size
+                                                 - LATTICE) > 1e-9:
+        return None
+    vol, starts = plan
+    phase = starts[0] % step
+    if (starts % step != phase).any():
+        return None
+    fmap = FrontMap(encoder, vol, step, tuple(int(x) for x in phase))
+    return fmap, fmap.index(starts)

@@ -1,0 +1,116 @@
+"""Dense evaluation of the learned descriptors (rio3d.descriptors.dense)."""
+
+import numpy as np
+import pytest
+import torch
+
+from rio3d.descriptors.dense import LATTICE, TILE, lattice_points
+from rio3d.descriptors.learned import LearnedDescriptor
+from rio3d.errors import UsageError
+from rio3d.models.networks import NetConfig, build_network
+from rio3d.synth.primitives import box
+from rio3d.volumes.scene import SceneGeometry
+
+
+def random_descriptor(method, evaluation="dense", paper=False):
+    cfg = NetConfig.for_method(method, paper)
+    torch.manual_seed(0)
+    return LearnedDescriptor(build_network(cfg).eval(), cfg, method, evaluation=evaluation)
+
+
+def room():
+    """A table-sized box and a cube on it, wider than one tile of the front's map at the
+    coarse scale (TILE cells of 3.75 cm), so that patches straddle tiles."""
+    v, f = box((2.6, 0.8, 0.6), (0.03, -0.02, 0.3))
+    v2, f2 = box((0.3, 0.3, 0.3), (0.9, 0.2, 0.75))
+    return SceneGeometry(np.vstack([v, v2]), np.vstack([f, f2 + len(v)]))
+
+
+def surface_points(scene, n, seed=0):
+    rng = np.random.default_rng(seed)
+    return scene.vertices[rng.choice(len(scene.vertices), n)] + rng.normal(0, 0.01, (n, 3))
+
+
+def test_lattice_points():
+    p = np.array([[0.0, 0.01, -0.01], [0.0374, 0.0376, 1.0]])
+    q = lattice_points(p)
+    np.testing.assert_allclose(q / LATTICE - 0.5, np.round(q / LATTICE - 0.5))
+    assert np.abs(q - p).max() <= LATTICE / 2 + 1e-12
+    np.testing.assert_array_equal(lattice_points(q), q)  # idempotent
+
+
+@pytest.mark.parametrize("method", ["rio", "rio-60", "rio-120"])
+def test_dense_equals_patches_at_the_lattice_points(method):
+    scene = room()
+    assert 2.6 / LATTICE > TILE
+    pts = surface_points(scene, 40)
+    dense = random_descriptor(method)
+    assert dense.dense
+    got = dense.compute(scene, pts)
+    want = random_descriptor(method, "patch").compute(scene, lattice_points(pts))
+    assert got.shape == (40, 512) and got.dtype == np.float32
+    np.testing.assert_allclose(got, want, atol=1e-5)
+    # per patch at the keypoints themselves is another (nearby) descriptor
+    exact = random_descriptor(method, "patch").compute(scene, pts)
+    assert not np.allclose(exact, want, atol=1e-5)
+
+
+def test_front_map_is_kept_and_extended():
+    """Later calls on the same scene reuse the tiles computed before and compute the others:
+    the result equals that of one call on a fresh scene."""
+    pts = surface_points(room(), 60, seed=1)
+    d = random_descriptor("rio")
+    scene = room()
+    first = d.compute(scene, pts[:10])
+    keys = [k for k in scene.cache if k[0] == "dense-front"]
+    assert len(keys) == 2  # one map per scale
+    done = [scene.cache[k].done.sum() for k in keys]
+    rest = d.compute(scene, pts[10:])
+    assert all(scene.cache[k].done.sum() >= n for k, n in zip(keys, done, strict=True))
+    whole = d.compute(room(), pts)
+    np.testing.assert_allclose(np.vstack([first, rest]), whole, atol=1e-6)
+
+
+def test_duplicates_and_order():
+    """Points on the same lattice cell get the same feature; the order of the points does
+    not change any feature (up to float rounding: the last layers run in batches, whose
+    size the kernels' summation order may depend on)."""
+    scene = room()
+    d = random_descriptor("rio")
+    pts = surface_points(scene, 30, seed=2)
+    near = lattice_points(pts[:5]) + 0.004
+    f = d.compute(scene, np.vstack([pts, near]))
+    np.testing.assert_array_equal(f[30:], f[:5])
+    np.testing.assert_allclose(f[30:], d.compute(scene, lattice_points(pts[:5])), atol=1e-6)
+    perm = np.random.default_rng(0).permutation(30)
+    np.testing.assert_allclose(d.compute(room(), pts[perm]), f[:30][perm], atol=1e-6)
+
+
+def test_same_result_for_one_and_two_threads():
+    pts = surface_points(room(), 50, seed=3)
+    d = random_descriptor("rio")
+    before = torch.get_num_threads()
+    try:
+        out = []
+        for n in (1, 2):
+            torch.set_num_threads(n)
+            out.append(d.compute(room(), pts))
+    finally:
+        torch.set_num_threads(before)
+    np.testing.assert_array_equal(out[0], out[1])
+
+
+def test_networks_without_a_dense_form_are_evaluated_per_patch():
+    scene = room()
+    pts = surface_points(scene, 6)
+    for d in (random_descriptor("3dmatch"), random_descriptor("rio-60", paper=True)):
+        assert not d.dense
+        want = LearnedDescriptor(d.net, d.config, d.name, evaluation="patch").compute(scene,
+                                                                                       pts)
+        np.testing.assert_array_equal(d.compute(scene, pts), want)
+    assert random_descriptor("rio").compute(scene, np.zeros((0, 3))).shape == (0, 512)
+
+
+def test_unknown_evaluation():
+    with pytest.raises(UsageError, match="evaluation"):
+        random_descriptor("rio", evaluation="sparse")
