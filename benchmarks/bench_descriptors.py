@@ -1,9 +1,13 @@
-"""Descriptor throughput (keypoints per second, patches included) and peak memory.
+"""Descriptor throughput (keypoints per second, volumes and patches included) and peak memory.
 
-    python benchmarks/bench_descriptors.py ROOT [--methods fpfh,shot,rio,3dmatch] [--n 5000]
+    python benchmarks/bench_descriptors.py ROOT [--methods fpfh,shot,rio,3dmatch] [--n 20000]
+        [--evaluation dense,patch]
 
-Uses the first rescan of ROOT, uniform keypoints on its surface, and for the learned methods
-the shipped weights. Each method runs in a fresh process so that peak memory is its own.
+Uses the first rescan of ROOT, uniform keypoints on its surface (5 cm apart, the rescan
+keypoints of the pipeline, at most ``--n``), and for the learned methods the shipped weights,
+evaluated each way in ``--evaluation`` (3dmatch is always per patch). Each row runs in a fresh
+process, so that its volumes are built anew (a cold start) and its peak memory is its own.
+``volumes`` is the time to build the TSDF volumes (part of ``seconds``).
 """
 
 from __future__ import annotations
@@ -20,27 +24,29 @@ from rio3d.dataset.root import Dataset
 from rio3d.descriptors import make_descriptor
 from rio3d.volumes.keypoints import uniform_keypoints
 from rio3d.volumes.scene import SceneGeometry
-root, method, n, batch = sys.argv[1], sys.argv[2], int(sys.argv[3]), int(sys.argv[4])
+root, method, n, batch, evaluation = sys.argv[1:6]
+n, batch = int(n), int(batch)
 torch.set_num_threads(2)
 ds = Dataset(root)
 scan = ds.scan(ds.pairs()[0][1].scan_id)
 G = SceneGeometry.from_scan(scan)
-kp = uniform_keypoints(G.vertices, 0.03, max_points=n)
-kw = {"batch_size": batch} if method not in ("fpfh", "shot") else {}
+kp = uniform_keypoints(G.vertices, 0.05, max_points=n)
+learned = method not in ("fpfh", "shot")
+kw = {"batch_size": batch, "evaluation": evaluation} if learned else {}
 d = make_descriptor(method, **kw)
+d.compute(SceneGeometry(G.vertices[:2000], None), G.vertices[:8])  # warm the libraries
 t = time.perf_counter()
-if method not in ("fpfh", "shot"):
+vol = 0.0
+if learned:
     for v in {0.01875, 0.0375}:
         G.volume(v)
-    d.samplers(G)
-prep = time.perf_counter() - t
-d.compute(G, kp[:64])
-t = time.perf_counter()
+    vol = time.perf_counter() - t
 f = d.compute(G, kp)
 dt = time.perf_counter() - t
 rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-print(json.dumps({"method": method, "keypoints": len(kp), "seconds": dt, "prepare": prep,
-                  "per_second": len(kp) / dt, "peak_rss_mib": rss, "batch": batch}))
+print(json.dumps({"method": method, "keypoints": len(kp), "seconds": dt, "volumes": vol,
+                  "per_second": len(kp) / dt, "peak_rss_mib": rss, "batch": batch,
+                  "evaluation": evaluation if learned else "-"}))
 """
 
 
@@ -48,20 +54,26 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("root", help="dataset root")
     ap.add_argument("--methods", default="fpfh,shot,rio,3dmatch", help="methods")
-    ap.add_argument("--n", type=int, default=5000, help="keypoints")
+    ap.add_argument("--n", type=int, default=20000, help="most keypoints")
     ap.add_argument("--batch", type=int, default=64, help="batch size of learned methods")
+    ap.add_argument("--evaluation", default="dense,patch",
+                    help="evaluations of the learned methods (dense, patch)")
     args = ap.parse_args(argv)
-    print("| method | keypoints | seconds | keypoints per second | peak memory MiB |")
-    print("|---|---|---|---|---|")
+    print("| method | evaluation | keypoints | seconds | of which volumes | keypoints per "
+          "second | peak memory MiB |")
+    print("|---|---|---|---|---|---|---|")
     for m in args.methods.split(","):
-        out = subprocess.run([sys.executable, "-c", CHILD, args.root, m, str(args.n),
-                              str(args.batch)], capture_output=True, text=True)
-        if out.returncode != 0:
-            print(f"| {m} | failed: {out.stderr.strip().splitlines()[-1]} | | | |")
-            continue
-        r = json.loads(out.stdout.strip().splitlines()[-1])
-        print(f"| {m} | {r['keypoints']} | {r['seconds']:.2f} | {r['per_second']:,.0f} | "
-              f"{r['peak_rss_mib']:.0f} |")
+        evaluations = (["-"] if m in ("fpfh", "shot") else
+                       ["patch"] if m == "3dmatch" else args.evaluation.split(","))
+        for ev in evaluations:
+            out = subprocess.run([sys.executable, "-c", CHILD, args.root, m, str(args.n),
+                                  str(args.batch), ev], capture_output=True, text=True)
+            if out.returncode != 0:
+                print(f"| {m} | {ev} | failed: {out.stderr.strip().splitlines()[-1]} | | | | |")
+                continue
+            r = json.loads(out.stdout.strip().splitlines()[-1])
+            print(f"| {m} | {r['evaluation']} | {r['keypoints']} | {r['seconds']:.2f} | "
+                  f"{r['volumes']:.2f} | {r['per_second']:,.0f} | {r['peak_rss_mib']:.0f} |")
     return 0
 
 

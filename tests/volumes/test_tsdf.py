@@ -53,3 +53,45 @@ def test_fusion_of_a_plane_is_deterministic():
     np.testing.assert_array_equal(vols[0].tsdf, vols[1].tsdf)
     v, _, _ = vols[0].mesh()
     assert abs(np.median(v[:, 2]) - 1.5) < 0.01
+
+
+def _two_boxes():
+    v, f = box((0.6, 0.5, 0.4), (0.0, 0.0, 0.2))
+    v2, f2 = box((0.3, 0.3, 0.3), (1.5, 0.4, 0.15))
+    return np.vstack([v, v2]), np.vstack([f, f2 + len(v)])
+
+
+def test_ball_dilation_equals_scipy():
+    from scipy.ndimage import binary_dilation
+
+    from rio3d.volumes.tsdf import ball_dilation
+
+    rng = np.random.default_rng(1)
+    for shape, radius in (((30, 25, 20), 3.5), ((17, 9, 40), 2.5), ((12, 12, 12), 1.0)):
+        m = rng.random(shape) < 0.01
+        m[0, 0, 0] = m[-1, -1, -1] = True
+        r = int(np.floor(radius))
+        g = np.arange(-r, r + 1)
+        ball = (g[:, None, None] ** 2 + g[None, :, None] ** 2 + g[None, None, :] ** 2) \
+            <= radius ** 2
+        np.testing.assert_array_equal(ball_dilation(m, radius),
+                                      binary_dilation(m, structure=ball))
+
+
+@pytest.mark.parametrize("voxel", [0.01875, 0.0375])
+def test_region_of_the_grid_equals_the_whole_grid(voxel):
+    """A region keeps the whole grid's voxels (same positions, same values) except within
+    the truncation band of its faces."""
+    v, f = _two_boxes()
+    bounds = (v.min(axis=0), v.max(axis=0))
+    whole = tsdf_from_mesh(v, f, voxel, 3 * voxel, bounds)
+    region = (np.array([-0.5, -0.4, -0.1]), np.array([0.6, 0.5, 0.5]))
+    part = tsdf_from_mesh(v, f, voxel, 3 * voxel, bounds, region)
+    off = np.rint((part.origin - whole.origin) / voxel).astype(int)
+    np.testing.assert_allclose(part.origin, whole.origin + off * voxel)
+    assert part.tsdf.size < 0.7 * whole.tsdf.size
+    sub = whole.tsdf[off[0]:off[0] + part.shape[0], off[1]:off[1] + part.shape[1],
+                     off[2]:off[2] + part.shape[2]]
+    inner = 6  # voxels: more than the band (3) and the dilation's reach
+    core = (slice(inner, -inner),) * 3
+    np.testing.assert_array_equal(part.tsdf[core], sub[core])

@@ -206,12 +206,16 @@ def run_scene(cfg: BenchmarkConfig, reference: str, rescans: list[str]) -> list[
     """Run every method on the rescans of one scene, writing one file per pair; returns the
     (method, rescan) pairs it wrote. Geometry is shared between methods and rescans."""
     from rio3d.pose.methods import method_components
-    from rio3d.pose.pipeline import relocalize_pair
+    from rio3d.pose.pipeline import default_instances, relocalize_pair
 
     ds = Dataset(cfg.root)
     geoms: dict = {}
     done = []
     descriptors = {}
+    # the reference's volumes are built once, around the objects of all its rescans
+    ref_scan = ds.scan(reference)
+    wanted = [ref_scan.instance_points(i) for r in rescans for i in default_instances(ds, r)]
+    volume_points = np.concatenate(wanted) if wanted else None
     for rid in rescans:
         geom_seconds = 0.0
         truth = None
@@ -226,7 +230,7 @@ def run_scene(cfg: BenchmarkConfig, reference: str, rescans: list[str]) -> list[
             timer = Timer()
             descs, search = descriptors[method]
             res = relocalize_pair(ds, reference, rid, descs, cfg.reloc, geometries=geoms,
-                                  timer=timer, search=search)
+                                  timer=timer, search=search, volume_points=volume_points)
             # building a scan's geometry is paid once for all methods: charge each method
             # the cost of the first build (what it would pay on its own)
             if timer.seconds.get("geometry", 0.0) > geom_seconds:

@@ -10,7 +10,7 @@ head) runs per keypoint.
 
 This is exact where a patch is a plain crop of the volume at a fixed stride, so keypoints
 are moved to the nearest point of the lattice :data:`LATTICE` (the corners of the 3.75 cm
-grid: at most 1.6 cm from the keypoint on each axis). There the 1.2 m patch is a crop of
+grid: at most 1.875 cm from the keypoint on each axis). There the 1.2 m patch is a crop of
 the 3.75 cm volume and the 0.6 m patch a crop of the 1.875 cm volume averaged over voxel
 pairs (the trilinear sample at a voxel centre), and the features equal those of
 :class:`~rio3d.volumes.patches.PatchSampler` patches at the same points up to float

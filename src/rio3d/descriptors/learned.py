@@ -20,7 +20,7 @@ from rio3d.volumes.scene import SceneGeometry
 
 __all__ = ["EVALUATIONS", "LEARNED_METHODS", "LearnedDescriptor"]
 
-EVALUATIONS = ("dense", "patch")
+EVALUATIONS = ("patch", "dense", "dense-rescan")
 """How a learned descriptor is evaluated (:attr:`LearnedDescriptor.evaluation`)."""
 
 
@@ -37,18 +37,21 @@ class LearnedDescriptor:
     name: str = "rio"
     dim: int = 512
     batch_size: int = 64
-    evaluation: str = "dense"
-    """``dense``: the RIO networks' early layers run once over the scan's volumes and the
-    keypoints move to the nearest point of a 3.75 cm lattice (:mod:`rio3d.descriptors.dense`;
-    several times faster); ``patch``: one patch per keypoint, at the keypoint itself. 3DMatch
-    and the paper-sized networks are always evaluated per patch."""
+    evaluation: str = "patch"
+    """``patch``: one patch per keypoint, at the keypoint itself. ``dense``: the RIO
+    networks' early layers run once over the scan's volumes and each keypoint is described
+    at the nearest point of a 3.75 cm lattice (:mod:`rio3d.descriptors.dense`; several times
+    faster, but the described point moves by up to 1.9 cm on each axis, which the networks
+    are sensitive to). ``dense-rescan``: dense for a whole rescan's keypoints
+    (:meth:`compute_scan`), per patch for the objects' (:meth:`compute`). 3DMatch and the
+    paper-sized networks are always evaluated per patch."""
 
     def __post_init__(self) -> None:
         check_choice("LearnedDescriptor", "evaluation", self.evaluation, EVALUATIONS)
 
     @classmethod
     def load(cls, method: str, checkpoint: str | Path | None = None,
-             batch_size: int = 64, evaluation: str = "dense") -> LearnedDescriptor:
+             batch_size: int = 64, evaluation: str = "patch") -> LearnedDescriptor:
         """A checkpoint's model, or else the method's installed or shipped one (see
         :mod:`rio3d.descriptors.weights`)."""
         if method not in LEARNED_METHODS:
@@ -77,15 +80,27 @@ class LearnedDescriptor:
         return out
 
     @property
+    def supports_dense(self) -> bool:
+        """Whether the network has a dense form (the CPU-sized RIO networks)."""
+        encoders = getattr(self.net, "encoders", None)
+        return encoders is not None and all(e.supports_dense for e in encoders)
+
+    @property
     def dense(self) -> bool:
         """Whether :meth:`compute` evaluates densely (see ``evaluation``)."""
-        encoders = getattr(self.net, "encoders", None)
-        return (self.evaluation == "dense" and encoders is not None
-                and all(e.supports_dense for e in encoders))
+        return self.evaluation == "dense" and self.supports_dense
 
     def compute(self, scene: SceneGeometry, points: np.ndarray) -> np.ndarray:
         p = check_points(points)
         if self.dense and len(p):
+            return self._compute_dense(scene, p)
+        return self._compute_patches(scene, p)
+
+    def compute_scan(self, scene: SceneGeometry, points: np.ndarray) -> np.ndarray:
+        """The features of a whole scan's keypoints (a rescan's, described once and matched
+        by every object): dense with ``evaluation`` ``dense`` or ``dense-rescan``."""
+        p = check_points(points)
+        if self.evaluation in ("dense", "dense-rescan") and self.supports_dense and len(p):
             return self._compute_dense(scene, p)
         return self._compute_patches(scene, p)
 

@@ -20,10 +20,10 @@ SEARCH = "search"
 
 
 def method_components(name: str, weights: Mapping[str, str | Path] | None = None,
-                      learned_evaluation: str = "dense"
+                      learned_evaluation: str = "patch"
                       ) -> tuple[list[Descriptor], SearchConfig | None]:
     """The descriptors of a method (the learned ones with ``weights`` over their installed
-    or shipped ones, evaluated ``dense`` or per ``patch``, see
+    or shipped ones, evaluated per ``patch``, ``dense`` or ``dense-rescan``, see
     :class:`~rio3d.descriptors.learned.LearnedDescriptor`) and the search's settings, or
     None where it has no search.
 

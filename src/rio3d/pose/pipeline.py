@@ -5,6 +5,8 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+import numpy as np
+
 from rio3d.dataset.predictions import Prediction
 from rio3d.dataset.root import Dataset
 from rio3d.dataset.scan import LABELS_FILE
@@ -39,8 +41,8 @@ def relocalize_pair(ds: Dataset, reference: str, rescan: str,
                     descriptor: Descriptor | Sequence[Descriptor],
                     cfg: RelocalizerConfig | None = None, instances: list[int] | None = None,
                     geometries: dict[str, SceneGeometry] | None = None,
-                    timer: Timer | None = None, search: SearchConfig | None = None
-                    ) -> PairResult:
+                    timer: Timer | None = None, search: SearchConfig | None = None,
+                    volume_points: np.ndarray | None = None) -> PairResult:
     """Find the poses of reference instances in a rescan.
 
     Args:
@@ -55,6 +57,11 @@ def relocalize_pair(ds: Dataset, reference: str, rescan: str,
             ``matching``, ``ransac``, ``search``, ``refine``).
         search: the correspondence-free search's settings, for a method that has it
             (:func:`rio3d.pose.methods.method_components`).
+        volume_points: reference points that its volumes must reach (default: the
+            instances' points). The reference's volumes are built only around them
+            (:meth:`SceneGeometry.restrict_volumes`); a caller that shares ``geometries``
+            between pairs passes the points of all of them, so that the volumes are built
+            once.
 
     Raises:
         DatasetError: unknown ids, a rescan of another scene, an instance without labelled
@@ -80,13 +87,17 @@ def relocalize_pair(ds: Dataset, reference: str, rescan: str,
             G.cloud()
             if cfg.keypoints.method == "harris":
                 G.response()
-    reloc = Relocalizer(descriptor, cfg, timer, search)
-    target = reloc.index_target(G_res)
-    poses = []
+    points = {}
     for inst in instances:
-        pts = ref_scan.instance_points(inst)
-        if len(pts) == 0:
+        points[inst] = ref_scan.instance_points(inst)
+        if len(points[inst]) == 0:
             raise DatasetError(ref_scan.path / LABELS_FILE,
                                f"instance {inst} has no labelled vertex")
-        poses.append(reloc.localize(G_ref, pts, target, inst))
+    if volume_points is None and points:
+        volume_points = np.concatenate(list(points.values()))
+    if volume_points is not None:
+        G_ref.restrict_volumes(volume_points)
+    reloc = Relocalizer(descriptor, cfg, timer, search)
+    target = reloc.index_target(G_res)
+    poses = [reloc.localize(G_ref, points[inst], target, inst) for inst in instances]
     return PairResult(reference, rescan, poses)

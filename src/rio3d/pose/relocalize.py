@@ -16,7 +16,7 @@ from typing import Literal
 
 import numpy as np
 
-from rio3d.descriptors.base import Descriptor
+from rio3d.descriptors.base import Descriptor, describe_scan
 from rio3d.errors import UsageError
 from rio3d.geometry.icp import icp_refine
 from rio3d.pose.matching import match_features
@@ -81,10 +81,11 @@ class RelocalizerConfig:
         combine: for a combination of descriptors, ``hypotheses`` (RANSAC on each
             descriptor's matches, the verification chooses among all their hypotheses) or
             ``matches`` (one RANSAC on the union of the matches).
-        learned_evaluation: how the learned descriptors are computed: ``dense`` (the RIO
-            networks' early layers once over each scan, keypoints on a 3.75 cm lattice,
-            :mod:`rio3d.descriptors.dense`) or ``patch`` (one patch per keypoint); see
-            :func:`rio3d.pose.methods.method_components`.
+        learned_evaluation: how the learned descriptors are computed: ``patch`` (one patch
+            per keypoint, at the keypoint), ``dense`` (the RIO networks' early layers once
+            over each scan, keypoints moved to a 3.75 cm lattice,
+            :mod:`rio3d.descriptors.dense`) or ``dense-rescan`` (dense for the rescan, per
+            patch for the objects); see :class:`~rio3d.descriptors.learned.LearnedDescriptor`.
     """
 
     geometry: GeometryConfig = field(default_factory=GeometryConfig)
@@ -97,7 +98,7 @@ class RelocalizerConfig:
     refine: Literal["icp", "none"] = "icp"
     icp_distance: float = 0.05
     combine: Literal["hypotheses", "matches"] = "hypotheses"
-    learned_evaluation: Literal["dense", "patch"] = "dense"
+    learned_evaluation: Literal["patch", "dense", "dense-rescan"] = "patch"
 
     def __post_init__(self) -> None:
         self.validate()
@@ -109,7 +110,7 @@ class RelocalizerConfig:
         check_choice("RelocalizerConfig", "refine", self.refine, ("icp", "none"))
         check_choice("RelocalizerConfig", "combine", self.combine, ("hypotheses", "matches"))
         check_choice("RelocalizerConfig", "learned_evaluation", self.learned_evaluation,
-                     ("dense", "patch"))
+                     ("patch", "dense", "dense-rescan"))
         if self.k < 1 or self.candidates < 1:
             raise UsageError("RelocalizerConfig.k and .candidates must be at least 1")
         if self.ransac.candidates not in (1, self.candidates):
@@ -205,13 +206,14 @@ class Relocalizer:
             else:
                 kp = detect_keypoints(target.keypoint_volume(), target.response(),
                                       self.cfg.geometry.harris, max_points=kc.max_target)
-        feats = [self._describe(d, target, kp) for d in self.descriptors]
+        feats = [self._describe(d, target, kp, whole_scan=True) for d in self.descriptors]
         return TargetIndex(kp, feats[0], target, tuple(feats[1:]))
 
-    def _describe(self, descriptor: Descriptor, scene: SceneGeometry, kp: np.ndarray
-                  ) -> np.ndarray:
+    def _describe(self, descriptor: Descriptor, scene: SceneGeometry, kp: np.ndarray,
+                  whole_scan: bool = False) -> np.ndarray:
         t = time.perf_counter()
-        feats = descriptor.compute(scene, kp)
+        feats = (describe_scan(descriptor, scene, kp) if whole_scan
+                 else descriptor.compute(scene, kp))
         self.timer.add("descriptors", time.perf_counter() - t, len(kp))
         return feats
 

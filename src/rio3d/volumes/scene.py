@@ -51,6 +51,15 @@ class GeometryConfig:
         check_choice("GeometryConfig", "tsdf_source", self.tsdf_source, ("mesh", "sequence"))
 
 
+VOLUME_MARGIN = 0.9
+"""How far beyond the described points a restricted volume reaches (metres): half the
+largest patch (0.6 m), the lattice snap and one voxel of interpolation (0.06 m), and the
+reach of the TSDF's nearest-sample search (1.5 truncations of the 3.75 cm grid, 0.17 m)."""
+
+VOLUME_CACHE_KEYS = ("patches", "dense-front")
+"""The first elements of the :attr:`SceneGeometry.cache` keys derived from the volumes."""
+
+
 class SceneGeometry:
     """One scan's geometry: vertices, faces (none for a point cloud), derived data cached."""
 
@@ -64,6 +73,7 @@ class SceneGeometry:
         self.sequence = sequence
         self.name = name
         self._volumes: dict[float, TSDFVolume] = {}
+        self._region: tuple[np.ndarray, np.ndarray] | None = None
         self._response: np.ndarray | None = None
         self._cloud: tuple[np.ndarray, np.ndarray] | None = None
         self.cache: dict = {}
@@ -130,25 +140,58 @@ class SceneGeometry:
         return self.vertex_normals()[j]
 
     # volumes --------------------------------------------------------------------------------
+    def restrict_volumes(self, points: np.ndarray, margin: float = VOLUME_MARGIN) -> None:
+        """Build the volumes only over the box of ``points`` (widened by ``margin``), the
+        part of the scan that the patches around keypoints at those points read: for a
+        reference scan, whose few changed objects are all the pipeline describes, this
+        saves most of the volumes' cost. Every patch centred within ``margin`` less
+        :data:`VOLUME_MARGIN`'s reach of the points is the same as in the whole volume.
+
+        Calls add up: a box not covered by the volumes built so far widens the region and
+        drops them (and whatever was derived from them), to be built again on demand.
+        Without a call the volumes cover the whole scan."""
+        p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+        if len(p) == 0:
+            return
+        want = (p.min(axis=0) - margin, p.max(axis=0) + margin)  # the grid clips it
+        region = self._region
+        built = bool(self._volumes) or self._response is not None
+        if built and (region is None or (np.all(region[0] <= want[0])
+                                         and np.all(region[1] >= want[1]))):
+            return  # what is built covers it
+        if region is not None:
+            want = (np.minimum(region[0], want[0]), np.maximum(region[1], want[1]))
+        self._region = want
+        if built:
+            self._volumes.clear()
+            self._response = None
+            for key in [k for k in self.cache if isinstance(k, tuple) and k
+                        and k[0] in VOLUME_CACHE_KEYS]:
+                del self.cache[key]
+
     def volume(self, voxel_size: float) -> TSDFVolume:
-        """The TSDF volume at one voxel size (computed once)."""
+        """The TSDF volume at one voxel size (computed once), over the whole scan or the
+        region of :meth:`restrict_volumes`."""
         key = round(float(voxel_size), 6)
         if key not in self._volumes:
             trunc = self.cfg.truncation_voxels * voxel_size
             lo, hi = self.bounds
+            region = self._region
             if self.sequence is not None:
                 from rio3d.volumes.fusion import fuse_sequence
 
                 with self.sequence.sequence() as seq:
-                    self._volumes[key] = fuse_sequence(seq, voxel_size, trunc, (lo, hi))
+                    self._volumes[key] = fuse_sequence(seq, voxel_size, trunc,
+                                                       region or (lo, hi))
             elif self.faces is not None:
                 self._volumes[key] = tsdf_from_mesh(self.vertices, self.faces, voxel_size,
-                                                    trunc, (lo, hi))
+                                                    trunc, (lo, hi), region)
             else:
                 spacing = mean_spacing(self.vertices)
                 self._volumes[key] = tsdf_from_points(self.vertices, self.vertex_normals(),
                                                       voxel_size, trunc, (lo, hi),
-                                                      spacing=min(spacing, voxel_size))
+                                                      spacing=min(spacing, voxel_size),
+                                                      region=region)
         return self._volumes[key]
 
     def response(self) -> np.ndarray:

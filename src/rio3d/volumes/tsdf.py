@@ -137,8 +137,14 @@ def ball_dilation(mask: np.ndarray, radius: float) -> np.ndarray:
 
 def tsdf_from_points(points: np.ndarray, normals: np.ndarray | None, voxel_size: float,
                      truncation: float, bounds: tuple[np.ndarray, np.ndarray] | None = None,
-                     spacing: float | None = None) -> TSDFVolume:
+                     spacing: float | None = None,
+                     region: tuple[np.ndarray, np.ndarray] | None = None) -> TSDFVolume:
     """The TSDF of a surface given as dense points (with normals for the sign).
+
+    The grid covers ``bounds`` (default: the points' box) with a margin; ``region`` (a box)
+    keeps only the part of that grid over it, computed with the same arithmetic, so that
+    its voxels farther than the truncation band from the region's faces equal those of the
+    whole grid.
 
     For every voxel within the truncation band of a point, the distance is taken to the
     tangent plane of the nearest point (its normal), plus whatever lateral offset exceeds the
@@ -153,10 +159,18 @@ def tsdf_from_points(points: np.ndarray, normals: np.ndarray | None, voxel_size:
         raise ValueError("no points to compute a TSDF from")
     if bounds is None:
         bounds = (pts.min(axis=0), pts.max(axis=0))
-    origin, shape = grid_for_bounds(bounds[0], bounds[1], voxel_size, truncation + voxel_size)
+    origin, full = grid_for_bounds(bounds[0], bounds[1], voxel_size, truncation + voxel_size)
+    i0 = np.zeros(3, np.int64)
+    i1 = np.array(full, np.int64)
+    if region is not None:
+        i0 = np.clip(np.floor((np.asarray(region[0]) - origin) / voxel_size).astype(np.int64)
+                     - 1, 0, i1)
+        i1 = np.clip(np.ceil((np.asarray(region[1]) - origin) / voxel_size).astype(np.int64)
+                     + 2, i0 + 1, i1)
+    shape = tuple(int(x) for x in i1 - i0)
     # candidate voxels: those within the band of some point (a dilation on the dense grid)
     band = int(np.ceil(truncation / voxel_size))
-    base = np.rint((pts - origin) / voxel_size).astype(np.int64)
+    base = np.rint((pts - origin) / voxel_size).astype(np.int64) - i0
     base = base[np.all((base >= 0) & (base < np.array(shape)), axis=1)]
     occ = np.zeros(shape, bool)
     occ[base[:, 0], base[:, 1], base[:, 2]] = True
@@ -165,7 +179,7 @@ def tsdf_from_points(points: np.ndarray, normals: np.ndarray | None, voxel_size:
     # queried tile by tile, so that consecutive queries walk the same branches of the tree
     tile = ijk // 8
     ijk = ijk[np.lexsort((tile[:, 2], tile[:, 1], tile[:, 0]))]
-    centres = origin + ijk * voxel_size
+    centres = origin + (ijk + i0) * voxel_size  # as the whole grid computes them
     tree = cKDTree(pts)
     dist, nn = tree.query(centres, k=1, distance_upper_bound=truncation * 1.5, workers=-1)
     ok = np.isfinite(dist)
@@ -188,7 +202,7 @@ def tsdf_from_points(points: np.ndarray, normals: np.ndarray | None, voxel_size:
     sel = ijk[ok]
     tsdf[sel[:, 0], sel[:, 1], sel[:, 2]] = np.clip(d / truncation, -1, 1)
     weight[sel[:, 0], sel[:, 1], sel[:, 2]] = 1.0
-    return TSDFVolume(tsdf, origin, voxel_size, truncation, weight)
+    return TSDFVolume(tsdf, origin + i0 * voxel_size, voxel_size, truncation, weight)
 
 
 def sample_mesh_surface(vertices: np.ndarray, faces: np.ndarray, spacing: float,
@@ -221,9 +235,11 @@ def sample_mesh_surface(vertices: np.ndarray, faces: np.ndarray, spacing: float,
 
 
 def tsdf_from_mesh(vertices: np.ndarray, faces: np.ndarray, voxel_size: float,
-                   truncation: float, bounds: tuple[np.ndarray, np.ndarray] | None = None
-                   ) -> TSDFVolume:
-    """The TSDF of a triangle mesh (signed by its face orientation)."""
+                   truncation: float, bounds: tuple[np.ndarray, np.ndarray] | None = None,
+                   region: tuple[np.ndarray, np.ndarray] | None = None) -> TSDFVolume:
+    """The TSDF of a triangle mesh (signed by its face orientation); ``bounds`` and
+    ``region`` as in :func:`tsdf_from_points`."""
     spacing = voxel_size / 2
     pts, nrm = sample_mesh_surface(vertices, faces, spacing)
-    return tsdf_from_points(pts, nrm, voxel_size, truncation, bounds, spacing=spacing)
+    return tsdf_from_points(pts, nrm, voxel_size, truncation, bounds, spacing=spacing,
+                            region=region)
