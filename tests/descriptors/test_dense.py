@@ -115,18 +115,3 @@ def test_unknown_evaluation():
     with pytest.raises(UsageError, match="evaluation"):
         random_descriptor("rio", evaluation="sparse")
 
-
-def test_dense_rescan_is_dense_for_a_whole_scan_only():
-    """``dense-rescan``: a whole scan's keypoints (compute_scan) densely, other points (an
-    object's) per patch; ``patch`` never dense; ``dense`` always."""
-    scene = room()
-    pts = surface_points(scene, 12, seed=4)
-    dense = random_descriptor("rio").compute(scene, pts)
-    patch = random_descriptor("rio", "patch").compute(scene, pts)
-    hybrid = random_descriptor("rio", "dense-rescan")
-    np.testing.assert_array_equal(hybrid.compute(scene, pts), patch)
-    np.testing.assert_allclose(hybrid.compute_scan(scene, pts), dense, atol=1e-6)
-    np.testing.assert_array_equal(random_descriptor("rio", "patch").compute_scan(scene, pts),
-                                  patch)
-    np.testing.assert_allclose(random_descriptor("rio").compute_scan(scene, pts), dense,
-                               atol=1e-6)

@@ -159,14 +159,13 @@ def _add_pipeline_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--paper-pose", action="store_true",
                    help="the paper's pose stage: 6-DoF RANSAC's own choice, no ICP (overrides "
                         "--hypotheses, --candidates, --verify-refine and --refine)")
-    p.add_argument("--learned-evaluation", choices=("patch", "dense", "dense-rescan"),
+    p.add_argument("--learned-evaluation", choices=("patch", "dense"),
                    default=_DEFAULT.learned_evaluation,
                    help="patch: one TSDF patch per keypoint, at the keypoint; dense: the RIO "
                         "networks' early layers run once over each scan and keypoints move to "
-                        "the nearest point of a 3.75 cm lattice (several times faster, less "
-                        "accurate); dense-rescan: dense for the rescan, per patch for the "
-                        f"objects (default {_DEFAULT.learned_evaluation}; 3dmatch is always "
-                        "per patch)")
+                        "the nearest point of a 3.75 cm lattice (about twice as fast per pair, "
+                        f"less accurate) (default {_DEFAULT.learned_evaluation}; 3dmatch is "
+                        "always per patch)")
     p.add_argument("--k", type=positive_int, default=3,
                    help="nearest neighbours in descriptor space per keypoint (default 3)")
     p.add_argument("--mutual", action="store_true", help="keep mutual nearest neighbours only")

@@ -26,15 +26,6 @@ class Descriptor(Protocol):
         ...
 
 
-def describe_scan(descriptor: Descriptor, scene: SceneGeometry, points: np.ndarray
-                  ) -> np.ndarray:
-    """The features of a whole scan's keypoints: the descriptor's ``compute_scan`` where it
-    has one (a learned descriptor may evaluate a whole scan differently, see
-    :class:`~rio3d.descriptors.learned.LearnedDescriptor`), else ``compute``."""
-    fn = getattr(descriptor, "compute_scan", None)
-    return fn(scene, points) if fn is not None else descriptor.compute(scene, points)
-
-
 def check_points(points: np.ndarray) -> np.ndarray:
     p = np.asarray(points, dtype=np.float64)
     if p.ndim != 2 or p.shape[1] != 3:

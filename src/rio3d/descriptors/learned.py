@@ -20,7 +20,7 @@ from rio3d.volumes.scene import SceneGeometry
 
 __all__ = ["EVALUATIONS", "LEARNED_METHODS", "LearnedDescriptor"]
 
-EVALUATIONS = ("patch", "dense", "dense-rescan")
+EVALUATIONS = ("patch", "dense")
 """How a learned descriptor is evaluated (:attr:`LearnedDescriptor.evaluation`)."""
 
 
@@ -42,9 +42,8 @@ class LearnedDescriptor:
     networks' early layers run once over the scan's volumes and each keypoint is described
     at the nearest point of a 3.75 cm lattice (:mod:`rio3d.descriptors.dense`; several times
     faster, but the described point moves by up to 1.9 cm on each axis, which the networks
-    are sensitive to). ``dense-rescan``: dense for a whole rescan's keypoints
-    (:meth:`compute_scan`), per patch for the objects' (:meth:`compute`). 3DMatch and the
-    paper-sized networks are always evaluated per patch."""
+    are sensitive to). 3DMatch and the paper-sized networks are always evaluated per
+    patch."""
 
     def __post_init__(self) -> None:
         check_choice("LearnedDescriptor", "evaluation", self.evaluation, EVALUATIONS)
@@ -93,14 +92,6 @@ class LearnedDescriptor:
     def compute(self, scene: SceneGeometry, points: np.ndarray) -> np.ndarray:
         p = check_points(points)
         if self.dense and len(p):
-            return self._compute_dense(scene, p)
-        return self._compute_patches(scene, p)
-
-    def compute_scan(self, scene: SceneGeometry, points: np.ndarray) -> np.ndarray:
-        """The features of a whole scan's keypoints (a rescan's, described once and matched
-        by every object): dense with ``evaluation`` ``dense`` or ``dense-rescan``."""
-        p = check_points(points)
-        if self.evaluation in ("dense", "dense-rescan") and self.supports_dense and len(p):
             return self._compute_dense(scene, p)
         return self._compute_patches(scene, p)
 

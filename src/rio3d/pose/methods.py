@@ -23,7 +23,7 @@ def method_components(name: str, weights: Mapping[str, str | Path] | None = None
                       learned_evaluation: str = "patch"
                       ) -> tuple[list[Descriptor], SearchConfig | None]:
     """The descriptors of a method (the learned ones with ``weights`` over their installed
-    or shipped ones, evaluated per ``patch``, ``dense`` or ``dense-rescan``, see
+    or shipped ones, evaluated per ``patch`` or ``dense``, see
     :class:`~rio3d.descriptors.learned.LearnedDescriptor`) and the search's settings, or
     None where it has no search.
 

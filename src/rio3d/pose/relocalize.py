@@ -16,7 +16,7 @@ from typing import Literal
 
 import numpy as np
 
-from rio3d.descriptors.base import Descriptor, describe_scan
+from rio3d.descriptors.base import Descriptor
 from rio3d.errors import UsageError
 from rio3d.geometry.icp import icp_refine
 from rio3d.pose.matching import match_features
@@ -82,10 +82,9 @@ class RelocalizerConfig:
             descriptor's matches, the verification chooses among all their hypotheses) or
             ``matches`` (one RANSAC on the union of the matches).
         learned_evaluation: how the learned descriptors are computed: ``patch`` (one patch
-            per keypoint, at the keypoint), ``dense`` (the RIO networks' early layers once
-            over each scan, keypoints moved to a 3.75 cm lattice,
-            :mod:`rio3d.descriptors.dense`) or ``dense-rescan`` (dense for the rescan, per
-            patch for the objects); see :class:`~rio3d.descriptors.learned.LearnedDescriptor`.
+            per keypoint, at the keypoint) or ``dense`` (the RIO networks' early layers once
+            over each scan, keypoints moved to a 3.75 cm lattice: faster, less accurate,
+            :mod:`rio3d.descriptors.dense`).
     """
 
     geometry: GeometryConfig = field(default_factory=GeometryConfig)
@@ -98,7 +97,7 @@ class RelocalizerConfig:
     refine: Literal["icp", "none"] = "icp"
     icp_distance: float = 0.05
     combine: Literal["hypotheses", "matches"] = "hypotheses"
-    learned_evaluation: Literal["patch", "dense", "dense-rescan"] = "patch"
+    learned_evaluation: Literal["patch", "dense"] = "patch"
 
     def __post_init__(self) -> None:
         self.validate()
@@ -110,7 +109,7 @@ class RelocalizerConfig:
         check_choice("RelocalizerConfig", "refine", self.refine, ("icp", "none"))
         check_choice("RelocalizerConfig", "combine", self.combine, ("hypotheses", "matches"))
         check_choice("RelocalizerConfig", "learned_evaluation", self.learned_evaluation,
-                     ("patch", "dense", "dense-rescan"))
+                     ("patch", "dense"))
         if self.k < 1 or self.candidates < 1:
             raise UsageError("RelocalizerConfig.k and .candidates must be at least 1")
         if self.ransac.candidates not in (1, self.candidates):
@@ -206,14 +205,13 @@ class Relocalizer:
             else:
                 kp = detect_keypoints(target.keypoint_volume(), target.response(),
                                       self.cfg.geometry.harris, max_points=kc.max_target)
-        feats = [self._describe(d, target, kp, whole_scan=True) for d in self.descriptors]
+        feats = [self._describe(d, target, kp) for d in self.descriptors]
         return TargetIndex(kp, feats[0], target, tuple(feats[1:]))
 
-    def _describe(self, descriptor: Descriptor, scene: SceneGeometry, kp: np.ndarray,
-                  whole_scan: bool = False) -> np.ndarray:
+    def _describe(self, descriptor: Descriptor, scene: SceneGeometry, kp: np.ndarray
+                  ) -> np.ndarray:
         t = time.perf_counter()
-        feats = (describe_scan(descriptor, scene, kp) if whole_scan
-                 else descriptor.compute(scene, kp))
+        feats = descriptor.compute(scene, kp)
         self.timer.add("descriptors", time.perf_counter() - t, len(kp))
         return feats
 
