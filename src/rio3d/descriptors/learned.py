@@ -127,7 +127,7 @@ class LearnedDescriptor:
         cells of the lattice points; None where dense evaluation is not exact."""
         key = ("dense-front", self.name, id(self.net), scale)
         fmap = scene.cache.get(key)
-        if fmap is None:
+        if fmap is None or fmap.encoder is not encoder:  # (an id reused by another network)
             found = front_map(encoder, sampler, lattice)
             if found is not None:
                 scene.cache[key] = found[0]
