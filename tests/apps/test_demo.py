@@ -14,6 +14,8 @@ def test_demo_on_a_tiny_dataset(tmp_path, capsys):
 
     with Image.open(pics[0]) as im:
         assert im.size[0] > 1000
+    page = (tmp_path / "out" / "report.html").read_text()  # the pictures are on the page
+    assert "report:" in text and page.count("data:image/jpeg") == len(pics)
     # the dataset is reused from the cache
     cached = list((tmp_path / "cache").iterdir())
     run_demo(cfg, progress=False)

@@ -117,7 +117,8 @@ def write_pictures(root: Path, bench_out: Path, methods: tuple[str, ...], out: P
 
 
 def run_demo(cfg: DemoConfig, progress: bool = True) -> dict[str, dict]:
-    """Make or reuse the dataset, benchmark every method, print tables, write pictures."""
+    """Make or reuse the dataset, benchmark every method, print tables, write pictures and
+    the report page (``OUT/report.html``)."""
     root = demo_dataset(cfg, progress)
     bench = BenchmarkConfig(root=root, out=cfg.out / "benchmark", split="test",
                             methods=cfg.methods, workers=cfg.workers)
@@ -134,4 +135,7 @@ def run_demo(cfg: DemoConfig, progress: bool = True) -> dict[str, dict]:
     print(f"results:  {bench.out} (predictions, metrics, timing per method; tables.md)")
     print(f"pictures: {cfg.out / 'pictures'} ({len(pics)} images: predicted poses next to "
           "the ground truth)")
+    from rio3d.apps.report import ReportConfig, build_report
+
+    print(f"report:   {build_report(ReportConfig(run=cfg.out))} (one HTML page of it all)")
     return summaries

@@ -44,6 +44,8 @@ from rio3d.utils.parallel import parallel_map
 from rio3d.utils.timing import Timer
 
 STAGES = ("geometry", "keypoints", "descriptors", "matching", "ransac", "search", "refine")
+RUN_FILE = "run.json"
+"""A finished run's settings (``rio3d report`` shows them)."""
 PAIR_FORMAT = 2
 """Version of the pair files; a pair file of another version is computed again."""
 
@@ -347,6 +349,8 @@ def run_benchmark(cfg: BenchmarkConfig, progress: bool = True) -> dict[str, dict
     summaries, causes = {}, {}
     for m in cfg.methods:
         summaries[m], causes[m] = summarize_method(cfg, m, ds, pairs)
+    write_json_atomic(cfg.out / RUN_FILE, {"format": 1, "methods": list(cfg.methods),
+                                           "config": config_to_dict(cfg)})
     write_text_atomic(cfg.out / "tables.md", tables_markdown(summaries, cfg, causes))
     return summaries
 

@@ -16,7 +16,7 @@ from rio3d import __version__
 from rio3d.errors import RioError, UsageError
 
 COMMAND_MODULES = ("rio3d.cli.dataset_cmds", "rio3d.cli.synth_cmds", "rio3d.cli.pipeline_cmds",
-                   "rio3d.cli.learn_cmds")
+                   "rio3d.cli.learn_cmds", "rio3d.cli.report_cmds")
 
 
 def build_parser() -> argparse.ArgumentParser:
