@@ -55,6 +55,8 @@ def cmd_relocalize(args: argparse.Namespace) -> int:
     from rio3d.pose.methods import method_components
     from rio3d.pose.pipeline import relocalize_pair
 
+    if args.rerun_matches is not None and args.rerun is None:
+        raise UsageError("--rerun-matches needs --rerun FILE.rrd")
     ds = Dataset(args.root)
     instances = None
     if args.instances:
@@ -74,6 +76,8 @@ def cmd_relocalize(args: argparse.Namespace) -> int:
         print(f"instance {p.instance}: {p.inliers} inliers of {p.matches} matches "
               f"({p.keypoints} keypoints)")
     print(f"wrote {len(res.poses)} predictions to {args.out}")
+    if args.rerun:
+        _write_recording(ds, args, res, cfg)
     if args.export:
         from rio3d.render.export import export_pair
 
@@ -81,6 +85,37 @@ def cmd_relocalize(args: argparse.Namespace) -> int:
                             {p.instance: p.transform for p in res.poses}, args.export)
         print(f"wrote {len(paths)} PLY files to {args.export}")
     return 0
+
+
+def _write_recording(ds, args: argparse.Namespace, res, cfg) -> None:
+    """The ``--rerun`` recording of a relocalized pair: predictions coloured by whether the
+    evaluator scores them correct (where the ground truth is known), and the matches of the
+    ``--rerun-matches`` instance."""
+    import numpy as np
+
+    from rio3d.benchmark.evaluate import evaluate
+    from rio3d.geometry.transforms import apply_transform
+    from rio3d.render.recording import record_pair, require_rerun
+
+    require_rerun()
+    ev = evaluate(ds, res.predictions(), rescans=[args.rescan])
+    correct = {r.instance: r.error is not None and r.error.correct((0.2, 20.0))
+               for r in ev.results}
+    matches = {}
+    if args.rerun_matches is not None:
+        pose = next((p for p in res.poses if p.instance == args.rerun_matches), None)
+        if pose is None:
+            raise UsageError(f"--rerun-matches {args.rerun_matches}: that instance was not "
+                             "relocalized")
+        if pose.correspondences is not None and len(pose.correspondences[0]):
+            T = pose.coarse_transform if pose.coarse_transform is not None else pose.transform
+            src = apply_transform(T, pose.correspondences[0])
+            tgt = pose.correspondences[1]
+            inlier = np.linalg.norm(src - tgt, axis=1) < cfg.ransac.threshold
+            matches[pose.instance] = (src, tgt, inlier)
+    out = record_pair(ds, args.reference, args.rescan,
+                      {p.instance: p.transform for p in res.poses}, args.rerun, correct, matches)
+    print(f"wrote the Rerun recording {out} (open it with: rerun {out})")
 
 
 def cmd_benchmark(args: argparse.Namespace) -> int:
@@ -196,6 +231,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--export", type=Path, default=None,
                    help="also write the rescan and each object at its predicted pose as "
                         "coloured PLY files into this folder")
+    p.add_argument("--rerun", type=Path, default=None, metavar="FILE.rrd",
+                   help="also write a Rerun recording: both scans in the rescan's frame, each "
+                        "object at its predicted pose (green correct, red wrong) and at its "
+                        "true pose (blue); needs pip install 'rio3d[viz]'")
+    p.add_argument("--rerun-matches", type=int, default=None, metavar="INSTANCE",
+                   help="with --rerun: also draw this instance's keypoint matches (RANSAC "
+                        "inliers green, the others grey)")
     _add_pipeline_options(p)
     p.set_defaults(func=cmd_relocalize)
 
