@@ -97,10 +97,11 @@ def write_pictures(root: Path, bench_out: Path, methods: tuple[str, ...], out: P
             rescan = ds.rescan(rid)
             truth = {i: instance_pose_in_rescan(rescan, i) for i in by_pair[rid]}
             truth = {i: T for i, T in truth.items() if T is not None}
-            caps = {}
+            caps, right = {}, {}
             for r in ev.results:
                 if r.rescan == rid:
                     ok = r.error is not None and r.error.correct((0.2, 20.0))
+                    right[r.instance] = ok
                     why = causes.get((r.rescan, r.instance))
                     caps[r.instance] = (f"{r.instance} {r.label}: "
                                         + ("correct" if ok else
@@ -109,7 +110,8 @@ def write_pictures(root: Path, bench_out: Path, methods: tuple[str, ...], out: P
                                            f" ({r.error.rotation_deg:.0f} deg, "
                                            f"{100 * r.error.translation_m:.0f} cm)"))
             img = relocalization_picture(ds.scan(scene.reference).labels, ds.scan(rid).labels,
-                                         by_pair[rid], truth, caps, title=f"({m})")
+                                         by_pair[rid], truth, caps, title=f"({m})",
+                                         correct=right)
             path = out / f"{m}-{rid[:8]}.png"
             save_png(path, img)
             written.append(path)

@@ -236,9 +236,11 @@ def build_report(cfg: ReportConfig, progress: bool = False) -> Path:
             sections.append("<h2>Plots</h2>" + "".join(_figure(p, cfg.image_width)
                                                        for p in parts.plots))
         if pictures:
-            sections.append("<h2>Pairs</h2><p>Each object at its predicted pose (green where "
-                            "correct at 20 cm, 20 deg, red where wrong) and at its true pose."
-                            "</p>" + "".join(_figure(p, cfg.image_width) for p in pictures))
+            sections.append("<h2>Pairs</h2><p>Each object at its predicted pose (left) and "
+                            "at its true pose (right), in its own colour in both; the legend "
+                            "marks it green where correct at 20 cm, 20 deg and red where "
+                            "wrong, with the cause.</p>"
+                            + "".join(_figure(p, cfg.image_width) for p in pictures))
     if parts.benchmark is not None:
         sections.append("<h2>Every instance</h2>" + _instances_table(parts.benchmark))
     page = ("<!DOCTYPE html><html><head><meta charset=\"utf-8\"><title>rio3d report</title>"

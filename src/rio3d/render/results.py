@@ -46,12 +46,16 @@ def overlay_image(rescan_labels, objects: list[tuple[np.ndarray, np.ndarray, tup
 
 def relocalization_picture(reference_labels, rescan_labels, predicted: dict[int, np.ndarray],
                            truth: dict[int, np.ndarray], captions: dict[int, str] | None = None,
-                           size: tuple[int, int] = (560, 420), title: str = "") -> np.ndarray:
-    """Prediction (left) and ground truth (right) side by side.
+                           size: tuple[int, int] = (560, 420), title: str = "",
+                           correct: dict[int, bool] | None = None) -> np.ndarray:
+    """Prediction (left) and ground truth (right) side by side, each object in its instance
+    colour in both, so that the two can be compared object by object.
 
     Args:
         predicted, truth: instance id -> reference-to-rescan transform.
         captions: instance id -> text for the legend (e.g. label and whether it is correct).
+        correct: instance id -> whether its prediction is right: the legend marks it green
+            (right) or red (wrong) before its colour.
     """
     cam = Camera("top", *size)
     meshes = {i: instance_mesh(reference_labels, i) for i in set(predicted) | set(truth)}
@@ -71,8 +75,15 @@ def relocalization_picture(reference_labels, rescan_labels, predicted: dict[int,
     d.text((6, 5), f"prediction {title}", fill=(0, 0, 0))
     d.text((size[0] + 16, 5), "ground truth", fill=(0, 0, 0))
     y = size[1] + 30
+    x = 6
+    if correct:
+        x = 24
+        for k, i in enumerate(sorted(meshes)):
+            if i in correct:
+                mark = (40, 180, 60) if correct[i] else (220, 50, 40)
+                d.rectangle([6, y + 18 * k + 2, 18, y + 18 * k + 14], fill=mark)
     for i in sorted(meshes):
-        d.rectangle([6, y + 2, 18, y + 14], fill=instance_color(i))
-        d.text((24, y + 2), (captions or {}).get(i, f"instance {i}"), fill=(0, 0, 0))
+        d.rectangle([x, y + 2, x + 12, y + 14], fill=instance_color(i))
+        d.text((x + 18, y + 2), (captions or {}).get(i, f"instance {i}"), fill=(0, 0, 0))
         y += 18
     return np.asarray(canvas)
