@@ -32,7 +32,7 @@ scan = ds.scan(ds.pairs()[0][1].scan_id)
 G = SceneGeometry.from_scan(scan)
 kp = uniform_keypoints(G.vertices, 0.05, max_points=n)
 learned = method not in ("fpfh", "shot")
-kw = {"batch_size": batch, "evaluation": evaluation} if learned else {}
+kw = {"batch_size": batch, "learned_evaluation": evaluation} if learned else {}
 d = make_descriptor(method, **kw)
 d.compute(SceneGeometry(G.vertices[:2000], None), G.vertices[:8])  # warm the libraries
 t = time.perf_counter()

@@ -62,11 +62,11 @@ def test_front_map_is_kept_and_extended():
     d = random_descriptor("rio")
     scene = room()
     first = d.compute(scene, pts[:10])
-    keys = [k for k in scene.cache if k[0] == "dense-front"]
+    keys = [k for k in scene.volume_cache if k[0] == "dense-front"]
     assert len(keys) == 2  # one map per scale
-    done = [scene.cache[k].done.sum() for k in keys]
+    done = [scene.volume_cache[k].done.sum() for k in keys]
     rest = d.compute(scene, pts[10:])
-    assert all(scene.cache[k].done.sum() >= n for k, n in zip(keys, done, strict=True))
+    assert all(scene.volume_cache[k].done.sum() >= n for k, n in zip(keys, done, strict=True))
     whole = d.compute(room(), pts)
     np.testing.assert_allclose(np.vstack([first, rest]), whole, atol=1e-6)
 

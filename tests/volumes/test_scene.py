@@ -44,12 +44,12 @@ def test_restricting_again_widens_and_drops_what_was_built():
     g.restrict_volumes(right)
     vol = g.volume(0.0375)
     rio("dense").compute(g, right[:5])
-    assert any(k[0] == "dense-front" for k in g.cache if isinstance(k, tuple))
+    assert any(k[0] == "dense-front" for k in g.volume_cache if isinstance(k, tuple))
     g.restrict_volumes(right[:10])  # covered: nothing changes
     assert g.volume(0.0375) is vol
     g.restrict_volumes(left)  # not covered: the region grows and the volumes go
     assert not any(isinstance(k, tuple) and k[0] in ("dense-front", "patches")
-                   for k in g.cache)
+                   for k in g.volume_cache)
     wider = g.volume(0.0375)
     assert wider is not vol and wider.shape[0] > vol.shape[0]
     unrestricted = room()

@@ -49,6 +49,8 @@ class RunParts:
     """What a run folder holds."""
 
     benchmark: Path | None = None
+    settings: dict | None = None
+    """The benchmark's configuration (its ``run.json``), where it wrote one."""
     match_eval: Path | None = None
     pictures: list[Path] = field(default_factory=list)
     plots: list[Path] = field(default_factory=list)
@@ -76,9 +78,14 @@ def find_parts(run: Path) -> RunParts:
     if parts.benchmark is None and parts.match_eval is None and not training:
         raise DatasetError(run, "not a benchmark, match-eval, training or demo output folder "
                                 "(no tables.md, match_metrics.json or loss.json)")
-    if parts.benchmark is not None and not _methods(parts.benchmark):
-        raise DatasetError(parts.benchmark, "the benchmark has no predictions "
-                                            "(no <method>/instances.json)")
+    if parts.benchmark is not None:
+        if not _methods(parts.benchmark):
+            raise DatasetError(parts.benchmark, "the benchmark has no predictions "
+                                                "(no <method>/instances.json)")
+        from rio3d.benchmark.runner import RUN_FILE
+
+        if (parts.benchmark / RUN_FILE).is_file():
+            parts.settings = json.loads((parts.benchmark / RUN_FILE).read_text())["config"]
     parts.pictures = sorted((run / "pictures").glob("*.png")) if (run / "pictures").is_dir() \
         else []
     for folder in {p for p in (run, parts.match_eval) if p is not None}:
@@ -155,14 +162,10 @@ def _figure(path: Path, width: int) -> str:
 def _draw_pictures(parts: RunParts, cfg: ReportConfig, tmp: Path) -> list[Path]:
     """The benchmark's pairs drawn (as the demo does), when its dataset is at hand."""
     from rio3d.apps.demo import write_pictures
-    from rio3d.benchmark.runner import RUN_FILE
 
-    if parts.benchmark is None or cfg.max_pairs < 1:
+    if parts.benchmark is None or parts.settings is None or cfg.max_pairs < 1:
         return []
-    run_file = parts.benchmark / RUN_FILE
-    if not run_file.is_file():
-        return []
-    root = Path(json.loads(run_file.read_text())["config"]["root"])
+    root = Path(parts.settings["root"])
     if not (root / "3RScan.json").is_file():
         return []
     return write_pictures(root, parts.benchmark, tuple(_methods(parts.benchmark)), tmp,
@@ -212,16 +215,13 @@ def build_report(cfg: ReportConfig, progress: bool = False) -> Path:
     """Write the report of a run; returns its path."""
     import tempfile
 
-    from rio3d.benchmark.runner import RUN_FILE
-
     parts = find_parts(cfg.run)
     out = cfg.out or Path(cfg.run) / "report.html"
     sections = [f"<h1>rio3d report: {html.escape(str(cfg.run))}</h1>"]
     if parts.benchmark is not None:
-        run_file = parts.benchmark / RUN_FILE
-        if run_file.is_file():
-            settings = json.dumps(json.loads(run_file.read_text())["config"], indent=1)
-            sections.append("<h2>Settings</h2><pre>" + html.escape(settings) + "</pre>")
+        if parts.settings is not None:
+            sections.append("<h2>Settings</h2><pre>"
+                            + html.escape(json.dumps(parts.settings, indent=1)) + "</pre>")
         sections.append(markdown_to_html((parts.benchmark / "tables.md").read_text()))
     if parts.match_eval is not None:
         from rio3d.benchmark.match_eval import table2

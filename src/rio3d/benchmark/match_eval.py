@@ -141,13 +141,11 @@ def run_match_eval(root: Path, methods: tuple[str, ...], out: Path, split: str =
     from rio3d.descriptors import make_descriptor
 
     ds = Dataset(root)
-    from rio3d.descriptors.weights import LEARNED_METHODS, weights_record
+    from rio3d.descriptors.weights import weights_record
 
     # Table 2 describes the sampled keypoints themselves: learned methods per patch (dense
     # evaluation would move each point to the nearest lattice point first)
-    descriptors = {m: make_descriptor(m, weights, **({"evaluation": "patch"}
-                                                     if m in LEARNED_METHODS else {}))
-                   for m in methods}
+    descriptors = {m: make_descriptor(m, weights, learned_evaluation="patch") for m in methods}
     dists: dict[str, list[tuple[np.ndarray, np.ndarray, np.ndarray]]] = {m: [] for m in methods}
     n_pairs = 0
     with tqdm(total=max_pairs, desc="match-eval", unit="pair", disable=not progress) as bar:

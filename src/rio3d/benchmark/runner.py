@@ -349,8 +349,7 @@ def run_benchmark(cfg: BenchmarkConfig, progress: bool = True) -> dict[str, dict
     summaries, causes = {}, {}
     for m in cfg.methods:
         summaries[m], causes[m] = summarize_method(cfg, m, ds, pairs)
-    write_json_atomic(cfg.out / RUN_FILE, {"format": 1, "methods": list(cfg.methods),
-                                           "config": config_to_dict(cfg)})
+    write_json_atomic(cfg.out / RUN_FILE, {"format": 1, "config": config_to_dict(cfg)})
     write_text_atomic(cfg.out / "tables.md", tables_markdown(summaries, cfg, causes))
     return summaries
 

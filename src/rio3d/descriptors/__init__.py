@@ -11,10 +11,13 @@ from rio3d.errors import UsageError
 
 
 def make_descriptor(name: str, weights: Mapping[str, str | Path] | None = None,
-                    **kwargs) -> Descriptor:
+                    learned_evaluation: str = "patch", **kwargs) -> Descriptor:
     """A descriptor by method name: ``fpfh``, ``shot``, or a learned one (``rio``,
     ``rio-static``, ``rio-60``, ``rio-120``, ``3dmatch``), which loads ``weights[name]`` when
-    given, else its installed or shipped weights (:mod:`rio3d.descriptors.weights`)."""
+    given, else its installed or shipped weights (:mod:`rio3d.descriptors.weights`), and is
+    evaluated as ``learned_evaluation`` says (``patch`` or ``dense``, see
+    :class:`~rio3d.descriptors.learned.LearnedDescriptor`; the hand-crafted ones ignore
+    it)."""
     if name == "fpfh":
         return FPFH(**kwargs)
     if name == "shot":
@@ -25,7 +28,8 @@ def make_descriptor(name: str, weights: Mapping[str, str | Path] | None = None,
         from rio3d.descriptors.learned import LearnedDescriptor
 
         checkpoint = (weights or {}).get(name)
-        return LearnedDescriptor.load(name, checkpoint, **kwargs)
+        return LearnedDescriptor.load(name, checkpoint, evaluation=learned_evaluation,
+                                      **kwargs)
     raise UsageError(f"unknown method {name!r}")
 
 

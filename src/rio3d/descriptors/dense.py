@@ -4,9 +4,9 @@ Per patch, the network's first layers (the stem and two 3x3x3 convolutions, abou
 tenths of its arithmetic) are computed again for every keypoint, although the patches of
 neighbouring keypoints overlap almost entirely. Here they run once over the blocks of a
 scan's volume that some patch needs (tiles of :data:`TILE` cells, each computed the first
-time it is needed and kept on the scene), and each keypoint's front is then cut from that
-map; only the rest of the network (two convolutions, the pooling and the fully connected
-head) runs per keypoint.
+time it is needed and kept with the scene's volumes), and each keypoint's front is then cut
+from that map; only the rest of the network (two convolutions, the pooling and the fully
+connected head) runs per keypoint.
 
 This is exact where a patch is a plain crop of the volume at a fixed stride, so keypoints
 are moved to the nearest point of the lattice :data:`LATTICE` (the corners of the 3.75 cm
@@ -114,12 +114,9 @@ class FrontMap:
                     self.cells[c[0]:c[0] + TILE, c[1]:c[1] + TILE, c[2]:c[2] + TILE] = out[i]
                     self.done[tuple(t)] = True
 
-    def fronts(self, cells: np.ndarray, ensure: bool = True) -> torch.Tensor:
+    def fronts(self, cells: np.ndarray) -> torch.Tensor:
         """The fronts of the patches starting at map cells ``cells (N, 3)``:
-        ``(N, C, S, S, S)`` (computing the tiles they need first, unless ``ensure`` is
-        False because :meth:`ensure` has been called for them)."""
-        if ensure:
-            self.ensure(cells)
+        ``(N, C, S, S, S)``, cut from tiles that :meth:`ensure` has computed."""
         s, d = self.side, self.spacing
         out = np.empty((len(cells), s, s, s, self.cells.shape[-1]), np.float32)
         src = self.cells

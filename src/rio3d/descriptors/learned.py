@@ -68,14 +68,14 @@ class LearnedDescriptor:
         return cls(net, cfg, method, cfg.feature_dim, batch_size, evaluation)
 
     def samplers(self, scene: SceneGeometry) -> list[PatchSampler]:
-        """One patch sampler per scale of the network (cached on the scene)."""
+        """One patch sampler per scale of the network (kept with the scene's volumes)."""
         out = []
         for s in self.config.scales:
             key = ("patches", s, self.config.resolution)
-            if key not in scene.cache:
-                scene.cache[key] = PatchSampler(scene.volume(VOXEL_OF_SCALE[s]), s,
+            if key not in scene.volume_cache:
+                scene.volume_cache[key] = PatchSampler(scene.volume(VOXEL_OF_SCALE[s]), s,
                                                 self.config.resolution)
-            out.append(scene.cache[key])
+            out.append(scene.volume_cache[key])
         return out
 
     @property
@@ -116,7 +116,7 @@ class LearnedDescriptor:
         step = 4 * self.batch_size
         for s in range(0, len(lattice), step):
             rows = order[s:s + step]
-            z = [enc.back(fmap.fronts(c[rows], ensure=False))
+            z = [enc.back(fmap.fronts(c[rows]))
                  for enc, (fmap, c) in zip(self.net.encoders, cells, strict=True)]
             out[rows] = self.net.head(torch.cat(z, dim=1)).numpy()
         return out[inverse]
@@ -126,11 +126,11 @@ class LearnedDescriptor:
         """The scene's front map of one encoder (made once, kept on the scene) and the map
         cells of the lattice points; None where dense evaluation is not exact."""
         key = ("dense-front", self.name, id(self.net), scale)
-        fmap = scene.cache.get(key)
+        fmap = scene.volume_cache.get(key)
         if fmap is None or fmap.encoder is not encoder:  # (an id reused by another network)
             found = front_map(encoder, sampler, lattice)
             if found is not None:
-                scene.cache[key] = found[0]
+                scene.volume_cache[key] = found[0]
             return found
         plan = sampler.lattice_crops(lattice)
         if plan is None or plan[0] is not fmap.volume:

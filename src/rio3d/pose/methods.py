@@ -30,10 +30,7 @@ def method_components(name: str, weights: Mapping[str, str | Path] | None = None
     Raises:
         UsageError: an unknown name, or a malformed combination.
     """
-    from rio3d.descriptors.weights import LEARNED_METHODS
-
     parts = method_parts(name)
-    descriptors = [make_descriptor(p, weights, **({"evaluation": learned_evaluation}
-                                                  if p in LEARNED_METHODS else {}))
+    descriptors = [make_descriptor(p, weights, learned_evaluation)
                    for p in parts if p != SEARCH]
     return descriptors, (SearchConfig() if SEARCH in parts else None)

@@ -56,10 +56,6 @@ VOLUME_MARGIN = 0.9
 largest patch (0.6 m), the lattice snap and one voxel of interpolation (0.06 m), and the
 reach of the TSDF's nearest-sample search (1.5 truncations of the 3.75 cm grid, 0.17 m)."""
 
-VOLUME_CACHE_KEYS = ("patches", "dense-front")
-"""The first elements of the :attr:`SceneGeometry.cache` keys derived from the volumes."""
-
-
 class SceneGeometry:
     """One scan's geometry: vertices, faces (none for a point cloud), derived data cached."""
 
@@ -78,6 +74,9 @@ class SceneGeometry:
         self._cloud: tuple[np.ndarray, np.ndarray] | None = None
         self.cache: dict = {}
         """Derived data of descriptors, keyed by them (FPFH of the whole cloud, ...)."""
+        self.volume_cache: dict = {}
+        """Data derived from the volumes (patch samplers, dense front maps), dropped when
+        :meth:`restrict_volumes` rebuilds them."""
         if len(self.vertices) == 0:
             raise ValueError(f"scan {name!r} has no vertices")
 
@@ -144,8 +143,8 @@ class SceneGeometry:
         """Build the volumes only over the box of ``points`` (widened by ``margin``), the
         part of the scan that the patches around keypoints at those points read: for a
         reference scan, whose few changed objects are all the pipeline describes, this
-        saves most of the volumes' cost. Every patch centred within ``margin`` less
-        :data:`VOLUME_MARGIN`'s reach of the points is the same as in the whole volume.
+        saves most of the volumes' cost. With the default margin, every patch around a
+        keypoint at one of the points is the same as in the whole scan's volume.
 
         Calls add up: a box not covered by the volumes built so far widens the region and
         drops them (and whatever was derived from them), to be built again on demand.
@@ -165,9 +164,7 @@ class SceneGeometry:
         if built:
             self._volumes.clear()
             self._response = None
-            for key in [k for k in self.cache if isinstance(k, tuple) and k
-                        and k[0] in VOLUME_CACHE_KEYS]:
-                del self.cache[key]
+            self.volume_cache.clear()
 
     def volume(self, voxel_size: float) -> TSDFVolume:
         """The TSDF volume at one voxel size (computed once), over the whole scan or the
@@ -181,8 +178,8 @@ class SceneGeometry:
                 from rio3d.volumes.fusion import fuse_sequence
 
                 with self.sequence.sequence() as seq:
-                    self._volumes[key] = fuse_sequence(seq, voxel_size, trunc,
-                                                       region or (lo, hi))
+                    self._volumes[key] = fuse_sequence(
+                        seq, voxel_size, trunc, (lo, hi) if region is None else region)
             elif self.faces is not None:
                 self._volumes[key] = tsdf_from_mesh(self.vertices, self.faces, voxel_size,
                                                     trunc, (lo, hi), region)
