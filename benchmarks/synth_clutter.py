@@ -1,5 +1,6 @@
 """How full and how changing a generated dataset is: instances per scan, points per
-instance, moved objects per RIO7 class, and the visible share of the moved objects.
+instance, moved objects per RIO7 class, the visible share of the moved objects, and where
+the moved objects end in their rescan (within 10 cm of a wall, or of another object).
 
     python benchmarks/synth_clutter.py ROOT [ROOT ...]
 """
@@ -18,6 +19,32 @@ from rio3d.dataset.labels import label_table
 from rio3d.dataset.root import Dataset
 
 LARGE = ("table / cabinet", "bed / sofa", "appliances")
+STRUCTURE = ("wall", "floor", "ceiling")
+NEAR = 0.10
+"""A moved object whose labelled rescan vertices come this close to a wall's (or to another
+object's) ends "at a wall" ("next to an object")."""
+
+
+def neighbourhood(scan, instance: int) -> tuple[bool, bool]:
+    """Whether an instance's labelled vertices lie within :data:`NEAR` of a wall's, and of
+    another non-structure instance's."""
+    labels = scan.instance_labels()
+    oid = scan.labels.object_id
+    pts = scan.mesh.vertices
+    own = oid == instance
+    if not own.any():
+        return False, False
+    names = np.array([labels.get(int(i), "") for i in oid])
+    wall = names == "wall"
+    other = (oid > 0) & ~own & ~np.isin(names, STRUCTURE)
+    out = []
+    for sel in (wall, other):
+        if not sel.any():
+            out.append(False)
+            continue
+        d, _ = cKDTree(pts[sel]).query(pts[own], distance_upper_bound=NEAR)
+        out.append(bool(np.isfinite(d).any()))
+    return out[0], out[1]
 
 
 def main() -> None:
@@ -27,8 +54,8 @@ def main() -> None:
     tab = label_table()
     print("| dataset | scans | instances per scan: median [min, max] | labelled vertices per "
           "instance: median | moved | large furniture among moved | visible share of moved: "
-          "median |")
-    print("|---|---|---|---|---|---|---|")
+          "median | moved ending at a wall | moved ending next to another object |")
+    print("|---|---|---|---|---|---|---|---|---|")
     for root in args.roots:
         ds = Dataset(root)
         per_scan, pts = [], []
@@ -37,21 +64,26 @@ def main() -> None:
             per_scan.append(int((ids > 0).sum()))
             pts += counts[ids > 0].tolist()
         classes: Counter = Counter()
-        vis = []
+        vis, at_wall, beside = [], [], []
         for scene, rescan in ds.pairs():
             ref = ds.scan(scene.reference)
-            tree = cKDTree(ds.scan(rescan.scan_id).mesh.vertices)
+            res = ds.scan(rescan.scan_id)
+            tree = cKDTree(res.mesh.vertices)
             for e in rescan.rigid:
                 if e.transform is None:
                     continue
                 classes[tab.rio7(ds.instance_label(scene.reference, e.instance_reference))] += 1
                 vis.append(visible_share(ref.instance_points(e.instance_reference),
                                          e.transform, tree))
+                w, o = neighbourhood(res, e.instance_rescan)
+                at_wall.append(w)
+                beside.append(o)
         moved = sum(classes.values())
         large = sum(classes[c] for c in LARGE)
         print(f"| {root.name} | {len(per_scan)} | {np.median(per_scan):.1f} "
               f"[{min(per_scan)}, {max(per_scan)}] | {np.median(pts):.0f} | {moved} | "
-              f"{large} ({100 * large / max(moved, 1):.1f}%) | {np.median(vis):.2f} |")
+              f"{large} ({100 * large / max(moved, 1):.1f}%) | {np.median(vis):.2f} | "
+              f"{100 * np.mean(at_wall):.1f}% | {100 * np.mean(beside):.1f}% |")
         print("\n  moved per class: " + ", ".join(f"{k or 'none'} {v}"
                                                  for k, v in classes.most_common()) + "\n")
 

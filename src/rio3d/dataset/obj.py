@@ -17,6 +17,7 @@ import numpy as np
 
 from rio3d.errors import DatasetError
 from rio3d.utils.io import atomic_open
+from rio3d.utils.text import format_rows
 
 _AFTER_SLASH = re.compile(r"/\S*")
 
@@ -163,21 +164,21 @@ def write_obj(path: str | Path, mesh: Mesh) -> None:
     if mesh.colors is not None:
         c = np.asarray(mesh.colors, dtype=np.float64) / 255.0
         rows = np.concatenate([v, c], axis=1)
-        parts.append("".join("v %.6f %.6f %.6f %.6f %.6f %.6f\n" % tuple(r) for r in rows))
+        parts.append(format_rows("v %.6f %.6f %.6f %.6f %.6f %.6f", rows))
     else:
-        parts.append("".join("v %.6f %.6f %.6f\n" % tuple(r) for r in v))
+        parts.append(format_rows("v %.6f %.6f %.6f", v))
     has_uv = mesh.uvs is not None and mesh.face_uvs is not None
     if has_uv:
-        parts.append("".join("vt %.6f %.6f\n" % tuple(r) for r in np.asarray(mesh.uvs)))
+        parts.append(format_rows("vt %.6f %.6f", np.asarray(mesh.uvs)))
     if mesh.material:
         parts.append(f"usemtl {mesh.material}\n")
     f = np.asarray(mesh.faces, dtype=np.int64) + 1
     if len(f):
         if has_uv:
             ft = np.asarray(mesh.face_uvs, dtype=np.int64) + 1
-            parts.append("".join("f %d/%d %d/%d %d/%d\n" % (a, x, b, y, c_, z)
-                                 for (a, b, c_), (x, y, z) in zip(f, ft, strict=True)))
+            parts.append(format_rows("f %d/%d %d/%d %d/%d", np.stack([f, ft], axis=2)
+                                     .reshape(-1, 6)))
         else:
-            parts.append("".join("f %d %d %d\n" % tuple(r) for r in f))
+            parts.append(format_rows("f %d %d %d", f))
     with atomic_open(path, "w", encoding="utf-8", newline="\n") as fh:
         fh.write("".join(parts))

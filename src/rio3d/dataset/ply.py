@@ -21,6 +21,7 @@ from plyfile import PlyData, PlyParseError
 
 from rio3d.errors import DatasetError
 from rio3d.utils.io import atomic_open
+from rio3d.utils.text import format_rows
 
 LABEL_PROPERTIES: tuple[tuple[str, str], ...] = (
     ("x", "f4"), ("y", "f4"), ("z", "f4"),
@@ -218,8 +219,9 @@ def _labelled_mesh(path: Path, vert: np.ndarray, faces: np.ndarray | None) -> La
 def write_labels_ply(path: str | Path, mesh: LabelledMesh) -> None:
     """Write a labels PLY in 3RScan's ASCII layout, atomically.
 
-    Written directly with numpy (one formatting pass) rather than through plyfile, whose
-    ASCII writer formats row by row and takes seconds for a room-sized mesh.
+    Written directly (:func:`rio3d.utils.text.format_rows`, a few formatting passes)
+    rather than through plyfile, whose ASCII writer formats row by row and takes seconds for
+    a room-sized mesh.
     """
     n = len(mesh.vertices)
     cols = [np.asarray(mesh.vertices, dtype=np.float32).astype(np.float64)]
@@ -240,6 +242,6 @@ def write_labels_ply(path: str | Path, mesh: LabelledMesh) -> None:
     with atomic_open(path, "wb") as f:
         f.write(("\n".join(header) + "\n").encode("ascii"))
         if n:
-            np.savetxt(f, table, fmt="%.6f %.6f %.6f" + " %d" * 8)
+            f.write(format_rows("%.6f %.6f %.6f" + " %d" * 8, table).encode("ascii"))
         if len(faces):
-            np.savetxt(f, faces, fmt="3 %d %d %d")
+            f.write(format_rows("3 %d %d %d", faces).encode("ascii"))

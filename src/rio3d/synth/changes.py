@@ -17,7 +17,7 @@ from rio3d.dataset.labels import label_table
 from rio3d.geometry.rotations import axis_angle_matrix, rotation_z
 from rio3d.geometry.transforms import apply_transform, invert_transform, make_transform
 from rio3d.synth import real_stats as rs
-from rio3d.synth.furnisher import Furnisher
+from rio3d.synth.furnisher import Furnisher, world_box
 from rio3d.synth.furniture import blanket, curtain, make_model
 from rio3d.synth.scene import Instance, SceneState, footprint
 
@@ -53,6 +53,39 @@ def _is_large(inst: Instance) -> bool:
     return label_table().rio7(inst.model.label) in LARGE_CLASSES
 
 
+AT_WALL = 0.4
+"""With ``destinations``: the share of moves across the room that end against a wall..."""
+BESIDE_FURNITURE = 0.3
+"""...and the share that end beside another piece of furniture (the rest: anywhere)."""
+ONTO_FURNITURE = 0.15
+"""With ``destinations``: the chance that a small object on the floor is put on a table,
+shelf or cabinet instead."""
+
+
+def _hits_hung(state: SceneState, inst: Instance, pose: np.ndarray) -> bool:
+    """Whether a posed instance's box meets the box of a picture on a wall."""
+    hung = [i for i in state.instances.values() if i.model.placement == "wall_hung"]
+    if not hung:
+        return False
+    lo, hi = world_box(inst.model, pose)
+    for h in hung:
+        hlo, hhi = world_box(h.model, h.pose)
+        if np.all(hlo < hi) and np.all(hhi > lo):
+            return True
+    return False
+
+
+def _floor_area(inst: Instance) -> float:
+    lo, hi = inst.model.bounds()
+    return float((hi[0] - lo[0]) * (hi[1] - lo[1]))
+
+
+def _small_on_floor(state: SceneState, inst: Instance) -> bool:
+    lo, hi = inst.model.bounds()
+    return (inst.parent is None and inst.model.placement == "floor" and hi[2] - lo[2] < 0.5
+            and float(np.hypot(*(hi - lo)[:2])) < 0.6 and not state.children(inst.id))
+
+
 class SceneChanger:
     """Draws one rescan's state from the reference state."""
 
@@ -60,7 +93,8 @@ class SceneChanger:
                "cushion", "stool_round", "floor_lamp", "ottoman")
 
     def __init__(self, reference: SceneState, rng: np.random.Generator, seed: int,
-                 wall_gap: bool = False, large_weight: float = 1.0) -> None:
+                 wall_gap: bool = False, large_weight: float = 1.0,
+                 destinations: bool = False) -> None:
         self.ref = reference
         self.rng = rng
         self.seed = seed
@@ -68,6 +102,11 @@ class SceneChanger:
         """Keep clearances from walls too (see :class:`rio3d.synth.scene.Occupancy`)."""
         self.large_weight = large_weight
         """Multiplies the chance of moving large furniture (:data:`LARGE_CLASSES`)."""
+        self.destinations = destinations
+        """Send moved objects where people put things (generator version 5): a move across
+        the room ends against a wall (:data:`AT_WALL`) or beside furniture
+        (:data:`BESIDE_FURNITURE`), and small floor objects may go onto furniture
+        (:data:`ONTO_FURNITURE`); without it a move across the room ends anywhere."""
 
     def draw(self, n_moved: int | None = None) -> tuple[SceneState, ChangeSummary]:
         rng = self.rng
@@ -75,7 +114,8 @@ class SceneChanger:
         state.first_new_id = max(self.ref.instances) + 1
         f = Furnisher(state, rng, self.seed, self.wall_gap)
         for inst in state.instances.values():
-            if inst.parent is None and not inst.structure and inst.model.placement != "door":
+            if inst.parent is None and not inst.structure and \
+                    inst.model.placement not in ("door", "wall_hung"):
                 f.occ.place(footprint(inst.model, inst.pose), inst.id)
         self._reserve_doors(f)
         self._register_surface_items(f)
@@ -191,6 +231,9 @@ class SceneChanger:
         riders = list(state.children(inst.id))
         if inst.parent is not None:
             ok = self._move_item(f, state, inst)
+        elif self.destinations and _small_on_floor(state, inst) and \
+                rng.random() < ONTO_FURNITURE:
+            ok = self._onto_furniture(f, state, inst) or self._move_floor(f, state, inst)
         else:
             ok = self._move_floor(f, state, inst)
         if not ok:
@@ -229,17 +272,73 @@ class SceneChanger:
                                          0.015, 1.5))
                     a = rng.uniform(0, 2 * np.pi)
                     shift = dist * np.array([np.cos(a), np.sin(a)])
+                elif self.destinations:
+                    shift = self._destination(state, inst, turned, c) - c[:2]
                 else:
                     shift = rng.uniform(lo, hi) - c[:2]
                 pose = turned.copy()
                 pose[:2, 3] += shift
                 pose = _seat(inst, pose, 0.0)
                 poly = footprint(inst.model, pose)
-                if f.occ.fits(poly, 0.02, allow_reserved=False):
+                if f.occ.fits(poly, 0.02, allow_reserved=False) and \
+                        not _hits_hung(state, inst, pose):
                     inst.pose = pose
                     f.occ.place(poly, inst.id)
                     return True
         f.occ.place(footprint(inst.model, inst.pose), inst.id)
+        return False
+
+    def _destination(self, state: SceneState, inst: Instance, turned: np.ndarray,
+                     c: np.ndarray) -> np.ndarray:
+        """Where a move across the room takes the centre ``c`` of an instance (already
+        turned, as ``turned``): against a wall, beside another piece of furniture, or
+        anywhere (floor coordinates)."""
+        rng, room = self.rng, state.room
+        fp = footprint(inst.model, turned) - c[:2]
+        u = rng.random()
+        if u < AT_WALL:
+            lengths = np.array([np.linalg.norm(b - a) for a, b in room.edges])
+            k = int(rng.choice(len(lengths), p=lengths / lengths.sum()))
+            a, b = room.edges[k]
+            n = room.inward_normal(k)
+            p = a + (b - a) * rng.uniform(0.05, 0.95)
+            return p + n * (rng.uniform(0.02, 0.05) - float((fp @ n).min()))
+        if u < AT_WALL + BESIDE_FURNITURE:
+            others = [i for i in state.instances.values()
+                      if i.parent is None and not i.structure and i.id != inst.id
+                      and i.model.placement in ("floor", "wall")
+                      and _floor_area(i) > 0.1]
+            if others:
+                o = others[int(rng.integers(len(others)))]
+                ofp = footprint(o.model, o.pose)
+                oc = ofp.mean(axis=0)
+                th = rng.uniform(0, 2 * np.pi)
+                d = np.array([np.cos(th), np.sin(th)])
+                reach = float(((ofp - oc) @ d).max()) + float((fp @ -d).max())
+                return oc + d * (reach + rng.uniform(0.03, 0.25))
+        lo, hi = room.bounds
+        return rng.uniform(lo, hi)
+
+    def _onto_furniture(self, f: Furnisher, state: SceneState, inst: Instance) -> bool:
+        """Put a small object from the floor onto a hard support surface below 1.6 m."""
+        rng = self.rng
+        targets = [i for i in state.instances.values()
+                   if i.id != inst.id and any(not s.soft for s in i.model.supports)]
+        rng.shuffle(targets)
+        old = inst.pose.copy()
+        for p in targets[:6]:
+            for k, sp in enumerate(p.model.supports):
+                if sp.soft or sp.z > 1.6:
+                    continue
+                pose = f.surface_pose(inst.model, p, k)
+                if pose is None:
+                    continue
+                pose[:3, :3] = self._rotation(inst) @ old[:3, :3]
+                sup_z = (p.pose @ make_transform(translation=[0, 0, sp.z]))[2, 3]
+                inst.pose = _seat(inst, pose, sup_z)
+                inst.parent = p.id
+                f.occ.release(inst.id)
+                return True
         return False
 
     def _move_item(self, f: Furnisher, state: SceneState, inst: Instance) -> bool:

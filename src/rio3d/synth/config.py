@@ -39,6 +39,10 @@ class SynthConfig:
             ``simple`` preset). In the paper's real test set they are 107 of the 374 changed
             instances (29%: 75 table / cabinet, 23 bed / sofa, 9 appliances, counted from
             Table 4's recalls).
+        move_destinations: moves across the room end where people put things: against a
+            wall, beside furniture, small objects onto furniture (generator version 5;
+            :class:`~rio3d.synth.changes.SceneChanger`); off in the ``simple`` and ``tiny``
+            presets, where such a move ends anywhere.
     """
 
     scenes: int = 10
@@ -57,6 +61,7 @@ class SynthConfig:
     min_vertices: int = 40
     min_weight: float = 1.0
     large_furniture_weight: float = 4.0
+    move_destinations: bool = True
 
     @staticmethod
     def preset_config(name: str, **overrides) -> SynthConfig:
@@ -71,17 +76,20 @@ class SynthConfig:
             ValueError: an unknown name.
         """
         if name == "tiny":
-            cfg = SynthConfig(preset="tiny", frames=80, voxel_size=0.04, truncation=0.12,
+            cfg = SynthConfig(preset="tiny", frames=80, move_destinations=False,
+                              voxel_size=0.04, truncation=0.12,
                               max_rescans=2, min_vertices=15, min_weight=0.0,
                               layout=LayoutConfig(side=(2.6, 3.4), l_shape=0.0,
                                                   furniture_scale=0.3, items=(2, 4),
                                                   room_types=("bedroom", "living"),
-                                                  windows=(1, 1)))
+                                                  windows=(1, 1), detail=False))
         elif name == "default":
             cfg = SynthConfig()
         elif name == "simple":
             cfg = SynthConfig(preset="simple", large_furniture_weight=1.0,
-                              layout=LayoutConfig(items=(6, 14), wall_gap=True, clutter=False))
+                              move_destinations=False,
+                              layout=LayoutConfig(items=(6, 14), wall_gap=True, clutter=False,
+                                                  detail=False))
         else:
             raise UsageError(f"unknown preset {name!r} (expected one of {', '.join(PRESETS)})")
         for k, v in overrides.items():

@@ -30,12 +30,38 @@ def _wall_frame(room: Room, k: int, s: float, offset: float = 0.0) -> np.ndarray
     return make_transform(R, [p[0], p[1], 0.0])
 
 
+def world_box(model: ObjectModel, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The axis-aligned box of a posed model in world coordinates."""
+    v = apply_transform(pose, np.concatenate([p.vertices for p in model.parts]))
+    return v.min(axis=0), v.max(axis=0)
+
+
+def clear_in_3d(state: SceneState, model: ObjectModel, pose: np.ndarray, margin: float,
+                ignore: set[int | None] | None = None) -> bool:
+    """Whether a posed model's box stays ``margin`` away from the box of every instance but
+    the floor, the ceiling and the walls (and the ids in ``ignore``)."""
+    ignore = ignore or set()
+    lo, hi = world_box(model, pose)
+    lo, hi = lo - margin, hi + margin
+    for inst in state.instances.values():
+        if inst.id in ignore or inst.model.label in ("floor", "ceiling", "wall"):
+            continue
+        ilo, ihi = world_box(inst.model, inst.pose)
+        if np.all(ilo < hi) and np.all(ihi > lo):
+            return False
+    return True
+
+
 class Furnisher:
     """Places instances into a room, keeping the floor grid and support surfaces up to date."""
 
     def __init__(self, state: SceneState, rng: np.random.Generator, seed: int,
-                 wall_gap: bool = False) -> None:
+                 wall_gap: bool = False, variants: dict[str, tuple[str, ...]] | None = None
+                 ) -> None:
         self.state = state
+        self.variants = variants or {}
+        """Families drawn in place of a named one (``{"sofa": ("sofa", "sofa_loose")}``);
+        empty, no draw is made, so rooms without variants stay as they were."""
         self.rng = rng
         self.seed = seed
         self.occ = Occupancy(state.room, wall_gap=wall_gap)
@@ -45,6 +71,10 @@ class Furnisher:
 
     # models and ids --------------------------------------------------------------------------
     def model(self, family: str) -> ObjectModel:
+        """A new model of a family (or of one of its :attr:`variants`), with its own seed."""
+        options = self.variants.get(family)
+        if options:
+            family = str(self.rng.choice(options))
         self._model_count += 1
         return make_model(family, self.seed * 7919 + self._model_count)
 
@@ -123,6 +153,28 @@ class Furnisher:
             items.append((xy, r))
             local = make_transform(R, [xy[0], xy[1], sup.z - lo[2]])
             return parent.pose @ local
+        return None
+
+    def hang(self, model: ObjectModel, height: tuple[float, float], wall: int | None = None,
+             tries: int = 30) -> Instance | None:
+        """Hang a wall object (a picture) on a wall, its bottom edge at a height drawn from
+        ``height``, clear in 3D of every window, door and piece of furniture."""
+        room = self.state.room
+        lo, hi = model.bounds()
+        half_w = max(abs(lo[0]), abs(hi[0]))
+        lengths = np.array([np.linalg.norm(b - a) for a, b in room.edges])
+        for _ in range(tries):
+            k = wall if wall is not None else int(self.rng.choice(len(lengths),
+                                                                  p=lengths / lengths.sum()))
+            if 2 * half_w + 0.2 > lengths[k]:
+                continue
+            s = self.rng.uniform(half_w + 0.1, lengths[k] - half_w - 0.1)
+            z = self.rng.uniform(*height)
+            if z + hi[2] > room.height - 0.1:
+                continue
+            pose = _wall_frame(room, k, s, 0.005) @ make_transform(translation=[0.0, 0.0, z])
+            if clear_in_3d(self.state, model, pose, 0.03):
+                return self.add(model, pose, occupy=False)
         return None
 
     # compound placements ---------------------------------------------------------------------

@@ -192,11 +192,11 @@ def generate_scene(root: Path, cfg: SynthConfig, index: int, preview: bool = Fal
     changes = []
     for k in range(n_rescans):
         st, ch = SceneChanger(ref, rng, seed + 1000 * (k + 1), cfg.layout.wall_gap,
-                              cfg.large_furniture_weight).draw()
+                              cfg.large_furniture_weight, cfg.move_destinations).draw()
         states.append(st)
         changes.append(ch)
     ids = [_scan_id(rng) for _ in states]
-    trajs = [trajectory(st, rng, cfg.frames) for st in states]
+    trajs = [trajectory(st, rng, cfg.frames, cfg.sensor) for st in states]
     W0 = _scan_frame(rng, trajs[0][0, :2, 3])
     M = [np.eye(4)] + [_rescan_transform(rng) for _ in range(n_rescans)]
     Ws = [W0 @ m for m in M]

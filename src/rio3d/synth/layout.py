@@ -20,7 +20,7 @@ from rio3d.synth.furniture import (
     ObjectModel,
     Part,
 )
-from rio3d.synth.rooms import ROOM_TYPES, ROOM_WEIGHTS, furnish
+from rio3d.synth.rooms import MODEL_VARIANTS, ROOM_TYPES, ROOM_WEIGHTS, furnish
 from rio3d.synth.scene import (
     Instance,
     Room,
@@ -56,6 +56,7 @@ class LayoutConfig:
     windows: tuple[int, int] = (1, 3)
     wall_gap: bool = False
     clutter: bool = True
+    detail: bool = True
 
 
 def make_room(rng: np.random.Generator, cfg: LayoutConfig, room_type: str) -> Room:
@@ -84,13 +85,13 @@ def build_scene(rng: np.random.Generator, seed: int, cfg: LayoutConfig,
         room_type = str(rng.choice(cfg.room_types, p=w / w.sum()))
     room = make_room(rng, cfg, room_type)
     state = SceneState(room)
-    f = Furnisher(state, rng, seed, cfg.wall_gap)
+    f = Furnisher(state, rng, seed, cfg.wall_gap, MODEL_VARIANTS if cfg.detail else None)
     for fam, label, (v, fc), color in structure_models(room, rng):
         model = ObjectModel(fam, label, [Part(v, fc, color, fam)], placement="fixed",
                             mobility=0.0)
         f.add(model, np.eye(4), structure=True, occupy=False)
     f.doors_and_windows(int(rng.integers(cfg.windows[0], cfg.windows[1] + 1)))
-    furnish(f, room_type, cfg.furniture_scale, cfg.items, cfg.clutter)
+    furnish(f, room_type, cfg.furniture_scale, cfg.items, cfg.clutter, cfg.detail)
     return state, f, room_type
 
 

@@ -16,7 +16,7 @@ import numpy as np
 
 from rio3d.geometry.rotations import rotation_z
 from rio3d.geometry.transforms import make_transform
-from rio3d.synth.furnisher import Furnisher
+from rio3d.synth.furnisher import Furnisher, clear_in_3d, world_box
 from rio3d.synth.furniture import blanket
 from rio3d.synth.scene import Instance, footprint
 
@@ -42,6 +42,27 @@ CLUTTER_FLOOR = (("shoes", 2.0), ("basket", 1.5))
 """Clutter on the floor: (family, weight beside the base floor items' weights)."""
 BATHROOM_EXTRAS = (("washing_machine", 0.5), ("cabinet", 0.5), ("shelf", 0.4))
 """bathroom: (family, probability)."""
+
+# generator version 5 (``LayoutConfig.detail``) -----------------------------------------------
+MODEL_VARIANTS: dict[str, tuple[str, ...]] = {
+    "sofa": ("sofa", "sofa_loose"),
+    "chair": ("chair", "chair_armed"),
+    "table_rect": ("table_rect", "table_trestle"),
+    "box_item": ("box_item", "box_lidded"),
+    "trash_can": ("trash_can", "trash_bin"),
+}
+"""Other designs drawn in place of a family, with equal chances."""
+PICTURES = {"bedroom": (1, 3), "living": (1, 4), "dining": (1, 3), "office": (0, 3),
+            "bathroom": (0, 1)}
+"""Pictures per room type: (min, max), hung with their bottom edge 1.1 to 1.6 m high."""
+RADIATOR_UNDER_WINDOW = 0.6
+"""The chance that a window has a radiator below it."""
+CLOTHES = {"bedroom": (1, 3), "living": (0, 1), "dining": (0, 0), "office": (0, 1),
+           "bathroom": (0, 1)}
+"""Heaps of clothes per room type: (min, max), on beds and sofas or on the floor."""
+KITCHEN_ITEMS = (("microwave", 0.5), ("kettle", 0.5))
+"""Dining rooms (which have the kitchen's furniture): (family, probability) on a cabinet,
+commode or sink."""
 
 
 @dataclass
@@ -307,9 +328,48 @@ def small_items(f: Furnisher, out: Furnished, room_type: str, items: tuple[int, 
                     i.twin_group = None
 
 
+def details(f: Furnisher, out: Furnished, room_type: str) -> None:
+    """Generator version 5's details: pictures on the walls, radiators under windows, heaps
+    of clothes, and a microwave and a kettle in the kitchen."""
+    rng, state = f.rng, f.state
+    lo, hi = PICTURES[room_type]
+    for _ in range(int(rng.integers(lo, hi + 1))):
+        f.hang(f.model("picture"), (1.1, 1.6))
+    windows = sorted((i for i in state.instances.values() if i.model.family == "window"),
+                     key=lambda i: i.id)
+    for win in windows:
+        if rng.random() >= RADIATOR_UNDER_WINDOW:
+            continue
+        m = f.model("radiator")
+        below = world_box(win.model, win.pose)[0][2] - 0.04
+        pose = win.pose @ make_transform(translation=[0.0, 0.015, -win.pose[2, 3]])
+        if m.bounds()[1][2] < below and f.occ.fits(footprint(m, pose), 0.0) and \
+                clear_in_3d(state, m, pose, 0.01):
+            f.add(m, pose)
+    lo, hi = CLOTHES[room_type]
+    for _ in range(int(rng.integers(lo, hi + 1))):
+        m = f.model("clothes")
+        if out.soft and rng.random() < 0.6:
+            inst = f.place_on("clothes", out.soft, model=m, soft=True)
+            if inst is not None and not clear_in_3d(state, m, inst.pose, 0.0,
+                                                    ignore={inst.id, inst.parent}):
+                del state.instances[inst.id]  # it would lie in a pillow or the blanket
+        else:
+            pose = f.wall_pose(m, clearance=0.03) if rng.random() < 0.4 else f.free_pose(m)
+            if pose is not None:
+                f.add(m, pose)
+    if room_type == "dining":
+        hard = [t for t in out.tables if t.model.family in ("cabinet", "commode", "sink")]
+        for fam, p in KITCHEN_ITEMS:
+            if hard and rng.random() < p:
+                f.place_on(fam, hard, soft=False)
+
+
 def furnish(f: Furnisher, room_type: str, scale: float = 1.0,
-            items: tuple[int, int] = (6, 14), clutter: bool = True) -> None:
-    """Fill a room: its type's programme, then the small items.
+            items: tuple[int, int] = (6, 14), clutter: bool = True, detail: bool = False
+            ) -> None:
+    """Fill a room: its type's programme, then the small items, then (``detail``) the
+    details of :func:`details`.
 
     Raises:
         ValueError: an unknown room type.
@@ -320,3 +380,5 @@ def furnish(f: Furnisher, room_type: str, scale: float = 1.0,
     out = Furnished(scale)
     ROOMS[room_type](f, out)
     small_items(f, out, room_type, items, clutter)
+    if detail:
+        details(f, out, room_type)

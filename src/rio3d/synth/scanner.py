@@ -26,7 +26,8 @@ COLOR_K = np.array([[756.832, 0.0, 492.889], [0.0, 756.026, 270.419], [0.0, 0.0,
 
 @dataclass
 class SensorConfig:
-    """The sensor model.
+    """The sensor model and how the operator scans; every default, and where it comes from,
+    is listed in ``docs/synthetic-data.md`` ("Scanning").
 
     Attributes:
         max_range: depth beyond this is never returned (metres).
@@ -34,7 +35,16 @@ class SensorConfig:
         noise_a, noise_b: axial noise sigma(z) = a + b (z - 0.4)^2 (metres).
         grazing_cos: below this cosine of incidence depth is dropped.
         dropout: share of random missing pixels.
-        pose_drift: standard deviation of the pose random walk per frame (metres / degrees).
+        material_scale: multiplies each part's own dropout (dark glossy screens, glass).
+        edge_jump, edge_dropout: where neighbouring depths differ by more than ``edge_jump``
+            times the depth, this share of the pixels is lost (the sensor's filter of flying
+            pixels).
+        pose_drift_m, pose_drift_deg: standard deviation of the pose random walk per frame
+            (metres / degrees).
+        device_height: (min, max) height the device is held at (metres).
+        waypoints: (min, max) waypoints of the loop the operator walks.
+        skip_targets: share of the gaze targets (objects, wall points) the operator skips,
+            so scans miss different parts of the room.
     """
 
     max_range: float = 4.5
@@ -43,8 +53,14 @@ class SensorConfig:
     noise_b: float = 0.0019
     grazing_cos: float = 0.17
     dropout: float = 0.02
+    material_scale: float = 1.0
+    edge_jump: float = 0.1
+    edge_dropout: float = 0.7
     pose_drift_m: float = 0.0008
     pose_drift_deg: float = 0.03
+    device_height: tuple[float, float] = (1.2, 1.7)
+    waypoints: tuple[int, int] = (3, 6)
+    skip_targets: float = 0.2
 
 
 @dataclass
@@ -139,12 +155,15 @@ def _grid_path(free: np.ndarray, start: tuple[int, int], goal: tuple[int, int]
     return path[::-1]
 
 
-def trajectory(state: SceneState, rng: np.random.Generator, n_frames: int) -> np.ndarray:
+def trajectory(state: SceneState, rng: np.random.Generator, n_frames: int,
+               cfg: SensorConfig | None = None) -> np.ndarray:
     """True camera-to-world poses of a hand-held scan through the room's free space.
 
-    The operator walks a loop through 3 to 6 waypoints in the free floor, holding the device
-    at 1.2 to 1.7 m, looking around at furniture and walls (pitched down), with hand shake.
+    The operator walks a loop through 3 to 6 waypoints (``cfg.waypoints``) in the free
+    floor, holding the device at 1.2 to 1.7 m (``cfg.device_height``), looking around at
+    furniture and walls (pitched down), with hand shake.
     """
+    cfg = cfg or SensorConfig()
     occ = Occupancy(state.room, resolution=0.1)
     for inst in state.instances.values():
         if inst.structure or inst.parent is not None:
@@ -159,7 +178,7 @@ def trajectory(state: SceneState, rng: np.random.Generator, n_frames: int) -> np
         free = occ.inside.copy()
     cells = np.argwhere(free)
     centre = cells.mean(axis=0)
-    k = int(rng.integers(3, 7))
+    k = int(rng.integers(cfg.waypoints[0], cfg.waypoints[1] + 1))
     picks = cells[rng.choice(len(cells), size=min(k, len(cells)), replace=False)]
     ang = np.arctan2(picks[:, 1] - centre[1], picks[:, 0] - centre[0])
     picks = picks[np.argsort(ang)]
@@ -179,9 +198,10 @@ def trajectory(state: SceneState, rng: np.random.Generator, n_frames: int) -> np
     s = np.linspace(0, d[-1], n_frames)
     path = np.stack([np.interp(s, d, xy[:, 0]), np.interp(s, d, xy[:, 1])], axis=1)
     path = gaussian_filter1d(path, sigma=max(1.0, n_frames / 60), axis=0, mode="nearest")
-    height = rng.uniform(1.2, 1.7) + 0.08 * np.sin(np.linspace(0, rng.uniform(2, 6) * np.pi,
+    h_lo, h_hi = cfg.device_height
+    height = rng.uniform(h_lo, h_hi) + 0.08 * np.sin(np.linspace(0, rng.uniform(2, 6) * np.pi,
                                                                  n_frames))
-    height = np.clip(height, 1.2, 1.7)
+    height = np.clip(height, h_lo, h_hi)
     # gaze targets: object centres and points on the walls, visited in order of their
     # direction from the room centre, so that one lap sweeps the whole room; a random share
     # is skipped, so that every scan misses different parts
@@ -197,7 +217,7 @@ def trajectory(state: SceneState, rng: np.random.Generator, n_frames: int) -> np
             p = a + (b - a) * (s_ / L)
             targets.append(np.array([p[0], p[1], rng.uniform(0.3, 1.6)]))
     targets = np.asarray(targets)
-    keep = rng.random(len(targets)) > 0.2
+    keep = rng.random(len(targets)) > cfg.skip_targets
     targets = targets[keep] if keep.sum() >= 2 else targets
     room_c = np.r_[state.room.polygon.mean(axis=0), 0.0]
     az = np.arctan2(targets[:, 1] - room_c[1], targets[:, 0] - room_c[0])
@@ -296,13 +316,13 @@ class Renderer:
         far = np.clip((z - c.falloff) / (c.max_range - c.falloff), 0, 1)
         keep &= rng.random(z.shape) > far ** 1.5
         keep &= cosang > c.grazing_cos * (1 + 0.5 * rng.random(z.shape))
-        keep &= rng.random(z.shape) > np.maximum(dropout, c.dropout)
+        keep &= rng.random(z.shape) > np.maximum(dropout * c.material_scale, c.dropout)
         # depth discontinuities (flying pixels are removed by the sensor)
         img = np.where(hit, z, 0).reshape(DEPTH_H, DEPTH_W)
         gx = np.abs(np.diff(img, axis=1, prepend=img[:, :1]))
         gy = np.abs(np.diff(img, axis=0, prepend=img[:1]))
-        edge = ((gx > 0.1 * img) | (gy > 0.1 * img)).ravel()
-        keep &= ~(edge & (rng.random(z.shape) < 0.7))
+        edge = ((gx > c.edge_jump * img) | (gy > c.edge_jump * img)).ravel()
+        keep &= ~(edge & (rng.random(z.shape) < c.edge_dropout))
         return np.where(keep, np.round(zn * 1000) / 1000, 0.0)
 
 

@@ -1,6 +1,7 @@
 """Parametric models of furniture and objects, one function per model family, one module
 per category (:mod:`.seating`, :mod:`.tables`, :mod:`.beds`, :mod:`.appliances`,
-:mod:`.cushions`, :mod:`.items`, :mod:`.structure`); :mod:`.base` holds the model record.
+:mod:`.cushions`, :mod:`.items`, :mod:`.structure`, :mod:`.wall`); :mod:`.base` holds the
+model record.
 
 Each family draws its dimensions, parts and colours from a random generator and returns an
 :class:`ObjectModel` in its local frame: the origin at the centre of the footprint on the
@@ -15,16 +16,25 @@ from collections.abc import Callable
 
 import numpy as np
 
-from rio3d.synth.furniture.appliances import refrigerator, sink, toilet, tv, washing_machine
+from rio3d.synth.furniture.appliances import (
+    kettle,
+    microwave,
+    refrigerator,
+    sink,
+    toilet,
+    tv,
+    washing_machine,
+)
 from rio3d.synth.furniture.base import ObjectModel, Part, SupportSurface
-from rio3d.synth.furniture.beds import bed, sofa
-from rio3d.synth.furniture.cushions import bean_bag, cushion, ottoman, pillow
+from rio3d.synth.furniture.beds import bed, sofa, sofa_loose
+from rio3d.synth.furniture.cushions import bean_bag, clothes, cushion, ottoman, pillow
 from rio3d.synth.furniture.items import (
     backpack,
     bag,
     basket,
     book_stack,
     box_item,
+    box_lidded,
     floor_lamp,
     laptop,
     monitor,
@@ -32,6 +42,7 @@ from rio3d.synth.furniture.items import (
     shoes,
     suitcase,
     table_lamp,
+    trash_bin,
     trash_can,
     vase,
 )
@@ -39,6 +50,7 @@ from rio3d.synth.furniture.seating import (
     armchair,
     bench,
     chair,
+    chair_armed,
     dining_chair,
     office_chair,
     stool_round,
@@ -56,9 +68,11 @@ from rio3d.synth.furniture.tables import (
     table_rect,
     table_round,
     table_square,
+    table_trestle,
     tv_stand,
     wardrobe,
 )
+from rio3d.synth.furniture.wall import picture, radiator
 
 FAMILIES: dict[str, Callable[[np.random.Generator], ObjectModel]] = {
     f.__name__: f for f in (
@@ -68,6 +82,9 @@ FAMILIES: dict[str, Callable[[np.random.Generator], ObjectModel]] = {
         washing_machine, pillow, cushion, bean_bag, ottoman, box_item, trash_can, floor_lamp,
         table_lamp, plant, bag, backpack, suitcase, laptop, blanket, curtain, door, doorframe,
         window, book_stack, monitor, vase, shoes, basket,
+        # generator version 5
+        picture, radiator, clothes, microwave, kettle, box_lidded, trash_bin, chair_armed,
+        sofa_loose, table_trestle,
     )
 }
 """Every model family by name; each returns a fresh model drawn from a generator."""

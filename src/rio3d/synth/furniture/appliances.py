@@ -82,3 +82,38 @@ def washing_machine(rng: np.random.Generator) -> ObjectModel:
     return ObjectModel("washing_machine", "drying machine", b.parts, placement="wall",
                        mobility=0.1, supports=[SupportSurface(h, (-w / 2 + 0.05, -d / 2 + 0.05),
                                                               (w / 2 - 0.05, d / 2 - 0.05))])
+
+
+def microwave(rng: np.random.Generator) -> ObjectModel:
+    """A microwave: a body, a glass door on the left and a control panel on the right."""
+    b = Builder()
+    w, d, h = uniform(rng, 0.44, 0.55), uniform(rng, 0.32, 0.4), uniform(rng, 0.26, 0.32)
+    c = pick_color(rng, WHITE + METAL + BLACK)
+    b.box((-w / 2, -d / 2, 0.01), (w / 2, d / 2, h), c, "body")
+    for sx in (-1, 1):
+        b.box((sx * (w / 2 - 0.04) - 0.02, -d / 2 + 0.03, 0), (sx * (w / 2 - 0.04) + 0.02,
+                                                               d / 2 - 0.03, 0.01), BLACK[0],
+              "foot")
+    panel = w * uniform(rng, 0.22, 0.3)
+    b.box((-w / 2 + 0.01, d / 2, 0.02), (w / 2 - panel, d / 2 + 0.02, h - 0.02), c, "door")
+    b.add(P.box_from_bounds((-w / 2 + 0.05, d / 2 + 0.02, 0.06),
+                            (w / 2 - panel - 0.05, d / 2 + 0.022, h - 0.06)), (25, 25, 30),
+          "glass", dropout=0.6)
+    b.box((w / 2 - panel + 0.01, d / 2, 0.02), (w / 2 - 0.01, d / 2 + 0.012, h - 0.02),
+          BLACK[1], "panel")
+    return ObjectModel("microwave", "microwave", b.parts, placement="surface", mobility=0.3)
+
+
+def kettle(rng: np.random.Generator) -> ObjectModel:
+    """An electric kettle on its base, with a handle at the back and a spout at the front."""
+    b = Builder()
+    r, h = uniform(rng, 0.075, 0.1), uniform(rng, 0.18, 0.25)
+    c = pick_color(rng, WHITE + METAL + BLACK)
+    b.add(P.cylinder(r * 1.05, 0.02, (0, 0, 0), 32), BLACK[0], "base")
+    b.add(P.frustum(r, r * 0.8, h, (0, 0, 0.02), 32), c, "body")
+    b.add(P.rod((0, -r * 0.85, 0.06), (0, -r - 0.05, 0.07), 0.012), c, "handle")
+    b.add(P.rod((0, -r - 0.05, 0.07), (0, -r - 0.05, h - 0.02), 0.012), c, "handle")
+    b.add(P.rod((0, -r - 0.05, h - 0.02), (0, -r * 0.75, h), 0.012), c, "handle")
+    b.add(P.rod((0, r * 0.75, h - 0.04), (0, r + 0.04, h + 0.01), 0.015), c, "spout")
+    return ObjectModel("kettle", "kettle", b.parts, placement="surface", mobility=1.5,
+                       tippable=True)

@@ -63,3 +63,41 @@ def sofa(rng: np.random.Generator) -> ObjectModel:
     return ObjectModel("sofa", "sofa", b.parts, placement="wall", mobility=0.4,
                        supports=[SupportSurface(sh, (-w / 2 + arm + 0.05, -d / 2 + 0.22),
                                                 (w / 2 - arm - 0.05, d / 2 - 0.1), soft=True)])
+
+
+def sofa_loose(rng: np.random.Generator) -> ObjectModel:
+    """A sofa with loose cushions: a frame on tall legs, thin arms, and separate seat and back
+    cushions, one of each per seat."""
+    b = Builder()
+    w, d = uniform(rng, 1.4, 2.3), uniform(rng, 0.8, 0.95)
+    fab, leg = pick_color(rng, FABRIC + GREY), pick_color(rng, WOOD + BLACK)
+    cushion_c = fab if rng.random() < 0.7 else pick_color(rng, FABRIC + GREY)
+    base = uniform(rng, 0.14, 0.2)
+    for sx in (-1, 1):
+        for sy in (-1, 1):
+            x, y = sx * (w / 2 - 0.07), sy * (d / 2 - 0.07)
+            b.add(P.frustum(0.022, 0.016, base, (x, y, 0), 12), leg, "leg")
+    arm = uniform(rng, 0.07, 0.12)
+    frame_top = base + uniform(rng, 0.12, 0.16)
+    b.box((-w / 2, -d / 2, base), (w / 2, d / 2, frame_top), fab, "frame")
+    back_h = uniform(rng, 0.72, 0.85)
+    b.box((-w / 2, -d / 2, frame_top), (w / 2, -d / 2 + 0.1, back_h - 0.15), fab, "back frame")
+    ah = frame_top + uniform(rng, 0.15, 0.22)
+    for sx in (-1, 1):
+        b.box((sx * w / 2 - (arm if sx > 0 else 0), -d / 2, frame_top),
+              (sx * w / 2 + (arm if sx < 0 else 0), d / 2, ah), fab, "arm")
+    n = 2 if w < 1.8 else 3
+    cw = (w - 2 * arm) / n
+    seat_t = uniform(rng, 0.1, 0.14)
+    for i in range(n):
+        x = -w / 2 + arm + (i + 0.5) * cw
+        b.add(P.superellipsoid((cw / 2 - 0.008, (d - 0.22) / 2, seat_t / 2),
+                               (x, 0.05, frame_top + seat_t / 2), 0.25, 0.2, 6, 24), cushion_c,
+              "seat cushion")
+        b.add(P.superellipsoid((cw / 2 - 0.01, 0.08, (back_h - frame_top - seat_t) / 2),
+                               (x, -d / 2 + 0.18, (back_h + frame_top + seat_t) / 2), 0.35, 0.3,
+                               6, 24), cushion_c, "back cushion")
+    sh = frame_top + seat_t
+    return ObjectModel("sofa_loose", "sofa", b.parts, placement="wall", mobility=0.4,
+                       supports=[SupportSurface(sh, (-w / 2 + arm + 0.05, -d / 2 + 0.3),
+                                                (w / 2 - arm - 0.05, d / 2 - 0.1), soft=True)])

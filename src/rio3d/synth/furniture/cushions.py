@@ -58,3 +58,23 @@ def ottoman(rng: np.random.Generator) -> ObjectModel:
         b.add(P.superellipsoid((r, r, h / 2), (0, 0, h / 2), 0.25, 1.0, 8, 48), c, "body")
         sym = Symmetry.CINF
     return ObjectModel("ottoman", "ottoman", b.parts, sym, mobility=1.2)
+
+
+def clothes(rng: np.random.Generator) -> ObjectModel:
+    """A heap of clothes: a few flattened, overlapping folds (non-rigid: a rescan draws a new
+    heap in the same place)."""
+    b = Builder()
+    n = int(rng.integers(2, 6))
+    spread = uniform(rng, 0.15, 0.3)
+    for _ in range(n):
+        rx, ry = uniform(rng, 0.12, 0.3), uniform(rng, 0.1, 0.22)
+        rz = uniform(rng, 0.015, 0.05)
+        cx, cy = rng.uniform(-spread, spread, 2) * 0.6
+        g = P.superellipsoid((rx, ry, rz), (0.0, 0.0, rz), uniform(rng, 0.4, 0.9),
+                             uniform(rng, 0.5, 1.0), 6, 20)
+        a = rng.uniform(0, 2 * np.pi)
+        R = np.array([[np.cos(a), -np.sin(a), 0], [np.sin(a), np.cos(a), 0], [0, 0, 1.0]])
+        b.add(P.transform_geometry(g, R, (cx, cy, rng.uniform(0, 0.04))),
+              pick_color(rng, FABRIC + WHITE + GREY), "cloth")
+    return ObjectModel("clothes", "clothes", b.parts, placement="soft", mobility=0.0,
+                       nonrigid=True)

@@ -217,3 +217,39 @@ def basket(rng: np.random.Generator) -> ObjectModel:
         b.box((-w / 2, sy * d / 2 - t / 2, 0), (w / 2, sy * d / 2 + t / 2, h), c, "side")
     return ObjectModel("basket", "basket", b.parts, Symmetry.C2, placement="floor",
                        mobility=1.5, tippable=True)
+
+
+def box_lidded(rng: np.random.Generator) -> ObjectModel:
+    """A storage box with a lid that overhangs it a little (C2, or C4 when square)."""
+    b = Builder()
+    if rng.random() < 0.25:
+        w = d = uniform(rng, 0.25, 0.45)
+        sym = Symmetry.C4
+    else:
+        w, d = sorted((uniform(rng, 0.25, 0.6), uniform(rng, 0.18, 0.4)), reverse=True)
+        if w - d < 0.06:
+            w += 0.08
+        sym = Symmetry.C2
+    h, lid = uniform(rng, 0.15, 0.4), uniform(rng, 0.03, 0.06)
+    o = uniform(rng, 0.008, 0.02)
+    body = pick_color(rng, WHITE + GREY + FABRIC + [(185, 150, 105)])
+    b.box((-w / 2, -d / 2, 0), (w / 2, d / 2, h - lid * 0.6), body, "box")
+    lid_c = body if rng.random() < 0.6 else pick_color(rng, WHITE + GREY + FABRIC)
+    b.box((-w / 2 - o, -d / 2 - o, h - lid), (w / 2 + o, d / 2 + o, h), lid_c, "lid")
+    return ObjectModel("box_lidded", "box", b.parts, sym, placement="floor", mobility=1.2,
+                       tippable=True)
+
+
+def trash_bin(rng: np.random.Generator) -> ObjectModel:
+    """A rectangular pedal bin: a body, a lid with its hinge at the back, a pedal in front."""
+    b = Builder()
+    w, d = uniform(rng, 0.25, 0.35), uniform(rng, 0.2, 0.26)
+    h = uniform(rng, 0.3, 0.6)
+    c = pick_color(rng, METAL + WHITE + BLACK + GREY)
+    b.box((-w / 2, -d / 2, 0), (w / 2, d / 2, h - 0.03), c, "body")
+    b.box((-w / 2 - 0.005, -d / 2 - 0.005, h - 0.03), (w / 2 + 0.005, d / 2 + 0.005, h),
+          pick_color(rng, METAL + BLACK), "lid")
+    b.box((-w / 2 + 0.04, -d / 2 - 0.025, h - 0.05), (w / 2 - 0.04, -d / 2, h - 0.02),
+          BLACK[0], "hinge")
+    b.box((-0.05, d / 2, 0.01), (0.05, d / 2 + 0.07, 0.03), BLACK[0], "pedal")
+    return ObjectModel("trash_bin", "trash can", b.parts, mobility=0.8, tippable=True)

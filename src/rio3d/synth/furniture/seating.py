@@ -147,3 +147,31 @@ def bench(rng: np.random.Generator) -> ObjectModel:
     return ObjectModel("bench", "bench", b.parts, Symmetry.C2, mobility=1.5,
                        supports=[SupportSurface(h, (-w / 2 + 0.05, -d / 2 + 0.03),
                                                 (w / 2 - 0.05, d / 2 - 0.03))])
+
+
+def chair_armed(rng: np.random.Generator) -> ObjectModel:
+    """A wooden armchair for a desk or a table: legs with stretchers, arms on posts and a
+    back of vertical slats between two rails."""
+    b = Builder()
+    w, d, sh = uniform(rng, 0.5, 0.6), uniform(rng, 0.48, 0.56), uniform(rng, 0.43, 0.47)
+    wood, seat = pick_color(rng, WOOD + BLACK), pick_color(rng, FABRIC + WOOD)
+    t = uniform(rng, 0.03, 0.04)
+    add_legs(b, w / 2 - t, d / 2 - t, sh - 0.05, t, wood)
+    for sx in (-1, 1):  # side stretchers
+        x = sx * (w / 2 - t)
+        b.box((x - t / 3, -d / 2 + t, 0.14), (x + t / 3, d / 2 - t, 0.17), wood, "stretcher")
+    b.box((-w / 2, -d / 2, sh - 0.05), (w / 2, d / 2, sh), seat, "seat")
+    bh, ah = uniform(rng, 0.82, 0.95), sh + uniform(rng, 0.2, 0.25)
+    for sx in (-1, 1):
+        x = sx * (w / 2 - t)
+        b.box((x - t / 2, -d / 2, sh), (x + t / 2, -d / 2 + t, bh), wood, "post")
+        b.box((x - t / 2, d / 2 - 2 * t, sh), (x + t / 2, d / 2 - t, ah), wood, "arm post")
+        b.box((x - 0.03, -d / 2 + t, ah), (x + 0.03, d / 2 - t * 0.5, ah + 0.025), wood, "arm")
+    b.box((-w / 2 + t, -d / 2, bh - 0.07), (w / 2 - t, -d / 2 + 0.025, bh), wood, "top rail")
+    b.box((-w / 2 + t, -d / 2, sh + 0.08), (w / 2 - t, -d / 2 + 0.025, sh + 0.12), wood,
+          "lower rail")
+    n = int(rng.integers(3, 7))
+    for x in np.linspace(-w / 2 + 2 * t, w / 2 - 2 * t, n + 2)[1:-1]:
+        b.box((x - 0.012, -d / 2 + 0.005, sh + 0.12), (x + 0.012, -d / 2 + 0.02, bh - 0.07),
+              wood, "slat")
+    return ObjectModel("chair_armed", "chair", b.parts, tippable=True, mobility=3.0)

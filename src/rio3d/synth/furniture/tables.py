@@ -195,3 +195,25 @@ def tv_stand(rng: np.random.Generator) -> ObjectModel:
     return ObjectModel("tv_stand", "tv stand", b.parts, placement="wall", mobility=0.3,
                        supports=[SupportSurface(h, (-w / 2 + 0.05, -d / 2 + 0.04),
                                                 (w / 2 - 0.05, d / 2 - 0.05))])
+
+
+def table_trestle(rng: np.random.Generator) -> ObjectModel:
+    """A trestle table: a top on two end frames (a foot, a post and a bearer each) joined by
+    a stretcher along the middle (C2 about the vertical)."""
+    b = Builder()
+    w, d, h = uniform(rng, 1.2, 2.0), uniform(rng, 0.75, 0.95), uniform(rng, 0.72, 0.77)
+    top, wood = pick_color(rng, WOOD + WHITE + BLACK), pick_color(rng, WOOD + BLACK + METAL)
+    th = uniform(rng, 0.03, 0.05)
+    inset, t = uniform(rng, 0.12, 0.25), uniform(rng, 0.05, 0.08)
+    b.box((-w / 2, -d / 2, h - th), (w / 2, d / 2, h), top, "top")
+    for sx in (-1, 1):
+        x = sx * (w / 2 - inset)
+        b.box((x - t / 2, -d / 2 + 0.06, 0), (x + t / 2, d / 2 - 0.06, 0.06), wood, "foot")
+        b.box((x - t / 2, -t / 2, 0.06), (x + t / 2, t / 2, h - th - 0.05), wood, "post")
+        b.box((x - t / 2, -d / 2 + 0.08, h - th - 0.05), (x + t / 2, d / 2 - 0.08, h - th), wood,
+              "bearer")
+    b.box((-w / 2 + inset, -0.025, 0.25), (w / 2 - inset, 0.025, 0.31), wood, "stretcher")
+    return ObjectModel("table_trestle", "table" if rng.random() < 0.5 else "dining table",
+                       b.parts, Symmetry.C2, mobility=1.0,
+                       supports=[SupportSurface(h, (-w / 2 + 0.05, -d / 2 + 0.05),
+                                                (w / 2 - 0.05, d / 2 - 0.05))])
