@@ -60,3 +60,25 @@ def test_match_eval_without_moved_objects(tiny_dataset, tmp_path, capsys):
     assert main(["match-eval", str(tiny_dataset), "--split", "train", "--out",
                  str(tmp_path / "x"), "--quiet"]) != 0
     assert "no moved objects" in capsys.readouterr().err
+
+
+def test_near_negatives_lie_near_the_partner(tiny_dataset):
+    from rio3d.benchmark.match_eval import NEAR, dynamic_keypoint_pairs
+    from rio3d.dataset.root import Dataset
+    from rio3d.errors import UsageError
+
+    ds = Dataset(tiny_dataset)
+    for negatives in ("far", "near"):
+        n = 0
+        for b, _, _ in dynamic_keypoint_pairs(ds, "test", 0, max_pairs=60, negatives=negatives):
+            d = np.linalg.norm(b.negatives - b.positives, axis=1)
+            dp = np.linalg.norm(b.pool - b.positives[:, None], axis=2)
+            if negatives == "far":
+                assert d.min() > 0.5 and dp.min() > 0.5
+            else:  # near wherever the rescan has points that near (always, in a room)
+                assert d.min() >= NEAR[0] and d.max() <= NEAR[1]
+                assert dp.min() >= NEAR[0] and dp.max() <= NEAR[1]
+            n += len(d)
+        assert n > 0
+    with pytest.raises(UsageError, match="unknown negatives"):
+        next(dynamic_keypoint_pairs(ds, "test", negatives="close"))

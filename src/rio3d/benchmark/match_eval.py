@@ -6,6 +6,10 @@ balanced by one negative: a rescan point at least 0.5 m from the true partner. A
 descriptor distance that keeps 95% of the positives (95% recall) we report F1, accuracy,
 precision, the false-positive rate and the error rate (FPR + FNR); top-k is how often the
 positive ranks among the k nearest against 50 random negatives. All in percent.
+
+``negatives="near"`` is a harder protocol beside the paper's: every negative (the balancing
+one and the 50 ranked against) lies 0.1 to 0.5 m from the true partner, in the same rescan,
+where re-localization has to tell a place from its neighbours.
 """
 
 from __future__ import annotations
@@ -32,6 +36,10 @@ REFINE_RADIUS = 0.05
 """Table 2's refinement radius (metres): one voxel of the keypoint grid, tighter than the
 training pairs' 6 cm."""
 N_NEGATIVES = 50
+NEGATIVES = ("far", "near")
+"""far: the paper's protocol (negatives at least 0.5 m from the partner); near: 0.1 to 0.5 m."""
+NEAR = (0.1, 0.5)
+"""Distances of the near negatives from the true partner (metres)."""
 
 
 @dataclass
@@ -47,14 +55,25 @@ class PairBatch:
 
 
 def dynamic_keypoint_pairs(ds: Dataset, split: str = "test", seed: int = 0,
-                           per_object: int = 30, max_pairs: int = 3000
+                           per_object: int = 30, max_pairs: int = 3000,
+                           negatives: str = "far"
                            ) -> Iterator[tuple[PairBatch, SceneGeometry, SceneGeometry]]:
     """Balanced positive and negative keypoint pairs on the moved objects of a split, one
     (reference, rescan) pair at a time, with the geometry of both scans.
 
     Only the current reference's geometry is kept between pairs (a split's worth of volumes
     does not fit in memory); describe each batch before asking for the next one.
+    ``negatives`` is ``far`` (the paper's) or ``near`` (:data:`NEAR`; a partner with no rescan
+    point that near falls back to far ones).
+
+    Raises:
+        UsageError: an unknown ``negatives``.
     """
+    if negatives not in NEGATIVES:
+        from rio3d.errors import UsageError
+
+        raise UsageError(f"unknown negatives {negatives!r} (expected one of "
+                         f"{', '.join(NEGATIVES)})")
     rng = np.random.default_rng(seed)
     hcfg = HarrisConfig(nms_radius=0.05, max_object=per_object, min_object=10)
     gcfg = GeometryConfig()
@@ -79,7 +98,11 @@ def dynamic_keypoint_pairs(ds: Dataset, split: str = "test", seed: int = 0,
         if len(A) == 0:
             continue
         cand = uniform_keypoints(G1.vertices, 0.05)
-        far = [cand[np.linalg.norm(cand - p, axis=1) > 0.5] for p in P]
+        dist = [np.linalg.norm(cand - p, axis=1) for p in P]
+        far = [cand[d > 0.5] for d in dist]
+        if negatives == "near":
+            near = [cand[(d >= NEAR[0]) & (d <= NEAR[1])] for d in dist]
+            far = [n if len(n) else f for n, f in zip(near, far, strict=True)]
         neg = np.stack([f[rng.integers(len(f))] for f in far])
         pool = np.stack([f[rng.integers(len(f), size=N_NEGATIVES)] for f in far])
         total += len(A)
@@ -132,10 +155,12 @@ def precision_recall(d_pos: np.ndarray, d_neg: np.ndarray) -> tuple[np.ndarray, 
 
 def run_match_eval(root: Path, methods: tuple[str, ...], out: Path, split: str = "test",
                    seed: int = 0, max_pairs: int = 3000, progress: bool = True,
-                   weights: Mapping[str, str | Path] | None = None) -> dict[str, dict]:
+                   weights: Mapping[str, str | Path] | None = None,
+                   negatives: str = "far") -> dict[str, dict]:
     """Evaluate each method on the same pairs; write ``match_metrics.json`` (with the weights
     each learned method loaded) and a precision-recall picture into ``out``. ``weights``
-    overrides a learned method's installed or shipped weights."""
+    overrides a learned method's installed or shipped weights; ``negatives`` picks the
+    protocol (``far``, the paper's, or ``near``)."""
     from tqdm import tqdm
 
     from rio3d.descriptors import make_descriptor
@@ -149,7 +174,8 @@ def run_match_eval(root: Path, methods: tuple[str, ...], out: Path, split: str =
     dists: dict[str, list[tuple[np.ndarray, np.ndarray, np.ndarray]]] = {m: [] for m in methods}
     n_pairs = 0
     with tqdm(total=max_pairs, desc="match-eval", unit="pair", disable=not progress) as bar:
-        for b, G0, G1 in dynamic_keypoint_pairs(ds, split, seed, max_pairs=max_pairs):
+        for b, G0, G1 in dynamic_keypoint_pairs(ds, split, seed, max_pairs=max_pairs,
+                                                negatives=negatives):
             for m, d in descriptors.items():
                 dists[m].append(describe_batch(b, d, G0, G1))
             n_pairs += len(b.anchors)
@@ -164,7 +190,7 @@ def run_match_eval(root: Path, methods: tuple[str, ...], out: Path, split: str =
         results[m] = matching_metrics(dp, dn, dpool)
         curves[m] = precision_recall(dp, dn)
     used = {m: weights_record(m, weights) for m in methods}
-    results_meta = {"pairs": n_pairs, "split": split,
+    results_meta = {"pairs": n_pairs, "split": split, "negatives": negatives,
                     "weights": {m: r for m, r in used.items() if r is not None}}
     out.mkdir(parents=True, exist_ok=True)
     write_json_atomic(out / "match_metrics.json", {**results, "_pairs": results_meta})

@@ -42,7 +42,7 @@ def cmd_match_eval(args: argparse.Namespace) -> int:
 
     res = run_match_eval(args.root, _methods(args.methods), args.out, args.split, args.seed,
                          args.max_pairs, progress=not args.quiet,
-                         weights=parse_weights_options(args.weights))
+                         weights=parse_weights_options(args.weights), negatives=args.negatives)
     print(table2(res))
     print(f"\nwrote {args.out / 'match_metrics.json'} and {args.out / 'precision_recall.png'}")
     return 0
@@ -103,6 +103,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "rio-static, rio-60, rio-120, 3dmatch")
     p.add_argument("--out", type=Path, required=True, help="output folder")
     p.add_argument("--seed", type=int, default=0, help="seed of the negatives (default 0)")
+    p.add_argument("--negatives", choices=("far", "near"), default="far",
+                   help="far: the paper's protocol, negatives at least 0.5 m from the true "
+                        "partner (default); near: 0.1 to 0.5 m from it, in the same rescan")
     p.add_argument("--max-pairs", type=positive_int, default=3000,
                    help="pairs at most (default 3000)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
