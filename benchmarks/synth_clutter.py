@@ -1,6 +1,7 @@
 """How full and how changing a generated dataset is: instances per scan, points per
-instance, moved objects per RIO7 class, the visible share of the moved objects, and where
-the moved objects end in their rescan (within 10 cm of a wall, or of another object).
+instance, the diagonal of each instance's box, moved objects per RIO7 class, the visible
+share of the moved objects, and where the moved objects end in their rescan (within 10 cm of
+a wall, or of another object).
 
     python benchmarks/synth_clutter.py ROOT [ROOT ...]
 """
@@ -53,16 +54,22 @@ def main() -> None:
     args = ap.parse_args()
     tab = label_table()
     print("| dataset | scans | instances per scan: median [min, max] | labelled vertices per "
-          "instance: median | moved | large furniture among moved | visible share of moved: "
+          "instance: median | instance box diagonal (m): median [p10, p90] | moved | "
+          "large furniture among moved | visible share of moved: "
           "median | moved ending at a wall | moved ending next to another object |")
-    print("|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     for root in args.roots:
         ds = Dataset(root)
-        per_scan, pts = [], []
+        per_scan, pts, diag = [], [], []
         for sid in ds.scan_ids:
-            ids, counts = np.unique(ds.scan(sid).labels.object_id, return_counts=True)
+            labels = ds.scan(sid).labels
+            ids, counts = np.unique(labels.object_id, return_counts=True)
             per_scan.append(int((ids > 0).sum()))
             pts += counts[ids > 0].tolist()
+            order = np.argsort(labels.object_id, kind="stable")
+            groups = np.split(labels.vertices[order], np.cumsum(counts)[:-1])
+            diag += [float(np.linalg.norm(g.max(axis=0) - g.min(axis=0)))
+                     for i, g in zip(ids, groups, strict=True) if i > 0]
         classes: Counter = Counter()
         vis, at_wall, beside = [], [], []
         for scene, rescan in ds.pairs():
@@ -81,7 +88,9 @@ def main() -> None:
         moved = sum(classes.values())
         large = sum(classes[c] for c in LARGE)
         print(f"| {root.name} | {len(per_scan)} | {np.median(per_scan):.1f} "
-              f"[{min(per_scan)}, {max(per_scan)}] | {np.median(pts):.0f} | {moved} | "
+              f"[{min(per_scan)}, {max(per_scan)}] | {np.median(pts):.0f} | "
+              f"{np.median(diag):.2f} [{np.percentile(diag, 10):.2f}, "
+              f"{np.percentile(diag, 90):.2f}] | {moved} | "
               f"{large} ({100 * large / max(moved, 1):.1f}%) | {np.median(vis):.2f} | "
               f"{100 * np.mean(at_wall):.1f}% | {100 * np.mean(beside):.1f}% |")
         print("\n  moved per class: " + ", ".join(f"{k or 'none'} {v}"

@@ -108,3 +108,30 @@ def test_annotate_rescan_fits_a_drifted_scan():
                              np.random.default_rng(0), AnnotationConfig(best_fit=False))
     np.testing.assert_array_equal(M0, M_true)
     np.testing.assert_array_equal(T0[4], np.eye(4))
+
+
+def test_a_fit_that_slides_far_keeps_the_simulation_pose():
+    """Where the object's fit leaves its simulation pose by more than the drift can explain
+    (here its rescan vertices lie 4.5 cm off, inside ICP's reach), the fit is taken as
+    degenerate and the simulation pose kept; a fit within the bounds is used."""
+    from rio3d.synth.annotate import fit_is_plausible
+
+    ref = corner_scene()
+    obj = ref.instance == 4
+    cfg = AnnotationConfig(click_noise_m=0.0)
+    for offset, kept in ((0.045, True), (0.02, False)):
+        v = ref.vertices.copy()
+        v[obj] += [offset, 0.0, 0.0]
+        res = FusedScan(v, ref.faces, ref.instance)
+        _, T = annotate_rescan(ref, res, np.eye(4), {4: np.eye(4)}, [1, 2, 3],
+                               np.random.default_rng(0), cfg)
+        if kept:
+            np.testing.assert_array_equal(T[4], np.eye(4))
+        else:
+            np.testing.assert_allclose(T[4][:3, 3], [offset, 0, 0], atol=2e-3)
+    pts = ref.vertices[obj]
+    assert fit_is_plausible(pts, make_transform(translation=[0.03, 0, 0]), np.eye(4), 0.04)
+    assert not fit_is_plausible(pts, make_transform(translation=[0.05, 0, 0]), np.eye(4), 0.04)
+    c = pts.mean(axis=0)  # a spin about the centre moves no centre (symmetric objects)
+    spin = make_transform(rotation_z(1.0), c - rotation_z(1.0) @ c)
+    assert fit_is_plausible(pts, spin, np.eye(4), 0.04)

@@ -140,9 +140,13 @@ def test_destinations_put_moved_objects_where_people_put_things(rooms):
 
 def test_presets_without_detail():
     from rio3d.synth.config import SynthConfig
+    from rio3d.synth.scanner import VERSION4_DRIFT
 
     for name in ("simple", "tiny"):
         cfg = SynthConfig.preset_config(name)
         assert not cfg.layout.detail and not cfg.move_destinations
+        assert cfg.sensor.pose_drift_m == VERSION4_DRIFT["pose_drift_m"]
+        assert cfg.sensor.pose_drift_deg == VERSION4_DRIFT["pose_drift_deg"]
     cfg = SynthConfig.preset_config("default")
     assert cfg.layout.detail and cfg.move_destinations
+    assert cfg.sensor.pose_drift_deg < VERSION4_DRIFT["pose_drift_deg"]

@@ -49,6 +49,12 @@ class AnnotationConfig:
             0 for a noise-free best fit.
         min_points: a fit needs this many points on each side; otherwise the exact pose is
             kept.
+        max_object_shift: a moved object's fit that moves its centre further than this from
+            the simulation pose is degenerate (one scan sees too little of the object, a
+            face or two, and ICP slides along it), so the simulation pose is kept
+            (generator version 5; the scans' drift moves a fit by a centimetre or two, a
+            degenerate fit by decimetres). Turns are not bounded: a symmetric object may
+            spin about its axis in a sound fit.
     """
 
     best_fit: bool = True
@@ -58,6 +64,7 @@ class AnnotationConfig:
     clicks: int = 6
     click_noise_m: float = 0.005
     min_points: int = 30
+    max_object_shift: float = 0.04
 
 
 @dataclass
@@ -94,6 +101,15 @@ def best_fit(source: np.ndarray, target: np.ndarray, target_normals: np.ndarray,
     T, _ = icp_refine(_evenly(np.asarray(source, np.float64), cfg.fit_points), target,
                       target_normals, init, cfg.fit_distance, cfg.fit_iterations)
     return T
+
+
+def fit_is_plausible(source: np.ndarray, fitted: np.ndarray, init: np.ndarray,
+                     max_shift: float) -> bool:
+    """Whether a fit stays near its starting pose: it moves the centre of ``source`` by at
+    most ``max_shift``."""
+    c = np.asarray(source, np.float64).mean(axis=0, keepdims=True)
+    return float(np.linalg.norm(apply_transform(fitted, c) - apply_transform(init, c))) \
+        <= max_shift
 
 
 def spread_points(points: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarray:
@@ -149,6 +165,8 @@ def annotate_rescan(reference: FusedScan, rescan: FusedScan, scan_transform: np.
         src = reference.vertices[reference.instance == inst]
         tmask = rescan.instance == inst
         T = best_fit(src, rescan.vertices[tmask], rescan.normals[tmask], moved[inst], cfg)
+        if len(src) and not fit_is_plausible(src, T, moved[inst], cfg.max_object_shift):
+            T = np.asarray(moved[inst], np.float64).copy()
         if len(src) >= cfg.min_points and tmask.sum() >= cfg.min_points:
             T = click_noise(src, T, rng, cfg)
         out[inst] = T

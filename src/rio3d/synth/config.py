@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 from rio3d.errors import UsageError
 from rio3d.synth.annotate import AnnotationConfig
 from rio3d.synth.layout import LayoutConfig
-from rio3d.synth.scanner import SensorConfig
+from rio3d.synth.scanner import VERSION4_DRIFT, SensorConfig
 from rio3d.utils.config import config_to_dict
 
 PRESETS = ("tiny", "default", "simple")
@@ -77,6 +77,7 @@ class SynthConfig:
         """
         if name == "tiny":
             cfg = SynthConfig(preset="tiny", frames=80, move_destinations=False,
+                              sensor=SensorConfig(**VERSION4_DRIFT),
                               voxel_size=0.04, truncation=0.12,
                               max_rescans=2, min_vertices=15, min_weight=0.0,
                               layout=LayoutConfig(side=(2.6, 3.4), l_shape=0.0,
@@ -87,7 +88,7 @@ class SynthConfig:
             cfg = SynthConfig()
         elif name == "simple":
             cfg = SynthConfig(preset="simple", large_furniture_weight=1.0,
-                              move_destinations=False,
+                              move_destinations=False, sensor=SensorConfig(**VERSION4_DRIFT),
                               layout=LayoutConfig(items=(6, 14), wall_gap=True, clutter=False,
                                                   detail=False))
         else:

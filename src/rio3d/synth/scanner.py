@@ -24,6 +24,12 @@ COLOR_W, COLOR_H = 960, 540
 COLOR_K = np.array([[756.832, 0.0, 492.889], [0.0, 756.026, 270.419], [0.0, 0.0, 1.0]])
 
 
+VERSION4_DRIFT = {"pose_drift_m": 0.0008, "pose_drift_deg": 0.03}
+"""The pose drift of generator versions 1 to 4, kept by the ``simple`` and ``tiny`` presets
+(version 5 halved it for the ``default`` preset, so that one rigid transform per rescan fits
+the fused geometry; see ``docs/synthetic-data.md``)."""
+
+
 @dataclass
 class SensorConfig:
     """The sensor model and how the operator scans; every default, and where it comes from,
@@ -56,8 +62,8 @@ class SensorConfig:
     material_scale: float = 1.0
     edge_jump: float = 0.1
     edge_dropout: float = 0.7
-    pose_drift_m: float = 0.0008
-    pose_drift_deg: float = 0.03
+    pose_drift_m: float = 0.0004
+    pose_drift_deg: float = 0.015
     device_height: tuple[float, float] = (1.2, 1.7)
     waypoints: tuple[int, int] = (3, 6)
     skip_targets: float = 0.2
