@@ -147,6 +147,8 @@ def test_presets_without_detail():
         assert not cfg.layout.detail and not cfg.move_destinations
         assert cfg.sensor.pose_drift_m == VERSION4_DRIFT["pose_drift_m"]
         assert cfg.sensor.pose_drift_deg == VERSION4_DRIFT["pose_drift_deg"]
+        assert cfg.annotation.max_object_shift is None
     cfg = SynthConfig.preset_config("default")
+    assert cfg.annotation.max_object_shift == 0.04
     assert cfg.layout.detail and cfg.move_destinations
     assert cfg.sensor.pose_drift_deg < VERSION4_DRIFT["pose_drift_deg"]

@@ -17,6 +17,7 @@ refused.
 radiators under windows, heaps of clothes (non-rigid), a microwave and a kettle in kitchens,
 other designs of sofas (loose cushions), chairs (arms, slats), tables (trestle), boxes (lids)
 and bins (pedal); moves across the room end against a wall or beside furniture, and small
-floor objects may be put on furniture; the scans' pose drift is halved. A moved object's
-ground-truth fit that slides more than 4 cm from the simulation pose is not used (all
-presets). The ``simple`` and ``tiny`` presets otherwise write what version 4 wrote."""
+floor objects may be put on furniture; the scans' pose drift is halved; a moved object's
+ground-truth fit that slides more than 4 cm from the simulation pose is not used. The
+``simple`` and ``tiny`` presets write what version 4 wrote, byte for byte (only
+``.synth/config.json`` differs)."""

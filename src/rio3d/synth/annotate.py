@@ -54,7 +54,8 @@ class AnnotationConfig:
             face or two, and ICP slides along it), so the simulation pose is kept
             (generator version 5; the scans' drift moves a fit by a centimetre or two, a
             degenerate fit by decimetres). Turns are not bounded: a symmetric object may
-            spin about its axis in a sound fit.
+            spin about its axis in a sound fit. None: no bound (the ``simple`` and ``tiny``
+            presets, whose larger drift can move a sound fit further).
     """
 
     best_fit: bool = True
@@ -64,7 +65,7 @@ class AnnotationConfig:
     clicks: int = 6
     click_noise_m: float = 0.005
     min_points: int = 30
-    max_object_shift: float = 0.04
+    max_object_shift: float | None = 0.04
 
 
 @dataclass
@@ -165,7 +166,8 @@ def annotate_rescan(reference: FusedScan, rescan: FusedScan, scan_transform: np.
         src = reference.vertices[reference.instance == inst]
         tmask = rescan.instance == inst
         T = best_fit(src, rescan.vertices[tmask], rescan.normals[tmask], moved[inst], cfg)
-        if len(src) and not fit_is_plausible(src, T, moved[inst], cfg.max_object_shift):
+        if cfg.max_object_shift is not None and len(src) and \
+                not fit_is_plausible(src, T, moved[inst], cfg.max_object_shift):
             T = np.asarray(moved[inst], np.float64).copy()
         if len(src) >= cfg.min_points and tmask.sum() >= cfg.min_points:
             T = click_noise(src, T, rng, cfg)

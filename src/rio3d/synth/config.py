@@ -78,6 +78,7 @@ class SynthConfig:
         if name == "tiny":
             cfg = SynthConfig(preset="tiny", frames=80, move_destinations=False,
                               sensor=SensorConfig(**VERSION4_DRIFT),
+                              annotation=AnnotationConfig(max_object_shift=None),
                               voxel_size=0.04, truncation=0.12,
                               max_rescans=2, min_vertices=15, min_weight=0.0,
                               layout=LayoutConfig(side=(2.6, 3.4), l_shape=0.0,
@@ -89,6 +90,7 @@ class SynthConfig:
         elif name == "simple":
             cfg = SynthConfig(preset="simple", large_furniture_weight=1.0,
                               move_destinations=False, sensor=SensorConfig(**VERSION4_DRIFT),
+                              annotation=AnnotationConfig(max_object_shift=None),
                               layout=LayoutConfig(items=(6, 14), wall_gap=True, clutter=False,
                                                   detail=False))
         else:
