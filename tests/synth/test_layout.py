@@ -13,8 +13,10 @@ FIXED = ("door", "doorframe", "window", "curtain")
 
 
 def floor_objects(state):
+    """What stands on the floor (not pictures and radiators, which hang on the walls)."""
     return [i for i in state.instances.values()
-            if not i.structure and i.parent is None and i.model.family not in FIXED]
+            if not i.structure and i.parent is None and i.model.family not in FIXED
+            and i.model.placement != "wall_hung"]
 
 
 def min_z(inst):

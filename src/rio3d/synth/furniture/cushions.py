@@ -76,5 +76,8 @@ def clothes(rng: np.random.Generator) -> ObjectModel:
         R = np.array([[np.cos(a), -np.sin(a), 0], [np.sin(a), np.cos(a), 0], [0, 0, 1.0]])
         b.add(P.transform_geometry(g, R, (cx, cy, rng.uniform(0, 0.04))),
               pick_color(rng, FABRIC + WHITE + GREY), "cloth")
+    z0 = min(float(p.vertices[:, 2].min()) for p in b.parts)
+    for p in b.parts:  # the lowest fold rests on the floor (or the bed)
+        p.vertices[:, 2] -= z0
     return ObjectModel("clothes", "clothes", b.parts, placement="soft", mobility=0.0,
                        nonrigid=True)
