@@ -17,7 +17,7 @@ from rio3d.dataset.labels import label_table
 from rio3d.geometry.rotations import axis_angle_matrix, rotation_z
 from rio3d.geometry.transforms import apply_transform, invert_transform, make_transform
 from rio3d.synth import real_stats as rs
-from rio3d.synth.furnisher import Furnisher, world_box
+from rio3d.synth.furnisher import Furnisher, boxes_overlap, draw_wall, world_box
 from rio3d.synth.furniture import blanket, curtain, make_model
 from rio3d.synth.scene import Instance, SceneState, footprint
 
@@ -67,12 +67,8 @@ def _hits_hung(state: SceneState, inst: Instance, pose: np.ndarray) -> bool:
     hung = [i for i in state.instances.values() if i.model.placement == "wall_hung"]
     if not hung:
         return False
-    lo, hi = world_box(inst.model, pose)
-    for h in hung:
-        hlo, hhi = world_box(h.model, h.pose)
-        if np.all(hlo < hi) and np.all(hhi > lo):
-            return True
-    return False
+    box = world_box(inst.model, pose)
+    return any(boxes_overlap(box, world_box(h.model, h.pose)) for h in hung)
 
 
 def _floor_area(inst: Instance) -> float:
@@ -297,8 +293,7 @@ class SceneChanger:
         fp = footprint(inst.model, turned) - c[:2]
         u = rng.random()
         if u < AT_WALL:
-            lengths = np.array([np.linalg.norm(b - a) for a, b in room.edges])
-            k = int(rng.choice(len(lengths), p=lengths / lengths.sum()))
+            k = draw_wall(rng, room)
             a, b = room.edges[k]
             n = room.inward_normal(k)
             p = a + (b - a) * rng.uniform(0.05, 0.95)

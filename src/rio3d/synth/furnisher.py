@@ -36,20 +36,28 @@ def world_box(model: ObjectModel, pose: np.ndarray) -> tuple[np.ndarray, np.ndar
     return v.min(axis=0), v.max(axis=0)
 
 
+def boxes_overlap(a: tuple[np.ndarray, np.ndarray], b: tuple[np.ndarray, np.ndarray]) -> bool:
+    """Whether two axis-aligned boxes ``(lo, hi)`` overlap (touching is not overlapping)."""
+    return bool(np.all(a[0] < b[1]) and np.all(a[1] > b[0]))
+
+
+def draw_wall(rng: np.random.Generator, room: Room) -> int:
+    """A wall of the room, drawn with chances proportional to the walls' lengths."""
+    lengths = room.edge_lengths
+    return int(rng.choice(len(lengths), p=lengths / lengths.sum()))
+
+
 def clear_in_3d(state: SceneState, model: ObjectModel, pose: np.ndarray, margin: float,
                 ignore: set[int | None] | None = None) -> bool:
     """Whether a posed model's box stays ``margin`` away from the box of every instance but
     the floor, the ceiling and the walls (and the ids in ``ignore``)."""
     ignore = ignore or set()
     lo, hi = world_box(model, pose)
-    lo, hi = lo - margin, hi + margin
-    for inst in state.instances.values():
-        if inst.id in ignore or inst.model.label in ("floor", "ceiling", "wall"):
-            continue
-        ilo, ihi = world_box(inst.model, inst.pose)
-        if np.all(ilo < hi) and np.all(ihi > lo):
-            return False
-    return True
+    box = (lo - margin, hi + margin)
+    return not any(boxes_overlap(box, world_box(inst.model, inst.pose))
+                   for inst in state.instances.values()
+                   if inst.id not in ignore and inst.model.label not in ("floor", "ceiling",
+                                                                         "wall"))
 
 
 class Furnisher:
@@ -97,10 +105,9 @@ class Furnisher:
         room = self.state.room
         lo, hi = model.bounds()
         half_w = max(abs(lo[0]), abs(hi[0]))
-        lengths = np.array([np.linalg.norm(b - a) for a, b in room.edges])
+        lengths = room.edge_lengths
         for _ in range(tries):
-            k = wall if wall is not None else int(self.rng.choice(len(lengths),
-                                                                  p=lengths / lengths.sum()))
+            k = wall if wall is not None else draw_wall(self.rng, room)
             L = lengths[k]
             if 2 * half_w + 0.1 > L:
                 continue
@@ -162,10 +169,9 @@ class Furnisher:
         room = self.state.room
         lo, hi = model.bounds()
         half_w = max(abs(lo[0]), abs(hi[0]))
-        lengths = np.array([np.linalg.norm(b - a) for a, b in room.edges])
+        lengths = room.edge_lengths
         for _ in range(tries):
-            k = wall if wall is not None else int(self.rng.choice(len(lengths),
-                                                                  p=lengths / lengths.sum()))
+            k = wall if wall is not None else draw_wall(self.rng, room)
             if 2 * half_w + 0.2 > lengths[k]:
                 continue
             s = self.rng.uniform(half_w + 0.1, lengths[k] - half_w - 0.1)

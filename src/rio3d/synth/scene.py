@@ -35,6 +35,11 @@ class Room:
         p = self.polygon
         return [(p[i], p[(i + 1) % len(p)]) for i in range(len(p))]
 
+    @property
+    def edge_lengths(self) -> np.ndarray:
+        """The length of each wall (edge ``k`` runs from vertex ``k`` to ``k + 1``)."""
+        return np.array([np.linalg.norm(b - a) for a, b in self.edges])
+
     def inward_normal(self, k: int) -> np.ndarray:
         a, b = self.edges[k]
         d = (b - a) / np.linalg.norm(b - a)
