@@ -77,6 +77,23 @@ VARIANTS: dict[str, tuple[str, dict]] = {
                              refine_top=10),
     "dof4-free30-d3": _v("yaw-only, 30 candidates by the free-space score (3 cm)",
                          candidates=30),
+    "dof4-free-d3-turn4": _v("the default stage, the chosen hypothesis also tried at each "
+                             "quarter turn (4 refined, the best-scored wins)",
+                             **{"verify.turns": 4}),
+    "dof4-free-top3-d3-turn4": _v("yaw-only, the 3 best by the free-space score (3 cm), each "
+                                  "at 4 quarter turns, refined and chosen", refine_top=3,
+                                  **{"verify.turns": 4}),
+    "dof4-free-top3-d3-turn2": _v("yaw-only, the 3 best by the free-space score (3 cm), each "
+                                  "also half-turned, refined and chosen", refine_top=3,
+                                  **{"verify.turns": 2}),
+    "dof4-free-top10-d3-turn4": _v("yaw-only, all 10 hypotheses at 4 quarter turns each, "
+                                   "refined, chosen by the free-space score (3 cm)",
+                                   refine_top=10, **{"verify.turns": 4}),
+    "dof4-free-top10-d3-turn2": _v("yaw-only, all 10 hypotheses and their half turns, "
+                                   "refined, chosen by the free-space score (3 cm)",
+                                   refine_top=10, **{"verify.turns": 2}),
+    "dof4-free-top5-d3": _v("yaw-only, the 5 best by the free-space score (3 cm) refined",
+                            refine_top=5),
     "free-d3": _v("6-DoF, 10 candidates by the free-space score within 3 cm, then ICP",
                   dof=6),
     "search": _v("the default stage, with the correspondence-free search's hypotheses "

@@ -71,6 +71,9 @@ def test_pipeline_option_defaults_are_the_pipelines():
     cfg = _reloc_config(args)
     assert (cfg.ransac.dof, cfg.verify.score, cfg.verify.refine_top, cfg.candidates) == \
         (6, "surface", 0, 4)
+    for dev in ("auto", "cpu"):
+        args = parser.parse_args(["benchmark", "root", "--out", "o", "--device", dev])
+        assert _reloc_config(args).device == dev
     for ev in ("dense", "patch"):
         args = parser.parse_args(["benchmark", "root", "--out", "o", "--learned-evaluation", ev])
         assert _reloc_config(args).learned_evaluation == ev

@@ -31,6 +31,8 @@ def run(capsys, argv):
     ["relocalize", "{root}", "--reference", "r", "--rescan", "s", "--out", "{tmp}/p.json",
      "--weights", "rio={tmp}/none.pt"],
     ["match-eval", "{root}", "--weights", "rio=", "--out", "{tmp}/m"],
+    ["benchmark", "{root}", "--device", "tpu", "--out", "{tmp}/b"],
+    ["train", "{root}", "--device", "gpu", "--out", "{tmp}/t"],
 ])
 def test_usage_errors_exit_2_in_one_line(toy, tmp_path, capsys, argv):
     argv = [a.format(root=toy.root, tmp=tmp_path) for a in argv]
@@ -45,6 +47,24 @@ def test_command_level_usage_errors(toy, tmp_path, capsys):
     code, err = run(capsys, ["benchmark", str(toy.root), "--methods", "sift",
                              "--out", str(tmp_path / "b")])
     assert code == 2 and len(err.strip().splitlines()) == 1 and "sift" in err
+
+
+def test_cuda_without_a_gpu_is_one_line(toy, tmp_path, capsys):
+    """``--device cuda`` where PyTorch sees no GPU: a usage error naming the option, before
+    any work, for each command that runs a network."""
+    import torch
+
+    if torch.cuda.is_available():
+        pytest.skip("this machine has a GPU")
+    for argv in (["benchmark", str(toy.root), "--methods", "rio", "--device", "cuda",
+                  "--out", str(tmp_path / "b")],
+                 ["match-eval", str(toy.root), "--methods", "rio", "--device", "cuda",
+                  "--out", str(tmp_path / "m")],
+                 ["train", str(toy.root), "--device", "cuda", "--epochs", "1",
+                  "--out", str(tmp_path / "t")]):
+        code, err = run(capsys, argv)
+        assert code == 2 and len(err.strip().splitlines()) == 1 and "--device cuda" in err
+    assert not (tmp_path / "t" / "model.pt").exists()
 
 
 def test_data_errors_exit_1(toy, tmp_path, capsys):

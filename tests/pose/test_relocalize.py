@@ -98,3 +98,42 @@ def test_modes_are_validated_with_the_setting_named():
     cfg.refine = "nope"  # changed after it was made: the re-localizer checks it
     with pytest.raises(UsageError, match="refine"):
         Relocalizer(make_descriptor("fpfh"), cfg)
+
+
+def _chair_in_a_room():
+    """A chair-like L (seat and back) against a wall, on a floor: the reference, and a rescan
+    in which it moved."""
+    seat = grid_cloud((0, 0, 0.45), (0.4, 0.4, 0.45))
+    back = grid_cloud((0, 0, 0.47), (0, 0.4, 0.85))
+    obj = np.concatenate([seat, back])
+    room = np.concatenate([grid_cloud((-0.6, -1, 0.02), (-0.6, 1.4, 1.5)),
+                           grid_cloud((-0.5, -1, 0), (1.5, 1.4, 0))])
+    T = make_transform(rotation_z(0.3), [0.1, 0.2, 0])
+    ref = SceneGeometry(np.concatenate([obj, room]))
+    res = SceneGeometry(np.concatenate([apply_transform(T, obj), room]))
+    return obj, ref, res, T
+
+
+@pytest.mark.parametrize("turns", [1, 4])
+def test_turned_hypotheses_undo_a_quarter_turn(turns):
+    """Every match agrees with the chair's pose turned a quarter about its own vertical (the
+    mistake of a descriptor that matched one face to another): only the turned hypotheses of
+    ``VerifyConfig.turns`` recover the pose; without them it stays wrong (ICP alone turns it
+    only part of the way)."""
+    from rio3d.geometry.rotations import rotation_angle_deg
+    from rio3d.geometry.transforms import turn_about
+
+    obj, ref, res, T = _chair_in_a_room()
+    c = obj.mean(axis=0)
+    wrong = turn_about(apply_transform(T, c[None])[0], np.pi / 2) @ T
+    src = obj[::7]
+    cfg = RelocalizerConfig(verify=VerifyConfig("free-space", turns=turns))
+    pose = Relocalizer(make_descriptor("fpfh"), cfg).estimate_pose(
+        ref, obj, [(src, apply_transform(wrong, src))], res, instance=1)
+    err = float(rotation_angle_deg(pose.transform[:3, :3] @ T[:3, :3].T))
+    if turns == 1:
+        assert err > 20  # wrong at the benchmark's loosest threshold
+    else:
+        assert err < 3
+        moved = apply_transform(pose.transform, c[None]) - apply_transform(T, c[None])
+        assert np.linalg.norm(moved) < 0.03

@@ -82,7 +82,8 @@ def test_free_space_picks_the_right_hypothesis_where_the_share_ties():
 
 
 @pytest.mark.parametrize("kwargs", [{"score": "volume"}, {"normal_cos": 2.0},
-                                    {"free_weight": -1.0}, {"refine_top": -1}])
+                                    {"free_weight": -1.0}, {"refine_top": -1},
+                                    {"turns": 0}])
 def test_modes_are_validated(kwargs):
     with pytest.raises(UsageError, match="VerifyConfig"):
         VerifyConfig(**kwargs)

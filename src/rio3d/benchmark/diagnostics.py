@@ -41,9 +41,8 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from rio3d.geometry.procrustes import kabsch
-from rio3d.geometry.rotations import rotation_z
 from rio3d.geometry.symmetry import Symmetry
-from rio3d.geometry.transforms import apply_transform, make_transform
+from rio3d.geometry.transforms import apply_transform, turn_about
 
 CAUSES = ("correct", "not_visible", "no_true_matches", "refinement", "wrong_hypothesis",
           "other")
@@ -64,13 +63,6 @@ def symmetry_turns(symmetry: Symmetry | int) -> np.ndarray:
     sym = Symmetry.parse(int(symmetry))
     n = CINF_TURNS if sym is Symmetry.CINF else sym.order
     return 2 * np.pi * np.arange(n) / n
-
-
-def turn_about(centre: np.ndarray, angle: float) -> np.ndarray:
-    """The 4x4 turn by ``angle`` about the vertical through ``centre``."""
-    R = rotation_z(angle)
-    c = np.asarray(centre, dtype=np.float64).reshape(3)
-    return make_transform(R, c - R @ c)
 
 
 def ground_truth_hypotheses(poses: Sequence[np.ndarray], symmetry: Symmetry | int,

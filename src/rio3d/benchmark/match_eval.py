@@ -156,11 +156,12 @@ def precision_recall(d_pos: np.ndarray, d_neg: np.ndarray) -> tuple[np.ndarray, 
 def run_match_eval(root: Path, methods: tuple[str, ...], out: Path, split: str = "test",
                    seed: int = 0, max_pairs: int = 3000, progress: bool = True,
                    weights: Mapping[str, str | Path] | None = None,
-                   negatives: str = "far") -> dict[str, dict]:
+                   negatives: str = "far", device: str = "cpu") -> dict[str, dict]:
     """Evaluate each method on the same pairs; write ``match_metrics.json`` (with the weights
     each learned method loaded) and a precision-recall picture into ``out``. ``weights``
     overrides a learned method's installed or shipped weights; ``negatives`` picks the
-    protocol (``far``, the paper's, or ``near``)."""
+    protocol (``far``, the paper's, or ``near``); ``device`` is where the learned networks
+    run."""
     from tqdm import tqdm
 
     from rio3d.descriptors import make_descriptor
@@ -170,7 +171,8 @@ def run_match_eval(root: Path, methods: tuple[str, ...], out: Path, split: str =
 
     # Table 2 describes the sampled keypoints themselves: learned methods per patch (dense
     # evaluation would move each point to the nearest lattice point first)
-    descriptors = {m: make_descriptor(m, weights, learned_evaluation="patch") for m in methods}
+    descriptors = {m: make_descriptor(m, weights, learned_evaluation="patch", device=device)
+                   for m in methods}
     dists: dict[str, list[tuple[np.ndarray, np.ndarray, np.ndarray]]] = {m: [] for m in methods}
     n_pairs = 0
     with tqdm(total=max_pairs, desc="match-eval", unit="pair", disable=not progress) as bar:

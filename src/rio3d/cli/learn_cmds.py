@@ -5,20 +5,22 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from rio3d.cli.pipeline_cmds import add_weights_option
+from rio3d.cli.pipeline_cmds import add_device_option, add_weights_option
 from rio3d.cli.types import SPLIT_NAMES, positive_float, positive_int
 
 
 def cmd_train(args: argparse.Namespace) -> int:
     from rio3d.dataset.root import Dataset
     from rio3d.models.train import TrainConfig, train
+    from rio3d.utils.device import resolve_device
 
     Dataset(args.root)  # fail early on a bad root
+    resolve_device(args.device)  # and on --device cuda without a GPU
     cfg = TrainConfig(root=args.root, model=args.model, stage=args.stage, out=args.out,
                       init=args.init, epochs=args.epochs, steps_per_epoch=args.steps,
                       batch_size=args.batch_size, lr=args.lr, paper_width=args.paper_width,
                       seed=args.seed, threads=args.threads, cache=args.cache,
-                      workers=args.workers)
+                      workers=args.workers, device=args.device)
     if args.fresh:
         from rio3d.models.train import discard_run
 
@@ -39,10 +41,13 @@ def cmd_match_eval(args: argparse.Namespace) -> int:
     from rio3d.benchmark.match_eval import run_match_eval, table2
     from rio3d.cli.pipeline_cmds import _methods
     from rio3d.descriptors.weights import parse_weights_options
+    from rio3d.utils.device import resolve_device
 
+    resolve_device(args.device)
     res = run_match_eval(args.root, _methods(args.methods), args.out, args.split, args.seed,
                          args.max_pairs, progress=not args.quiet,
-                         weights=parse_weights_options(args.weights), negatives=args.negatives)
+                         weights=parse_weights_options(args.weights), negatives=args.negatives,
+                         device=args.device)
     print(table2(res))
     print(f"\nwrote {args.out / 'match_metrics.json'} and {args.out / 'precision_recall.png'}")
     return 0
@@ -81,6 +86,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--paper-width", action="store_true",
                    help="the paper-sized network (for a GPU) instead of the CPU size")
     p.add_argument("--seed", type=int, default=0, help="seed (default 0)")
+    add_device_option(p, "the network's training steps")
     p.add_argument("--threads", type=positive_int, default=2, help="torch threads (default 2)")
     p.add_argument("--cache", type=Path, default=None,
                    help="training patch cache (default OUT/cache)")
@@ -110,4 +116,5 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="pairs at most (default 3000)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     add_weights_option(p)
+    add_device_option(p)
     p.set_defaults(func=cmd_match_eval)

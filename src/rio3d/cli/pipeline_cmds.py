@@ -11,6 +11,7 @@ from rio3d.errors import UsageError
 
 def _reloc_config(args: argparse.Namespace):
     from rio3d.pose.relocalize import RelocalizerConfig
+    from rio3d.utils.device import resolve_device
 
     cfg = RelocalizerConfig()
     cfg.keypoints.method = args.keypoints
@@ -24,6 +25,8 @@ def _reloc_config(args: argparse.Namespace):
     cfg.verify.refine_top = args.verify_refine
     cfg.verify.distance = args.verify_distance
     cfg.learned_evaluation = args.learned_evaluation
+    cfg.device = args.device
+    resolve_device(cfg.device)  # refuse cuda without a GPU before any work
     if args.paper_pose:
         cfg.ransac.dof, cfg.candidates, cfg.refine = 6, 1, "none"
         cfg.verify.refine_top = 0
@@ -68,7 +71,8 @@ def cmd_relocalize(args: argparse.Namespace) -> int:
     method = _methods(args.method)[0]
     weights = parse_weights_options(args.weights)
     cfg = _reloc_config(args)
-    descriptors, search = method_components(method, weights, cfg.learned_evaluation)
+    descriptors, search = method_components(method, weights, cfg.learned_evaluation,
+                                            cfg.device)
     res = relocalize_pair(ds, args.reference, args.rescan, descriptors, cfg, instances,
                           search=search)
     write_predictions(args.out, res.predictions())
@@ -165,6 +169,15 @@ def add_weights_option(p: argparse.ArgumentParser) -> None:
                         "(rio=runs/rio-dynamic/model.pt)")
 
 
+def add_device_option(p: argparse.ArgumentParser, what: str = "the learned descriptors' "
+                      "networks") -> None:
+    """``--device cpu|cuda|auto``."""
+    p.add_argument("--device", choices=("cpu", "cuda", "auto"), default="cpu",
+                   help=f"where {what} run: cpu (default; results identical for any number "
+                        "of threads), cuda (the first GPU; refused without one) or auto (a "
+                        "GPU when PyTorch sees one, else the CPU)")
+
+
 def _add_pipeline_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--keypoints", choices=("uniform", "harris"), default="uniform",
                    help="uniform: one keypoint per 4 cm (objects) / 5 cm (rescan) cell of the "
@@ -206,6 +219,7 @@ def _add_pipeline_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--mutual", action="store_true", help="keep mutual nearest neighbours only")
     p.add_argument("--seed", type=int, default=0, help="RANSAC seed (default 0)")
     add_weights_option(p)
+    add_device_option(p)
     p.add_argument("--threads", type=positive_int, default=None,
                    help="threads for PyTorch, Open3D and BLAS, in each worker (default: the "
                         "libraries' own choice); the results do not depend on it")

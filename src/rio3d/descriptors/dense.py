@@ -25,6 +25,7 @@ import numpy as np
 import torch
 
 from rio3d.models.networks import SingleScaleEncoder
+from rio3d.utils.device import device_of
 from rio3d.volumes.patches import PatchSampler, locality_order, split_over_threads
 
 LATTICE = 0.0375
@@ -97,6 +98,7 @@ class FrontMap:
         # tiles go GROUP at a time: PyTorch runs small convolutions on a path about ten
         # times slower than its oneDNN one, which it takes for larger inputs only
         block = np.ones((GROUP, 1, span, span, span), np.float32)
+        dev = device_of(self.encoder)
         with torch.inference_mode():
             for g in range(0, len(todo), GROUP):
                 group = todo[g:g + GROUP]
@@ -107,8 +109,8 @@ class FrontMap:
                     if (b > a).all():
                         block[i, 0, :b[0] - a[0], :b[1] - a[1], :b[2] - a[2]] = \
                             vol[a[0]:b[0], a[1]:b[1], a[2]:b[2]]
-                out = self.encoder.front(torch.from_numpy(block), self.step)
-                out = out.permute(0, 2, 3, 4, 1).numpy()
+                out = self.encoder.front(torch.from_numpy(block).to(dev), self.step)
+                out = out.permute(0, 2, 3, 4, 1).cpu().numpy()
                 for i, t in enumerate(group):
                     c = t * TILE
                     self.cells[c[0]:c[0] + TILE, c[1]:c[1] + TILE, c[2]:c[2] + TILE] = out[i]

@@ -15,6 +15,7 @@ from rio3d.errors import RioError
 from rio3d.models.checkpoint import load_checkpoint
 from rio3d.models.networks import VOXEL_OF_SCALE, NetConfig
 from rio3d.utils.config import check_choice
+from rio3d.utils.device import device_of, resolve_device
 from rio3d.volumes.patches import PatchSampler, locality_order
 from rio3d.volumes.scene import SceneGeometry
 
@@ -50,9 +51,16 @@ class LearnedDescriptor:
 
     @classmethod
     def load(cls, method: str, checkpoint: str | Path | None = None,
-             batch_size: int = 64, evaluation: str = "patch") -> LearnedDescriptor:
+             batch_size: int = 64, evaluation: str = "patch", device: str = "cpu"
+             ) -> LearnedDescriptor:
         """A checkpoint's model, or else the method's installed or shipped one (see
-        :mod:`rio3d.descriptors.weights`)."""
+        :mod:`rio3d.descriptors.weights`), on ``device`` (``cpu``, ``cuda`` or ``auto``,
+        :mod:`rio3d.utils.device`).
+
+        Raises:
+            UsageError: an unknown device, or ``cuda`` without a GPU.
+        """
+        dev = resolve_device(device)
         if method not in LEARNED_METHODS:
             raise ValueError(f"unknown learned method {method!r}")
         if checkpoint:
@@ -65,7 +73,7 @@ class LearnedDescriptor:
                                f"or pass --weights {method}=PATH")
             path = found.path
         net, cfg, _ = load_checkpoint(path)
-        return cls(net, cfg, method, cfg.feature_dim, batch_size, evaluation)
+        return cls(net.to(dev), cfg, method, cfg.feature_dim, batch_size, evaluation)
 
     def samplers(self, scene: SceneGeometry) -> list[PatchSampler]:
         """One patch sampler per scale of the network (kept with the scene's volumes)."""
@@ -109,6 +117,7 @@ class LearnedDescriptor:
                 return self._compute_patches(scene, lattice)[inverse]
             cells.append(found)
         self.net.eval()
+        dev = device_of(self.net)
         out = np.zeros((len(lattice), self.dim), np.float32)
         for fmap, c in cells:
             fmap.ensure(c)
@@ -116,9 +125,9 @@ class LearnedDescriptor:
         step = 4 * self.batch_size
         for s in range(0, len(lattice), step):
             rows = order[s:s + step]
-            z = [enc.back(fmap.fronts(c[rows]))
+            z = [enc.back(fmap.fronts(c[rows]).to(dev))
                  for enc, (fmap, c) in zip(self.net.encoders, cells, strict=True)]
-            out[rows] = self.net.head(torch.cat(z, dim=1)).numpy()
+            out[rows] = self.net.head(torch.cat(z, dim=1)).cpu().numpy()
         return out[inverse]
 
     def _front_map(self, scene: SceneGeometry, scale: float, encoder, sampler,
@@ -144,10 +153,11 @@ class LearnedDescriptor:
         samplers = self.samplers(scene)
         out = np.zeros((len(p), self.dim), np.float32)
         self.net.eval()
+        dev = device_of(self.net)
         # batches of neighbouring points: their patches overlap and are cut from cache
         order = locality_order(np.floor(p / VOXEL_OF_SCALE[min(self.config.scales)]))
         for s in range(0, len(p), self.batch_size):
             rows = order[s:s + self.batch_size]
-            patches = [sm(p[rows]) for sm in samplers]
-            out[rows] = self.net(*patches).numpy()
+            patches = [sm(p[rows]).to(dev) for sm in samplers]
+            out[rows] = self.net(*patches).cpu().numpy()
         return out

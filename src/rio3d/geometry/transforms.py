@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from rio3d.geometry.rotations import rotation_z
+
 
 def make_transform(rotation: np.ndarray | None = None, translation: np.ndarray | None = None
                    ) -> np.ndarray:
@@ -67,3 +69,10 @@ def is_rigid(T: np.ndarray, tol: float = 1e-4) -> bool:
         and abs(np.linalg.det(R) - 1.0) < tol
         and np.allclose(T[3], [0, 0, 0, 1], atol=tol)
     )
+
+
+def turn_about(centre: np.ndarray, angle: float) -> np.ndarray:
+    """The 4x4 turn by ``angle`` (radians) about the vertical through ``centre``."""
+    R = rotation_z(angle)
+    c = np.asarray(centre, dtype=np.float64).reshape(3)
+    return make_transform(R, c - R @ c)

@@ -24,6 +24,7 @@ from rio3d.models.mining import PairConfig
 from rio3d.models.networks import NetConfig, build_network
 from rio3d.models.patchset import PatchSet, dequantize, kind_name
 from rio3d.utils.config import config_to_dict
+from rio3d.utils.device import resolve_device
 from rio3d.utils.io import atomic_open, write_json_atomic
 
 
@@ -46,6 +47,9 @@ class TrainConfig:
         workers: processes building the training patches (the patches do not depend on it).
         validation_share: pairs held out for the validation loss.
         pairs: how training pairs are made.
+        device: where the network trains: ``cpu`` (default), ``cuda`` or ``auto``
+            (:mod:`rio3d.utils.device`); the patches are made on the CPU either way, and
+            the checkpoints are written with CPU tensors, so they load anywhere.
     """
 
     root: Path
@@ -65,6 +69,7 @@ class TrainConfig:
     workers: int = 1
     validation_share: float = 0.1
     pairs: PairConfig = field(default_factory=PairConfig)
+    device: str = "cpu"
 
     def identity(self) -> dict:
         """The settings that must match for a run to resume (the schedule's length, the
@@ -158,6 +163,11 @@ class TripletSampler:
         return ta, tp, tn
 
 
+def _cpu_state(net: torch.nn.Module) -> dict:
+    """The network's weights as CPU tensors (a checkpoint that loads on any machine)."""
+    return {k: v.detach().cpu() for k, v in net.state_dict().items()}
+
+
 def _save(path: Path, obj: dict) -> None:
     with atomic_open(path, "wb") as f:
         torch.save(obj, f)
@@ -175,8 +185,9 @@ def train(cfg: TrainConfig, progress: bool = True, data: PatchSet | None = None)
     out.mkdir(parents=True, exist_ok=True)
     net_cfg = NetConfig.for_method(cfg.model, cfg.paper_width)
     kinds = [kind_name(s, net_cfg.resolution) for s in net_cfg.scales]
+    dev = resolve_device(cfg.device)
     torch.manual_seed(cfg.seed)
-    net = build_network(net_cfg)
+    net = build_network(net_cfg).to(dev)
     if cfg.init is not None:
         init_net, init_cfg, _ = load_checkpoint(cfg.init)
         if init_cfg != net_cfg:
@@ -228,7 +239,7 @@ def train(cfg: TrainConfig, progress: bool = True, data: PatchSet | None = None)
         bar = tqdm(range(cfg.steps_per_epoch), desc=f"epoch {epoch + 1}/{cfg.epochs}",
                    unit="step", disable=not progress, leave=False)
         for _ in bar:
-            a, p, n = sampler.batch(cfg.batch_size)
+            a, p, n = (t.to(dev) for t in sampler.batch(cfg.batch_size))
             loss = triplet_loss(_forward(net, a), _forward(net, p), _forward(net, n),
                                 cfg.margin)
             opt.zero_grad()
@@ -238,11 +249,12 @@ def train(cfg: TrainConfig, progress: bool = True, data: PatchSet | None = None)
             bar.set_postfix(loss=f"{np.mean(losses[-20:]):.3f}")
         net.eval()
         with torch.no_grad():
-            val = [float(triplet_loss(_forward(net, a), _forward(net, p), _forward(net, n),
-                                      cfg.margin)) for a, p, n in val_batches]
+            val = [float(triplet_loss(_forward(net, a.to(dev)), _forward(net, p.to(dev)),
+                                      _forward(net, n.to(dev)), cfg.margin))
+                   for a, p, n in val_batches]
         history.append({"epoch": epoch + 1, "loss": float(np.mean(losses)),
                         "validation_loss": float(np.mean(val)) if val else None})
-        state = {"config": config_to_dict(net_cfg), "state_dict": net.state_dict(),
+        state = {"config": config_to_dict(net_cfg), "state_dict": _cpu_state(net),
                  "optimizer": opt.state_dict(), "epoch": epoch, "history": history,
                  "identity": stamp}
         _save(out / f"epoch-{epoch + 1:03d}.pt", state)
@@ -253,7 +265,7 @@ def train(cfg: TrainConfig, progress: bool = True, data: PatchSet | None = None)
             print(f"epoch {epoch + 1}: loss {history[-1]['loss']:.4f}, validation "
                   f"{history[-1]['validation_loss']}")
     model = out / "model.pt"
-    _save(model, {"config": config_to_dict(net_cfg), "state_dict": net.state_dict(),
+    _save(model, {"config": config_to_dict(net_cfg), "state_dict": _cpu_state(net),
                   "meta": {"model": cfg.model, "stage": cfg.stage, "epochs": cfg.epochs,
                            "pairs": len(data), "history": history,
                            "dataset": str(cfg.root)}})

@@ -20,17 +20,17 @@ SEARCH = "search"
 
 
 def method_components(name: str, weights: Mapping[str, str | Path] | None = None,
-                      learned_evaluation: str = "patch"
+                      learned_evaluation: str = "patch", device: str = "cpu"
                       ) -> tuple[list[Descriptor], SearchConfig | None]:
     """The descriptors of a method (the learned ones with ``weights`` over their installed
     or shipped ones, evaluated per ``patch`` or ``dense``, see
-    :class:`~rio3d.descriptors.learned.LearnedDescriptor`) and the search's settings, or
-    None where it has no search.
+    :class:`~rio3d.descriptors.learned.LearnedDescriptor`, on ``device``) and the search's
+    settings, or None where it has no search.
 
     Raises:
         UsageError: an unknown name, or a malformed combination.
     """
     parts = method_parts(name)
-    descriptors = [make_descriptor(p, weights, learned_evaluation)
+    descriptors = [make_descriptor(p, weights, learned_evaluation, device=device)
                    for p in parts if p != SEARCH]
     return descriptors, (SearchConfig() if SEARCH in parts else None)

@@ -19,11 +19,13 @@ import numpy as np
 from rio3d.descriptors.base import Descriptor
 from rio3d.errors import UsageError
 from rio3d.geometry.icp import icp_refine
+from rio3d.geometry.transforms import apply_transform, turn_about
 from rio3d.pose.matching import match_features
 from rio3d.pose.ransac import RansacConfig, ransac_rigid
 from rio3d.pose.search import SearchConfig, search_field, search_hypotheses
 from rio3d.pose.verify import VerifyConfig, hypothesis_scores
 from rio3d.utils.config import check_choice
+from rio3d.utils.device import DEVICES
 from rio3d.utils.timing import Timer
 from rio3d.volumes.keypoints import detect_keypoints, object_keypoints, uniform_keypoints
 from rio3d.volumes.scene import GeometryConfig, SceneGeometry
@@ -85,6 +87,9 @@ class RelocalizerConfig:
             per keypoint, at the keypoint) or ``dense`` (the RIO networks' early layers once
             over each scan, keypoints moved to a 3.75 cm lattice: faster, less accurate,
             :mod:`rio3d.descriptors.dense`).
+        device: where the learned descriptors' networks run: ``cpu`` (the default; the
+            only one with byte-identical results for any thread count), ``cuda`` or
+            ``auto`` (:mod:`rio3d.utils.device`). The rest of the pipeline runs on the CPU.
     """
 
     geometry: GeometryConfig = field(default_factory=GeometryConfig)
@@ -98,6 +103,7 @@ class RelocalizerConfig:
     icp_distance: float = 0.05
     combine: Literal["hypotheses", "matches"] = "hypotheses"
     learned_evaluation: Literal["patch", "dense"] = "patch"
+    device: Literal["cpu", "cuda", "auto"] = "cpu"
 
     def __post_init__(self) -> None:
         self.validate()
@@ -110,6 +116,7 @@ class RelocalizerConfig:
         check_choice("RelocalizerConfig", "combine", self.combine, ("hypotheses", "matches"))
         check_choice("RelocalizerConfig", "learned_evaluation", self.learned_evaluation,
                      ("patch", "dense"))
+        check_choice("RelocalizerConfig", "device", self.device, DEVICES)
         if self.k < 1 or self.candidates < 1:
             raise UsageError("RelocalizerConfig.k and .candidates must be at least 1")
         if self.ransac.candidates not in (1, self.candidates):
@@ -320,14 +327,21 @@ class Relocalizer:
         many = icp and vc.refine_top > 0 and len(cands) > 1
         order = np.argsort(-first, kind="stable") if first is not None else np.zeros(1, int)
         top = [int(i) for i in order[:vc.refine_top if many else 1]]
-        fits = [(cands[i][0], 0.0) for i in top]
+        tried = [(i, cands[i][0]) for i in top]
+        if icp and vc.turns > 1:  # each refined hypothesis also turned about the vertical
+            centre = obj.mean(axis=0)[None]
+            tried = [(i, turn_about(apply_transform(T, centre)[0],
+                                    2 * np.pi * k / vc.turns) @ T)
+                     for i, T in tried for k in range(vc.turns)]
+        fits = [(T, 0.0) for _, T in tried]
         again = None if first is None else first[top]
         if icp:
             with self.timer("refine"):
                 fits = [icp_refine(obj, pts, nrm, T, cfg.icp_distance, tree=tree)
                         for T, _ in fits]
-            if many or self.search is not None:  # score the refined poses again
+            if len(fits) > 1 or self.search is not None:  # score the refined poses again
                 again = scores([T for T, _ in fits])
         b = int(np.argmax(again)) if again is not None and len(fits) > 1 else 0
         score = float(again[b]) if again is not None else 0.0
-        return cands[top[b]][0], int(cands[top[b]][1].sum()), fits[b], score
+        i, coarse = tried[b]
+        return coarse, int(cands[i][1].sum()), fits[b], score

@@ -51,6 +51,11 @@ class VerifyConfig:
             again before choosing (0: choose, then refine the chosen one).
         distance: the distance within which a point is on the rescan's surface (metres);
             None takes the RANSAC threshold (the first wave's choice, 6 cm).
+        turns: each hypothesis that is refined is also tried turned about the vertical
+            through the object's centre by every multiple of ``360 / turns`` degrees (4:
+            the quarter turns), each refined and scored again; 1 tries none. Descriptors
+            of a box-like object often match its other faces, which RANSAC then fits a
+            quarter or half turn wrong at the right place.
     """
 
     score: Literal["surface", "free-space"] = "surface"
@@ -59,6 +64,7 @@ class VerifyConfig:
     free_weight: float = 1.0
     refine_top: int = 0
     distance: float | None = 0.03
+    turns: int = 1
 
     def __post_init__(self) -> None:
         self.validate()
@@ -71,6 +77,8 @@ class VerifyConfig:
         if self.free_range < 0 or self.free_weight < 0 or self.refine_top < 0:
             raise UsageError("VerifyConfig.free_range, .free_weight and .refine_top must not "
                              "be negative")
+        if self.turns < 1:
+            raise UsageError("VerifyConfig.turns must be at least 1")
         if self.distance is not None and not self.distance > 0:
             raise UsageError("VerifyConfig.distance must be above 0 (or None)")
 
