@@ -67,6 +67,13 @@ def test_cli_relocalize_and_export(tiny_dataset, tmp_path, capsys):
     assert (tmp_path / "ply" / "rescan.ply").is_file()
     assert len(list((tmp_path / "ply").glob("instance-*.ply"))) == len(preds)
     assert main(["evaluate", str(tiny_dataset), str(out), "--json"]) == 0
+    cached = tmp_path / "p-cached.json"
+    for _ in range(2):  # computed and kept, then read back: the same predictions
+        assert main(["relocalize", str(tiny_dataset), "--reference", ref, "--rescan", res,
+                     "--method", "shot", "--out", str(cached),
+                     "--feature-cache", str(tmp_path / "features")]) == 0
+        assert json.loads(cached.read_text())["predictions"] == preds
+    assert list((tmp_path / "features" / "shot").glob("*/*.npy"))
     assert main(["relocalize", str(tiny_dataset), "--reference", ref, "--rescan", res,
                  "--method", "sift", "--out", str(out)]) == 2
 

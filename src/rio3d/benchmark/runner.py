@@ -30,6 +30,7 @@ from rio3d.benchmark.tables import causes_table, paper_tables, table3, table4
 from rio3d.dataset.conventions import matrix_from_json, matrix_to_json, valid_ground_truth_poses
 from rio3d.dataset.predictions import Prediction, parse_predictions, write_predictions
 from rio3d.dataset.root import SPLIT_NAMES, Dataset
+from rio3d.descriptors.store import FeatureStore
 from rio3d.errors import DatasetError, UsageError
 from rio3d.geometry.symmetry import Symmetry
 from rio3d.pose.relocalize import RelocalizerConfig
@@ -43,7 +44,8 @@ from rio3d.utils.io import (
 from rio3d.utils.parallel import parallel_map
 from rio3d.utils.timing import Timer
 
-STAGES = ("geometry", "keypoints", "descriptors", "matching", "ransac", "search", "refine")
+STAGES = ("geometry", "keypoints", "descriptors", "feature_cache", "matching", "ransac",
+          "search", "refine")
 RUN_FILE = "run.json"
 """A finished run's settings (``rio3d report`` shows them)."""
 PAIR_FORMAT = 2
@@ -65,6 +67,10 @@ class BenchmarkConfig:
         limit: process at most this many pairs (None for all).
         weights: learned method -> weights file, over the installed and shipped ones
             (``--weights METHOD=PATH``).
+        feature_cache: a folder where features are kept between runs and read back
+            (:mod:`rio3d.descriptors.store`; ``--feature-cache DIR``); None computes them.
+            The predictions are the same either way, so it is not part of a pair's stamp;
+            what was read is timed as ``feature_cache``, not as ``descriptors``.
     """
 
     root: Path
@@ -76,6 +82,7 @@ class BenchmarkConfig:
     translation_error: Literal["centre", "literal"] = "centre"
     limit: int | None = None
     weights: dict[str, Path] = field(default_factory=dict)
+    feature_cache: Path | None = None
 
     def __post_init__(self) -> None:
         check_choice("BenchmarkConfig", "split", self.split, SPLIT_NAMES)
@@ -214,6 +221,7 @@ def run_scene(cfg: BenchmarkConfig, reference: str, rescans: list[str]) -> list[
     geoms: dict = {}
     done = []
     descriptors = {}
+    store = None if cfg.feature_cache is None else FeatureStore(cfg.feature_cache)
     # the reference's volumes are built once, around the objects of all its rescans
     ref_scan = ds.scan(reference)
     wanted = [ref_scan.instance_points(i) for r in rescans for i in default_instances(ds, r)]
@@ -232,7 +240,8 @@ def run_scene(cfg: BenchmarkConfig, reference: str, rescans: list[str]) -> list[
             timer = Timer()
             descs, search = descriptors[method]
             res = relocalize_pair(ds, reference, rid, descs, cfg.reloc, geometries=geoms,
-                                  timer=timer, search=search, volume_points=volume_points)
+                                  timer=timer, search=search, volume_points=volume_points,
+                                  store=store)
             # building a scan's geometry is paid once for all methods: charge each method
             # the cost of the first build (what it would pay on its own)
             if timer.seconds.get("geometry", 0.0) > geom_seconds:
@@ -247,6 +256,7 @@ def run_scene(cfg: BenchmarkConfig, reference: str, rescans: list[str]) -> list[
                 "instances": [truth.diagnose(p, cfg.reloc.ransac.threshold) for p in res.poses],
                 "seconds": {s: timer.seconds.get(s, 0.0) for s in STAGES},
                 "described_keypoints": timer.counts.get("descriptors", 0),
+                "cached_keypoints": timer.counts.get("feature_cache", 0),
             }, indent=None)
             done.append((method, rid))
         # the reference stays for the scene's next rescan; a finished rescan is dropped
@@ -294,7 +304,7 @@ def summarize_method(cfg: BenchmarkConfig, method: str, ds: Dataset,
     preds: list[Prediction] = []
     diags: dict[tuple[str, int], dict] = {}
     seconds = defaultdict(float)
-    keypoints = 0
+    keypoints = cached = 0
     for rid in pairs:
         path = _pair_file(cfg.out, method, rid)
         rec = json.loads(path.read_text())
@@ -304,6 +314,7 @@ def summarize_method(cfg: BenchmarkConfig, method: str, ds: Dataset,
         for s, v in rec["seconds"].items():
             seconds[s] += v
         keypoints += rec["described_keypoints"]
+        cached += rec.get("cached_keypoints", 0)
     mdir = cfg.out / method
     write_predictions(mdir / "predictions.json", preds)
     ev = evaluate(ds, preds, cfg.translation_error, rescans=pairs)  # type: ignore[arg-type]
@@ -317,7 +328,8 @@ def summarize_method(cfg: BenchmarkConfig, method: str, ds: Dataset,
     write_json_atomic(mdir / "weights.json", weights_used(method, cfg.weights))
     write_json_atomic(mdir / "timing.json", {
         "pairs": len(pairs), "seconds_per_pair": per_pair,
-        "keypoints_per_second": keypoints / desc_s if desc_s > 0 else 0.0})
+        "keypoints_per_second": keypoints / desc_s if desc_s > 0 else 0.0,
+        "keypoints_read_from_cache": cached})
     return ev.summary, dg.cause_counts([r["cause"] for r in records])
 
 

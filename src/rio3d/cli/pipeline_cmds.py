@@ -73,8 +73,13 @@ def cmd_relocalize(args: argparse.Namespace) -> int:
     cfg = _reloc_config(args)
     descriptors, search = method_components(method, weights, cfg.learned_evaluation,
                                             cfg.device)
+    store = None
+    if args.feature_cache is not None:
+        from rio3d.descriptors.store import FeatureStore
+
+        store = FeatureStore(args.feature_cache)
     res = relocalize_pair(ds, args.reference, args.rescan, descriptors, cfg, instances,
-                          search=search)
+                          search=search, store=store)
     write_predictions(args.out, res.predictions())
     for p in res.poses:
         print(f"instance {p.instance}: {p.inliers} inliers of {p.matches} matches "
@@ -132,7 +137,8 @@ def cmd_benchmark(args: argparse.Namespace) -> int:
     cfg = BenchmarkConfig(root=args.root, out=args.out, split=args.split,
                           methods=_methods(args.methods), workers=args.workers,
                           reloc=_reloc_config(args), translation_error=args.translation_error,
-                          limit=args.limit, weights=parse_weights_options(args.weights))
+                          limit=args.limit, weights=parse_weights_options(args.weights),
+                          feature_cache=args.feature_cache)
     run_benchmark(cfg, progress=not args.quiet)
     print((cfg.out / "tables.md").read_text())
     return 0
@@ -220,6 +226,11 @@ def _add_pipeline_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=int, default=0, help="RANSAC seed (default 0)")
     add_weights_option(p)
     add_device_option(p)
+    p.add_argument("--feature-cache", type=Path, default=None, metavar="DIR",
+                   help="keep each scan's features in DIR and read them back in later runs "
+                        "(keyed on the scan's content, the method, its settings and weights, "
+                        "and the points; never reused when any of them changes); the results "
+                        "are the same as without it. Default: none, computed every run")
     p.add_argument("--threads", type=positive_int, default=None,
                    help="threads for PyTorch, Open3D and BLAS, in each worker (default: the "
                         "libraries' own choice); the results do not depend on it")

@@ -32,6 +32,10 @@ class FPFH:
     name: str = "fpfh"
     dim: int = 33
 
+    def identity(self) -> list:
+        """What the features depend on, beside the scan and the points (a cache key)."""
+        return ["fpfh", self.radius, self.max_nn, self.dim]
+
     @property
     def _cache_key(self) -> tuple:
         return ("fpfh", self.radius, self.max_nn)

@@ -86,6 +86,22 @@ class LearnedDescriptor:
             out.append(scene.volume_cache[key])
         return out
 
+    def identity(self) -> list:
+        """What the features depend on, beside the scan and the points (a cache key): the
+        method, the SHA-256 of the network's weights and its shape, the evaluation, the
+        batch size and the device (computed once)."""
+        if getattr(self, "_identity", None) is None:
+            import hashlib
+
+            h = hashlib.sha256()
+            for k, v in self.net.state_dict().items():
+                h.update(k.encode())
+                h.update(v.detach().cpu().contiguous().numpy().tobytes())
+            self._identity = [self.name, h.hexdigest(), str(self.config), self.dim,
+                              "dense" if self.dense else "patch", self.batch_size,
+                              device_of(self.net).type]
+        return self._identity
+
     @property
     def supports_dense(self) -> bool:
         """Whether the network has a dense form (the CPU-sized RIO networks)."""

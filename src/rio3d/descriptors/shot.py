@@ -67,6 +67,10 @@ class SHOT:
     name: str = "shot"
     dim: int = 352
 
+    def identity(self) -> list:
+        """What the features depend on, beside the scan and the points (a cache key)."""
+        return ["shot", self.radius, self.min_neighbours, self.dim]
+
     def compute(self, scene: SceneGeometry, points: np.ndarray) -> np.ndarray:
         pts, nrm = scene.cloud()
         return self.describe(pts, nrm, check_points(points), scene.cloud_tree())

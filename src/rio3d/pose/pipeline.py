@@ -11,6 +11,7 @@ from rio3d.dataset.predictions import Prediction
 from rio3d.dataset.root import Dataset
 from rio3d.dataset.scan import LABELS_FILE
 from rio3d.descriptors.base import Descriptor
+from rio3d.descriptors.store import FeatureStore
 from rio3d.errors import DatasetError
 from rio3d.pose.relocalize import ObjectPose, Relocalizer, RelocalizerConfig
 from rio3d.pose.search import SearchConfig
@@ -42,7 +43,8 @@ def relocalize_pair(ds: Dataset, reference: str, rescan: str,
                     cfg: RelocalizerConfig | None = None, instances: list[int] | None = None,
                     geometries: dict[str, SceneGeometry] | None = None,
                     timer: Timer | None = None, search: SearchConfig | None = None,
-                    volume_points: np.ndarray | None = None) -> PairResult:
+                    volume_points: np.ndarray | None = None,
+                    store: FeatureStore | None = None) -> PairResult:
     """Find the poses of reference instances in a rescan.
 
     Args:
@@ -62,6 +64,7 @@ def relocalize_pair(ds: Dataset, reference: str, rescan: str,
             (:meth:`SceneGeometry.restrict_volumes`); a caller that shares ``geometries``
             between pairs passes the points of all of them, so that the volumes are built
             once.
+        store: where features are read from and kept between runs (None: computed).
 
     Raises:
         DatasetError: unknown ids, a rescan of another scene, an instance without labelled
@@ -97,7 +100,7 @@ def relocalize_pair(ds: Dataset, reference: str, rescan: str,
         volume_points = np.concatenate(list(points.values()))
     if volume_points is not None:
         G_ref.restrict_volumes(volume_points)
-    reloc = Relocalizer(descriptor, cfg, timer, search)
+    reloc = Relocalizer(descriptor, cfg, timer, search, store)
     target = reloc.index_target(G_res)
     poses = [reloc.localize(G_ref, points[inst], target, inst) for inst in instances]
     return PairResult(reference, rescan, poses)

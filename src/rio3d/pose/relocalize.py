@@ -17,6 +17,7 @@ from typing import Literal
 import numpy as np
 
 from rio3d.descriptors.base import Descriptor
+from rio3d.descriptors.store import FeatureStore
 from rio3d.errors import UsageError
 from rio3d.geometry.icp import icp_refine
 from rio3d.geometry.transforms import apply_transform, turn_about
@@ -186,7 +187,8 @@ class Relocalizer:
 
     def __init__(self, descriptor: Descriptor | Sequence[Descriptor],
                  cfg: RelocalizerConfig | None = None, timer: Timer | None = None,
-                 search: SearchConfig | None = None) -> None:
+                 search: SearchConfig | None = None, store: FeatureStore | None = None
+                 ) -> None:
         self.descriptors = list(descriptor) if isinstance(descriptor, (list, tuple)) \
             else [descriptor]
         if not self.descriptors and search is None:
@@ -200,6 +202,9 @@ class Relocalizer:
         the descriptors' for the verification; None: descriptors only."""
         if search is not None:
             search.validate()
+        self.store = store
+        """Where features are kept between runs (:mod:`rio3d.descriptors.store`); None:
+        always computed."""
 
     def index_target(self, target: SceneGeometry) -> TargetIndex:
         """Keypoints and features of a whole rescan."""
@@ -217,9 +222,16 @@ class Relocalizer:
 
     def _describe(self, descriptor: Descriptor, scene: SceneGeometry, kp: np.ndarray
                   ) -> np.ndarray:
+        """Features of ``kp``: computed (timed as ``descriptors``, counted as described), or
+        read from the feature store (timed as ``feature_cache``, counted apart)."""
         t = time.perf_counter()
-        feats = descriptor.compute(scene, kp)
-        self.timer.add("descriptors", time.perf_counter() - t, len(kp))
+        if self.store is None:
+            feats, read = descriptor.compute(scene, kp), False
+        else:
+            feats, read = self.store.features(descriptor, scene, kp,
+                                              lambda: descriptor.compute(scene, kp))
+        self.timer.add("feature_cache" if read else "descriptors", time.perf_counter() - t,
+                       len(kp))
         return feats
 
     def object_keypoints(self, source: SceneGeometry, object_points: np.ndarray) -> np.ndarray:

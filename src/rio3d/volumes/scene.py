@@ -65,6 +65,7 @@ class SceneGeometry:
         self.vertices = np.asarray(vertices, dtype=np.float64)
         self.faces = None if faces is None or len(faces) == 0 else np.asarray(faces, np.int64)
         self._normals = normals
+        self._given_normals = normals  # (``_normals`` is filled on demand)
         self.cfg = cfg or GeometryConfig()
         self.sequence = sequence
         self.name = name
@@ -88,6 +89,26 @@ class SceneGeometry:
         m = scan.mesh
         seq = scan if cfg.tsdf_source == "sequence" and scan.has_sequence else None
         return cls(m.vertices, m.faces, cfg=cfg, sequence=seq, name=scan.scan_id)
+
+    def content_digest(self) -> str | None:
+        """The SHA-256 of what derived data depends on: the vertices, faces and given normals,
+        the geometry settings and the region the volumes cover (computed once per region).
+        None where the volumes are fused from an RGB-D sequence, whose files it does not
+        read (a cache keyed on it must then compute afresh)."""
+        if self.sequence is not None:
+            return None
+        region = None if self._region is None else np.concatenate(self._region)
+        key = ("digest", None if region is None else region.tobytes())
+        if key not in self.cache:
+            import json
+
+            from rio3d.utils.config import config_to_dict
+            from rio3d.utils.digest import array_digest
+
+            head = json.dumps(config_to_dict(self.cfg), sort_keys=True).encode()
+            self.cache[key] = array_digest(np.frombuffer(head, np.uint8), self.vertices,
+                                           self.faces, self._given_normals, region)
+        return self.cache[key]
 
     @property
     def is_point_cloud(self) -> bool:

@@ -1,0 +1,86 @@
+"""Features computed once and kept on disk: the same (scan content, descriptor, settings,
+weights, points) is never described twice, across runs and across pose-stage settings.
+
+A feature file is named by the SHA-256 of everything its values depend on:
+
+- the package version;
+- the descriptor's :meth:`identity` (its name and settings; for a learned one also the
+  SHA-256 of its weights, its evaluation, batch size and device);
+- the scan's content: the bytes of its vertices, faces and given normals, the geometry
+  settings and the region its volumes cover (:meth:`SceneGeometry.content_digest`);
+- the bytes of the described points.
+
+Any change to one of them gives another name, so a stale file is never read; the files are
+written atomically, so a killed run leaves none half-written. The values are the float32
+features themselves, byte for byte what the descriptor returns. A descriptor without an
+``identity`` method, or a scan whose volumes are fused from its RGB-D sequence (whose files
+the digest does not read), is described every time.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from rio3d.utils.io import atomic_open
+from rio3d.volumes.scene import SceneGeometry
+
+
+class FeatureStore:
+    """A folder of feature files (see the module docstring).
+
+    Attributes:
+        folder: where the files are kept (``<folder>/<method>/<ab>/<digest>.npy``).
+        hits, misses: features read from the folder and computed, in this process.
+    """
+
+    def __init__(self, folder: str | Path) -> None:
+        self.folder = Path(folder)
+        self.hits = 0
+        self.misses = 0
+
+    def key(self, descriptor, scene: SceneGeometry, points: np.ndarray) -> str | None:
+        """The digest that names these features, or None where they cannot be cached."""
+        from rio3d import __version__
+
+        identity = getattr(descriptor, "identity", None)
+        scan = scene.content_digest()
+        if identity is None or scan is None:
+            return None
+        p = np.ascontiguousarray(points, dtype=np.float64)
+        head = json.dumps([__version__, identity(), scan, list(p.shape)], sort_keys=True)
+        h = hashlib.sha256(head.encode())
+        h.update(p.tobytes())
+        return h.hexdigest()
+
+    def path(self, name: str, key: str) -> Path:
+        return self.folder / name / key[:2] / f"{key}.npy"
+
+    def features(self, descriptor, scene: SceneGeometry, points: np.ndarray,
+                 compute: Callable[[], np.ndarray]) -> tuple[np.ndarray, bool]:
+        """The features of ``points``: read from the folder when it has them, else
+        ``compute()`` and kept. Returns ``(features, was_read)``."""
+        key = self.key(descriptor, scene, points)
+        if key is None:
+            self.misses += 1
+            return compute(), False
+        path = self.path(descriptor.name, key)
+        if path.is_file():
+            try:
+                feats = np.load(path, allow_pickle=False)
+                if feats.shape[0] == len(points):
+                    self.hits += 1
+                    return feats, True
+            except (OSError, ValueError):
+                pass  # unreadable: computed again and replaced
+        feats = compute()
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with atomic_open(path, "wb") as f:
+            np.save(f, np.ascontiguousarray(feats), allow_pickle=False)
+        self.misses += 1
+        return feats, False
+

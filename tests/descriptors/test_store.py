@@ -1,0 +1,109 @@
+"""The feature store (rio3d.descriptors.store): features read back byte for byte, a new key
+for any change they depend on, and a benchmark that reads them gives the same predictions."""
+
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from rio3d.descriptors import make_descriptor
+from rio3d.descriptors.fpfh import FPFH
+from rio3d.descriptors.store import FeatureStore
+from rio3d.volumes.scene import SceneGeometry
+
+
+def bumpy(shift=0.0):
+    g = np.stack(np.meshgrid(*[np.arange(0, 0.8, 0.02)] * 2, indexing="ij"), -1).reshape(-1, 2)
+    return SceneGeometry(np.c_[g, 0.1 * np.sin(5 * g[:, 0] + shift) * np.cos(3 * g[:, 1])])
+
+
+def test_features_are_read_back_exactly(tmp_path):
+    store, scene, d = FeatureStore(tmp_path), bumpy(), FPFH()
+    pts = scene.vertices[::50]
+    calls = []
+
+    def compute():
+        calls.append(1)
+        return d.compute(scene, pts)
+
+    a, read_a = store.features(d, scene, pts, compute)
+    b, read_b = store.features(d, bumpy(), pts, compute)  # the same content, another object
+    assert (read_a, read_b) == (False, True) and len(calls) == 1
+    assert a.dtype == b.dtype == np.float32
+    np.testing.assert_array_equal(a, b)
+    assert (store.hits, store.misses) == (1, 1)
+    assert len(list(tmp_path.glob("fpfh/*/*.npy"))) == 1
+
+
+def test_any_change_gives_another_key(tmp_path):
+    store, scene = FeatureStore(tmp_path), bumpy()
+    pts = scene.vertices[::50]
+    base = store.key(FPFH(), scene, pts)
+    assert base == store.key(FPFH(), bumpy(), pts)
+    changed = [store.key(FPFH(radius=0.2), scene, pts),  # the descriptor's settings
+               store.key(make_descriptor("shot"), scene, pts),  # another descriptor
+               store.key(FPFH(), bumpy(0.1), pts),  # the scan's content
+               store.key(FPFH(), scene, pts[1:]),  # the points
+               store.key(FPFH(), scene, pts + 1e-9)]
+    region = bumpy()
+    region.restrict_volumes(pts[:3])  # the volumes' region
+    changed.append(store.key(FPFH(), region, pts))
+    assert base not in changed and len(set(changed)) == len(changed)
+
+
+def test_learned_weights_are_part_of_the_key(tmp_path):
+    store, scene = FeatureStore(tmp_path), bumpy()
+    pts = scene.vertices[::200]
+    a, b = make_descriptor("rio"), make_descriptor("rio")
+    assert store.key(a, scene, pts) == store.key(b, scene, pts)
+    with torch.no_grad():
+        next(b.net.parameters()).add_(1e-3)
+    b._identity = None  # computed once per descriptor: a new one sees the new weights
+    assert store.key(a, scene, pts) != store.key(b, scene, pts)
+    assert store.key(make_descriptor("rio", learned_evaluation="dense"), scene, pts) != \
+        store.key(a, scene, pts)
+
+
+def test_volumes_from_a_sequence_are_never_cached(tmp_path):
+    scene = bumpy()
+    scene.sequence = object()  # fused from RGB-D frames the digest does not read
+    assert FeatureStore(tmp_path).key(FPFH(), scene, scene.vertices[:5]) is None
+
+
+def test_an_unreadable_file_is_computed_again(tmp_path):
+    store, scene, d = FeatureStore(tmp_path), bumpy(), FPFH()
+    pts = scene.vertices[::50]
+    a, _ = store.features(d, scene, pts, lambda: d.compute(scene, pts))
+    path = store.path("fpfh", store.key(d, scene, pts))
+    path.write_bytes(b"truncated")
+    b, read = store.features(d, scene, pts, lambda: d.compute(scene, pts))
+    assert not read
+    np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(np.load(path), a)
+
+
+@pytest.mark.parametrize("method", ["fpfh"])
+def test_a_benchmark_reads_its_features_and_predicts_the_same(tiny_dataset, tmp_path, method):
+    """A second run with other pose settings reads every feature from the store and
+    predicts exactly what a run without the store predicts."""
+    from rio3d.benchmark.runner import BenchmarkConfig, run_benchmark
+    from rio3d.pose.relocalize import RelocalizerConfig
+
+    def run(out, cache, candidates):
+        cfg = BenchmarkConfig(root=tiny_dataset, out=tmp_path / out, methods=(method,),
+                              reloc=RelocalizerConfig(candidates=candidates),
+                              feature_cache=cache)
+        run_benchmark(cfg, progress=False)
+        d = tmp_path / out / method
+        return (json.loads((d / "predictions.json").read_text()),
+                json.loads((d / "timing.json").read_text()))
+
+    cache = tmp_path / "features"
+    _, t1 = run("a", cache, 10)
+    assert t1["keypoints_read_from_cache"] == 0
+    p2, t2 = run("b", cache, 5)
+    p3, _ = run("c", None, 5)
+    assert p2 == p3
+    assert t2["keypoints_read_from_cache"] > 0
+    assert t2["seconds_per_pair"]["descriptors"] == 0
