@@ -26,6 +26,7 @@ from collections import Counter
 from pathlib import Path
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from pose_stage import _geometry, cached_matches, variant_config
 from rio3d.benchmark.evaluate import evaluate
@@ -33,6 +34,7 @@ from rio3d.benchmark.metrics import THRESHOLDS
 from rio3d.dataset.predictions import Prediction
 from rio3d.dataset.root import Dataset
 from rio3d.geometry.icp import icp_refine
+from rio3d.geometry.transforms import apply_transform
 from rio3d.pose.ransac import RansacConfig, ransac_rigid
 from rio3d.pose.relocalize import RelocalizerConfig
 from rio3d.pose.verify import hypothesis_scores
@@ -51,6 +53,7 @@ def diagnose(ds: Dataset, records: list[dict], cfg: RelocalizerConfig, geoms: di
     ev = evaluate(ds, preds, rescans=[r["rescan"] for r in records])
     by_key = {(r.rescan, r.instance): r for r in ev.results}
     thr20 = THRESHOLDS[1]
+    trees: dict = {}
     vc = cfg.verify
     dist = vc.distance or cfg.ransac.threshold
     for rec in records:
@@ -87,6 +90,17 @@ def diagnose(ds: Dataset, records: list[dict], cfg: RelocalizerConfig, geoms: di
             row["chosen_error"] = [round(errs[b].rotation_deg, 1), round(errs[b].translation_m, 3)]
             bi = int(np.argmin([e.score for e in errs]))
             row["best_error"] = [round(errs[bi].rotation_deg, 1), round(errs[bi].translation_m, 3)]
+            # where the chosen pose puts the object: the rescan instance most of its points
+            # land on (another copy of the same design, or something else)
+            lab = ds.scan(rec["rescan"]).labels
+            ltree = trees.setdefault(rec["rescan"], cKDTree(lab.vertices))
+            dd, jj = ltree.query(apply_transform(refined[b], obj), distance_upper_bound=0.03)
+            hit = lab.object_id[jj[np.isfinite(dd)]]
+            hit = hit[hit > 0]
+            on = int(np.bincount(hit).argmax()) if len(hit) else 0
+            row["lands_on"] = on
+            row["lands_on_label"] = ds.instance_label(rec["rescan"], on) if on else None
+            row["gt_instance"] = int(res.ground_truth[0].via)
             row.update(chosen_score=float(scores[b]), candidates=len(Ts),
                        right=[int(i) for i in np.flatnonzero(ok)],
                        right_scores=[float(scores[i]) for i in np.flatnonzero(ok)])

@@ -94,6 +94,13 @@ VARIANTS: dict[str, tuple[str, dict]] = {
                                    refine_top=10, **{"verify.turns": 2}),
     "dof4-free-top5-d3": _v("yaw-only, the 5 best by the free-space score (3 cm) refined",
                             refine_top=5),
+    "mask": _v("the default stage with the change masks: each object matched only to "
+               "rescan keypoints no other reference instance explains, and verified on "
+               "such surface", **{"changes.mode": "mask"}),
+    "mask-top10": _v("the change masks, and all 10 hypotheses refined before the choice",
+                     refine_top=10, **{"changes.mode": "mask"}),
+    "mask-turn4": _v("the change masks, and the chosen hypothesis at 4 quarter turns",
+                     **{"changes.mode": "mask", "verify.turns": 4}),
     "free-d3": _v("6-DoF, 10 candidates by the free-space score within 3 cm, then ICP",
                   dof=6),
     "search": _v("the default stage, with the correspondence-free search's hypotheses "
@@ -103,6 +110,10 @@ VARIANTS: dict[str, tuple[str, dict]] = {
     "matches-union": _v("a combination's matches joined into one RANSAC (defaults "
                         "otherwise)", combine="matches"),
 }
+
+
+def _masked(changes: dict) -> bool:
+    return changes.get("changes.mode", "off") == "mask"
 
 
 def variant_config(changes: dict) -> RelocalizerConfig:
@@ -121,8 +132,8 @@ def variant_config(changes: dict) -> RelocalizerConfig:
     return cfg
 
 
-def _stamp(root: Path, method: str, reference: str, rescan: str, cfg: RelocalizerConfig
-           ) -> str:
+def _stamp(root: Path, method: str, reference: str, rescan: str, cfg: RelocalizerConfig,
+           masked: bool = False) -> str:
     from rio3d import __version__
     from rio3d.benchmark.runner import weights_digest
     from rio3d.dataset.scan import LABELS_FILE, MESH_FILE
@@ -132,33 +143,46 @@ def _stamp(root: Path, method: str, reference: str, rescan: str, cfg: Relocalize
                                                                              LABELS_FILE)]
     key = [__version__, method, weights_digest(method), config_to_dict(cfg.geometry),
            config_to_dict(cfg.keypoints), cfg.k, cfg.mutual, files]
+    if masked:
+        key.append(config_to_dict(cfg.changes))
     return hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()[:20]
 
 
 def cached_matches(ds: Dataset, method: str, reference: str, rescan: str, cache: Path,
-                   geoms: dict) -> dict:
+                   geoms: dict, masked: bool = False) -> dict:
     """Each instance's object points and matches for one pair, computed once (a cache file
-    whose stamp differs is computed again)."""
+    whose stamp differs is computed again). ``masked``: with the change masks
+    (``RelocalizerConfig.changes``), kept in the record as ``changes``. Features are kept in
+    ``cache/features`` (:mod:`rio3d.descriptors.store`), so the masked matches reuse the
+    unmasked ones' features."""
     from rio3d.descriptors import make_descriptor
+    from rio3d.descriptors.store import FeatureStore
+    from rio3d.pose.pipeline import scene_changes
 
     cfg = RelocalizerConfig()
-    stamp = _stamp(ds.root, method, reference, rescan, cfg)
-    path = cache / method / f"{rescan}.pkl"
+    if masked:
+        cfg.changes.mode = "mask"
+    stamp = _stamp(ds.root, method, reference, rescan, cfg, masked)
+    path = cache / method / f"{'masked-' if masked else ''}{rescan}.pkl"
     if path.exists():
         rec = pickle.loads(path.read_bytes())
         if rec.get("stamp") == stamp:
             return rec
-    reloc = Relocalizer(make_descriptor(method), cfg)
+    reloc = Relocalizer(make_descriptor(method), cfg, store=FeatureStore(cache / "features"))
     target = reloc.index_target(_geometry(ds, rescan, geoms, cfg))
     G_ref = _geometry(ds, reference, geoms, cfg)
     scan = ds.scan(reference)
+    if masked:
+        target.changes = scene_changes(scan, G_ref, target.geometry, target.keypoints,
+                                       cfg.changes)
     items = []
     for inst in default_instances(ds, rescan):
         pts = scan.instance_points(inst)
-        kp, [(src, tgt)] = reloc.correspondences(G_ref, pts, target)
+        kp, [(src, tgt)] = reloc.correspondences(G_ref, pts, target, inst)
         items.append({"instance": inst, "points": pts, "keypoints": len(kp), "src": src,
                       "tgt": tgt})
-    rec = {"stamp": stamp, "reference": reference, "rescan": rescan, "items": items}
+    rec = {"stamp": stamp, "reference": reference, "rescan": rescan, "items": items,
+           "changes": target.changes}
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(".tmp")
     tmp.write_bytes(pickle.dumps(rec))
@@ -195,7 +219,7 @@ def run_variant(ds: Dataset, records: list[list[dict]], cfg: RelocalizerConfig, 
             matches = [(p["items"][j]["src"], p["items"][j]["tgt"]) for p in parts
                        if use_matches]
             pose = reloc.estimate_pose(G_ref, it["points"], matches, G_res, it["instance"],
-                                       it["keypoints"])
+                                       it["keypoints"], changes=rec.get("changes"))
             preds.append(Prediction(rec["reference"], rec["rescan"], pose.instance,
                                     pose.transform, pose.score))
     return preds, time.perf_counter() - t0
@@ -225,14 +249,18 @@ def main(argv: list[str] | None = None) -> int:
     out: dict = {}
     for method in args.methods:
         geoms: dict = {}
-        records = [[cached_matches(ds, m, ref, rid, args.cache, geoms)
-                    for m in method.split("+")]
-                   for ref, rid in tqdm(pairs, desc=f"{method} matches", unit="pair")]
+        kinds = sorted({_masked(VARIANTS[n][1]) for n in args.variants})
+        records = {masked: [[cached_matches(ds, m, ref, rid, args.cache, geoms, masked)
+                             for m in method.split("+")]
+                            for ref, rid in tqdm(pairs, desc=f"{method} matches"
+                                                 f"{' (masked)' if masked else ''}",
+                                                 unit="pair")]
+                   for masked in kinds}
         base_ok = None
         for name in args.variants:
             cfg = variant_config(VARIANTS[name][1])
             changes = VARIANTS[name][1]
-            preds, secs = run_variant(ds, records, copy.deepcopy(cfg), geoms,
+            preds, secs = run_variant(ds, records[_masked(changes)], copy.deepcopy(cfg), geoms,
                                       changes.get("search"), changes.get("matches", True))
             ev = evaluate(ds, preds, rescans=[r for _, r in pairs])
             ok = np.array([r.error is not None and r.error.correct(THRESHOLDS[1])

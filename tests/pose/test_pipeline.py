@@ -87,8 +87,10 @@ def test_tiny_benchmark_and_resume(tiny_dataset, tmp_path):
         assert metrics == summaries[m]
         assert metrics["instances"] == sum(len(r.rigid) for _, r in Dataset(tiny_dataset).pairs())
         timing = json.loads((d / "timing.json").read_text())
-        assert set(timing) == {"pairs", "seconds_per_pair", "keypoints_per_second"}
+        assert set(timing) == {"pairs", "seconds_per_pair", "keypoints_per_second",
+                               "keypoints_read_from_cache"}
         assert timing["pairs"] == 2 and timing["keypoints_per_second"] > 0
+        assert timing["keypoints_read_from_cache"] == 0
         assert timing["seconds_per_pair"]["total"] == pytest.approx(
             sum(v for k, v in timing["seconds_per_pair"].items() if k != "total"))
     tables = (tmp_path / "bench" / "tables.md").read_text()

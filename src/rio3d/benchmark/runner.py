@@ -44,8 +44,8 @@ from rio3d.utils.io import (
 from rio3d.utils.parallel import parallel_map
 from rio3d.utils.timing import Timer
 
-STAGES = ("geometry", "keypoints", "descriptors", "feature_cache", "matching", "ransac",
-          "search", "refine")
+STAGES = ("geometry", "keypoints", "descriptors", "feature_cache", "changes", "matching",
+          "ransac", "search", "refine")
 RUN_FILE = "run.json"
 """A finished run's settings (``rio3d report`` shows them)."""
 PAIR_FORMAT = 2

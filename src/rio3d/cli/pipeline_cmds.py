@@ -24,12 +24,14 @@ def _reloc_config(args: argparse.Namespace):
     cfg.verify.score = args.verify
     cfg.verify.refine_top = args.verify_refine
     cfg.verify.distance = args.verify_distance
+    cfg.verify.turns = args.verify_turns
+    cfg.changes.mode = args.changes
     cfg.learned_evaluation = args.learned_evaluation
     cfg.device = args.device
     resolve_device(cfg.device)  # refuse cuda without a GPU before any work
     if args.paper_pose:
         cfg.ransac.dof, cfg.candidates, cfg.refine = 6, 1, "none"
-        cfg.verify.refine_top = 0
+        cfg.verify.refine_top, cfg.verify.turns, cfg.changes.mode = 0, 1, "off"
     cfg.validate()
     return cfg
 
@@ -164,6 +166,8 @@ class _DEFAULT:
     verify = "free-space"
     verify_refine = 0
     verify_distance = 0.03
+    verify_turns = 1
+    changes = "off"
     learned_evaluation = "patch"
 
 
@@ -210,9 +214,19 @@ def _add_pipeline_options(p: argparse.ArgumentParser) -> None:
                    help="distance within which an object point is on the rescan's surface when "
                         f"scoring (metres, default {_DEFAULT.verify_distance}; the first wave "
                         "used 0.06, the RANSAC threshold)")
+    p.add_argument("--verify-turns", type=positive_int, default=_DEFAULT.verify_turns,
+                   help="also try each refined hypothesis turned about the vertical by every "
+                        "multiple of 360/N degrees (4: the quarter turns), refined and scored "
+                        f"again (default {_DEFAULT.verify_turns}: none)")
+    p.add_argument("--changes", choices=("mask", "off"), default=_DEFAULT.changes,
+                   help="mask: align the pair's scans (FPFH and RANSAC on the whole rooms, "
+                        "no ground truth) and keep each object off rescan surface that another "
+                        "reference instance explains, in matching and in verification; off: "
+                        f"no masks (default {_DEFAULT.changes})")
     p.add_argument("--paper-pose", action="store_true",
                    help="the paper's pose stage: 6-DoF RANSAC's own choice, no ICP (overrides "
-                        "--hypotheses, --candidates, --verify-refine and --refine)")
+                        "--hypotheses, --candidates, --verify-refine, --verify-turns, --changes "
+                        "and --refine)")
     p.add_argument("--learned-evaluation", choices=("patch", "dense"),
                    default=_DEFAULT.learned_evaluation,
                    help="patch: one TSDF patch per keypoint, at the keypoint; dense: the RIO "

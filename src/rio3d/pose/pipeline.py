@@ -13,6 +13,7 @@ from rio3d.dataset.scan import LABELS_FILE
 from rio3d.descriptors.base import Descriptor
 from rio3d.descriptors.store import FeatureStore
 from rio3d.errors import DatasetError
+from rio3d.pose.changes import ChangeConfig, SceneChanges, detect_changes
 from rio3d.pose.relocalize import ObjectPose, Relocalizer, RelocalizerConfig
 from rio3d.pose.search import SearchConfig
 from rio3d.utils.timing import Timer
@@ -38,6 +39,21 @@ def default_instances(ds: Dataset, rescan_id: str) -> list[int]:
     return [e.instance_reference for e in ds.rescan(rescan_id).rigid]
 
 
+def scene_changes(ref_scan, G_ref: SceneGeometry, G_res: SceneGeometry, keypoints: np.ndarray,
+                  cfg: ChangeConfig) -> SceneChanges | None:
+    """The change masks of a pair (:func:`rio3d.pose.changes.detect_changes`): the
+    reference's cloud labelled by its segmentation (each cloud point takes the instance of
+    the nearest labelled vertex), the rescan's cloud and its keypoints ``keypoints``."""
+    from scipy.spatial import cKDTree
+
+    ref_pts, ref_nrm = G_ref.cloud()
+    labels = ref_scan.labels
+    _, j = cKDTree(labels.vertices).query(ref_pts)
+    res_pts, res_nrm = G_res.cloud()
+    return detect_changes(ref_pts, ref_nrm, labels.object_id[j], res_pts, res_nrm, keypoints,
+                          G_res.normals_at(keypoints), cfg, G_res.cloud_tree())
+
+
 def relocalize_pair(ds: Dataset, reference: str, rescan: str,
                     descriptor: Descriptor | Sequence[Descriptor],
                     cfg: RelocalizerConfig | None = None, instances: list[int] | None = None,
@@ -56,7 +72,8 @@ def relocalize_pair(ds: Dataset, reference: str, rescan: str,
         geometries: a cache of :class:`SceneGeometry` by scan id, shared between methods and
             pairs of a scene (filled as needed).
         timer: collects seconds per stage (``geometry``, ``keypoints``, ``descriptors``,
-            ``matching``, ``ransac``, ``search``, ``refine``).
+            ``feature_cache``, ``changes``, ``matching``, ``ransac``, ``search``,
+            ``refine``).
         search: the correspondence-free search's settings, for a method that has it
             (:func:`rio3d.pose.methods.method_components`).
         volume_points: reference points that its volumes must reach (default: the
@@ -102,5 +119,9 @@ def relocalize_pair(ds: Dataset, reference: str, rescan: str,
         G_ref.restrict_volumes(volume_points)
     reloc = Relocalizer(descriptor, cfg, timer, search, store)
     target = reloc.index_target(G_res)
+    if cfg.changes.mode == "mask":
+        with timer("changes"):
+            target.changes = scene_changes(ref_scan, G_ref, G_res, target.keypoints,
+                                           cfg.changes)
     poses = [reloc.localize(G_ref, points[inst], target, inst) for inst in instances]
     return PairResult(reference, rescan, poses)

@@ -21,6 +21,7 @@ from rio3d.descriptors.store import FeatureStore
 from rio3d.errors import UsageError
 from rio3d.geometry.icp import icp_refine
 from rio3d.geometry.transforms import apply_transform, turn_about
+from rio3d.pose.changes import ChangeConfig, SceneChanges
 from rio3d.pose.matching import match_features
 from rio3d.pose.ransac import RansacConfig, ransac_rigid
 from rio3d.pose.search import SearchConfig, search_field, search_hypotheses
@@ -91,6 +92,10 @@ class RelocalizerConfig:
         device: where the learned descriptors' networks run: ``cpu`` (the default; the
             only one with byte-identical results for any thread count), ``cuda`` or
             ``auto`` (:mod:`rio3d.utils.device`). The rest of the pipeline runs on the CPU.
+        changes: the change masks (:mod:`rio3d.pose.changes`): with ``mode="mask"`` the
+            pair's scans are aligned, each object is matched only to rescan keypoints that
+            no other reference instance explains, and the verifier counts only such
+            surface.
     """
 
     geometry: GeometryConfig = field(default_factory=GeometryConfig)
@@ -105,6 +110,7 @@ class RelocalizerConfig:
     combine: Literal["hypotheses", "matches"] = "hypotheses"
     learned_evaluation: Literal["patch", "dense"] = "patch"
     device: Literal["cpu", "cuda", "auto"] = "cpu"
+    changes: ChangeConfig = field(default_factory=ChangeConfig)
 
     def __post_init__(self) -> None:
         self.validate()
@@ -128,6 +134,7 @@ class RelocalizerConfig:
         self.geometry.validate()
         self.ransac.validate()
         self.verify.validate()
+        self.changes.validate()
 
 
 @dataclass
@@ -165,6 +172,9 @@ class TargetIndex:
     geometry: SceneGeometry
     more_features: tuple[np.ndarray, ...] = ()
     """The features of the other descriptors of a combination, in order."""
+    changes: SceneChanges | None = None
+    """What the reference explains of this rescan (:mod:`rio3d.pose.changes`), set by the
+    caller that knows the reference; None: no masks."""
 
     @property
     def all_features(self) -> tuple[np.ndarray, ...]:
@@ -246,33 +256,42 @@ class Relocalizer:
     def localize(self, source: SceneGeometry, object_points: np.ndarray, target: TargetIndex,
                  instance: int = 0) -> ObjectPose:
         """The pose of one object of ``source`` (given by its points) in the indexed target."""
-        kp, matches = self.correspondences(source, object_points, target)
+        kp, matches = self.correspondences(source, object_points, target, instance)
         return self.estimate_pose(source, object_points, matches, target.geometry, instance,
-                                  keypoints=len(kp))
+                                  keypoints=len(kp), changes=target.changes)
 
     def correspondences(self, source: SceneGeometry, object_points: np.ndarray,
-                        target: TargetIndex
+                        target: TargetIndex, instance: int = 0
                         ) -> tuple[np.ndarray, list[tuple[np.ndarray, np.ndarray]]]:
         """The object's keypoints and, per descriptor, its putative matches into the target:
-        ``(keypoints, [(object points matched, rescan points matched), ...])``."""
+        ``(keypoints, [(object points matched, rescan points matched), ...])``. With the
+        target's change masks, only rescan keypoints where ``instance`` may lie are
+        matched."""
         if not self.descriptors:
             return np.zeros((0, 3)), []
         kp = self.object_keypoints(source, object_points)
+        rows = None
+        if target.changes is not None:
+            rows = np.flatnonzero(target.changes.allowed_keypoints(instance))
         out = []
         for d, tf in zip(self.descriptors, target.all_features, strict=True):
             feats = self._describe(d, source, kp)
             with self.timer("matching"):
-                si, ti, _ = match_features(feats, tf, self.cfg.k, self.cfg.mutual)
+                si, ti, _ = match_features(feats, tf if rows is None else tf[rows],
+                                           self.cfg.k, self.cfg.mutual)
+            if rows is not None:
+                ti = rows[ti]
             out.append((kp[si], target.keypoints[ti]))
         return kp, out
 
     def estimate_pose(self, source: SceneGeometry, object_points: np.ndarray,
                       matches: Sequence[tuple[np.ndarray, np.ndarray]],
                       geometry: SceneGeometry, instance: int = 0,
-                      keypoints: int = 0) -> ObjectPose:
+                      keypoints: int = 0, changes: SceneChanges | None = None) -> ObjectPose:
         """The pose stage, shared by every descriptor: RANSAC on each set of matches
         ``src[i] -> tgt[i]`` (one set per descriptor), the choice among the hypotheses
-        (``cfg.verify``) and the refinement against the rescan ``geometry``."""
+        (``cfg.verify``) and the refinement against the rescan ``geometry``; with
+        ``changes``, the verifier counts only rescan surface where the object may lie."""
         cfg = self.cfg
         sets = [(np.asarray(a, np.float64).reshape(-1, 3), np.asarray(b, np.float64)
                  .reshape(-1, 3)) for a, b in matches]
@@ -294,6 +313,7 @@ class Relocalizer:
         cands = [c for r in results if r.success for c in r.candidates]
         obj = uniform_keypoints(object_points, cfg.geometry.cloud_voxel)
         obj_n = source.normals_at(obj) if cfg.verify.score == "free-space" else None
+        allowed = None if changes is None else changes.allowed_cloud(int(instance))
         searched = []
         if self.search is not None:
             tree = geometry.cloud_tree()
@@ -302,9 +322,9 @@ class Relocalizer:
                 field = search_field(geometry, self.search)
                 searched = [(T, np.zeros(0, bool)) for T in
                             search_hypotheses(obj, field, pts, nrm, self.search, tree)]
-        chosen = self._choose(cands, obj, obj_n, geometry)
+        chosen = self._choose(cands, obj, obj_n, geometry, allowed)
         if searched:
-            found = self._choose(searched, obj, obj_n, geometry)
+            found = self._choose(searched, obj, obj_n, geometry, allowed)
             # the search's pose replaces the descriptors' only when clearly better
             if chosen is None or found[3] > chosen[3] + self.search.margin:
                 chosen = found
@@ -316,7 +336,8 @@ class Relocalizer:
         return pose
 
     def _choose(self, cands: list[tuple[np.ndarray, np.ndarray]], obj: np.ndarray,
-                obj_n: np.ndarray | None, geometry: SceneGeometry
+                obj_n: np.ndarray | None, geometry: SceneGeometry,
+                allowed: np.ndarray | None = None
                 ) -> tuple[np.ndarray, int, tuple[np.ndarray, float], float] | None:
         """The verifier's choice among hypotheses ``(transform, inlier mask)`` and its
         refinement: ``(coarse transform, inliers, (refined transform, ICP fitness), score
@@ -331,7 +352,8 @@ class Relocalizer:
 
         def scores(Ts: list[np.ndarray]) -> np.ndarray:
             with self.timer("ransac"):
-                return hypothesis_scores(np.stack(Ts), obj, obj_n, pts, nrm, thr, vc, tree)
+                return hypothesis_scores(np.stack(Ts), obj, obj_n, pts, nrm, thr, vc, tree,
+                                         allowed)
 
         first = scores([T for T, _ in cands]) if len(cands) > 1 or self.search else None
         icp = cfg.refine == "icp"

@@ -86,7 +86,8 @@ class VerifyConfig:
 def hypothesis_scores(transforms: np.ndarray, points: np.ndarray, normals: np.ndarray | None,
                       target_points: np.ndarray, target_normals: np.ndarray | None,
                       threshold: float, cfg: VerifyConfig | None = None,
-                      tree: cKDTree | None = None) -> np.ndarray:
+                      tree: cKDTree | None = None, allowed: np.ndarray | None = None
+                      ) -> np.ndarray:
     """The score of each hypothesis (higher is better).
 
     Args:
@@ -97,6 +98,9 @@ def hypothesis_scores(transforms: np.ndarray, points: np.ndarray, normals: np.nd
             None for ``surface``).
         threshold: the distance within which a point is on the rescan's surface (metres).
         tree: a KD-tree of ``target_points`` (built when not given).
+        allowed: per target point, whether the object may lie there (the change masks of
+            :mod:`rio3d.pose.changes`: not surface of another, unmoved instance); an object
+            point counts as on the surface only at an allowed point. None: everywhere.
     """
     cfg = cfg or VerifyConfig()
     Ts = np.asarray(transforms, dtype=np.float64).reshape(-1, 4, 4)
@@ -107,8 +111,11 @@ def hypothesis_scores(transforms: np.ndarray, points: np.ndarray, normals: np.nd
     if cfg.score == "surface":
         out = []
         for T in Ts:
-            d, _ = tree.query(apply_transform(T, P), distance_upper_bound=threshold)
-            out.append(float(np.mean(d < threshold)))
+            d, j = tree.query(apply_transform(T, P), distance_upper_bound=threshold)
+            near = d < threshold
+            if allowed is not None:
+                near &= np.asarray(allowed)[np.where(near, j, 0)]
+            out.append(float(np.mean(near)))
         return np.array(out)
     if normals is None or target_normals is None:
         raise UsageError("the free-space score needs the normals of the object and the rescan")
@@ -123,6 +130,8 @@ def hypothesis_scores(transforms: np.ndarray, points: np.ndarray, normals: np.nd
         found = np.isfinite(d)
         jj = np.where(found, j, 0)
         near = found & (d < threshold)
+        if allowed is not None:
+            near &= np.asarray(allowed)[jj]
         agree = np.einsum("ij,ij->i", N @ T[:3, :3].T, QN[jj]) >= cfg.normal_cos
         signed = np.einsum("ij,ij->i", moved - Q[jj], QN[jj])
         # in front of the surface (mostly along its normal, not past its edge)

@@ -1,0 +1,204 @@
+"""What stayed put between a reference scan and its rescan, found from the scans alone.
+
+Most of a rescanned room is where it was: walls, floor and most furniture. Once the rescan
+is aligned to the reference, every rescan surface that the reference already had at the same
+place, with the same orientation, is explained by the reference; the instance of the
+reference that explains it is known from the reference's segmentation. A moved object can
+only be found where the rescan shows surface that the reference did not have, or where the
+object itself was (a nudge). A hypothesis that lays it onto another, unmoved object (a second
+cushion of the same design, the shelf it used to stand beside) is wrong however well the
+shapes agree, and its matches there are distractors.
+
+:func:`detect_changes` finds the alignment without any ground truth: FPFH on both scans'
+clouds at a coarse voxel, nearest neighbours, gravity-aware RANSAC (a turn about the
+vertical and a translation; rooms are gravity aligned), the best of its hypotheses after
+point-to-plane ICP (which allows the small tilt between scans). The test split of 3RScan
+strips the rescans' alignment, so it must be estimated. Where the alignment explains too
+little of the reference (``min_fitness``), nothing is masked.
+
+The re-localizer uses it in two places (``RelocalizerConfig.changes``): each object is
+matched only to rescan keypoints not explained by another reference instance, and the
+verifier counts an object point as on the rescan's surface only where that surface is not
+explained by another instance. Every descriptor gets the same masks: this is part of the
+shared pose stage.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from rio3d.errors import UsageError
+from rio3d.geometry.icp import icp_refine
+from rio3d.geometry.transforms import apply_transform
+from rio3d.pose.matching import match_features
+from rio3d.pose.ransac import RansacConfig, ransac_rigid
+from rio3d.utils.config import check_choice
+from rio3d.volumes.keypoints import uniform_keypoints
+
+UNEXPLAINED = -1
+"""The label of a rescan point that no reference surface explains (new or moved surface)."""
+
+
+@dataclass
+class ChangeConfig:
+    """Settings of the change masks.
+
+    Attributes:
+        mode: ``mask`` (align the scans and mask what the reference explains) or ``off``.
+        voxel: the clouds' voxel for the alignment's features (metres).
+        feature_radius: FPFH's radius at that voxel (metres).
+        ransac_threshold: the alignment's RANSAC inlier distance (metres).
+        distance: a rescan point within this distance of the aligned reference surface...
+        normal_cos: ...with normals agreeing to this cosine is explained by it.
+        min_fitness: the least share of the reference's points the alignment must explain;
+            below it nothing is masked.
+        mutual: keep only mutual nearest neighbours among the alignment's matches (one
+            way is enough in a room that mostly stayed, and costs less).
+        seed: the alignment's RANSAC seed.
+    """
+
+    mode: Literal["off", "mask"] = "off"
+    voxel: float = 0.1
+    feature_radius: float = 0.5
+    ransac_threshold: float = 0.2
+    distance: float = 0.04
+    normal_cos: float = 0.5
+    min_fitness: float = 0.4
+    mutual: bool = False
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        self.validate()
+
+    def validate(self) -> None:
+        """Refuse unknown modes and values out of range (:class:`~rio3d.errors.UsageError`)."""
+        check_choice("ChangeConfig", "mode", self.mode, ("off", "mask"))
+        for name in ("voxel", "feature_radius", "ransac_threshold", "distance"):
+            if not getattr(self, name) > 0:
+                raise UsageError(f"ChangeConfig.{name} must be above 0")
+        if not 0 <= self.min_fitness <= 1 or not -1 <= self.normal_cos <= 1:
+            raise UsageError("ChangeConfig.min_fitness must lie in [0, 1] and .normal_cos in "
+                             "[-1, 1]")
+
+
+@dataclass
+class SceneChanges:
+    """The estimated alignment of a pair and, for rescan points, which reference instance
+    explains each (:data:`UNEXPLAINED` where none does; 0 for reference surface without an
+    instance)."""
+
+    alignment: np.ndarray
+    """Reference-to-rescan 4x4 transform (the pose of an object that did not move)."""
+    fitness: float
+    """The share of the reference's cloud that the aligned rescan explains."""
+    keypoint_labels: np.ndarray = field(repr=False)
+    """Per rescan keypoint (of the target index)."""
+    cloud_labels: np.ndarray = field(repr=False)
+    """Per point of the rescan's down-sampled cloud."""
+
+    def allowed_keypoints(self, instance: int) -> np.ndarray:
+        """Rescan keypoints where ``instance`` may lie: not explained by another instance."""
+        return (self.keypoint_labels == UNEXPLAINED) | (self.keypoint_labels == instance)
+
+    def allowed_cloud(self, instance: int) -> np.ndarray:
+        """The same for the points of the rescan's cloud."""
+        return (self.cloud_labels == UNEXPLAINED) | (self.cloud_labels == instance)
+
+
+def _coarse(points: np.ndarray, normals: np.ndarray, voxel: float
+            ) -> tuple[np.ndarray, np.ndarray]:
+    import open3d as o3d
+
+    pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points))
+    pc.normals = o3d.utility.Vector3dVector(normals)
+    down = pc.voxel_down_sample(voxel)
+    n = np.asarray(down.normals)
+    return np.asarray(down.points), n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True),
+                                                   1e-12)
+
+
+def _fpfh(points: np.ndarray, normals: np.ndarray, radius: float) -> np.ndarray:
+    import open3d as o3d
+
+    pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points))
+    pc.normals = o3d.utility.Vector3dVector(normals)
+    f = o3d.pipelines.registration.compute_fpfh_feature(
+        pc, o3d.geometry.KDTreeSearchParamHybrid(radius=radius, max_nn=100))
+    return np.asarray(f.data).T.astype(np.float32)
+
+
+def align_scans(ref_points: np.ndarray, ref_normals: np.ndarray, res_points: np.ndarray,
+                res_normals: np.ndarray, cfg: ChangeConfig | None = None,
+                res_tree: cKDTree | None = None) -> tuple[np.ndarray, float]:
+    """The reference-to-rescan transform of a pair of scans of one room, and its fitness
+    (the share of the reference points within ``cfg.distance`` of a rescan point)."""
+    cfg = cfg or ChangeConfig()
+    a, an = _coarse(ref_points, ref_normals, cfg.voxel)
+    b, bn = _coarse(res_points, res_normals, cfg.voxel)
+    if len(a) < 3 or len(b) < 3:
+        return np.eye(4), 0.0
+    si, ti, _ = match_features(_fpfh(a, an, cfg.feature_radius),
+                               _fpfh(b, bn, cfg.feature_radius), k=1, mutual=cfg.mutual)
+    r = ransac_rigid(a[si], b[ti], RansacConfig(dof=4, threshold=cfg.ransac_threshold,
+                                                candidates=5, seed=cfg.seed))
+    if not r.success:
+        return np.eye(4), 0.0
+    # each hypothesis refined on the coarse clouds; the best one then on the fine ones
+    coarse_tree = cKDTree(b)
+    best, best_fit = np.eye(4), -1.0
+    for T, _ in r.candidates:
+        T, fit = icp_refine(a, b, bn, T, 1.5 * cfg.voxel, 15, tree=coarse_tree)
+        if fit > best_fit:
+            best, best_fit = T, fit
+    tree = res_tree if res_tree is not None else cKDTree(res_points)
+    src = uniform_keypoints(ref_points, 0.05)
+    T, _ = icp_refine(src, res_points, res_normals, best, 3 * cfg.distance, 15, tree=tree)
+    T, _ = icp_refine(src, res_points, res_normals, T, cfg.distance, 15, tree=tree)
+    d, _ = tree.query(apply_transform(T, src), distance_upper_bound=cfg.distance)
+    return T, float(np.isfinite(d).mean())
+
+
+def explaining_instance(points: np.ndarray, normals: np.ndarray, alignment: np.ndarray,
+                        ref_points: np.ndarray, ref_normals: np.ndarray,
+                        ref_instances: np.ndarray, cfg: ChangeConfig | None = None
+                        ) -> np.ndarray:
+    """For rescan ``points`` (with unit ``normals``): the instance of the reference point
+    that explains each (the nearest aligned reference point within ``cfg.distance`` whose
+    normal agrees), or :data:`UNEXPLAINED`."""
+    cfg = cfg or ChangeConfig()
+    moved = apply_transform(alignment, ref_points)
+    mn = np.asarray(ref_normals) @ np.asarray(alignment)[:3, :3].T
+    d, j = cKDTree(moved).query(np.asarray(points, np.float64), distance_upper_bound=cfg.distance)
+    found = np.isfinite(d)
+    jj = np.where(found, j, 0)
+    agree = np.einsum("ij,ij->i", np.asarray(normals), mn[jj]) >= cfg.normal_cos
+    return np.where(found & agree, np.asarray(ref_instances, np.int64)[jj], UNEXPLAINED)
+
+
+def detect_changes(ref_points: np.ndarray, ref_normals: np.ndarray, ref_instances: np.ndarray,
+                   res_points: np.ndarray, res_normals: np.ndarray, keypoints: np.ndarray,
+                   keypoint_normals: np.ndarray, cfg: ChangeConfig | None = None,
+                   res_tree: cKDTree | None = None) -> SceneChanges | None:
+    """Align the scans and label the rescan's cloud points and keypoints by the reference
+    instance that explains them; None where the alignment explains less than
+    ``cfg.min_fitness`` of the reference.
+
+    Args:
+        ref_points, ref_normals, ref_instances: the reference's down-sampled cloud and the
+            instance of each of its points (0 for none).
+        res_points, res_normals: the rescan's down-sampled cloud.
+        keypoints, keypoint_normals: the rescan keypoints that objects are matched to.
+    """
+    cfg = cfg or ChangeConfig()
+    T, fit = align_scans(ref_points, ref_normals, res_points, res_normals, cfg, res_tree)
+    if fit < cfg.min_fitness:
+        return None
+    on_keypoints = explaining_instance(keypoints, keypoint_normals, T, ref_points,
+                                       ref_normals, ref_instances, cfg)
+    on_cloud = explaining_instance(res_points, res_normals, T, ref_points, ref_normals,
+                                   ref_instances, cfg)
+    return SceneChanges(T, fit, on_keypoints, on_cloud)

@@ -1,0 +1,152 @@
+"""The change masks (rio3d.pose.changes) on constructed rooms: the alignment of two scans,
+which reference instance explains each rescan point, and a moved box that its unmoved twin
+no longer steals."""
+
+import numpy as np
+import pytest
+
+from rio3d.errors import UsageError
+from rio3d.geometry.rotations import rotation_angle_deg, rotation_z
+from rio3d.geometry.transforms import apply_transform, make_transform
+from rio3d.pose.changes import (
+    UNEXPLAINED,
+    ChangeConfig,
+    SceneChanges,
+    align_scans,
+    detect_changes,
+    explaining_instance,
+)
+
+
+def box(lo, hi, step=0.02, inward=False):
+    """Points on the faces of an axis-aligned box and their outward (or inward) normals."""
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    pts, nrm = [], []
+    for axis in range(3):
+        others = [a for a in range(3) if a != axis]
+        u = np.arange(lo[others[0]], hi[others[0]] + 1e-9, step)
+        v = np.arange(lo[others[1]], hi[others[1]] + 1e-9, step)
+        g = np.stack(np.meshgrid(u, v, indexing="ij"), -1).reshape(-1, 2)
+        for side, value in ((-1, lo[axis]), (1, hi[axis])):
+            p = np.zeros((len(g), 3))
+            p[:, others[0]], p[:, others[1]], p[:, axis] = g[:, 0], g[:, 1], value
+            n = np.zeros((len(g), 3))
+            n[:, axis] = -side if inward else side
+            pts.append(p)
+            nrm.append(n)
+    return np.concatenate(pts), np.concatenate(nrm)
+
+
+def room():
+    """A 4 x 3 m room (walls, floor and ceiling, instance 1) with a cabinet (2), a table
+    top (3), a shelf (4) and two identical boxes (5 and 6); ``parts[i] = (points, normals,
+    instance)``."""
+    parts = [(*box((0, 0, 0), (4, 3, 2.5), 0.05, inward=True), 1),
+             (*box((0.2, 0.2, 0), (0.8, 0.7, 0.9)), 2),
+             (*box((2.0, 1.8, 0.7), (3.2, 2.6, 0.75)), 3),
+             (*box((3.5, 0.2, 0), (3.9, 1.4, 1.8)), 4),
+             (*box((1.2, 0.4, 0), (1.5, 0.6, 0.25)), 5),
+             (*box((2.2, 0.4, 0), (2.5, 0.6, 0.25)), 6)]
+    return parts
+
+
+def cloud(parts):
+    return (np.concatenate([p for p, _, _ in parts]), np.concatenate([n for _, n, _ in parts]),
+            np.concatenate([np.full(len(p), i) for p, _, i in parts]))
+
+
+def test_the_alignment_of_two_scans_is_found():
+    pts, nrm, _ = cloud(room())
+    T = make_transform(rotation_z(0.7), [0.4, -1.1, 0.02])
+    found, fit = align_scans(pts, nrm, apply_transform(T, pts), nrm @ T[:3, :3].T)
+    assert fit > 0.95
+    assert rotation_angle_deg(found[:3, :3] @ T[:3, :3].T) < 0.5
+    assert np.abs(found[:3, 3] - T[:3, 3]).max() < 0.01
+
+
+def test_each_rescan_point_is_labelled_by_what_explains_it():
+    """Box 5 moved: its new faces are unexplained, box 6 is explained by itself (but for
+    its bottom, where the floor's points are nearer and face the other way); turned inside
+    out, it is not explained."""
+    parts = room()
+    ref_pts, ref_nrm, ref_ids = cloud(parts)
+    move = make_transform(translation=[0, 1.5, 0])
+    moved = apply_transform(move, parts[4][0])
+    lab = explaining_instance(moved, parts[4][1], np.eye(4), ref_pts, ref_nrm, ref_ids)
+    assert np.mean(lab == UNEXPLAINED) > 0.9  # a few floor-level points meet the floor
+    lab6 = explaining_instance(parts[5][0], parts[5][1], np.eye(4), ref_pts, ref_nrm, ref_ids)
+    assert np.mean(lab6 == 6) > 0.8 and set(np.unique(lab6)) == {UNEXPLAINED, 6}
+    lab_flipped = explaining_instance(parts[5][0], -parts[5][1], np.eye(4), ref_pts, ref_nrm,
+                                      ref_ids)
+    assert np.mean(lab_flipped == UNEXPLAINED) > 0.75
+    changes = SceneChanges(np.eye(4), 1.0, lab6, np.r_[lab, lab6])
+    assert changes.allowed_keypoints(6).all()
+    assert changes.allowed_keypoints(5).sum() == (lab6 == UNEXPLAINED).sum()
+    assert changes.allowed_cloud(5).sum() == (lab == UNEXPLAINED).sum() + \
+        (lab6 == UNEXPLAINED).sum()
+
+
+def test_a_moved_box_is_kept_off_its_unmoved_twin():
+    """Box 5 moved 1.5 m in a rescan with its own frame; its twin 6 stayed. The twin's
+    place fits the box as well as its own new place; with the masks, the verifier counts
+    none of the twin's surface for box 5, and box 5's matches mostly avoid the twin."""
+    from rio3d.descriptors import make_descriptor
+    from rio3d.pose.relocalize import Relocalizer, RelocalizerConfig
+    from rio3d.pose.verify import VerifyConfig, hypothesis_scores
+    from rio3d.volumes.scene import SceneGeometry
+
+    parts = room()
+    ref_pts, ref_nrm, ref_ids = cloud(parts)
+    T_rescan = make_transform(rotation_z(0.3), [0.5, 0.2, 0])  # the rescan's own frame
+    move = make_transform(translation=[0, 1.5, 0])
+    res_parts = [(p if i != 5 else apply_transform(move, p), n, i) for p, n, i in parts]
+    res_pts, res_nrm, _ = cloud(res_parts)
+    res_pts, res_nrm = apply_transform(T_rescan, res_pts), res_nrm @ T_rescan[:3, :3].T
+    G_ref = SceneGeometry(ref_pts, normals=ref_nrm)
+    G_res = SceneGeometry(res_pts, normals=res_nrm)
+    reloc = Relocalizer(make_descriptor("fpfh"), RelocalizerConfig())
+    target = reloc.index_target(G_res)
+    rpts, rnrm = G_res.cloud()
+    changes = detect_changes(*G_ref.cloud(), _ids_of(G_ref.cloud()[0], ref_pts, ref_ids),
+                             rpts, rnrm, target.keypoints, G_res.normals_at(target.keypoints))
+    assert changes is not None and changes.fitness > 0.9
+    assert rotation_angle_deg(changes.alignment[:3, :3] @ T_rescan[:3, :3].T) < 0.5
+
+    obj, obj_n = parts[4][0], parts[4][1]
+    true = T_rescan @ move
+    to_twin = T_rescan @ make_transform(translation=[1.0, 0, 0])
+    Ts = np.stack([true, to_twin])
+    vc = VerifyConfig("free-space")
+    plain = hypothesis_scores(Ts, obj, obj_n, rpts, rnrm, 0.03, vc)
+    masked = hypothesis_scores(Ts, obj, obj_n, rpts, rnrm, 0.03, vc,
+                               allowed=changes.allowed_cloud(5))
+    assert plain.min() > 0.6 and abs(plain[0] - plain[1]) < 0.1
+    assert masked[0] > 0.6 and masked[1] < 0.1
+
+    twin = apply_transform(T_rescan, parts[5][0])
+
+    def on_twin(tgt):
+        from scipy.spatial import cKDTree
+
+        return int((cKDTree(twin).query(tgt)[0] < 0.03).sum())
+
+    _, [(_, tgt_plain)] = reloc.correspondences(G_ref, obj, target, 5)
+    target.changes = changes
+    _, [(_, tgt_masked)] = reloc.correspondences(G_ref, obj, target, 5)
+    # (the few left are floor keypoints at the twin's foot, and its bottom edge)
+    assert on_twin(tgt_plain) > 50 and on_twin(tgt_masked) < on_twin(tgt_plain) / 4
+    _, [(_, tgt_twin)] = reloc.correspondences(G_ref, parts[5][0], target, 6)
+    assert on_twin(tgt_twin) > 0  # the twin itself may still match its own surface
+
+
+def _ids_of(points, ref_pts, ref_ids):
+    from scipy.spatial import cKDTree
+
+    return ref_ids[cKDTree(ref_pts).query(points)[1]]
+
+
+@pytest.mark.parametrize("kwargs", [{"mode": "on"}, {"voxel": 0}, {"min_fitness": 2},
+                                    {"normal_cos": -2}])
+def test_settings_are_validated(kwargs):
+    with pytest.raises(UsageError, match="ChangeConfig"):
+        ChangeConfig(**kwargs)
