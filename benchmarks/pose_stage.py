@@ -101,6 +101,14 @@ VARIANTS: dict[str, tuple[str, dict]] = {
                      refine_top=10, **{"changes.mode": "mask"}),
     "mask-turn4": _v("the change masks, and the chosen hypothesis at 4 quarter turns",
                      **{"changes.mode": "mask", "verify.turns": 4}),
+    "mask-top10-turn4": _v("the change masks, all 10 hypotheses at 4 quarter turns each, "
+                           "refined and chosen", refine_top=10,
+                           **{"changes.mode": "mask", "verify.turns": 4}),
+    "mask-top5": _v("the change masks, the 5 best hypotheses refined before the choice",
+                    refine_top=5, **{"changes.mode": "mask"}),
+    "mask-top3-turn4": _v("the change masks, the 3 best hypotheses at 4 quarter turns each, "
+                          "refined and chosen", refine_top=3,
+                          **{"changes.mode": "mask", "verify.turns": 4}),
     "free-d3": _v("6-DoF, 10 candidates by the free-space score within 3 cm, then ICP",
                   dof=6),
     "search": _v("the default stage, with the correspondence-free search's hypotheses "

@@ -135,3 +135,24 @@ def test_the_search_replaces_a_descriptor_pose_only_by_the_margin(scene):
         pose = reloc.estimate_pose(G_ref, obj, matches, G_res)
         assert (off(pose.transform) < 0.03) is search_wins
         assert (pose.inliers == 0) is search_wins
+
+
+def test_a_surface_mask_keeps_only_allowed_surface_in_the_field():
+    """Two floor patches; masking one out leaves it no surface value, while the free space
+    in front of it stays (every point saw the space it looks into)."""
+    rng = np.random.default_rng(0)
+    a, an = plane([0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1], 0.02, rng)
+    b, bn = plane([2, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1], 0.02, rng)
+    pts, nrm = np.r_[a, b], np.r_[an, bn]
+    cfg = SearchConfig()
+    full = RescanField(pts, nrm, cfg)
+    masked = RescanField(pts, nrm, cfg, surface=np.r_[np.ones(len(a), bool),
+                                                      np.zeros(len(b), bool)])
+
+    def at(field, p):
+        i = field._index(np.asarray([p], float))[0]
+        return field.field[tuple(i)]
+
+    for f in (full, masked):
+        assert at(f, [0.5, 0.5, 0]) > 0.5 and at(f, [2.5, 0.5, 0.3]) < 0
+    assert at(full, [2.5, 0.5, 0]) > 0.5 and at(masked, [2.5, 0.5, 0]) <= 0

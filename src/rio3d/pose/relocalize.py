@@ -21,7 +21,7 @@ from rio3d.descriptors.store import FeatureStore
 from rio3d.errors import UsageError
 from rio3d.geometry.icp import icp_refine
 from rio3d.geometry.transforms import apply_transform, turn_about
-from rio3d.pose.changes import ChangeConfig, SceneChanges
+from rio3d.pose.changes import UNEXPLAINED, ChangeConfig, SceneChanges
 from rio3d.pose.matching import match_features
 from rio3d.pose.ransac import RansacConfig, ransac_rigid
 from rio3d.pose.search import SearchConfig, search_field, search_hypotheses
@@ -319,7 +319,9 @@ class Relocalizer:
             tree = geometry.cloud_tree()
             pts, nrm = geometry.cloud()
             with self.timer("search"):
-                field = search_field(geometry, self.search)
+                # with the change masks, only surface no reference instance explains
+                field = search_field(geometry, self.search, None if changes is None else
+                                     changes.cloud_labels == UNEXPLAINED)
                 searched = [(T, np.zeros(0, bool)) for T in
                             search_hypotheses(obj, field, pts, nrm, self.search, tree)]
         chosen = self._choose(cands, obj, obj_n, geometry, allowed)

@@ -87,12 +87,17 @@ class SearchConfig:
 class RescanField:
     """The rescan's surface-minus-free-space field on a grid, with its FFTs by size."""
 
-    def __init__(self, points: np.ndarray, normals: np.ndarray, cfg: SearchConfig) -> None:
+    def __init__(self, points: np.ndarray, normals: np.ndarray, cfg: SearchConfig,
+                 surface: np.ndarray | None = None) -> None:
+        """``surface``: which points count as surface an object may lie on (the change
+        masks' unexplained points); all of them mark the free space in front of them.
+        None: every point."""
         P = np.asarray(points, np.float64)
         N = np.asarray(normals, np.float64)
+        S = np.ones(len(P), bool) if surface is None else np.asarray(surface, bool)
         if len(P) > cfg.max_target_points:  # an even subsample, the same for a seed-free run
             step = int(np.ceil(len(P) / cfg.max_target_points))
-            P, N = P[::step], N[::step]
+            P, N, S = P[::step], N[::step], S[::step]
         v = cfg.voxel
         self.voxel = v
         self.origin = P.min(axis=0) - 2 * v
@@ -101,9 +106,11 @@ class RescanField:
         occ = np.zeros(self.shape, np.float32)
         idx = self._index(P)
         occ[idx[:, 0], idx[:, 1], idx[:, 2]] = 1.0
+        allowed = np.zeros(self.shape, np.float32)
+        allowed[idx[S, 0], idx[S, 1], idx[S, 2]] = 1.0
         # a point's surface spreads over about a voxel; the field saturates at 1
         peak = gaussian_filter(np.pad(np.ones((1, 1, 1), np.float32), 2), 0.6)[2, 2, 2]
-        surface = np.minimum(gaussian_filter(occ, 0.6) / peak, 1.0)
+        surface = np.minimum(gaussian_filter(allowed, 0.6) / peak, 1.0)
         free = np.zeros(self.shape, bool)
         for d in np.arange(1.5 * v, cfg.free_range + 1e-9, 0.5 * v):
             j = self._index(P + d * N, clip=False)
@@ -222,13 +229,16 @@ def search_hypotheses(object_points: np.ndarray, field: RescanField, target_poin
     return out
 
 
-def search_field(geometry, cfg: SearchConfig) -> RescanField:
+def search_field(geometry, cfg: SearchConfig, surface: np.ndarray | None = None
+                 ) -> RescanField:
     """The search field of a rescan's geometry (:class:`~rio3d.volumes.scene.SceneGeometry`),
-    built once per geometry and settings and kept in its cache."""
+    built once per geometry, settings and ``surface`` mask over its cloud (see
+    :class:`RescanField`) and kept in its cache."""
     from rio3d.utils.config import config_to_dict
 
-    key = ("search-field", repr(sorted(config_to_dict(cfg).items())))
+    mask = None if surface is None else np.packbits(np.asarray(surface, bool)).tobytes()
+    key = ("search-field", repr(sorted(config_to_dict(cfg).items())), mask)
     if key not in geometry.cache:
         pts, nrm = geometry.cloud()
-        geometry.cache[key] = RescanField(pts, nrm, cfg)
+        geometry.cache[key] = RescanField(pts, nrm, cfg, surface)
     return geometry.cache[key]
