@@ -61,10 +61,12 @@ def diagnose(ds: Dataset, records: list[dict], cfg: RelocalizerConfig, geoms: di
         G_res = _geometry(ds, rec["rescan"], geoms, cfg)
         pts, nrm = G_res.cloud()
         tree = G_res.cloud_tree()
+        changes = rec.get("changes")
         for it in rec["items"]:
             res = by_key.get((rec["rescan"], it["instance"]))
             if res is None:
                 continue
+            allowed = None if changes is None else changes.allowed_cloud(int(it["instance"]))
             obj = uniform_keypoints(it["points"], cfg.geometry.cloud_voxel)
             obj_n = G_ref.normals_at(obj)
             rc = RansacConfig(**{**cfg.ransac.__dict__,
@@ -73,7 +75,7 @@ def diagnose(ds: Dataset, records: list[dict], cfg: RelocalizerConfig, geoms: di
             r = ransac_rigid(it["src"], it["tgt"], rc)
             gt = res.ground_truth[0].transform
             gt_score = float(hypothesis_scores(gt[None], obj, obj_n, pts, nrm, dist, vc,
-                                               tree)[0])
+                                               tree, allowed)[0])
             row = {"rescan": rec["rescan"], "instance": int(it["instance"]),
                    "label": res.label, "gt_score": gt_score, "matches": len(it["src"])}
             if not r.success:
@@ -81,7 +83,7 @@ def diagnose(ds: Dataset, records: list[dict], cfg: RelocalizerConfig, geoms: di
                 rows.append(row)
                 continue
             Ts = np.stack([T for T, _ in r.candidates])
-            scores = hypothesis_scores(Ts, obj, obj_n, pts, nrm, dist, vc, tree)
+            scores = hypothesis_scores(Ts, obj, obj_n, pts, nrm, dist, vc, tree, allowed)
             refined = [icp_refine(obj, pts, nrm, T, cfg.icp_distance, tree=tree)[0]
                        for T in Ts]
             ok = [res.error_of(T).correct(thr20) for T in refined]
@@ -129,13 +131,14 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     from tqdm import tqdm
 
-    from pose_stage import VARIANTS
+    from pose_stage import VARIANTS, _masked
 
     ds = Dataset(args.root)
     cfg = variant_config(VARIANTS[args.variant][1])
     pairs = [(sc.reference, r.scan_id) for sc in ds.scenes_in(args.split) for r in sc.scans]
     geoms: dict = {}
-    records = [cached_matches(ds, args.method, ref, rid, args.cache, geoms)
+    masked = _masked(VARIANTS[args.variant][1])
+    records = [cached_matches(ds, args.method, ref, rid, args.cache, geoms, masked)
                for ref, rid in tqdm(pairs, desc=f"{args.method} matches", unit="pair")]
     rows = diagnose(ds, records, cfg, geoms)
     counts = Counter(r["category"] for r in rows)

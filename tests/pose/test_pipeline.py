@@ -161,6 +161,26 @@ def test_a_moved_object_is_found(tiny_dataset, tmp_path, method):
     assert s["at_10cm_10deg"]["recall"] == 100.0
 
 
+@pytest.mark.parametrize("method", ["fpfh", "search"])
+@pytest.mark.parametrize("changes", ["mask", "off"])
+def test_a_moved_object_is_found_with_or_without_the_change_masks(tiny_dataset, tmp_path,
+                                                                    method, changes):
+    """The same pair with the change masks on and off (the alignment of the rescan's own
+    frame estimated from the scans), and hypotheses refined and turned before the choice."""
+    import json
+
+    from rio3d.pose.relocalize import RelocalizerConfig
+
+    root = moved_copy(tiny_dataset, tmp_path)
+    cfg = RelocalizerConfig()
+    cfg.changes.mode, cfg.verify.refine_top, cfg.verify.turns = changes, 5, 4
+    s = run_benchmark(BenchmarkConfig(root=root, out=tmp_path / "b", methods=(method,),
+                                      reloc=cfg), progress=False)[method]
+    assert s["at_10cm_10deg"]["recall"] == 100.0
+    timing = json.loads((tmp_path / "b" / method / "timing.json").read_text())
+    assert (timing["seconds_per_pair"]["changes"] > 0) == (changes == "mask")
+
+
 @pytest.mark.parametrize("method", ["fpfh", "rio"])
 def test_one_or_two_threads_give_the_same_predictions(tiny_dataset, tmp_path, method):
     """`--threads 1` and `--threads 2`, each in its own process (Open3D reads its thread

@@ -54,6 +54,25 @@ def scene_changes(ref_scan, G_ref: SceneGeometry, G_res: SceneGeometry, keypoint
                           G_res.normals_at(keypoints), cfg, G_res.cloud_tree())
 
 
+def _pair_changes(ref_scan, G_ref: SceneGeometry, G_res: SceneGeometry, keypoints: np.ndarray,
+                  cfg: ChangeConfig) -> tuple[SceneChanges | None, float]:
+    """:func:`scene_changes`, computed once per (reference, rescan geometry, settings,
+    keypoints) and kept on the rescan's geometry, so that the methods of a benchmark share it;
+    with the seconds it took, which each method is charged (what it would pay alone)."""
+    import time
+
+    from rio3d.utils.config import config_to_dict
+    from rio3d.utils.digest import array_digest
+
+    key = ("changes", G_ref.name, G_ref.content_digest(), repr(config_to_dict(cfg)),
+           array_digest(np.asarray(keypoints, np.float64)))
+    if key not in G_res.cache:
+        t = time.perf_counter()
+        found = scene_changes(ref_scan, G_ref, G_res, keypoints, cfg)
+        G_res.cache[key] = (found, time.perf_counter() - t)
+    return G_res.cache[key]
+
+
 def relocalize_pair(ds: Dataset, reference: str, rescan: str,
                     descriptor: Descriptor | Sequence[Descriptor],
                     cfg: RelocalizerConfig | None = None, instances: list[int] | None = None,
@@ -120,8 +139,8 @@ def relocalize_pair(ds: Dataset, reference: str, rescan: str,
     reloc = Relocalizer(descriptor, cfg, timer, search, store)
     target = reloc.index_target(G_res)
     if cfg.changes.mode == "mask":
-        with timer("changes"):
-            target.changes = scene_changes(ref_scan, G_ref, G_res, target.keypoints,
-                                           cfg.changes)
+        target.changes, seconds = _pair_changes(ref_scan, G_ref, G_res, target.keypoints,
+                                                cfg.changes)
+        timer.add("changes", seconds)
     poses = [reloc.localize(G_ref, points[inst], target, inst) for inst in instances]
     return PairResult(reference, rescan, poses)
