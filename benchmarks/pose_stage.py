@@ -46,7 +46,7 @@ def _v(description: str, dof: int = 4, candidates: int = 10, score: str = "free-
     defaults as they change)."""
     return description, {"ransac.dof": dof, "candidates": candidates, "verify.score": score,
                          "verify.distance": distance, "verify.refine_top": refine_top,
-                         **more}
+                         "verify.turns": 1, "changes.mode": "off", **more}
 
 
 # name -> (description, changes to the default RelocalizerConfig)

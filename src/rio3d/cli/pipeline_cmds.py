@@ -164,10 +164,10 @@ class _DEFAULT:
     hypotheses = "gravity"
     candidates = 10
     verify = "free-space"
-    verify_refine = 0
+    verify_refine = 3
     verify_distance = 0.03
-    verify_turns = 1
-    changes = "off"
+    verify_turns = 4
+    changes = "mask"
     learned_evaluation = "patch"
 
 
@@ -217,7 +217,7 @@ def _add_pipeline_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--verify-turns", type=positive_int, default=_DEFAULT.verify_turns,
                    help="also try each refined hypothesis turned about the vertical by every "
                         "multiple of 360/N degrees (4: the quarter turns), refined and scored "
-                        f"again (default {_DEFAULT.verify_turns}: none)")
+                        f"again (default {_DEFAULT.verify_turns}; 1: none)")
     p.add_argument("--changes", choices=("mask", "off"), default=_DEFAULT.changes,
                    help="mask: align the pair's scans (FPFH and RANSAC on the whole rooms, "
                         "no ground truth) and keep each object off rescan surface that another "

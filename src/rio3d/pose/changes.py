@@ -61,7 +61,7 @@ class ChangeConfig:
         seed: the alignment's RANSAC seed.
     """
 
-    mode: Literal["off", "mask"] = "off"
+    mode: Literal["off", "mask"] = "mask"
     voxel: float = 0.1
     feature_radius: float = 0.5
     ransac_threshold: float = 0.2

@@ -78,7 +78,10 @@ class RelocalizerConfig:
             ``verify`` scores best wins (by default the one that puts the most of the
             object's points onto the rescan's surface, as in Open3D's registration); 1 keeps
             RANSAC's own choice (the most correspondence inliers).
-        verify: how the hypotheses are scored (see :mod:`rio3d.pose.verify`).
+        verify: how the hypotheses are scored (see :mod:`rio3d.pose.verify`); by default
+            the free-space score; the 3 best hypotheses, each also at its three other
+            quarter turns about the vertical, refined by ICP and scored again before the
+            choice.
         refine: ``icp`` refines the RANSAC pose by point-to-plane ICP of the object's points
             against the rescan; ``none`` keeps the paper's RANSAC + Kabsch pose.
         icp_distance: ICP correspondence distance (metres).
@@ -92,10 +95,10 @@ class RelocalizerConfig:
         device: where the learned descriptors' networks run: ``cpu`` (the default; the
             only one with byte-identical results for any thread count), ``cuda`` or
             ``auto`` (:mod:`rio3d.utils.device`). The rest of the pipeline runs on the CPU.
-        changes: the change masks (:mod:`rio3d.pose.changes`): with ``mode="mask"`` the
-            pair's scans are aligned, each object is matched only to rescan keypoints that
-            no other reference instance explains, and the verifier counts only such
-            surface.
+        changes: the change masks (:mod:`rio3d.pose.changes`): with ``mode="mask"`` (the
+            default) the pair's scans are aligned, each object is matched only to rescan
+            keypoints that no other reference instance explains, and the verifier counts
+            only such surface.
     """
 
     geometry: GeometryConfig = field(default_factory=GeometryConfig)
@@ -104,7 +107,8 @@ class RelocalizerConfig:
     mutual: bool = False
     ransac: RansacConfig = field(default_factory=lambda: RansacConfig(dof=4))
     candidates: int = 10
-    verify: VerifyConfig = field(default_factory=lambda: VerifyConfig("free-space"))
+    verify: VerifyConfig = field(default_factory=lambda: VerifyConfig(
+        "free-space", refine_top=3, turns=4))
     refine: Literal["icp", "none"] = "icp"
     icp_distance: float = 0.05
     combine: Literal["hypotheses", "matches"] = "hypotheses"
