@@ -70,7 +70,7 @@ VARIANTS: dict[str, tuple[str, dict]] = {
     "dof4-free": _v("yaw-only, 10 by the free-space score within 6 cm, then ICP",
                     distance=None),
     "dof4-free-d3": _v("yaw-only, 10 by the free-space score within 3 cm, then ICP (the "
-                       "default)"),
+                       "default before the change masks)"),
     "dof4-free-top3-d3": _v("yaw-only, the 3 best by the free-space score (3 cm) refined",
                             refine_top=3),
     "dof4-free-top10-d3": _v("yaw-only, all 10 refined, chosen by the free-space score (3 cm)",
@@ -109,6 +109,13 @@ VARIANTS: dict[str, tuple[str, dict]] = {
     "mask-top3-turn4": _v("the change masks, the 3 best hypotheses at 4 quarter turns each, "
                           "refined and chosen", refine_top=3,
                           **{"changes.mode": "mask", "verify.turns": 4}),
+    "mask-search-only": _v("the correspondence-free search alone, its field and the verifier "
+                           "with the change masks, 3 best refined at 4 turns (the search "
+                           "method's default)", refine_top=3, search={}, matches=False,
+                           **{"changes.mode": "mask", "verify.turns": 4}),
+    "mask-search": _v("the default stage (masks, 3 best refined at 4 turns) with the "
+                      "search's hypotheses added (fpfh+search)", refine_top=3, search={},
+                      **{"changes.mode": "mask", "verify.turns": 4}),
     "free-d3": _v("6-DoF, 10 candidates by the free-space score within 3 cm, then ICP",
                   dof=6),
     "search": _v("the default stage, with the correspondence-free search's hypotheses "
