@@ -48,11 +48,7 @@ class FPFH:
         return scene.cache[self._cache_key]
 
     def _fpfh(self, pts: np.ndarray, nrm: np.ndarray) -> np.ndarray:
-        pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(pts))
-        pc.normals = o3d.utility.Vector3dVector(nrm)
-        f = o3d.pipelines.registration.compute_fpfh_feature(
-            pc, o3d.geometry.KDTreeSearchParamHybrid(radius=self.radius, max_nn=self.max_nn))
-        return np.asarray(f.data).T.astype(np.float32)
+        return fpfh_features(pts, nrm, self.radius, self.max_nn)
 
     def compute(self, scene: SceneGeometry, points: np.ndarray) -> np.ndarray:
         p = check_points(points)
@@ -64,6 +60,16 @@ class FPFH:
                 feats = self._fpfh(cpts[support], cnrm[support])
                 return feats[np.searchsorted(support, idx)]
         return self.cloud_features(scene)[1][idx]
+
+
+def fpfh_features(points: np.ndarray, normals: np.ndarray, radius: float, max_nn: int = 100
+                  ) -> np.ndarray:
+    """Open3D's FPFH of every point of a cloud with normals: ``(N, 33)`` float32."""
+    pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points))
+    pc.normals = o3d.utility.Vector3dVector(normals)
+    f = o3d.pipelines.registration.compute_fpfh_feature(
+        pc, o3d.geometry.KDTreeSearchParamHybrid(radius=radius, max_nn=max_nn))
+    return np.asarray(f.data).T.astype(np.float32)
 
 
 def support_of(points: np.ndarray, rows: np.ndarray, distance: float) -> np.ndarray:

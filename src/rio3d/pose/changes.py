@@ -31,6 +31,7 @@ from typing import Literal
 import numpy as np
 from scipy.spatial import cKDTree
 
+from rio3d.descriptors.fpfh import fpfh_features
 from rio3d.errors import UsageError
 from rio3d.geometry.icp import icp_refine
 from rio3d.geometry.transforms import apply_transform
@@ -121,16 +122,6 @@ def _coarse(points: np.ndarray, normals: np.ndarray, voxel: float
                                                    1e-12)
 
 
-def _fpfh(points: np.ndarray, normals: np.ndarray, radius: float) -> np.ndarray:
-    import open3d as o3d
-
-    pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points))
-    pc.normals = o3d.utility.Vector3dVector(normals)
-    f = o3d.pipelines.registration.compute_fpfh_feature(
-        pc, o3d.geometry.KDTreeSearchParamHybrid(radius=radius, max_nn=100))
-    return np.asarray(f.data).T.astype(np.float32)
-
-
 def align_scans(ref_points: np.ndarray, ref_normals: np.ndarray, res_points: np.ndarray,
                 res_normals: np.ndarray, cfg: ChangeConfig | None = None,
                 res_tree: cKDTree | None = None) -> tuple[np.ndarray, float]:
@@ -141,8 +132,9 @@ def align_scans(ref_points: np.ndarray, ref_normals: np.ndarray, res_points: np.
     b, bn = _coarse(res_points, res_normals, cfg.voxel)
     if len(a) < 3 or len(b) < 3:
         return np.eye(4), 0.0
-    si, ti, _ = match_features(_fpfh(a, an, cfg.feature_radius),
-                               _fpfh(b, bn, cfg.feature_radius), k=1, mutual=cfg.mutual)
+    si, ti, _ = match_features(fpfh_features(a, an, cfg.feature_radius),
+                               fpfh_features(b, bn, cfg.feature_radius), k=1,
+                               mutual=cfg.mutual)
     r = ransac_rigid(a[si], b[ti], RansacConfig(dof=4, threshold=cfg.ransac_threshold,
                                                 candidates=5, seed=cfg.seed))
     if not r.success:
