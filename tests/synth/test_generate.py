@@ -169,5 +169,9 @@ def test_a_generation_killed_midway_resumes_exactly(tmp_path):
     run_killed([*args[:1], str(killed), *args[1:]],
                lambda: (killed / ".synth" / "scenes" / "scene-00000.json").is_file())
     assert not (killed / ".synth" / "scenes" / "scene-00001.json").is_file()
+    # what a kill in mid-write leaves (the kill's moment decides whether it does)
+    (killed / "splits").mkdir(exist_ok=True)
+    (killed / "splits" / ".train.txt.x1y2.tmp").write_text("half")
+    (killed / ".some-scan.z3.partial").mkdir()
     assert main([*args[:1], str(killed), *args[1:]]) == 0
     assert digest(killed) == digest(whole)

@@ -49,7 +49,12 @@ from rio3d.synth.scanner import (
 )
 from rio3d.synth.scene import Instance, SceneState
 from rio3d.utils.config import config_from_dict as _from_dict
-from rio3d.utils.io import atomic_dir, read_json_or_none, write_json_atomic
+from rio3d.utils.io import (
+    atomic_dir,
+    read_json_or_none,
+    remove_stale_temporaries,
+    write_json_atomic,
+)
 from rio3d.utils.parallel import parallel_map
 from rio3d.volumes.fusion import Fusion, FusionConfig
 
@@ -330,6 +335,9 @@ def generate_dataset(root: str | Path, cfg: SynthConfig, workers: int = 1,
             raise RioError(f"{root} holds a dataset generated with other settings "
                            f"({', '.join(diff)} differ); use another folder or the same "
                            "options to resume")
+        # a run killed mid-write leaves its temporaries beside the files it was replacing
+        for folder in (root, root / "splits", cfg_path.parent, _record_path(root, 0).parent):
+            remove_stale_temporaries(folder)
     elif any(p for p in root.iterdir() if not p.name.startswith(".")):
         raise RioError(f"{root} is not empty and is not a rio3d synthetic dataset")
     write_json_atomic(cfg_path, want)

@@ -54,6 +54,28 @@ def write_json_atomic(path: str | Path, obj: Any, *, indent: int | None = 2) -> 
     write_text_atomic(path, json.dumps(obj, indent=indent) + "\n")
 
 
+def remove_stale_temporaries(folder: str | Path) -> int:
+    """Delete what :func:`atomic_open` and :func:`atomic_dir` leave in ``folder`` (not in its
+    subfolders) when a process is killed mid-write: ``.NAME.*.tmp`` files and
+    ``.NAME.*.partial`` folders. For a job that resumes in a folder nothing else writes to.
+    Returns how many were removed."""
+    folder = Path(folder)
+    if not folder.is_dir():
+        return 0
+    n = 0
+    for p in folder.iterdir():
+        if not p.name.startswith("."):
+            continue
+        if p.name.endswith(".tmp") and p.is_file():
+            with contextlib.suppress(OSError):
+                p.unlink()
+                n += 1
+        elif p.name.endswith(".partial") and p.is_dir():
+            shutil.rmtree(p, ignore_errors=True)
+            n += 1
+    return n
+
+
 @contextlib.contextmanager
 def atomic_dir(path: str | Path) -> Iterator[Path]:
     """Build a folder under a temporary name; on success rename it to ``path``.
