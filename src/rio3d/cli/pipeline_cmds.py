@@ -182,7 +182,9 @@ def add_weights_option(p: argparse.ArgumentParser) -> None:
 def add_device_option(p: argparse.ArgumentParser, what: str = "the learned descriptors' "
                       "networks") -> None:
     """``--device cpu|cuda|auto``."""
-    p.add_argument("--device", choices=("cpu", "cuda", "auto"), default="cpu",
+    from rio3d.utils.device import DEVICES
+
+    p.add_argument("--device", choices=DEVICES, default="cpu",
                    help=f"where {what} run: cpu (default; results identical for any number "
                         "of threads), cuda (the first GPU; refused without one) or auto (a "
                         "GPU when PyTorch sees one, else the CPU)")

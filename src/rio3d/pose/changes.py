@@ -39,6 +39,7 @@ from rio3d.pose.matching import match_features
 from rio3d.pose.ransac import RansacConfig, ransac_rigid
 from rio3d.utils.config import check_choice
 from rio3d.volumes.keypoints import uniform_keypoints
+from rio3d.volumes.scene import voxel_down
 
 UNEXPLAINED = -1
 """The label of a rescan point that no reference surface explains (new or moved surface)."""
@@ -103,23 +104,17 @@ class SceneChanges:
 
     def allowed_keypoints(self, instance: int) -> np.ndarray:
         """Rescan keypoints where ``instance`` may lie: not explained by another instance."""
-        return (self.keypoint_labels == UNEXPLAINED) | (self.keypoint_labels == instance)
+        return allowed(self.keypoint_labels, instance)
 
     def allowed_cloud(self, instance: int) -> np.ndarray:
         """The same for the points of the rescan's cloud."""
-        return (self.cloud_labels == UNEXPLAINED) | (self.cloud_labels == instance)
+        return allowed(self.cloud_labels, instance)
 
 
-def _coarse(points: np.ndarray, normals: np.ndarray, voxel: float
-            ) -> tuple[np.ndarray, np.ndarray]:
-    import open3d as o3d
-
-    pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points))
-    pc.normals = o3d.utility.Vector3dVector(normals)
-    down = pc.voxel_down_sample(voxel)
-    n = np.asarray(down.normals)
-    return np.asarray(down.points), n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True),
-                                                   1e-12)
+def allowed(labels: np.ndarray, instance: int) -> np.ndarray:
+    """Where ``instance`` may lie among points with these labels: where nothing, or the
+    instance itself, explains them."""
+    return (labels == UNEXPLAINED) | (labels == instance)
 
 
 def align_scans(ref_points: np.ndarray, ref_normals: np.ndarray, res_points: np.ndarray,
@@ -128,8 +123,8 @@ def align_scans(ref_points: np.ndarray, ref_normals: np.ndarray, res_points: np.
     """The reference-to-rescan transform of a pair of scans of one room, and its fitness
     (the share of the reference points within ``cfg.distance`` of a rescan point)."""
     cfg = cfg or ChangeConfig()
-    a, an = _coarse(ref_points, ref_normals, cfg.voxel)
-    b, bn = _coarse(res_points, res_normals, cfg.voxel)
+    a, an = voxel_down(ref_points, ref_normals, cfg.voxel)
+    b, bn = voxel_down(res_points, res_normals, cfg.voxel)
     if len(a) < 3 or len(b) < 3:
         return np.eye(4), 0.0
     si, ti, _ = match_features(fpfh_features(a, an, cfg.feature_radius),
@@ -189,8 +184,8 @@ def detect_changes(ref_points: np.ndarray, ref_normals: np.ndarray, ref_instance
     T, fit = align_scans(ref_points, ref_normals, res_points, res_normals, cfg, res_tree)
     if fit < cfg.min_fitness:
         return None
-    on_keypoints = explaining_instance(keypoints, keypoint_normals, T, ref_points,
-                                       ref_normals, ref_instances, cfg)
-    on_cloud = explaining_instance(res_points, res_normals, T, ref_points, ref_normals,
-                                   ref_instances, cfg)
-    return SceneChanges(T, fit, on_keypoints, on_cloud)
+    # both point sets in one query of one tree of the aligned reference
+    labels = explaining_instance(np.concatenate([keypoints, res_points]),
+                                 np.concatenate([keypoint_normals, res_normals]), T,
+                                 ref_points, ref_normals, ref_instances, cfg)
+    return SceneChanges(T, fit, labels[:len(keypoints)], labels[len(keypoints):])

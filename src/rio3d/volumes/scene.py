@@ -132,12 +132,7 @@ class SceneGeometry:
     def cloud(self) -> tuple[np.ndarray, np.ndarray]:
         """The down-sampled point cloud ``(points, normals)`` for FPFH and SHOT."""
         if self._cloud is None:
-            pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(self.vertices))
-            pc.normals = o3d.utility.Vector3dVector(self.vertex_normals())
-            down = pc.voxel_down_sample(self.cfg.cloud_voxel)
-            n = np.asarray(down.normals)
-            n = n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-12)
-            self._cloud = (np.asarray(down.points), n)
+            self._cloud = voxel_down(self.vertices, self.vertex_normals(), self.cfg.cloud_voxel)
         return self._cloud
 
     def cloud_tree(self):
@@ -221,6 +216,17 @@ class SceneGeometry:
 
     def keypoint_volume(self) -> TSDFVolume:
         return self.volume(self.cfg.keypoint_voxel)
+
+
+def voxel_down(points: np.ndarray, normals: np.ndarray, voxel: float
+               ) -> tuple[np.ndarray, np.ndarray]:
+    """Open3D's voxel down-sampling of points with normals: ``(points, unit normals)``."""
+    pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points))
+    pc.normals = o3d.utility.Vector3dVector(normals)
+    down = pc.voxel_down_sample(voxel)
+    n = np.asarray(down.normals)
+    return np.asarray(down.points), n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True),
+                                                   1e-12)
 
 
 def estimate_normals(points: np.ndarray, radius: float) -> np.ndarray:
