@@ -88,3 +88,14 @@ def test_fpfh_on_the_support_equals_the_whole_cloud():
     assert np.abs(whole).max() > 1
     np.testing.assert_allclose(part, whole, atol=1e-3)
     np.testing.assert_allclose(fp.compute(scene, pts), whole)
+
+
+def test_the_fpfh_support_is_every_point_within_the_distance():
+    from scipy.spatial.distance import cdist
+
+    from rio3d.descriptors.fpfh import support_of
+
+    pts = np.random.default_rng(3).uniform(0, 2, (3000, 3))
+    rows = np.array([5, 17, 17, 900])
+    near = np.flatnonzero(cdist(pts, pts[rows]).min(axis=1) <= 0.3)
+    np.testing.assert_array_equal(support_of(pts, rows, 0.3), near)

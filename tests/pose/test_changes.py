@@ -150,3 +150,43 @@ def _ids_of(points, ref_pts, ref_ids):
 def test_settings_are_validated(kwargs):
     with pytest.raises(UsageError, match="ChangeConfig"):
         ChangeConfig(**kwargs)
+
+
+def test_only_the_keypoints_an_object_may_match_are_described():
+    """With the masks, the rescan's index describes the keypoints where the objects to
+    find may lie, and nothing else; their matches are those of an index that described
+    every keypoint. A later object that needs other keypoints gets them described then."""
+    from rio3d.descriptors import make_descriptor
+    from rio3d.pose.relocalize import Relocalizer, RelocalizerConfig
+    from rio3d.utils.timing import Timer
+    from rio3d.volumes.scene import SceneGeometry
+
+    parts = room()
+    ref_pts, ref_nrm, ref_ids = cloud(parts)
+    move = make_transform(translation=[0, 1.5, 0])
+    res_pts, res_nrm, _ = cloud([(p if i != 5 else apply_transform(move, p), n, i)
+                                 for p, n, i in parts])
+    G_ref = SceneGeometry(ref_pts, normals=ref_nrm)
+    G_res = SceneGeometry(res_pts, normals=res_nrm)
+    timer = Timer()
+    reloc = Relocalizer(make_descriptor("shot"), RelocalizerConfig(), timer)
+    kp = reloc.target_keypoints(G_res)
+    rpts, rnrm = G_res.cloud()
+    changes = detect_changes(*G_ref.cloud(), _ids_of(G_ref.cloud()[0], ref_pts, ref_ids),
+                             rpts, rnrm, kp, G_res.normals_at(kp))
+    rows = changes.allowed_rows([5])
+    assert 0 < len(rows) < 0.5 * len(kp)
+    np.testing.assert_array_equal(rows, np.flatnonzero(changes.allowed_keypoints(5)))
+    full = reloc.index_target(G_res, kp)
+    part = reloc.index_target(G_res, kp, rows)
+    assert timer.counts["descriptors"] == len(kp) + len(rows)
+    np.testing.assert_array_equal(part.described, rows)
+    assert len(part.features) == len(rows)
+    full.changes = part.changes = changes
+    for inst in (5, 6):  # 6 may lie on its own surface too, which was not described
+        _, [(s_full, t_full)] = reloc.correspondences(G_ref, parts[inst - 1][0], full, inst)
+        _, [(s_part, t_part)] = reloc.correspondences(G_ref, parts[inst - 1][0], part, inst)
+        np.testing.assert_array_equal(s_part, s_full)
+        np.testing.assert_array_equal(t_part, t_full)
+    np.testing.assert_array_equal(part.described, changes.allowed_rows([5, 6]))
+    np.testing.assert_allclose(part.features, full.features[part.described])

@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import open3d as o3d
+from scipy.spatial import cKDTree
 
 from rio3d.descriptors.base import check_points
 from rio3d.volumes.scene import SceneGeometry
@@ -16,10 +17,12 @@ class FPFH:
     """Fast point feature histograms (33 values) from Open3D.
 
     Computed on the scan's down-sampled cloud; a keypoint takes the feature of its nearest
-    cloud point. Open3D computes FPFH for whole clouds; when the keypoints cover a small part
-    of the scan (the changed objects of a reference scan), only the cloud within twice the
-    radius of them is given to it. This gives the same features, since a point's FPFH
-    depends only on the neighbours of its neighbours, all within that distance, and costs a
+    cloud point. Open3D computes FPFH for whole clouds; when the keypoints do not cover the
+    scan (the changed objects of a reference scan, or the rescan keypoints that the change
+    masks leave to match), only the cloud within twice the radius of them is given to it
+    (when that is under nine tenths of the cloud; else the whole cloud's features are
+    computed once and kept). This gives the same features, since a point's FPFH depends
+    only on the neighbours of its neighbours, all within that distance, and costs a
     fraction of the whole room.
 
     Attributes:
@@ -56,7 +59,7 @@ class FPFH:
         _, idx = scene.cloud_tree().query(p)
         if self._cache_key not in scene.cache and len(idx):
             support = support_of(cpts, idx, 2 * self.radius)
-            if len(support) < 0.5 * len(cpts):
+            if len(support) < 0.9 * len(cpts):
                 feats = self._fpfh(cpts[support], cnrm[support])
                 return feats[np.searchsorted(support, idx)]
         return self.cloud_features(scene)[1][idx]
@@ -73,17 +76,8 @@ def fpfh_features(points: np.ndarray, normals: np.ndarray, radius: float, max_nn
 
 
 def support_of(points: np.ndarray, rows: np.ndarray, distance: float) -> np.ndarray:
-    """Sorted indices of ``points`` that may lie within ``distance`` of ``points[rows]``
-    (a superset: every point of the cells of side ``distance`` around those points' cells),
-    ``rows`` included."""
-    cells = np.floor(points / distance).astype(np.int64)
-    cells -= cells.min(axis=0) - 1
-    dims = cells.max(axis=0) + 2
-
-    def keys(c: np.ndarray) -> np.ndarray:
-        return (c[:, 0] * dims[1] + c[:, 1]) * dims[2] + c[:, 2]
-
-    near = np.unique(cells[rows], axis=0)
-    offsets = np.stack(np.meshgrid(*[np.arange(-1, 2)] * 3, indexing="ij"), -1).reshape(-1, 3)
-    wanted = np.unique(keys((near[:, None] + offsets[None]).reshape(-1, 3)))
-    return np.flatnonzero(np.isin(keys(cells), wanted))
+    """Sorted indices of the ``points`` within ``distance`` of any of ``points[rows]``
+    (``rows`` included; a hair wider, so that rounding never drops a neighbour)."""
+    centres = points[np.unique(np.asarray(rows, np.int64))]
+    d, _ = cKDTree(centres).query(points, distance_upper_bound=distance * (1 + 1e-6))
+    return np.flatnonzero(np.isfinite(d))

@@ -25,6 +25,7 @@ shared pose stage.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -105,6 +106,14 @@ class SceneChanges:
     def allowed_keypoints(self, instance: int) -> np.ndarray:
         """Rescan keypoints where ``instance`` may lie: not explained by another instance."""
         return allowed(self.keypoint_labels, instance)
+
+    def allowed_rows(self, instances: Sequence[int]) -> np.ndarray:
+        """The sorted rows of the rescan keypoints where any of ``instances`` may lie: all
+        that their matching reads, so the only ones a descriptor need describe."""
+        mask = np.zeros(len(self.keypoint_labels), bool)
+        for inst in instances:
+            mask |= self.allowed_keypoints(inst)
+        return np.flatnonzero(mask)
 
     def allowed_cloud(self, instance: int) -> np.ndarray:
         """The same for the points of the rescan's cloud."""

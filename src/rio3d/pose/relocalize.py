@@ -179,6 +179,11 @@ class TargetIndex:
     changes: SceneChanges | None = None
     """What the reference explains of this rescan (:mod:`rio3d.pose.changes`), set by the
     caller that knows the reference; None: no masks."""
+    described: np.ndarray | None = None
+    """The sorted rows of ``keypoints`` whose features are held, in that order (the feature
+    arrays have one row each); None: every keypoint's. Rows an object is matched to and
+    that are not held yet are described when first needed
+    (:meth:`Relocalizer.correspondences`)."""
 
     @property
     def all_features(self) -> tuple[np.ndarray, ...]:
@@ -220,19 +225,57 @@ class Relocalizer:
         """Where features are kept between runs (:mod:`rio3d.descriptors.store`); None:
         always computed."""
 
-    def index_target(self, target: SceneGeometry) -> TargetIndex:
-        """Keypoints and features of a whole rescan."""
+    def target_keypoints(self, target: SceneGeometry) -> np.ndarray:
+        """The keypoints of a whole rescan (none for the search alone, which describes
+        nothing)."""
         kc = self.cfg.keypoints
-        if not self.descriptors:  # the search alone describes nothing
-            return TargetIndex(np.zeros((0, 3)), np.zeros((0, 0), np.float32), target)
+        if not self.descriptors:
+            return np.zeros((0, 3))
         with self.timer("keypoints"):
             if kc.method == "uniform":
-                kp = uniform_keypoints(target.vertices, kc.target_spacing, kc.max_target)
-            else:
-                kp = detect_keypoints(target.keypoint_volume(), target.response(),
-                                      self.cfg.geometry.harris, max_points=kc.max_target)
-        feats = [self._describe(d, target, kp) for d in self.descriptors]
-        return TargetIndex(kp, feats[0], target, tuple(feats[1:]))
+                return uniform_keypoints(target.vertices, kc.target_spacing, kc.max_target)
+            return detect_keypoints(target.keypoint_volume(), target.response(),
+                                    self.cfg.geometry.harris, max_points=kc.max_target)
+
+    def index_target(self, target: SceneGeometry, keypoints: np.ndarray | None = None,
+                     rows: np.ndarray | None = None) -> TargetIndex:
+        """Keypoints and features of a rescan.
+
+        Args:
+            target: the rescan's geometry.
+            keypoints: its keypoints (default: :meth:`target_keypoints`).
+            rows: describe only these rows of the keypoints now (the ones the objects may be
+                matched to,
+                :meth:`~rio3d.pose.changes.SceneChanges.allowed_rows`); any other row an object needs later is
+                described then. Default: every keypoint.
+        """
+        kp = self.target_keypoints(target) if keypoints is None else np.asarray(keypoints)
+        if not self.descriptors:
+            return TargetIndex(kp, np.zeros((len(kp), 0), np.float32), target)
+        held = None if rows is None else np.unique(np.asarray(rows, np.int64))
+        pts = kp if held is None else kp[held]
+        feats = [self._describe(d, target, pts) for d in self.descriptors]
+        return TargetIndex(kp, feats[0], target, tuple(feats[1:]), described=held)
+
+    def _target_features(self, target: TargetIndex, rows: np.ndarray | None
+                         ) -> tuple[np.ndarray, ...]:
+        """Each descriptor's features of the target keypoints ``rows`` (None: all), in that
+        order; rows not held yet are described first and kept in ``target``."""
+        if target.described is None:
+            return tuple(f if rows is None else f[rows] for f in target.all_features)
+        want = np.arange(len(target.keypoints)) if rows is None else rows
+        missing = np.setdiff1d(want, target.described)
+        if len(missing):
+            new = [self._describe(d, target.geometry, target.keypoints[missing])
+                   for d in self.descriptors]
+            held = np.concatenate([target.described, missing])
+            order = np.argsort(held, kind="stable")
+            merged = [np.concatenate([f, g])[order] for f, g in zip(target.all_features, new,
+                                                                     strict=True)]
+            target.described = held[order]
+            target.features, target.more_features = merged[0], tuple(merged[1:])
+        pos = np.searchsorted(target.described, want)
+        return tuple(f[pos] for f in target.all_features)
 
     def _describe(self, descriptor: Descriptor, scene: SceneGeometry, kp: np.ndarray
                   ) -> np.ndarray:
@@ -278,11 +321,10 @@ class Relocalizer:
         if target.changes is not None:
             rows = np.flatnonzero(target.changes.allowed_keypoints(instance))
         out = []
-        for d, tf in zip(self.descriptors, target.all_features, strict=True):
+        for d, tf in zip(self.descriptors, self._target_features(target, rows), strict=True):
             feats = self._describe(d, source, kp)
             with self.timer("matching"):
-                si, ti, _ = match_features(feats, tf if rows is None else tf[rows],
-                                           self.cfg.k, self.cfg.mutual)
+                si, ti, _ = match_features(feats, tf, self.cfg.k, self.cfg.mutual)
             if rows is not None:
                 ti = rows[ti]
             out.append((kp[si], target.keypoints[ti]))
