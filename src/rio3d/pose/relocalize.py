@@ -245,9 +245,8 @@ class Relocalizer:
             target: the rescan's geometry.
             keypoints: its keypoints (default: :meth:`target_keypoints`).
             rows: describe only these rows of the keypoints now (the ones the objects may be
-                matched to,
-                :meth:`~rio3d.pose.changes.SceneChanges.allowed_rows`); any other row an object needs later is
-                described then. Default: every keypoint.
+                matched to, :meth:`~rio3d.pose.changes.SceneChanges.allowed_rows`); any
+                other row an object needs later is described then. Default: every keypoint.
         """
         kp = self.target_keypoints(target) if keypoints is None else np.asarray(keypoints)
         if not self.descriptors:
