@@ -29,10 +29,14 @@ def test_static_pairs_from_two_halves_of_a_sequence(seq_dataset):
     scan = ds.scan(ds.scenes[0].reference)
     out = static_pairs(scan, small_cfg(), np.random.default_rng(0))
     assert out is not None
-    a, p = out
+    a, p, near = out
     assert set(a) == {"0.6m32", "1.2m32", "0.3m30"}
     for k in a:
-        assert a[k].shape == p[k].shape and a[k].dtype == np.uint8
+        assert a[k].shape == p[k].shape == near[k].shape and a[k].dtype == np.uint8
+        assert not np.array_equal(near[k], p[k])  # another place of the same scan
+    cfg = small_cfg()
+    cfg.near_negatives = False
+    assert static_pairs(scan, cfg, np.random.default_rng(0))[2] is None
     assert a["0.6m32"].shape[1:] == (32, 32, 32) and a["0.3m30"].shape[1:] == (30, 30, 30)
     assert 1 <= len(a["0.6m32"]) <= 30
     # anchors see surface: some voxels near zero TSDF (quantised 127.5)
@@ -66,9 +70,15 @@ def test_patch_sets_and_their_cache(seq_dataset, tmp_path):
     finally:
         os.utime(mesh, ns=(st.st_atime_ns, st.st_mtime_ns))
     assert cache_key(ds, "train", "static", cfg) == key
+    assert static.near["0.6m32"].shape == static.anchor["0.6m32"].shape
+    np.testing.assert_array_equal(again.near["1.2m32"], static.near["1.2m32"])
     if any(e.transform is not None for _, r in ds.pairs() for e in r.rigid):
         dyn = build_patch_set(ds, "dynamic", cfg, cache_dir=tmp_path, progress=False)
         assert np.all(dyn.kind == 1)
+        assert dyn.near["0.3m30"].shape == dyn.anchor["0.3m30"].shape
+    without = small_cfg()
+    without.near_negatives = False
+    assert build_patch_set(ds, "static", without, progress=False).near == {}
     with pytest.raises(ValueError):
         build_patch_set(ds, "sideways", cfg)
 
@@ -81,4 +91,5 @@ def test_workers_do_not_change_the_patches(seq_dataset):
     for k in one.anchor:
         np.testing.assert_array_equal(one.anchor[k], two.anchor[k])
         np.testing.assert_array_equal(one.negatives[k], two.negatives[k])
+        np.testing.assert_array_equal(one.near[k], two.near[k])
     np.testing.assert_array_equal(one.anchor_scene, two.anchor_scene)

@@ -31,3 +31,21 @@ def test_moved_object_pairs_follow_the_ground_truth(tiny_dataset):
     empty = type(rescan)(rescan.scan_id, rescan.transform, [], [], [])
     A3, P3 = moved_object_pairs(v0, r0, v1, r1, labels, empty, h, 20, 0.05)
     assert A3.shape == (0, 3) and P3.shape == (0, 3)
+
+
+def test_near_points_lie_in_the_near_band():
+    from rio3d.models.mining import NEAR_NEGATIVES, near_points
+
+    rng = np.random.default_rng(0)
+    cand = rng.uniform(0, 3, (4000, 3))
+    centres = rng.uniform(0.5, 2.5, (50, 3))
+    got = near_points(cand, centres, np.random.default_rng(1))
+    d = np.linalg.norm(got - centres, axis=1)
+    assert np.all((d >= NEAR_NEGATIVES[0]) & (d <= NEAR_NEGATIVES[1]))
+    assert all(any(np.array_equal(g, c) for c in cand) for g in got[:5])  # candidates only
+    # the same seed, the same draws
+    np.testing.assert_array_equal(got, near_points(cand, centres, np.random.default_rng(1)))
+    # nothing in the band: the nearest candidate beyond its inner radius
+    far = np.array([[0.0, 0, 0], [0.05, 0, 0], [2.0, 0, 0], [3.0, 0, 0]])
+    np.testing.assert_array_equal(near_points(far, np.zeros((1, 3)),
+                                              np.random.default_rng(0)), [[2.0, 0, 0]])

@@ -145,3 +145,45 @@ def test_a_run_with_other_settings_or_init_is_refused_until_fresh(tmp_path):
     assert not (cfg.out / "last.pt").exists()
     train(cfg, progress=False, data=data)
     assert len(json.loads((cfg.out / "loss.json").read_text())) == 2
+
+
+def test_near_negatives_take_their_share_of_a_batch(tmp_path):
+    """With ``near_share``, that share of a batch's negatives are the pairs' own near
+    negatives; without them mined, a positive share is refused; 0 draws as before."""
+    from rio3d.errors import RioError
+    from rio3d.models.train import TripletSampler
+
+    data = blob_set(64)
+    kinds = ["0.6m32", "1.2m32"]
+    data.near = {k: np.full_like(v, 255) for k, v in data.anchor.items()}  # all 1.0
+    idx = np.arange(64)
+    _, _, plain = TripletSampler(data, idx, np.random.default_rng(5), kinds).batch(400, False)
+    _, _, zero = TripletSampler(data, idx, np.random.default_rng(5), kinds,
+                                0.0).batch(400, False)
+    torch.testing.assert_close(plain, zero)
+    _, _, mixed = TripletSampler(data, idx, np.random.default_rng(5), kinds,
+                                 0.5).batch(400, False)
+    is_near = (mixed == 1.0).flatten(1).all(1)
+    assert 0.4 < float(is_near.float().mean()) < 0.6
+    _, _, only = TripletSampler(data, idx, np.random.default_rng(5), kinds,
+                                1.0).batch(50, False)
+    assert bool((only == 1.0).all())
+    data.near = {}
+    with pytest.raises(RioError, match="no near negatives"):
+        TripletSampler(data, idx, np.random.default_rng(5), kinds, 0.5)
+    cfg = cfg_for(tmp_path, "r", 1)
+    cfg.near_share = 1.5
+    with pytest.raises(RioError, match="near-share"):
+        train(cfg, progress=False, data=data)
+
+
+def test_a_training_with_near_negatives_runs(tmp_path):
+    data = blob_set(48)
+    rng = np.random.default_rng(9)
+    data.near = {k: v[rng.permutation(len(v))] for k, v in data.anchor.items()}
+    cfg = cfg_for(tmp_path, "near", 2)
+    cfg.near_share = 0.5
+    model = train(cfg, progress=False, data=data)
+    assert model.is_file()
+    hist = json.loads((tmp_path / "near" / "loss.json").read_text())
+    assert len(hist) == 2 and all(np.isfinite(h["loss"]) for h in hist)

@@ -22,7 +22,7 @@ import numpy as np
 
 from rio3d.dataset.ply import LabelledMesh
 from rio3d.dataset.root import Dataset
-from rio3d.models.mining import moved_object_pairs
+from rio3d.models.mining import NEAR_NEGATIVES, moved_object_pairs
 from rio3d.utils.io import write_json_atomic
 from rio3d.volumes.keypoints import (
     HarrisConfig,
@@ -38,8 +38,8 @@ training pairs' 6 cm."""
 N_NEGATIVES = 50
 NEGATIVES = ("far", "near")
 """far: the paper's protocol (negatives at least 0.5 m from the partner); near: 0.1 to 0.5 m."""
-NEAR = (0.1, 0.5)
-"""Distances of the near negatives from the true partner (metres)."""
+NEAR = NEAR_NEGATIVES
+"""Distances of the near negatives from the true partner (metres): the training's."""
 
 
 @dataclass

@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 
 from rio3d.cli.pipeline_cmds import add_device_option, add_weights_option
-from rio3d.cli.types import SPLIT_NAMES, positive_float, positive_int
+from rio3d.cli.types import SPLIT_NAMES, positive_float, positive_int, share
 
 
 def cmd_train(args: argparse.Namespace) -> int:
@@ -20,7 +20,7 @@ def cmd_train(args: argparse.Namespace) -> int:
                       init=args.init, epochs=args.epochs, steps_per_epoch=args.steps,
                       batch_size=args.batch_size, lr=args.lr, paper_width=args.paper_width,
                       seed=args.seed, threads=args.threads, cache=args.cache,
-                      workers=args.workers, device=args.device)
+                      workers=args.workers, device=args.device, near_share=args.near_share)
     if args.fresh:
         from rio3d.models.train import discard_run
 
@@ -86,6 +86,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--paper-width", action="store_true",
                    help="the paper-sized network (for a GPU) instead of the CPU size")
     p.add_argument("--seed", type=int, default=0, help="seed (default 0)")
+    p.add_argument("--near-share", type=share, default=0.0,
+                   help="the share of each batch's negatives that are near negatives: a "
+                        "patch of the positive's own scan 0.1 to 0.5 m from it (default 0, "
+                        "the paper's: every negative from another scene)")
     add_device_option(p, "the network's training steps")
     p.add_argument("--threads", type=positive_int, default=2, help="torch threads (default 2)")
     p.add_argument("--cache", type=Path, default=None,

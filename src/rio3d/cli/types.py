@@ -7,7 +7,7 @@ from collections.abc import Callable
 
 from rio3d.dataset.root import SPLIT_NAMES
 
-__all__ = ["SPLIT_NAMES", "non_negative_int", "positive_float", "positive_int"]
+__all__ = ["SPLIT_NAMES", "non_negative_int", "positive_float", "positive_int", "share"]
 
 
 def _bounded(kind: type, lo: float, inclusive: bool, what: str) -> Callable[[str], float]:
@@ -34,3 +34,14 @@ non_negative_int = _bounded(int, 0, True, "a whole number")
 """An integer of at least 0."""
 positive_float = _bounded(float, 0.0, False, "a number")
 """A number above 0."""
+
+
+def share(text: str) -> float:
+    """An argparse type: a number from 0 to 1."""
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number from 0 to 1, got {text!r}") from None
+    if not 0.0 <= v <= 1.0:
+        raise argparse.ArgumentTypeError(f"must lie from 0 to 1, got {v}")
+    return v

@@ -18,7 +18,7 @@ from rio3d.utils.io import file_signature
 from rio3d.utils.parallel import parallel_map
 from rio3d.volumes.scene import GeometryConfig
 
-CACHE_VERSION = 3
+CACHE_VERSION = 4
 
 
 def cache_key(ds: Dataset, split: str, stage: str, cfg: PairConfig) -> str:
@@ -54,7 +54,7 @@ def _scene_patches(ds: Dataset, stage: str, cfg: PairConfig, si: int, scene) -> 
                 pairs.append((out, 0))
     else:
         for r in scene.scans:
-            out = dynamic_pairs(ds, scene, r, cfg, geoms, gcfg)
+            out = dynamic_pairs(ds, scene, r, cfg, geoms, gcfg, rng)
             if out is not None:
                 pairs.append((out, 1))
     return {"index": si, "pairs": pairs,
@@ -94,13 +94,16 @@ def build_patch_set(ds: Dataset, stage: str, cfg: PairConfig, split: str = "trai
     A: dict[str, list] = {k: [] for k in kinds}
     P: dict[str, list] = {k: [] for k in kinds}
     N: dict[str, list] = {k: [] for k in kinds}
+    NN: dict[str, list] = {k: [] for k in kinds}
     S, K, NS = [], [], []
     for si in sorted(results):
         rec = results[si]
-        for (anchors, positives), kind in rec["pairs"]:
+        for (anchors, positives, near), kind in rec["pairs"]:
             for k in kinds:
                 A[k].append(anchors[k])
                 P[k].append(positives[k])
+                if near is not None:
+                    NN[k].append(near[k])
             n = len(anchors[kinds[0]])
             S.append(np.full(n, si))
             K.append(np.full(n, kind, np.uint8))
@@ -115,7 +118,8 @@ def build_patch_set(ds: Dataset, stage: str, cfg: PairConfig, split: str = "trai
     ps = PatchSet({k: np.concatenate(v) for k, v in A.items()},
                   {k: np.concatenate(v) for k, v in P.items()}, np.concatenate(S),
                   {k: np.concatenate(v) for k, v in N.items()}, np.concatenate(NS),
-                  np.concatenate(K))
+                  np.concatenate(K),
+                  {k: np.concatenate(v) for k, v in NN.items()} if cfg.near_negatives else {})
     if path is not None:
         path.parent.mkdir(parents=True, exist_ok=True)
         ps.save(path)

@@ -6,7 +6,10 @@
   response clears a threshold are kept.
 - Dynamic pairs: keypoints on each moved object of a reference scan, carried into the rescan
   by the ground-truth transform and refined there.
-- Negatives: patches from other scenes' scans and from removed objects.
+- Negatives: patches from other scenes' scans and from removed objects; and, per pair, a
+  near negative: a patch of the positive's own scan 0.1 to 0.5 m from the positive
+  (:data:`NEAR_NEGATIVES`), the look-alike neighbour that re-localization must tell apart
+  (the training uses a share of them, ``TrainConfig.near_share``).
 
 Patches are sampled once for every patch kind the networks use (0.6 m and 1.2 m at 32^3 for
 RIO, 0.3 m at 30^3 for 3DMatch), with a random turn about the vertical (and a small tilt) on
@@ -41,6 +44,34 @@ from rio3d.volumes.patches import PatchSampler
 from rio3d.volumes.scene import GeometryConfig, SceneGeometry
 from rio3d.volumes.tsdf import TSDFVolume
 
+NEAR_NEGATIVES = (0.1, 0.5)
+"""How far a near negative lies from its positive (metres), in training and in Table 2's
+``near`` protocol."""
+
+
+def near_points(candidates: np.ndarray, centres: np.ndarray, rng: np.random.Generator,
+                near: tuple[float, float] = NEAR_NEGATIVES) -> np.ndarray:
+    """One of ``candidates`` per centre, drawn among those between ``near[0]`` and
+    ``near[1]`` from it; a centre with none there takes the nearest candidate beyond
+    ``near[0]`` (or any candidate, where none is that far)."""
+    from scipy.spatial import cKDTree
+
+    cand = np.asarray(candidates, np.float64)
+    tree = cKDTree(cand)
+    out = np.empty((len(centres), 3))
+    for i, c in enumerate(np.asarray(centres, np.float64)):
+        rows = np.asarray(tree.query_ball_point(c, near[1]), np.int64)
+        d = np.linalg.norm(cand[rows] - c, axis=1) if len(rows) else np.zeros(0)
+        rows = rows[d >= near[0]]
+        if len(rows):
+            out[i] = cand[rows[rng.integers(len(rows))]]
+            continue
+        d_all = np.linalg.norm(cand - c, axis=1)
+        beyond = np.flatnonzero(d_all >= near[0])
+        out[i] = cand[beyond[np.argmin(d_all[beyond])]] if len(beyond) else \
+            cand[rng.integers(len(cand))]
+    return out
+
 
 @dataclass
 class PairConfig:
@@ -57,6 +88,8 @@ class PairConfig:
         static_per_scan, dynamic_per_object, negatives_per_scan: caps.
         augment_deg: the positive patch turns by up to this about the vertical...
         tilt_deg: ...and tilts by up to this.
+        near_negatives: also sample each pair's near negative (:func:`near_points`, on the
+            positive's scan, turned as the positive is).
         seed: sampling seed.
     """
 
@@ -70,6 +103,7 @@ class PairConfig:
     negatives_per_scan: int = 120
     augment_deg: float = 180.0
     tilt_deg: float = 8.0
+    near_negatives: bool = True
     seed: int = 0
 
     def __post_init__(self) -> None:
@@ -115,8 +149,10 @@ def _volumes_of(geometry: SceneGeometry, cfg: PairConfig) -> dict[float, TSDFVol
 
 
 def static_pairs(scan, cfg: PairConfig, rng: np.random.Generator
-                 ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]] | None:
-    """Anchor and positive patches of one scan's sequence, or None without a sequence."""
+                 ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray],
+                            dict[str, np.ndarray] | None] | None:
+    """Anchor, positive and near-negative patches of one scan's sequence (the near ones None
+    without ``cfg.near_negatives``), or None without a sequence."""
     if not scan.has_sequence:
         return None
     with scan.sequence() as seq:
@@ -149,8 +185,13 @@ def static_pairs(scan, cfg: PairConfig, rng: np.random.Generator
     anchors = _patches({v: vols["a", v] for v in _voxels(cfg)}, cfg, kp)
     # the positive is seen turned: the network must not care about the yaw
     R = _random_rotations(rng, len(kp), cfg)
-    positives = _patches({v: vols["b", v] for v in _voxels(cfg)}, cfg, ref, R)
-    return anchors, positives
+    vb_all = {v: vols["b", v] for v in _voxels(cfg)}
+    positives = _patches(vb_all, cfg, ref, R)
+    if not cfg.near_negatives:
+        return anchors, positives, None
+    near = near_points(uniform_keypoints(scan.mesh.vertices.astype(np.float64), 0.05), ref,
+                       rng)
+    return anchors, positives, _patches(vb_all, cfg, near, R)
 
 
 def moved_object_pairs(v0: TSDFVolume, r0: np.ndarray, v1: TSDFVolume, r1: np.ndarray,
@@ -197,9 +238,12 @@ def moved_object_pairs(v0: TSDFVolume, r0: np.ndarray, v1: TSDFVolume, r1: np.nd
 
 
 def dynamic_pairs(ds: Dataset, scene, rescan, cfg: PairConfig, geoms: dict,
-                  gcfg: GeometryConfig
-                  ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]] | None:
-    """Anchor patches on the moved objects of a reference scan and positives in the rescan."""
+                  gcfg: GeometryConfig, rng: np.random.Generator | None = None
+                  ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray],
+                             dict[str, np.ndarray] | None] | None:
+    """Anchor patches on the moved objects of a reference scan, positives in the rescan,
+    and near negatives in the rescan (None without ``cfg.near_negatives``; drawn with
+    ``rng``)."""
     for sid in (scene.reference, rescan.scan_id):
         if sid not in geoms:
             geoms[sid] = SceneGeometry.from_scan(ds.scan(sid), gcfg)
@@ -212,7 +256,12 @@ def dynamic_pairs(ds: Dataset, scene, rescan, cfg: PairConfig, geoms: dict,
                                  max_shift=cfg.refine_radius)
     if len(kp) == 0:
         return None
-    return _patches(_volumes_of(G0, cfg), cfg, kp), _patches(_volumes_of(G1, cfg), cfg, ref)
+    v1s = _volumes_of(G1, cfg)
+    near = None
+    if cfg.near_negatives:
+        rng = rng if rng is not None else np.random.default_rng(cfg.seed)
+        near = _patches(v1s, cfg, near_points(uniform_keypoints(G1.vertices, 0.05), ref, rng))
+    return _patches(_volumes_of(G0, cfg), cfg, kp), _patches(v1s, cfg, ref), near
 
 
 def negative_patches(ds: Dataset, scene, cfg: PairConfig, rng: np.random.Generator,

@@ -3,7 +3,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -20,7 +20,9 @@ def kind_name(size: float, resolution: int) -> str:
 class PatchSet:
     """Patches of keypoint pairs, per patch kind: ``anchor[kind]`` and ``positive[kind]``
     ``(N, R, R, R)`` uint8 (TSDF quantised to [-1, 1] by 127.5), and a pool of
-    ``negatives[kind]``, with the scene of every anchor and negative."""
+    ``negatives[kind]``, with the scene of every anchor and negative; and, where mined,
+    one near negative per pair, ``near[kind]`` ``(N, R, R, R)`` (a patch of the positive's
+    own scan 0.1 to 0.5 m from it)."""
 
     anchor: dict[str, np.ndarray]
     positive: dict[str, np.ndarray]
@@ -29,6 +31,8 @@ class PatchSet:
     negative_scene: np.ndarray
     kind: np.ndarray
     """0 static, 1 dynamic, per pair."""
+    near: dict[str, np.ndarray] = field(default_factory=dict)
+    """Per pair, its near negative (empty where none were mined)."""
 
     def __len__(self) -> int:
         return len(self.anchor_scene)
@@ -36,7 +40,7 @@ class PatchSet:
     def save(self, path: Path) -> None:
         arrays = {"anchor_scene": self.anchor_scene, "negative_scene": self.negative_scene,
                   "kind": self.kind}
-        for name in ("anchor", "positive", "negatives"):
+        for name in ("anchor", "positive", "negatives", "near"):
             for k, v in getattr(self, name).items():
                 arrays[f"{name}/{k}"] = v
         with atomic_open(path, "wb") as f:
@@ -46,13 +50,13 @@ class PatchSet:
     def load(path: Path) -> PatchSet:
         z = np.load(path)
         parts: dict[str, dict[str, np.ndarray]] = {"anchor": {}, "positive": {},
-                                                   "negatives": {}}
+                                                   "negatives": {}, "near": {}}
         for key in z.files:
             if "/" in key:
                 name, k = key.split("/", 1)
                 parts[name][k] = z[key]
         return PatchSet(parts["anchor"], parts["positive"], z["anchor_scene"],
-                        parts["negatives"], z["negative_scene"], z["kind"])
+                        parts["negatives"], z["negative_scene"], z["kind"], parts["near"])
 
 
 def quantize(p) -> np.ndarray:

@@ -46,6 +46,9 @@ class TrainConfig:
         cache: where training patches are cached (default ``out/cache``).
         workers: processes building the training patches (the patches do not depend on it).
         validation_share: pairs held out for the validation loss.
+        near_share: the share of negatives that are the pair's near negative (a patch of
+            the positive's own scan 0.1 to 0.5 m from it, mined with the pairs); the others
+            come from other scenes. 0: the paper's negatives.
         pairs: how training pairs are made.
         device: where the network trains: ``cpu`` (default), ``cuda`` or ``auto``
             (:mod:`rio3d.utils.device`); the patches are made on the CPU either way, and
@@ -68,6 +71,7 @@ class TrainConfig:
     cache: Path | None = None
     workers: int = 1
     validation_share: float = 0.1
+    near_share: float = 0.0
     pairs: PairConfig = field(default_factory=PairConfig)
     device: str = "cpu"
 
@@ -130,14 +134,18 @@ def _forward(net: torch.nn.Module, patches: torch.Tensor) -> torch.Tensor:
 class TripletSampler:
     """Batches of (anchor, positive, negative) patches ``(B, S, R, R, R)`` of the given patch
     kinds from a :class:`PatchSet`; negatives come from other scenes whenever the pool has
-    some."""
+    some, and a ``near_share`` of them are the pairs' own near negatives."""
 
     def __init__(self, data: PatchSet, indices: np.ndarray, rng: np.random.Generator,
-                 kinds: list[str]) -> None:
+                 kinds: list[str], near_share: float = 0.0) -> None:
         self.data = data
         self.idx = indices
         self.rng = rng
         self.kinds = kinds
+        self.near_share = near_share
+        if near_share > 0 and any(k not in data.near for k in kinds):
+            raise RioError("the training patches hold no near negatives (they were mined "
+                           "without them); use --near-share 0")
         self.by_scene: dict[int, np.ndarray] = {}
         for s in np.unique(data.negative_scene):
             self.by_scene[int(s)] = np.flatnonzero(data.negative_scene != s)
@@ -157,6 +165,10 @@ class TripletSampler:
                                              axis=1))
 
         ta, tp, tn = stack(d.anchor, i), stack(d.positive, i), stack(d.negatives, neg)
+        if self.near_share > 0:
+            near = self.rng.random(n) < self.near_share
+            if near.any():
+                tn[torch.from_numpy(near)] = stack(d.near, i[near])
         if augment:
             ks = [torch.from_numpy(self.rng.integers(0, 4, n)) for _ in range(3)]
             ta, tp, tn = (quarter_turns(t, k) for t, k in zip((ta, tp, tn), ks, strict=True))
@@ -181,6 +193,8 @@ def train(cfg: TrainConfig, progress: bool = True, data: PatchSet | None = None)
     torch.set_num_threads(cfg.threads)
     if cfg.stage not in ("static", "dynamic"):
         raise RioError(f"--stage must be static or dynamic, not {cfg.stage!r}")
+    if not 0.0 <= cfg.near_share <= 1.0:
+        raise RioError(f"--near-share must lie from 0 to 1, not {cfg.near_share}")
     out = Path(cfg.out)
     out.mkdir(parents=True, exist_ok=True)
     net_cfg = NetConfig.for_method(cfg.model, cfg.paper_width)
@@ -226,13 +240,15 @@ def train(cfg: TrainConfig, progress: bool = True, data: PatchSet | None = None)
     n_val = max(1, int(len(data) * cfg.validation_share)) if len(data) > 10 else 0
     val_idx, train_idx = order[:n_val], order[n_val:]
     val_rng = np.random.default_rng(np.random.SeedSequence([cfg.seed, 2]))
-    val_batches = [TripletSampler(data, val_idx, val_rng, kinds).batch(cfg.batch_size, False)
+    val_batches = [TripletSampler(data, val_idx, val_rng, kinds, cfg.near_share
+                                  ).batch(cfg.batch_size, False)
                    for _ in range(4)] if n_val else []
     for epoch in range(start, cfg.epochs):
         # resumable: the sampling of an epoch depends on (seed, epoch) only
         sampler = TripletSampler(data, train_idx,
                                  np.random.default_rng(np.random.SeedSequence([cfg.seed, 3,
-                                                                               epoch])), kinds)
+                                                                               epoch])), kinds,
+                                 cfg.near_share)
         torch.manual_seed(cfg.seed * 1000 + epoch)
         net.train()
         losses = []
