@@ -158,8 +158,8 @@ def _stamp(root: Path, method: str, reference: str, rescan: str, cfg: Relocalize
                                                                              LABELS_FILE)]
     key = [__version__, method, weights_digest(method), config_to_dict(cfg.geometry),
            config_to_dict(cfg.keypoints), cfg.k, cfg.mutual, files]
-    if masked:
-        key.append(config_to_dict(cfg.changes))
+    if masked:  # and the rescan keypoints described, capped after the masks
+        key += [config_to_dict(cfg.changes), "described-after-masks"]
     return hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()[:20]
 
 
@@ -184,14 +184,20 @@ def cached_matches(ds: Dataset, method: str, reference: str, rescan: str, cache:
         if rec.get("stamp") == stamp:
             return rec
     reloc = Relocalizer(make_descriptor(method), cfg, store=FeatureStore(cache / "features"))
-    target = reloc.index_target(_geometry(ds, rescan, geoms, cfg))
+    G_res = _geometry(ds, rescan, geoms, cfg)
     G_ref = _geometry(ds, reference, geoms, cfg)
     scan = ds.scan(reference)
-    if masked:
-        target.changes = scene_changes(scan, G_ref, target.geometry, target.keypoints,
-                                       cfg.changes)
+    instances = default_instances(ds, rescan)
+    if masked:  # as the pipeline does: the cap applies to the keypoints described
+        kp = reloc.target_keypoints(G_res, capped=False)
+        changes = scene_changes(scan, G_ref, G_res, kp, cfg.changes)
+        rows = np.arange(len(kp)) if changes is None else changes.allowed_rows(instances)
+        target = reloc.index_target(G_res, kp, rows)
+        target.changes = changes
+    else:
+        target = reloc.index_target(G_res)
     items = []
-    for inst in default_instances(ds, rescan):
+    for inst in instances:
         pts = scan.instance_points(inst)
         kp, [(src, tgt)] = reloc.correspondences(G_ref, pts, target, inst)
         items.append({"instance": inst, "points": pts, "keypoints": len(kp), "src": src,

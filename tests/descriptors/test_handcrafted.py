@@ -41,6 +41,8 @@ def test_shapes_and_finite(pair, desc):
     f = desc.compute(a, kp)
     assert f.shape == (len(kp), desc.dim) and f.dtype == np.float32
     assert np.all(np.isfinite(f))
+    none = desc.compute(a, np.zeros((0, 3)))  # a rescan with nothing to match
+    assert none.shape == (0, desc.dim) and none.dtype == np.float32
     with pytest.raises(ValueError):
         desc.compute(a, np.zeros((3, 2)))
 

@@ -155,7 +155,8 @@ def test_settings_are_validated(kwargs):
 def test_only_the_keypoints_an_object_may_match_are_described():
     """With the masks, the rescan's index describes the keypoints where the objects to
     find may lie, and nothing else; their matches are those of an index that described
-    every keypoint. A later object that needs other keypoints gets them described then."""
+    every keypoint. Another object is matched only to described keypoints; a cap on the
+    described keypoints keeps a seeded choice of them."""
     from rio3d.descriptors import make_descriptor
     from rio3d.pose.relocalize import Relocalizer, RelocalizerConfig
     from rio3d.utils.timing import Timer
@@ -182,11 +183,18 @@ def test_only_the_keypoints_an_object_may_match_are_described():
     assert timer.counts["descriptors"] == len(kp) + len(rows)
     np.testing.assert_array_equal(part.described, rows)
     assert len(part.features) == len(rows)
+    np.testing.assert_allclose(part.features, full.features[rows])
     full.changes = part.changes = changes
-    for inst in (5, 6):  # 6 may lie on its own surface too, which was not described
-        _, [(s_full, t_full)] = reloc.correspondences(G_ref, parts[inst - 1][0], full, inst)
-        _, [(s_part, t_part)] = reloc.correspondences(G_ref, parts[inst - 1][0], part, inst)
-        np.testing.assert_array_equal(s_part, s_full)
-        np.testing.assert_array_equal(t_part, t_full)
-    np.testing.assert_array_equal(part.described, changes.allowed_rows([5, 6]))
-    np.testing.assert_allclose(part.features, full.features[part.described])
+    _, [(s_full, t_full)] = reloc.correspondences(G_ref, parts[4][0], full, 5)
+    _, [(s_part, t_part)] = reloc.correspondences(G_ref, parts[4][0], part, 5)
+    np.testing.assert_array_equal(s_part, s_full)
+    np.testing.assert_array_equal(t_part, t_full)
+    # box 6 may lie on its own surface too, which was not described: only described rows
+    _, [(_, t_six)] = reloc.correspondences(G_ref, parts[5][0], part, 6)
+    assert len(t_six) and np.isin(t_six, kp[rows]).all(axis=1).all()
+    # a cap on what is described
+    reloc.cfg.keypoints.max_target = len(rows) // 2
+    capped = reloc.index_target(G_res, kp, rows)
+    assert len(capped.described) == len(rows) // 2 and np.isin(capped.described, rows).all()
+    np.testing.assert_array_equal(capped.described,
+                                  reloc.index_target(G_res, kp, rows).described)

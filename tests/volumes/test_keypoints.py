@@ -77,3 +77,17 @@ def test_farthest_points_spread():
     assert sel.shape == (10, 3)
     d = np.linalg.norm(sel[:, None] - sel[None], axis=2) + np.eye(10) * 9
     assert d.min() > 0.2
+
+
+def test_a_cap_keeps_a_seeded_choice_of_rows():
+    from rio3d.volumes.keypoints import capped_rows
+
+    np.testing.assert_array_equal(capped_rows(5, None), np.arange(5))
+    np.testing.assert_array_equal(capped_rows(5, 9), np.arange(5))
+    rows = capped_rows(100, 30, seed=2)
+    assert len(rows) == 30 and np.all(np.diff(rows) > 0) and rows.max() < 100
+    np.testing.assert_array_equal(rows, capped_rows(100, 30, seed=2))
+    pts = np.random.default_rng(0).uniform(0, 1, (4000, 3))
+    every = uniform_keypoints(pts, 0.1)
+    np.testing.assert_array_equal(uniform_keypoints(pts, 0.1, max_points=50),
+                                  every[capped_rows(len(every), 50)])

@@ -81,7 +81,7 @@ class SHOT:
         R = self.radius
         tree = tree or cKDTree(cloud)
         nbrs = tree.query_ball_point(centres, R, workers=-1)
-        counts = np.array([len(x) for x in nbrs])
+        counts = np.array([len(x) for x in nbrs], np.int64)
         pair_c = np.repeat(np.arange(len(centres)), counts)
         pair_n = np.concatenate([np.asarray(x, np.int64) for x in nbrs]) if counts.sum() else \
             np.zeros(0, np.int64)

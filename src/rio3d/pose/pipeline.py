@@ -137,13 +137,15 @@ def relocalize_pair(ds: Dataset, reference: str, rescan: str,
     if volume_points is not None:
         G_ref.restrict_volumes(volume_points)
     reloc = Relocalizer(descriptor, cfg, timer, search, store)
-    keypoints = reloc.target_keypoints(G_res)
+    masked = cfg.changes.mode == "mask"
+    # with the masks, the cap applies to the keypoints described, those some object may match
+    keypoints = reloc.target_keypoints(G_res, capped=not masked)
     changes = rows = None
-    if cfg.changes.mode == "mask":
+    if masked:
         changes, seconds = _pair_changes(ref_scan, G_ref, G_res, keypoints, cfg.changes)
         timer.add("changes", seconds)
-        if changes is not None:  # describe only the keypoints that some object may match
-            rows = changes.allowed_rows(instances)
+        rows = np.arange(len(keypoints)) if changes is None else \
+            changes.allowed_rows(instances)
     target = reloc.index_target(G_res, keypoints, rows)
     target.changes = changes
     poses = [reloc.localize(G_ref, points[inst], target, inst) for inst in instances]

@@ -29,7 +29,12 @@ from rio3d.pose.verify import VerifyConfig, hypothesis_scores
 from rio3d.utils.config import check_choice
 from rio3d.utils.device import DEVICES
 from rio3d.utils.timing import Timer
-from rio3d.volumes.keypoints import detect_keypoints, object_keypoints, uniform_keypoints
+from rio3d.volumes.keypoints import (
+    capped_rows,
+    detect_keypoints,
+    object_keypoints,
+    uniform_keypoints,
+)
 from rio3d.volumes.scene import GeometryConfig, SceneGeometry
 
 
@@ -41,7 +46,9 @@ class KeypointConfig:
         method: ``uniform`` (one point per cell of a grid over the surface; repeatable by
             construction) or ``harris`` (Harris 3D maxima on the TSDF, as in the paper).
         source_spacing, target_spacing: grid spacing of ``uniform`` (metres).
-        max_source, max_target: caps per object and per rescan.
+        max_source, max_target: caps per object and on the rescan keypoints described (with
+            the change masks, among those where some object may lie; without them, on the
+            rescan's keypoints).
     """
 
     method: Literal["uniform", "harris"] = "uniform"
@@ -181,9 +188,7 @@ class TargetIndex:
     caller that knows the reference; None: no masks."""
     described: np.ndarray | None = None
     """The sorted rows of ``keypoints`` whose features are held, in that order (the feature
-    arrays have one row each); None: every keypoint's. Rows an object is matched to and
-    that are not held yet are described when first needed
-    (:meth:`Relocalizer.correspondences`)."""
+    arrays have one row each); None: every keypoint's. Objects are matched only to these."""
 
     @property
     def all_features(self) -> tuple[np.ndarray, ...]:
@@ -225,15 +230,17 @@ class Relocalizer:
         """Where features are kept between runs (:mod:`rio3d.descriptors.store`); None:
         always computed."""
 
-    def target_keypoints(self, target: SceneGeometry) -> np.ndarray:
+    def target_keypoints(self, target: SceneGeometry, capped: bool = True) -> np.ndarray:
         """The keypoints of a whole rescan (none for the search alone, which describes
-        nothing)."""
+        nothing); uniform ones at most ``max_target`` unless not ``capped`` (the caller then
+        caps the rows it describes, :meth:`index_target`)."""
         kc = self.cfg.keypoints
         if not self.descriptors:
             return np.zeros((0, 3))
         with self.timer("keypoints"):
             if kc.method == "uniform":
-                return uniform_keypoints(target.vertices, kc.target_spacing, kc.max_target)
+                return uniform_keypoints(target.vertices, kc.target_spacing,
+                                         kc.max_target if capped else None)
             return detect_keypoints(target.keypoint_volume(), target.response(),
                                     self.cfg.geometry.harris, max_points=kc.max_target)
 
@@ -244,36 +251,41 @@ class Relocalizer:
         Args:
             target: the rescan's geometry.
             keypoints: its keypoints (default: :meth:`target_keypoints`).
-            rows: describe only these rows of the keypoints now (the ones the objects may be
-                matched to, :meth:`~rio3d.pose.changes.SceneChanges.allowed_rows`); any
-                other row an object needs later is described then. Default: every keypoint.
+            rows: describe only these rows of the keypoints (the ones the objects may be
+                matched to, :meth:`~rio3d.pose.changes.SceneChanges.allowed_rows`), at most
+                ``max_target`` of them (a seeded random choice beyond); objects are matched
+                only to described keypoints. Default: every keypoint.
         """
         kp = self.target_keypoints(target) if keypoints is None else np.asarray(keypoints)
         if not self.descriptors:
             return TargetIndex(kp, np.zeros((len(kp), 0), np.float32), target)
-        held = None if rows is None else np.unique(np.asarray(rows, np.int64))
+        held = None
+        if rows is not None:
+            held = np.unique(np.asarray(rows, np.int64))
+            held = held[capped_rows(len(held), self.cfg.keypoints.max_target)]
         pts = kp if held is None else kp[held]
         feats = [self._describe(d, target, pts) for d in self.descriptors]
         return TargetIndex(kp, feats[0], target, tuple(feats[1:]), described=held)
 
-    def _target_features(self, target: TargetIndex, rows: np.ndarray | None
+    @staticmethod
+    def _target_rows(target: TargetIndex, instance: int) -> np.ndarray | None:
+        """The rows of the target keypoints an object may be matched to: described, and (with
+        the change masks) where ``instance`` may lie; None: all of them."""
+        rows = None
+        if target.changes is not None:
+            rows = np.flatnonzero(target.changes.allowed_keypoints(instance))
+        if target.described is not None:
+            rows = target.described if rows is None else \
+                np.intersect1d(rows, target.described, assume_unique=True)
+        return rows
+
+    @staticmethod
+    def _target_features(target: TargetIndex, rows: np.ndarray | None
                          ) -> tuple[np.ndarray, ...]:
-        """Each descriptor's features of the target keypoints ``rows`` (None: all), in that
-        order; rows not held yet are described first and kept in ``target``."""
-        if target.described is None:
-            return tuple(f if rows is None else f[rows] for f in target.all_features)
-        want = np.arange(len(target.keypoints)) if rows is None else rows
-        missing = np.setdiff1d(want, target.described)
-        if len(missing):
-            new = [self._describe(d, target.geometry, target.keypoints[missing])
-                   for d in self.descriptors]
-            held = np.concatenate([target.described, missing])
-            order = np.argsort(held, kind="stable")
-            merged = [np.concatenate([f, g])[order] for f, g in zip(target.all_features, new,
-                                                                     strict=True)]
-            target.described = held[order]
-            target.features, target.more_features = merged[0], tuple(merged[1:])
-        pos = np.searchsorted(target.described, want)
+        """Each descriptor's features of the (described) target keypoints ``rows``."""
+        if rows is None:
+            return target.all_features
+        pos = rows if target.described is None else np.searchsorted(target.described, rows)
         return tuple(f[pos] for f in target.all_features)
 
     def _describe(self, descriptor: Descriptor, scene: SceneGeometry, kp: np.ndarray
@@ -316,9 +328,7 @@ class Relocalizer:
         if not self.descriptors:
             return np.zeros((0, 3)), []
         kp = self.object_keypoints(source, object_points)
-        rows = None
-        if target.changes is not None:
-            rows = np.flatnonzero(target.changes.allowed_keypoints(instance))
+        rows = self._target_rows(target, instance)
         out = []
         for d, tf in zip(self.descriptors, self._target_features(target, rows), strict=True):
             feats = self._describe(d, source, kp)

@@ -38,9 +38,15 @@ def uniform_keypoints(points: np.ndarray, spacing: float, max_points: int | None
     order = np.lexsort((d, inv))
     first = order[np.r_[True, inv[order][1:] != inv[order][:-1]]]
     kp = pts[first]
-    if max_points is not None and len(kp) > max_points:
-        kp = kp[np.sort(np.random.default_rng(seed).choice(len(kp), max_points, replace=False))]
-    return kp
+    return kp[capped_rows(len(kp), max_points, seed)]
+
+
+def capped_rows(n: int, max_points: int | None, seed: int = 0) -> np.ndarray:
+    """The sorted rows of a seeded random choice of at most ``max_points`` of ``n`` (all of
+    them when they fit, or without a cap)."""
+    if max_points is None or n <= max_points:
+        return np.arange(n)
+    return np.sort(np.random.default_rng(seed).choice(n, max_points, replace=False))
 
 
 @dataclass
