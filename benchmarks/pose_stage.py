@@ -172,11 +172,10 @@ def cached_matches(ds: Dataset, method: str, reference: str, rescan: str, cache:
     unmasked ones' features."""
     from rio3d.descriptors import make_descriptor
     from rio3d.descriptors.store import FeatureStore
-    from rio3d.pose.pipeline import scene_changes
+    from rio3d.pose.pipeline import index_rescan
 
     cfg = RelocalizerConfig()
-    if masked:
-        cfg.changes.mode = "mask"
+    cfg.changes.mode = "mask" if masked else "off"
     stamp = _stamp(ds.root, method, reference, rescan, cfg, masked)
     path = cache / method / f"{'masked-' if masked else ''}{rescan}.pkl"
     if path.exists():
@@ -188,14 +187,7 @@ def cached_matches(ds: Dataset, method: str, reference: str, rescan: str, cache:
     G_ref = _geometry(ds, reference, geoms, cfg)
     scan = ds.scan(reference)
     instances = default_instances(ds, rescan)
-    if masked:  # as the pipeline does: the cap applies to the keypoints described
-        kp = reloc.target_keypoints(G_res, capped=False)
-        changes = scene_changes(scan, G_ref, G_res, kp, cfg.changes)
-        rows = np.arange(len(kp)) if changes is None else changes.allowed_rows(instances)
-        target = reloc.index_target(G_res, kp, rows)
-        target.changes = changes
-    else:
-        target = reloc.index_target(G_res)
+    target = index_rescan(reloc, scan, G_ref, G_res, instances)  # as the pipeline does
     items = []
     for inst in instances:
         pts = scan.instance_points(inst)

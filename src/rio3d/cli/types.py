@@ -10,15 +10,18 @@ from rio3d.dataset.root import SPLIT_NAMES
 __all__ = ["SPLIT_NAMES", "non_negative_int", "positive_float", "positive_int", "share"]
 
 
-def _bounded(kind: type, lo: float, inclusive: bool, what: str) -> Callable[[str], float]:
+def _bounded(kind: type, lo: float, inclusive: bool, what: str, hi: float | None = None
+             ) -> Callable[[str], float]:
     """An argparse type: ``kind(text)``, refused below ``lo`` (or at it, unless
-    ``inclusive``)."""
+    ``inclusive``), and above ``hi`` where given."""
 
     def parse(text: str):
         try:
             v = kind(text)
         except ValueError:
             raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}") from None
+        if hi is not None and not lo <= v <= hi:
+            raise argparse.ArgumentTypeError(f"must lie from {lo:g} to {hi:g}, got {v}")
         if v < lo or (v == lo and not inclusive):
             bound = f"at least {lo}" if inclusive else f"above {lo}"
             raise argparse.ArgumentTypeError(f"must be {bound}, got {v}")
@@ -34,14 +37,5 @@ non_negative_int = _bounded(int, 0, True, "a whole number")
 """An integer of at least 0."""
 positive_float = _bounded(float, 0.0, False, "a number")
 """A number above 0."""
-
-
-def share(text: str) -> float:
-    """An argparse type: a number from 0 to 1."""
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number from 0 to 1, got {text!r}") from None
-    if not 0.0 <= v <= 1.0:
-        raise argparse.ArgumentTypeError(f"must lie from 0 to 1, got {v}")
-    return v
+share = _bounded(float, 0.0, True, "a number from 0 to 1", hi=1.0)
+"""A number from 0 to 1."""

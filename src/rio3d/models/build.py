@@ -118,8 +118,7 @@ def build_patch_set(ds: Dataset, stage: str, cfg: PairConfig, split: str = "trai
     ps = PatchSet({k: np.concatenate(v) for k, v in A.items()},
                   {k: np.concatenate(v) for k, v in P.items()}, np.concatenate(S),
                   {k: np.concatenate(v) for k, v in N.items()}, np.concatenate(NS),
-                  np.concatenate(K),
-                  {k: np.concatenate(v) for k, v in NN.items()} if cfg.near_negatives else {})
+                  np.concatenate(K), {k: np.concatenate(v) for k, v in NN.items() if v})
     if path is not None:
         path.parent.mkdir(parents=True, exist_ok=True)
         ps.save(path)

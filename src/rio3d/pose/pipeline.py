@@ -14,7 +14,7 @@ from rio3d.descriptors.base import Descriptor
 from rio3d.descriptors.store import FeatureStore
 from rio3d.errors import DatasetError
 from rio3d.pose.changes import ChangeConfig, SceneChanges, detect_changes
-from rio3d.pose.relocalize import ObjectPose, Relocalizer, RelocalizerConfig
+from rio3d.pose.relocalize import ObjectPose, Relocalizer, RelocalizerConfig, TargetIndex
 from rio3d.pose.search import SearchConfig
 from rio3d.utils.timing import Timer
 from rio3d.volumes.scene import SceneGeometry
@@ -71,6 +71,25 @@ def _pair_changes(ref_scan, G_ref: SceneGeometry, G_res: SceneGeometry, keypoint
         found = scene_changes(ref_scan, G_ref, G_res, keypoints, cfg)
         G_res.cache[key] = (found, time.perf_counter() - t)
     return G_res.cache[key]
+
+
+def index_rescan(reloc: Relocalizer, ref_scan, G_ref: SceneGeometry, G_res: SceneGeometry,
+                 instances: Sequence[int]) -> TargetIndex:
+    """The rescan's keypoints and features as the pipeline indexes them. With the change
+    masks (``reloc.cfg.changes``), the masks come first (timed as ``changes``), and only the
+    keypoints where some of ``instances`` may lie are described, at most ``max_target`` of
+    them; the cap applies to those, not to the rescan's keypoints."""
+    masked = reloc.cfg.changes.mode == "mask"
+    keypoints = reloc.target_keypoints(G_res, capped=not masked)
+    changes = rows = None
+    if masked:
+        changes, seconds = _pair_changes(ref_scan, G_ref, G_res, keypoints, reloc.cfg.changes)
+        reloc.timer.add("changes", seconds)
+        rows = np.arange(len(keypoints)) if changes is None else \
+            changes.allowed_rows(instances)
+    target = reloc.index_target(G_res, keypoints, rows)
+    target.changes = changes
+    return target
 
 
 def relocalize_pair(ds: Dataset, reference: str, rescan: str,
@@ -137,16 +156,6 @@ def relocalize_pair(ds: Dataset, reference: str, rescan: str,
     if volume_points is not None:
         G_ref.restrict_volumes(volume_points)
     reloc = Relocalizer(descriptor, cfg, timer, search, store)
-    masked = cfg.changes.mode == "mask"
-    # with the masks, the cap applies to the keypoints described, those some object may match
-    keypoints = reloc.target_keypoints(G_res, capped=not masked)
-    changes = rows = None
-    if masked:
-        changes, seconds = _pair_changes(ref_scan, G_ref, G_res, keypoints, cfg.changes)
-        timer.add("changes", seconds)
-        rows = np.arange(len(keypoints)) if changes is None else \
-            changes.allowed_rows(instances)
-    target = reloc.index_target(G_res, keypoints, rows)
-    target.changes = changes
+    target = index_rescan(reloc, ref_scan, G_ref, G_res, instances)
     poses = [reloc.localize(G_ref, points[inst], target, inst) for inst in instances]
     return PairResult(reference, rescan, poses)
