@@ -64,6 +64,33 @@ def test_the_alignment_of_two_scans_is_found():
     assert np.abs(found[:3, 3] - T[:3, 3]).max() < 0.01
 
 
+@pytest.mark.parametrize("max_matches", [0, 300])
+@pytest.mark.parametrize("mutual", [False, True])
+def test_the_alignment_needs_few_matches(max_matches, mutual, monkeypatch):
+    """A seeded choice of at most ``max_matches`` of the reference's coarse points is
+    matched (0: all) and RANSAC sees only their matches; the room's alignment is found
+    either way."""
+    import rio3d.pose.changes as changes
+
+    seen = []
+    real = changes.ransac_rigid
+    monkeypatch.setattr(changes, "ransac_rigid",
+                        lambda a, b, cfg: seen.append(len(a)) or real(a, b, cfg))
+    pts, nrm, _ = cloud(room())
+    T = make_transform(rotation_z(-0.4), [0.3, 0.8, -0.01])
+    cfg = ChangeConfig(max_matches=max_matches, mutual=mutual)
+    found, fit = align_scans(pts, nrm, apply_transform(T, pts), nrm @ T[:3, :3].T, cfg)
+    assert fit > 0.95
+    assert rotation_angle_deg(found[:3, :3] @ T[:3, :3].T) < 0.5
+    assert np.abs(found[:3, 3] - T[:3, 3]).max() < 0.01
+    if max_matches:
+        assert seen[0] <= max_matches
+    else:
+        assert seen[0] > 300
+    again = align_scans(pts, nrm, apply_transform(T, pts), nrm @ T[:3, :3].T, cfg)
+    assert np.array_equal(again[0], found)  # the choice is seeded
+
+
 def test_each_rescan_point_is_labelled_by_what_explains_it():
     """Box 5 moved: its new faces are unexplained, box 6 is explained by itself (but for
     its bottom, where the floor's points are nearer and face the other way); turned inside
@@ -146,7 +173,8 @@ def _ids_of(points, ref_pts, ref_ids):
 
 
 @pytest.mark.parametrize("kwargs", [{"mode": "on"}, {"voxel": 0}, {"min_fitness": 2},
-                                    {"normal_cos": -2}])
+                                    {"normal_cos": -2}, {"max_matches": -1},
+                                    {"coarse_spacing": 0}])
 def test_settings_are_validated(kwargs):
     with pytest.raises(UsageError, match="ChangeConfig"):
         ChangeConfig(**kwargs)

@@ -39,7 +39,7 @@ from rio3d.geometry.transforms import apply_transform
 from rio3d.pose.matching import match_features
 from rio3d.pose.ransac import RansacConfig, ransac_rigid
 from rio3d.utils.config import check_choice
-from rio3d.volumes.keypoints import uniform_keypoints
+from rio3d.volumes.keypoints import capped_rows, uniform_keypoints
 from rio3d.volumes.scene import voxel_down
 
 UNEXPLAINED = -1
@@ -61,7 +61,14 @@ class ChangeConfig:
             below it nothing is masked.
         mutual: keep only mutual nearest neighbours among the alignment's matches (one
             way is enough in a room that mostly stayed, and costs less).
-        seed: the alignment's RANSAC seed.
+        max_matches: the alignment matches at most this many of the reference's coarse
+            points (a seeded random choice), and RANSAC fits only their matches: a room
+            that mostly stayed needs far fewer, and the cost of matching and of scoring
+            each hypothesis grows with them. 0: every point.
+        coarse_spacing: the first fine ICP round (at three times ``distance``) fits the
+            reference's points on this grid (metres); the last one, at ``distance``, fits
+            them on the 5 cm grid.
+        seed: the alignment's RANSAC seed (and that of the choice of points).
     """
 
     mode: Literal["off", "mask"] = "mask"
@@ -72,6 +79,8 @@ class ChangeConfig:
     normal_cos: float = 0.5
     min_fitness: float = 0.4
     mutual: bool = False
+    max_matches: int = 2000
+    coarse_spacing: float = 0.1
     seed: int = 0
 
     def __post_init__(self) -> None:
@@ -80,9 +89,12 @@ class ChangeConfig:
     def validate(self) -> None:
         """Refuse unknown modes and values out of range (:class:`~rio3d.errors.UsageError`)."""
         check_choice("ChangeConfig", "mode", self.mode, ("off", "mask"))
-        for name in ("voxel", "feature_radius", "ransac_threshold", "distance"):
+        for name in ("voxel", "feature_radius", "ransac_threshold", "distance",
+                     "coarse_spacing"):
             if not getattr(self, name) > 0:
                 raise UsageError(f"ChangeConfig.{name} must be above 0")
+        if self.max_matches < 0:
+            raise UsageError("ChangeConfig.max_matches must not be negative (0: all)")
         if not 0 <= self.min_fitness <= 1 or not -1 <= self.normal_cos <= 1:
             raise UsageError("ChangeConfig.min_fitness must lie in [0, 1] and .normal_cos in "
                              "[-1, 1]")
@@ -136,9 +148,19 @@ def align_scans(ref_points: np.ndarray, ref_normals: np.ndarray, res_points: np.
     b, bn = voxel_down(res_points, res_normals, cfg.voxel)
     if len(a) < 3 or len(b) < 3:
         return np.eye(4), 0.0
-    si, ti, _ = match_features(fpfh_features(a, an, cfg.feature_radius),
-                               fpfh_features(b, bn, cfg.feature_radius), k=1,
-                               mutual=cfg.mutual)
+    fa = fpfh_features(a, an, cfg.feature_radius)
+    fb = fpfh_features(b, bn, cfg.feature_radius)
+    # one match per point one way, so choosing points is choosing matches; mutual matches
+    # are chosen after matching, since they depend on every point
+    rows = capped_rows(len(a), cfg.max_matches or None, cfg.seed)
+    if cfg.mutual:
+        si, ti, _ = match_features(fa, fb, k=1, mutual=True)
+        if len(rows) < len(a):
+            keep = np.isin(si, rows)
+            si, ti = si[keep], ti[keep]
+    else:
+        si, ti, _ = match_features(fa[rows], fb, k=1)
+        si = rows[si]
     r = ransac_rigid(a[si], b[ti], RansacConfig(dof=4, threshold=cfg.ransac_threshold,
                                                 candidates=5, seed=cfg.seed))
     if not r.success:
@@ -151,8 +173,9 @@ def align_scans(ref_points: np.ndarray, ref_normals: np.ndarray, res_points: np.
         if fit > best_fit:
             best, best_fit = T, fit
     tree = res_tree if res_tree is not None else cKDTree(res_points)
+    coarse = uniform_keypoints(ref_points, cfg.coarse_spacing)
+    T, _ = icp_refine(coarse, res_points, res_normals, best, 3 * cfg.distance, 15, tree=tree)
     src = uniform_keypoints(ref_points, 0.05)
-    T, _ = icp_refine(src, res_points, res_normals, best, 3 * cfg.distance, 15, tree=tree)
     T, _ = icp_refine(src, res_points, res_normals, T, cfg.distance, 15, tree=tree)
     d, _ = tree.query(apply_transform(T, src), distance_upper_bound=cfg.distance)
     return T, float(np.isfinite(d).mean())
