@@ -1,5 +1,6 @@
-"""The feature store (rio3d.descriptors.store): features read back byte for byte, a new key
-for any change they depend on, and a benchmark that reads them gives the same predictions."""
+"""The feature store (rio3d.descriptors.store): features (and other named arrays) read back
+byte for byte, a new key for any change they depend on, and a benchmark that reads them
+gives the same predictions."""
 
 import json
 
@@ -107,3 +108,35 @@ def test_a_benchmark_reads_its_features_and_predicts_the_same(tiny_dataset, tmp_
     assert p2 == p3
     assert t2["keypoints_read_from_cache"] > 0
     assert t2["seconds_per_pair"]["descriptors"] == 0
+    assert t2["seconds_per_pair"]["changes"] == 0  # the change masks were read back too
+    assert t1["seconds_per_pair"]["changes"] > 0
+    assert list(cache.glob("changes/*/*.npz"))
+
+
+def test_named_arrays_are_read_back_and_keyed_on_their_inputs(tmp_path):
+    store = FeatureStore(tmp_path)
+    x = np.arange(12.0).reshape(4, 3)
+    calls = []
+
+    def compute():
+        calls.append(1)
+        return {"sum": x.sum(0), "labels": np.array([3, -1], np.int64)}
+
+    a, read_a = store.arrays("demo", {"k": 1}, [x, None], compute)
+    b, read_b = store.arrays("demo", {"k": 1}, [x.copy(), None], compute)
+    assert (read_a, read_b) == (False, True) and len(calls) == 1
+    assert b["labels"].dtype == np.int64
+    for k in a:
+        np.testing.assert_array_equal(a[k], b[k])
+    for settings, inputs in (({"k": 2}, [x, None]), ({"k": 1}, [x + 1e-12, None]),
+                             ({"k": 1}, [x.astype(np.float32), None]), ({"k": 1}, [x])):
+        assert not store.arrays("demo", settings, inputs, compute)[1]
+    assert len(calls) == 5
+    other = FeatureStore(tmp_path / "other")
+    other.arrays("demo", {"k": 1}, [x, None], compute)
+    (path,) = (tmp_path / "other").glob("demo/*/*.npz")
+    path.write_bytes(b"truncated")  # unreadable: computed again, and replaced
+    c, read_c = other.arrays("demo", {"k": 1}, [x, None], compute)
+    assert not read_c and len(calls) == 7
+    np.testing.assert_array_equal(c["sum"], a["sum"])
+    assert other.arrays("demo", {"k": 1}, [x, None], compute)[1]

@@ -243,10 +243,11 @@ def _add_pipeline_options(p: argparse.ArgumentParser) -> None:
     add_weights_option(p)
     add_device_option(p)
     p.add_argument("--feature-cache", type=Path, default=None, metavar="DIR",
-                   help="keep each scan's features in DIR and read them back in later runs "
-                        "(keyed on the scan's content, the method, its settings and weights, "
-                        "and the points; never reused when any of them changes); the results "
-                        "are the same as without it. Default: none, computed every run")
+                   help="keep each scan's features, and each pair's change masks, in DIR "
+                        "and read them back in later runs (keyed on the scans' content, the "
+                        "method, its settings and weights, and the points; never reused when "
+                        "any of them changes); the results are the same as without it. "
+                        "Default: none, computed every run")
     p.add_argument("--threads", type=positive_int, default=None,
                    help="threads for PyTorch, Open3D and BLAS, in each worker (default: the "
                         "libraries' own choice); the results do not depend on it")

@@ -15,13 +15,17 @@ written atomically, so a killed run leaves none half-written. The values are the
 features themselves, byte for byte what the descriptor returns. A descriptor without an
 ``identity`` method, or a scan whose volumes are fused from its RGB-D sequence (whose files
 the digest does not read), is described every time.
+
+Other results that many runs share (the change masks of a pair of scans) are kept the same
+way by :meth:`FeatureStore.arrays`: named arrays in one ``.npz`` file, named by the SHA-256
+of the package version, their kind, their settings and the bytes of every input array.
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -84,3 +88,34 @@ class FeatureStore:
         self.misses += 1
         return feats, False
 
+
+    def arrays(self, kind: str, settings: object, inputs: Sequence[np.ndarray | None],
+               compute: Callable[[], dict[str, np.ndarray]]
+               ) -> tuple[dict[str, np.ndarray], bool]:
+        """Named arrays that depend only on ``settings`` (anything JSON can write) and the
+        ``inputs`` arrays: read from ``<folder>/<kind>/`` when there, else ``compute()`` and
+        kept. Returns ``(arrays, was_read)``."""
+        from rio3d import __version__
+
+        shapes = [None if a is None else [str(np.asarray(a).dtype), list(np.shape(a))]
+                  for a in inputs]
+        head = json.dumps([__version__, kind, settings, shapes], sort_keys=True)
+        h = hashlib.sha256(head.encode())
+        for a in inputs:
+            if a is not None:
+                h.update(np.ascontiguousarray(a).tobytes())
+        path = self.folder / kind / h.hexdigest()[:2] / f"{h.hexdigest()}.npz"
+        if path.is_file():
+            try:
+                with np.load(path, allow_pickle=False) as z:
+                    found = {k: z[k] for k in z.files}
+                self.hits += 1
+                return found, True
+            except (OSError, ValueError, KeyError):
+                pass  # unreadable: computed again and replaced
+        found = compute()
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with atomic_open(path, "wb") as f:
+            np.savez(f, **{k: np.asarray(v) for k, v in found.items()})
+        self.misses += 1
+        return found, False

@@ -39,26 +39,59 @@ def default_instances(ds: Dataset, rescan_id: str) -> list[int]:
     return [e.instance_reference for e in ds.rescan(rescan_id).rigid]
 
 
-def scene_changes(ref_scan, G_ref: SceneGeometry, G_res: SceneGeometry, keypoints: np.ndarray,
-                  cfg: ChangeConfig) -> SceneChanges | None:
-    """The change masks of a pair (:func:`rio3d.pose.changes.detect_changes`): the
-    reference's cloud labelled by its segmentation (each cloud point takes the instance of
-    the nearest labelled vertex), the rescan's cloud and its keypoints ``keypoints``."""
+def change_inputs(ref_scan, G_ref: SceneGeometry, G_res: SceneGeometry,
+                  keypoints: np.ndarray) -> tuple[np.ndarray, ...]:
+    """What :func:`rio3d.pose.changes.detect_changes` reads of a pair: the reference's cloud
+    (points, normals) labelled by its segmentation (each cloud point takes the instance of
+    the nearest labelled vertex), the rescan's cloud, and the rescan keypoints ``keypoints``
+    with their normals."""
     from scipy.spatial import cKDTree
 
     ref_pts, ref_nrm = G_ref.cloud()
     labels = ref_scan.labels
     _, j = cKDTree(labels.vertices).query(ref_pts)
     res_pts, res_nrm = G_res.cloud()
-    return detect_changes(ref_pts, ref_nrm, labels.object_id[j], res_pts, res_nrm, keypoints,
-                          G_res.normals_at(keypoints), cfg, G_res.cloud_tree())
+    kp = np.asarray(keypoints, np.float64)
+    return (ref_pts, ref_nrm, np.asarray(labels.object_id[j], np.int64), res_pts, res_nrm, kp,
+            G_res.normals_at(kp))
+
+
+def scene_changes(ref_scan, G_ref: SceneGeometry, G_res: SceneGeometry, keypoints: np.ndarray,
+                  cfg: ChangeConfig, store: FeatureStore | None = None
+                  ) -> tuple[SceneChanges | None, bool]:
+    """The change masks of a pair (:func:`rio3d.pose.changes.detect_changes` on
+    :func:`change_inputs`), and whether they were read from ``store``: with a store, masks
+    of the same inputs and settings are computed once and read back in later runs."""
+    from rio3d.utils.config import config_to_dict
+
+    inputs = change_inputs(ref_scan, G_ref, G_res, keypoints)
+
+    def compute() -> dict[str, np.ndarray]:
+        found = detect_changes(*inputs, cfg, G_res.cloud_tree())
+        if found is None:
+            return {"found": np.array(False)}
+        return {"found": np.array(True), "alignment": found.alignment,
+                "fitness": np.array(found.fitness), "keypoint_labels": found.keypoint_labels,
+                "cloud_labels": found.cloud_labels}
+
+    if store is None:
+        arrays, read = compute(), False
+    else:
+        arrays, read = store.arrays("changes", config_to_dict(cfg), inputs, compute)
+    if not bool(arrays["found"]):
+        return None, read
+    return SceneChanges(np.asarray(arrays["alignment"], np.float64),
+                        float(arrays["fitness"]), np.asarray(arrays["keypoint_labels"]),
+                        np.asarray(arrays["cloud_labels"])), read
 
 
 def _pair_changes(ref_scan, G_ref: SceneGeometry, G_res: SceneGeometry, keypoints: np.ndarray,
-                  cfg: ChangeConfig) -> tuple[SceneChanges | None, float]:
+                  cfg: ChangeConfig, store: FeatureStore | None = None
+                  ) -> tuple[SceneChanges | None, float, bool]:
     """:func:`scene_changes`, computed once per (reference, rescan geometry, settings,
     keypoints) and kept on the rescan's geometry, so that the methods of a benchmark share it;
-    with the seconds it took, which each method is charged (what it would pay alone)."""
+    with the seconds it took, which each method is charged (what it would pay alone), and
+    whether it was read from ``store``."""
     import time
 
     from rio3d.utils.config import config_to_dict
@@ -68,23 +101,25 @@ def _pair_changes(ref_scan, G_ref: SceneGeometry, G_res: SceneGeometry, keypoint
            array_digest(np.asarray(keypoints, np.float64)))
     if key not in G_res.cache:
         t = time.perf_counter()
-        found = scene_changes(ref_scan, G_ref, G_res, keypoints, cfg)
-        G_res.cache[key] = (found, time.perf_counter() - t)
+        found, read = scene_changes(ref_scan, G_ref, G_res, keypoints, cfg, store)
+        G_res.cache[key] = (found, time.perf_counter() - t, read)
     return G_res.cache[key]
 
 
 def index_rescan(reloc: Relocalizer, ref_scan, G_ref: SceneGeometry, G_res: SceneGeometry,
                  instances: Sequence[int]) -> TargetIndex:
     """The rescan's keypoints and features as the pipeline indexes them. With the change
-    masks (``reloc.cfg.changes``), the masks come first (timed as ``changes``), and only the
-    keypoints where some of ``instances`` may lie are described, at most ``max_target`` of
-    them; the cap applies to those, not to the rescan's keypoints."""
+    masks (``reloc.cfg.changes``), the masks come first (timed as ``changes``, or as
+    ``feature_cache`` where read from the re-localizer's store), and only the keypoints
+    where some of ``instances`` may lie are described, at most ``max_target`` of them; the
+    cap applies to those, not to the rescan's keypoints."""
     masked = reloc.cfg.changes.mode == "mask"
     keypoints = reloc.target_keypoints(G_res, capped=not masked)
     changes = rows = None
     if masked:
-        changes, seconds = _pair_changes(ref_scan, G_ref, G_res, keypoints, reloc.cfg.changes)
-        reloc.timer.add("changes", seconds)
+        changes, seconds, read = _pair_changes(ref_scan, G_ref, G_res, keypoints,
+                                               reloc.cfg.changes, reloc.store)
+        reloc.timer.add("feature_cache" if read else "changes", seconds)
         rows = np.arange(len(keypoints)) if changes is None else \
             changes.allowed_rows(instances)
     target = reloc.index_target(G_res, keypoints, rows)
