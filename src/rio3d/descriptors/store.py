@@ -88,7 +88,6 @@ class FeatureStore:
         self.misses += 1
         return feats, False
 
-
     def arrays(self, kind: str, settings: object, inputs: Sequence[np.ndarray | None],
                compute: Callable[[], dict[str, np.ndarray]]
                ) -> tuple[dict[str, np.ndarray], bool]:
