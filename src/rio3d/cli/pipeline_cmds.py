@@ -162,6 +162,7 @@ class _DEFAULT:
     not import the pipeline; a test checks that they agree)."""
 
     hypotheses = "gravity"
+    k = 5
     candidates = 10
     verify = "free-space"
     verify_refine = 3
@@ -236,8 +237,9 @@ def _add_pipeline_options(p: argparse.ArgumentParser) -> None:
                         "the nearest point of a 3.75 cm lattice (about twice as fast per pair, "
                         f"less accurate) (default {_DEFAULT.learned_evaluation}; 3dmatch is "
                         "always per patch)")
-    p.add_argument("--k", type=positive_int, default=3,
-                   help="nearest neighbours in descriptor space per keypoint (default 3)")
+    p.add_argument("--k", type=positive_int, default=_DEFAULT.k,
+                   help="nearest neighbours in descriptor space per object keypoint (default "
+                        f"{_DEFAULT.k}; the first waves used 3)")
     p.add_argument("--mutual", action="store_true", help="keep mutual nearest neighbours only")
     p.add_argument("--seed", type=int, default=0, help="RANSAC seed (default 0)")
     add_weights_option(p)

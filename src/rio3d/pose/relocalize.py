@@ -75,7 +75,9 @@ class RelocalizerConfig:
     Attributes:
         geometry: volumes, clouds and the Harris detector.
         keypoints: keypoint selection.
-        k: target neighbours per source keypoint in descriptor space.
+        k: target neighbours per source keypoint in descriptor space (5; the first waves
+            used 3, and 5 finds more of the objects' true partners on the development
+            sets for every descriptor: docs/benchmarks.md).
         mutual: keep only mutual nearest neighbours.
         ransac: RANSAC settings (its seed is combined with the instance id; its number of
             candidates is ``candidates``). By default gravity-aware: ``dof=4`` fits a turn
@@ -110,7 +112,7 @@ class RelocalizerConfig:
 
     geometry: GeometryConfig = field(default_factory=GeometryConfig)
     keypoints: KeypointConfig = field(default_factory=KeypointConfig)
-    k: int = 3
+    k: int = 5
     mutual: bool = False
     ransac: RansacConfig = field(default_factory=lambda: RansacConfig(dof=4))
     candidates: int = 10
