@@ -73,20 +73,35 @@ class FeatureStore:
             self.misses += 1
             return compute(), False
         path = self.path(descriptor.name, key)
+
+        def load() -> np.ndarray | None:
+            feats = np.load(path, allow_pickle=False)
+            return feats if feats.shape[0] == len(points) else None
+
+        def save(f, feats: np.ndarray) -> None:
+            np.save(f, np.ascontiguousarray(feats), allow_pickle=False)
+
+        return self._read_or_compute(path, load, save, compute)
+
+    def _read_or_compute(self, path: Path, load: Callable[[], object | None],
+                         save: Callable, compute: Callable[[], object]) -> tuple[object, bool]:
+        """``load()`` where ``path`` is a readable file (None from it: not usable), else
+        ``compute()``, written to ``path`` atomically by ``save(file, value)``; with whether
+        it was read. Counts the hits and misses."""
         if path.is_file():
             try:
-                feats = np.load(path, allow_pickle=False)
-                if feats.shape[0] == len(points):
+                found = load()
+                if found is not None:
                     self.hits += 1
-                    return feats, True
-            except (OSError, ValueError):
+                    return found, True
+            except (OSError, ValueError, KeyError):
                 pass  # unreadable: computed again and replaced
-        feats = compute()
+        value = compute()
         path.parent.mkdir(parents=True, exist_ok=True)
         with atomic_open(path, "wb") as f:
-            np.save(f, np.ascontiguousarray(feats), allow_pickle=False)
+            save(f, value)
         self.misses += 1
-        return feats, False
+        return value, False
 
     def arrays(self, kind: str, settings: object, inputs: Sequence[np.ndarray | None],
                compute: Callable[[], dict[str, np.ndarray]]
@@ -95,26 +110,17 @@ class FeatureStore:
         ``inputs`` arrays: read from ``<folder>/<kind>/`` when there, else ``compute()`` and
         kept. Returns ``(arrays, was_read)``."""
         from rio3d import __version__
+        from rio3d.utils.digest import array_digest
 
-        shapes = [None if a is None else [str(np.asarray(a).dtype), list(np.shape(a))]
-                  for a in inputs]
-        head = json.dumps([__version__, kind, settings, shapes], sort_keys=True)
-        h = hashlib.sha256(head.encode())
-        for a in inputs:
-            if a is not None:
-                h.update(np.ascontiguousarray(a).tobytes())
-        path = self.folder / kind / h.hexdigest()[:2] / f"{h.hexdigest()}.npz"
-        if path.is_file():
-            try:
-                with np.load(path, allow_pickle=False) as z:
-                    found = {k: z[k] for k in z.files}
-                self.hits += 1
-                return found, True
-            except (OSError, ValueError, KeyError):
-                pass  # unreadable: computed again and replaced
-        found = compute()
-        path.parent.mkdir(parents=True, exist_ok=True)
-        with atomic_open(path, "wb") as f:
+        head = json.dumps([__version__, kind, settings], sort_keys=True).encode()
+        key = array_digest(np.frombuffer(head, np.uint8), *inputs)
+        path = self.folder / kind / key[:2] / f"{key}.npz"
+
+        def load() -> dict[str, np.ndarray]:
+            with np.load(path, allow_pickle=False) as z:
+                return {k: z[k] for k in z.files}
+
+        def save(f, found: dict[str, np.ndarray]) -> None:
             np.savez(f, **{k: np.asarray(v) for k, v in found.items()})
-        self.misses += 1
-        return found, False
+
+        return self._read_or_compute(path, load, save, compute)

@@ -115,6 +115,17 @@ class SceneChanges:
     cloud_labels: np.ndarray = field(repr=False)
     """Per point of the rescan's down-sampled cloud."""
 
+    def to_arrays(self) -> dict[str, np.ndarray]:
+        """The fields as named arrays (for a file; :meth:`from_arrays` reads them back)."""
+        return {"alignment": self.alignment, "fitness": np.array(self.fitness),
+                "keypoint_labels": self.keypoint_labels, "cloud_labels": self.cloud_labels}
+
+    @classmethod
+    def from_arrays(cls, arrays: dict[str, np.ndarray]) -> SceneChanges:
+        """The masks from the arrays of :meth:`to_arrays`."""
+        return cls(np.asarray(arrays["alignment"], np.float64), float(arrays["fitness"]),
+                   np.asarray(arrays["keypoint_labels"]), np.asarray(arrays["cloud_labels"]))
+
     def allowed_keypoints(self, instance: int) -> np.ndarray:
         """Rescan keypoints where ``instance`` may lie: not explained by another instance."""
         return allowed(self.keypoint_labels, instance)
@@ -155,9 +166,8 @@ def align_scans(ref_points: np.ndarray, ref_normals: np.ndarray, res_points: np.
     rows = capped_rows(len(a), cfg.max_matches or None, cfg.seed)
     if cfg.mutual:
         si, ti, _ = match_features(fa, fb, k=1, mutual=True)
-        if len(rows) < len(a):
-            keep = np.isin(si, rows)
-            si, ti = si[keep], ti[keep]
+        keep = np.isin(si, rows)
+        si, ti = si[keep], ti[keep]
     else:
         si, ti, _ = match_features(fa[rows], fb, k=1)
         si = rows[si]

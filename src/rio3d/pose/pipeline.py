@@ -66,23 +66,16 @@ def scene_changes(ref_scan, G_ref: SceneGeometry, G_res: SceneGeometry, keypoint
 
     inputs = change_inputs(ref_scan, G_ref, G_res, keypoints)
 
+    if store is None:
+        return detect_changes(*inputs, cfg, G_res.cloud_tree()), False
+
     def compute() -> dict[str, np.ndarray]:
         found = detect_changes(*inputs, cfg, G_res.cloud_tree())
-        if found is None:
-            return {"found": np.array(False)}
-        return {"found": np.array(True), "alignment": found.alignment,
-                "fitness": np.array(found.fitness), "keypoint_labels": found.keypoint_labels,
-                "cloud_labels": found.cloud_labels}
+        return {"found": np.array(found is not None),
+                **({} if found is None else found.to_arrays())}
 
-    if store is None:
-        arrays, read = compute(), False
-    else:
-        arrays, read = store.arrays("changes", config_to_dict(cfg), inputs, compute)
-    if not bool(arrays["found"]):
-        return None, read
-    return SceneChanges(np.asarray(arrays["alignment"], np.float64),
-                        float(arrays["fitness"]), np.asarray(arrays["keypoint_labels"]),
-                        np.asarray(arrays["cloud_labels"])), read
+    arrays, read = store.arrays("changes", config_to_dict(cfg), inputs, compute)
+    return (SceneChanges.from_arrays(arrays) if bool(arrays["found"]) else None), read
 
 
 def _pair_changes(ref_scan, G_ref: SceneGeometry, G_res: SceneGeometry, keypoints: np.ndarray,
