@@ -109,6 +109,11 @@ VARIANTS: dict[str, tuple[str, dict]] = {
     "mask-top3-turn4": _v("the change masks, the 3 best hypotheses at 4 quarter turns each, "
                           "refined and chosen", refine_top=3,
                           **{"changes.mode": "mask", "verify.turns": 4}),
+    **{f"mask-top3-turn4-color{a}": _v(
+        f"the default stage (masks, 3 best refined at 4 turns), a point on the surface only "
+        f"where its colour agrees (within {a} degrees, brightness within a factor 2)",
+        refine_top=3, **{"changes.mode": "mask", "verify.turns": 4,
+                         "verify.color_angle": float(a)}) for a in (5, 10, 20)},
     "mask-search-only": _v("the correspondence-free search alone, its field and the verifier "
                            "with the change masks, 3 best refined at 4 turns (the search "
                            "method's default)", refine_top=3, search={}, matches=False,
@@ -157,7 +162,8 @@ def _stamp(root: Path, method: str, reference: str, rescan: str, cfg: Relocalize
         file_signature(root / s / f) for s in (reference, rescan) for f in (MESH_FILE,
                                                                              LABELS_FILE)]
     key = [__version__, method, weights_digest(method), config_to_dict(cfg.geometry),
-           config_to_dict(cfg.keypoints), cfg.k, cfg.mutual, files]
+           config_to_dict(cfg.keypoints), cfg.k, cfg.mutual,
+           config_to_dict(cfg.match_color), files]
     if masked:  # and the rescan keypoints described, capped after the masks
         key += [config_to_dict(cfg.changes), "described-after-masks"]
     return hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()[:20]
@@ -166,8 +172,10 @@ def _stamp(root: Path, method: str, reference: str, rescan: str, cfg: Relocalize
 def cached_matches(ds: Dataset, method: str, reference: str, rescan: str, cache: Path,
                    geoms: dict, masked: bool = False) -> dict:
     """Each instance's object points and matches for one pair, computed once (a cache file
-    whose stamp differs is computed again). ``masked``: with the change masks
-    (``RelocalizerConfig.changes``), kept in the record as ``changes``. Features are kept in
+    whose stamp differs is computed again); matched without the colour gate
+    (``RelocalizerConfig.match_color``), as when the variants were chosen. ``masked``:
+    with the change masks (``RelocalizerConfig.changes``), kept in the record as
+    ``changes``. Features are kept in
     ``cache/features`` (:mod:`rio3d.descriptors.store`), so the masked matches reuse the
     unmasked ones' features."""
     from rio3d.descriptors import make_descriptor
@@ -176,6 +184,7 @@ def cached_matches(ds: Dataset, method: str, reference: str, rescan: str, cache:
 
     cfg = RelocalizerConfig()
     cfg.changes.mode = "mask" if masked else "off"
+    cfg.match_color.angle = None  # the matches as the variants below were chosen on
     stamp = _stamp(ds.root, method, reference, rescan, cfg, masked)
     path = cache / method / f"{'masked-' if masked else ''}{rescan}.pkl"
     if path.exists():

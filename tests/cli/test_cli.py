@@ -92,3 +92,20 @@ def test_combined_methods_are_checked_part_by_part():
         _methods("fpfh+sift")
     with pytest.raises(UsageError, match="distinct"):
         _methods("shot+shot")
+
+
+def test_colour_options_reach_the_config():
+    from rio3d.cli.pipeline_cmds import _reloc_config
+
+    parser = build_parser()
+    cfg = _reloc_config(parser.parse_args(["benchmark", "root", "--out", "o"]))
+    assert cfg.match_color.angle == 5 and cfg.verify.color_angle is None
+    cfg = _reloc_config(parser.parse_args(
+        ["benchmark", "root", "--out", "o", "--match-color", "0", "--verify-color", "10",
+         "--match-color-neighbours", "8", "--match-color-radius", "0"]))
+    assert cfg.match_color.angle is None and cfg.verify.color_angle == 10
+    assert (cfg.match_color.neighbours, cfg.match_color.radius) == (8, 0)
+    cfg = _reloc_config(parser.parse_args(["benchmark", "root", "--out", "o", "--paper-pose"]))
+    assert cfg.match_color.angle is None and cfg.verify.color_angle is None
+    with pytest.raises(SystemExit):
+        parser.parse_args(["benchmark", "root", "--out", "o", "--match-color", "200"])

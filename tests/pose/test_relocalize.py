@@ -137,3 +137,75 @@ def test_turned_hypotheses_undo_a_quarter_turn(turns):
         assert err < 3
         moved = apply_transform(pose.transform, c[None]) - apply_transform(T, c[None])
         assert np.linalg.norm(moved) < 0.03
+
+
+def test_first_per_source_keeps_the_nearest_k_of_each():
+    from rio3d.pose.matching import first_per_source
+
+    si = np.array([0, 0, 0, 2, 2, 5])
+    ti = np.array([7, 8, 9, 1, 2, 3])
+    a, b = first_per_source(si, ti, 2)
+    assert a.tolist() == [0, 0, 2, 2, 5] and b.tolist() == [7, 8, 1, 2, 3]
+    assert len(first_per_source(np.zeros(0, int), np.zeros(0, int), 3)[0]) == 0
+
+
+def _two_cubes(colored: bool):
+    """A red cube (the object) and a grey cube of the same shape on a floor; the rescan moved
+    the red one."""
+    cube = grid_cloud((0, 0, 0), (0.3, 0.3, 0.3), 0.03)
+    cube = cube[(cube == 0).any(1) | (np.isclose(cube, 0.3)).any(1)]
+    floor = grid_cloud((-1, -1, -0.05), (2.5, 1.5, -0.03), 0.03)
+    grey_cube = cube + [1.5, 0.5, 0]
+    T = make_transform(rotation_z(0.5), [0.4, -0.3, 0.0])
+
+    def scene(red_cube):
+        pts = np.concatenate([red_cube, grey_cube, floor])
+        cols = np.concatenate([np.tile([0.8, 0.1, 0.1], (len(cube), 1)),
+                               np.tile([0.5, 0.5, 0.5], (len(grey_cube) + len(floor), 1))])
+        return SceneGeometry(pts, colors=cols if colored else None)
+
+    return cube, scene(cube), scene(apply_transform(T, cube)), T
+
+
+@pytest.mark.parametrize("colored", [True, False])
+def test_colour_gated_matching_keeps_partners_of_the_objects_colour(colored):
+    """The two cubes have the same FPFH: without colour gating (or without colours) the red
+    cube's keypoints also match the grey one; with it, every match lands on the red cube, and
+    each keypoint keeps at most k of them."""
+    from rio3d.pose.relocalize import MatchColorConfig
+
+    cube, ref, res, T = _two_cubes(colored)
+    plain = Relocalizer(make_descriptor("fpfh"),
+                        RelocalizerConfig(match_color=MatchColorConfig(angle=None)))
+    cfg = RelocalizerConfig(match_color=MatchColorConfig(angle=10))
+    gated = Relocalizer(make_descriptor("fpfh"), cfg)
+    on_red = tree_of(apply_transform(T, cube))
+    _, [(_, tgt_plain)] = plain.correspondences(ref, cube, plain.index_target(res))
+    _, [(src, tgt)] = gated.correspondences(ref, cube, gated.index_target(res))
+    red_share = np.mean(on_red.query(tgt)[0] < 0.03)
+    assert np.mean(on_red.query(tgt_plain)[0] < 0.03) < 0.9
+    if colored:
+        assert red_share == 1.0
+        _, counts = np.unique(src, axis=0, return_counts=True)
+        assert counts.max() <= cfg.k
+        pose = gated.localize(ref, cube, gated.index_target(res), instance=1)
+        c = cube.mean(0, keepdims=True)
+        assert np.linalg.norm(apply_transform(pose.transform, c) -
+                              apply_transform(T, c)) < 0.05
+    else:
+        assert len(tgt) == len(tgt_plain)
+
+
+def tree_of(points):
+    from scipy.spatial import cKDTree
+
+    return cKDTree(points)
+
+
+def test_match_colour_settings_are_validated():
+    from rio3d.errors import UsageError
+    from rio3d.pose.relocalize import MatchColorConfig
+
+    for bad in ({"angle": 0}, {"ratio": 0.9}, {"neighbours": 0}, {"radius": -1}):
+        with pytest.raises(UsageError, match="MatchColorConfig"):
+            RelocalizerConfig(match_color=MatchColorConfig(**bad))

@@ -93,3 +93,44 @@ def test_free_space_needs_normals(floor):
     pts, _, obj, _ = floor
     with pytest.raises(UsageError, match="normals"):
         hypothesis_scores(poses(), obj, None, pts, None, 0.03, VerifyConfig("free-space"))
+
+
+def test_colors_agree_under_shading_but_not_across_hues():
+    from rio3d.pose.verify import colors_agree
+
+    red = np.array([[0.8, 0.2, 0.1]])
+    assert colors_agree(red, red * 0.7, 5, 2.0).all()  # darker: (nearly) the same hue
+    assert not colors_agree(red, red * 0.3, 5, 2.0).any()  # beyond the brightness ratio
+    assert not colors_agree(red, np.array([[0.2, 0.3, 0.8]]), 20, 2.0).any()
+    black = np.array([[0.02, 0.01, 0.015]])  # noise on black: hues far apart, but dark
+    assert colors_agree(black, np.array([[0.015, 0.02, 0.01]]), 10, 2.0).all()
+
+
+def test_colour_tells_the_object_from_a_same_shaped_surface(floor):
+    """The object is a red patch of a floor that is grey elsewhere: shape alone scores a
+    pose on the grey part as high as the right one; with the colour check it scores 0, and
+    where a scan has no colours the check is skipped."""
+    pts, nrm, obj, on = floor
+    cols = np.tile([0.5, 0.5, 0.5], (len(pts), 1))
+    red = (pts[:, 0] <= 0.3 + 1e-9) & (pts[:, 0] >= -1e-9) & (pts[:, 1] >= -1e-9) & \
+        (pts[:, 1] <= 0.3 + 1e-9)
+    cols[red] = [0.8, 0.1, 0.1]
+    obj_c = np.tile([0.75, 0.12, 0.1], (len(obj), 1))
+    Ts = np.stack([np.eye(4), make_transform(translation=[-1.0, -1.0, 0])])
+    plain = hypothesis_scores(Ts, obj, on, pts, nrm, 0.03, VerifyConfig("free-space"),
+                              colors=obj_c, target_colors=cols)
+    np.testing.assert_allclose(plain, [1, 1])
+    cfg = VerifyConfig("free-space", color_angle=10)
+    s = hypothesis_scores(Ts, obj, on, pts, nrm, 0.03, cfg, colors=obj_c, target_colors=cols)
+    np.testing.assert_allclose(s, [1, 0])
+    s = hypothesis_scores(Ts, obj, None, pts, None, 0.03, VerifyConfig("surface",
+                          color_angle=10), colors=obj_c, target_colors=cols)
+    np.testing.assert_allclose(s, [1, 0])
+    np.testing.assert_allclose(hypothesis_scores(Ts, obj, on, pts, nrm, 0.03, cfg), [1, 1])
+
+
+@pytest.mark.parametrize("bad", [{"color_angle": 0}, {"color_angle": 200},
+                                 {"color_ratio": 0.5}])
+def test_colour_settings_are_validated(bad):
+    with pytest.raises(UsageError, match=r"VerifyConfig\.color"):
+        VerifyConfig(**bad)

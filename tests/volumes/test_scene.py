@@ -56,3 +56,39 @@ def test_restricting_again_widens_and_drops_what_was_built():
     unrestricted.volume(0.0375)
     unrestricted.restrict_volumes(right)  # already whole: stays whole
     assert unrestricted.volume(0.0375).shape == room().volume(0.0375).shape
+
+
+def test_colours_are_read_on_first_use_and_scaled_to_one():
+    import pytest
+
+    calls = []
+
+    def source():
+        calls.append(1)
+        return np.array([[255, 0, 0], [0, 255, 0], [0, 0, 255]], np.uint8)
+
+    G = SceneGeometry(np.eye(3), colors=source)
+    assert not calls
+    np.testing.assert_allclose(G.colors[[0, 2]], [[1, 0, 0], [0, 0, 1]])
+    # balanced by the grey world: every channel's mean is already 1/3 here
+    np.testing.assert_allclose(G.colors_at(np.array([[0.9, 0.1, 0], [0, 0, 1.1]])),
+                               [[1, 0, 0], [0, 0, 1]])
+    G.colors_at(np.zeros((1, 3)))
+    assert len(calls) == 1
+    assert SceneGeometry(np.eye(3)).colors_at(np.zeros((1, 3))) is None
+    assert SceneGeometry(np.eye(3)).cloud_colors() is None
+    with pytest.raises(ValueError, match="2 colours for 3 vertices"):
+        _ = SceneGeometry(np.eye(3), colors=np.ones((2, 3))).colors
+
+
+def test_balanced_colours_undo_a_scans_exposure_and_white_balance():
+    rng = np.random.default_rng(0)
+    c = rng.uniform(0.1, 0.9, (50, 3))
+    v = rng.normal(size=(50, 3))
+    a = SceneGeometry(v, colors=c)
+    b = SceneGeometry(v, colors=c * 0.7 * np.array([1.1, 0.95, 0.9]))
+    np.testing.assert_allclose(a.colors_at(v), b.colors_at(v) * (a.colors.mean() /
+                                                                 b.colors.mean()))
+    from rio3d.pose.verify import colors_agree
+
+    assert colors_agree(a.mean_colors(v, 0.0), b.mean_colors(v, 0.0), 3, 1.5).all()

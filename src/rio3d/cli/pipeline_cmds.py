@@ -5,7 +5,14 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from rio3d.cli.types import SPLIT_NAMES, non_negative_int, positive_float, positive_int
+from rio3d.cli.types import (
+    SPLIT_NAMES,
+    angle_degrees,
+    non_negative_float,
+    non_negative_int,
+    positive_float,
+    positive_int,
+)
 from rio3d.errors import UsageError
 
 
@@ -25,6 +32,10 @@ def _reloc_config(args: argparse.Namespace):
     cfg.verify.refine_top = args.verify_refine
     cfg.verify.distance = args.verify_distance
     cfg.verify.turns = args.verify_turns
+    cfg.verify.color_angle = args.verify_color or None
+    cfg.match_color.angle = args.match_color or None
+    cfg.match_color.neighbours = args.match_color_neighbours
+    cfg.match_color.radius = args.match_color_radius
     cfg.changes.mode = args.changes
     cfg.learned_evaluation = args.learned_evaluation
     cfg.device = args.device
@@ -32,6 +43,7 @@ def _reloc_config(args: argparse.Namespace):
     if args.paper_pose:
         cfg.ransac.dof, cfg.candidates, cfg.refine = 6, 1, "none"
         cfg.verify.refine_top, cfg.verify.turns, cfg.changes.mode = 0, 1, "off"
+        cfg.match_color.angle = cfg.verify.color_angle = None
     cfg.validate()
     return cfg
 
@@ -168,6 +180,10 @@ class _DEFAULT:
     verify_refine = 3
     verify_distance = 0.03
     verify_turns = 4
+    verify_color = 0.0
+    match_color = 5.0
+    match_color_neighbours = 20
+    match_color_radius = 0.03
     changes = "mask"
     learned_evaluation = "patch"
 
@@ -221,6 +237,28 @@ def _add_pipeline_options(p: argparse.ArgumentParser) -> None:
                    help="also try each refined hypothesis turned about the vertical by every "
                         "multiple of 360/N degrees (4: the quarter turns), refined and scored "
                         f"again (default {_DEFAULT.verify_turns}; 1: none)")
+    p.add_argument("--match-color", type=angle_degrees, default=_DEFAULT.match_color,
+                   metavar="DEG",
+                   help="match each object keypoint only to rescan keypoints whose mean colour "
+                        "(within 3 cm) agrees with its own: RGB vectors at most DEG degrees "
+                        "apart, brightness within a factor 2 (default "
+                        f"{_DEFAULT.match_color:g}; 0: off; skipped where a scan has no "
+                        "colours)")
+    p.add_argument("--match-color-neighbours", type=positive_int,
+                   default=_DEFAULT.match_color_neighbours, metavar="N",
+                   help="with --match-color, the k kept are the nearest in descriptor space "
+                        f"among the N nearest that agree in colour (default "
+                        f"{_DEFAULT.match_color_neighbours}; N = k only drops matches)")
+    p.add_argument("--match-color-radius", type=non_negative_float,
+                   default=_DEFAULT.match_color_radius, metavar="M",
+                   help="with --match-color, a keypoint's colour is the mean of the scan's "
+                        f"vertices within M metres (default {_DEFAULT.match_color_radius}; 0: "
+                        "the nearest vertex's)")
+    p.add_argument("--verify-color", type=angle_degrees, default=_DEFAULT.verify_color,
+                   metavar="DEG",
+                   help="in scoring, an object point counts as on the rescan's surface only "
+                        "where its colour agrees with the rescan's there (within DEG degrees, "
+                        f"brightness within a factor 2) (default {_DEFAULT.verify_color:g}: off)")
     p.add_argument("--changes", choices=("mask", "off"), default=_DEFAULT.changes,
                    help="mask: align the pair's scans (FPFH and RANSAC on the whole rooms, "
                         "no ground truth) and keep each object off rescan surface that another "
@@ -228,7 +266,8 @@ def _add_pipeline_options(p: argparse.ArgumentParser) -> None:
                         f"no masks (default {_DEFAULT.changes})")
     p.add_argument("--paper-pose", action="store_true",
                    help="the paper's pose stage: 6-DoF RANSAC's own choice, no ICP (overrides "
-                        "--hypotheses, --candidates, --verify-refine, --verify-turns, --changes "
+                        "--hypotheses, --candidates, --verify-refine, --verify-turns, --changes, "
+                        "--match-color, --verify-color "
                         "and --refine)")
     p.add_argument("--learned-evaluation", choices=("patch", "dense"),
                    default=_DEFAULT.learned_evaluation,

@@ -7,7 +7,8 @@ from collections.abc import Callable
 
 from rio3d.dataset.root import SPLIT_NAMES
 
-__all__ = ["SPLIT_NAMES", "non_negative_int", "positive_float", "positive_int", "share"]
+__all__ = ["SPLIT_NAMES", "angle_degrees", "non_negative_float", "non_negative_int",
+           "positive_float", "positive_int", "share"]
 
 
 def _bounded(kind: type, lo: float, inclusive: bool, what: str, hi: float | None = None
@@ -35,7 +36,11 @@ positive_int = _bounded(int, 1, True, "a whole number")
 """An integer of at least 1."""
 non_negative_int = _bounded(int, 0, True, "a whole number")
 """An integer of at least 0."""
+non_negative_float = _bounded(float, 0.0, True, "a number")
+"""A number of at least 0."""
 positive_float = _bounded(float, 0.0, False, "a number")
 """A number above 0."""
+angle_degrees = _bounded(float, 0.0, True, "a number of degrees from 0 to 180", hi=180.0)
+"""An angle from 0 to 180 degrees (0 often means: off)."""
 share = _bounded(float, 0.0, True, "a number from 0 to 1", hi=1.0)
 """A number from 0 to 1."""

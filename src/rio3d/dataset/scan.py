@@ -49,6 +49,14 @@ class Scan:
         return read_obj(self.path / MESH_FILE)
 
     @cached_property
+    def vertex_colors(self) -> np.ndarray | None:
+        """``(N, 3)`` uint8 colours of the mesh's vertices: the OBJ's own, else sampled from
+        its texture (``mesh.refined.mtl`` and the image it names), else None."""
+        from rio3d.dataset.texture import mesh_vertex_colors
+
+        return mesh_vertex_colors(self.mesh, self.path, MTL_FILE)
+
+    @cached_property
     def labels(self) -> LabelledMesh:
         """``labels.instances.annotated.v2.ply`` with every vertex property."""
         self._require()

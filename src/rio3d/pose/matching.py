@@ -53,3 +53,16 @@ def match_features(source: np.ndarray, target: np.ndarray, k: int = 1, mutual: b
         keep = best_src_of_tgt[ti] == si
         si, ti, di = si[keep], ti[keep], di[keep]
     return si, ti, di.astype(np.float32)
+
+
+def first_per_source(source_index: np.ndarray, target_index: np.ndarray, k: int
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    """The first ``k`` matches of each source index, in their order (matches sorted by
+    source, then by distance, as :func:`match_features` returns them)."""
+    si, ti = np.asarray(source_index, np.int64), np.asarray(target_index, np.int64)
+    if len(si) == 0:
+        return si, ti
+    starts = np.r_[0, np.flatnonzero(np.diff(si)) + 1]
+    rank = np.arange(len(si)) - np.repeat(starts, np.diff(np.r_[starts, len(si)]))
+    keep = rank < k
+    return si[keep], ti[keep]

@@ -22,10 +22,10 @@ from rio3d.errors import UsageError
 from rio3d.geometry.icp import icp_refine
 from rio3d.geometry.transforms import apply_transform, turn_about
 from rio3d.pose.changes import UNEXPLAINED, ChangeConfig, SceneChanges
-from rio3d.pose.matching import match_features
+from rio3d.pose.matching import first_per_source, match_features
 from rio3d.pose.ransac import RansacConfig, ransac_rigid
 from rio3d.pose.search import SearchConfig, search_field, search_hypotheses
-from rio3d.pose.verify import VerifyConfig, hypothesis_scores
+from rio3d.pose.verify import VerifyConfig, colors_agree, hypothesis_scores
 from rio3d.utils.config import check_choice
 from rio3d.utils.device import DEVICES
 from rio3d.utils.timing import Timer
@@ -69,6 +69,43 @@ class KeypointConfig:
 
 
 @dataclass
+class MatchColorConfig:
+    """Colour-gated matching: each object keypoint keeps its ``k`` nearest rescan keypoints
+    in descriptor space among the ``neighbours`` nearest whose colour agrees with its own
+    (:func:`~rio3d.pose.verify.colors_agree`, each keypoint's colour the mean of the scan's
+    vertices within ``radius``). Shape descriptors match a keypoint to any surface of the
+    same shape; the colour removes the partners on other furniture before RANSAC sees
+    them. Where either scan has no colours, matching is as without it.
+
+    The colours compared are each scan's white-balanced ones
+    (:meth:`~rio3d.volumes.scene.SceneGeometry.balanced_colors`). The defaults were chosen
+    on the development sets (docs/benchmarks.md, "Colour-gated matching").
+
+    Attributes:
+        angle: the largest angle (degrees) between the two RGB vectors (5); None: off.
+        ratio: the largest ratio of their brightnesses (either way).
+        neighbours: how many descriptor neighbours are looked at for the ``k`` kept (at
+            least ``k``; ``k`` itself only drops matches).
+        radius: the neighbourhood whose mean colour is a keypoint's (metres).
+    """
+
+    angle: float | None = 5.0
+    ratio: float = 2.0
+    neighbours: int = 20
+    radius: float = 0.03
+
+    def validate(self) -> None:
+        """Refuse values out of range (:class:`~rio3d.errors.UsageError`)."""
+        if self.angle is not None and not 0 < self.angle <= 180:
+            raise UsageError("MatchColorConfig.angle must lie in (0, 180] degrees (or None)")
+        if not self.ratio >= 1:
+            raise UsageError("MatchColorConfig.ratio must be at least 1")
+        if self.neighbours < 1 or not self.radius >= 0:
+            raise UsageError("MatchColorConfig.neighbours must be at least 1 and .radius not "
+                             "negative")
+
+
+@dataclass
 class RelocalizerConfig:
     """Settings of the re-localization pipeline.
 
@@ -104,6 +141,8 @@ class RelocalizerConfig:
         device: where the learned descriptors' networks run: ``cpu`` (the default; the
             only one with byte-identical results for any thread count), ``cuda`` or
             ``auto`` (:mod:`rio3d.utils.device`). The rest of the pipeline runs on the CPU.
+        match_color: colour-gated matching (:class:`MatchColorConfig`): by default an object
+            keypoint is matched only to rescan keypoints of its colour.
         changes: the change masks (:mod:`rio3d.pose.changes`): with ``mode="mask"`` (the
             default) the pair's scans are aligned, each object is matched only to rescan
             keypoints that no other reference instance explains, and the verifier counts
@@ -120,6 +159,7 @@ class RelocalizerConfig:
         "free-space", refine_top=3, turns=4))
     refine: Literal["icp", "none"] = "icp"
     icp_distance: float = 0.05
+    match_color: MatchColorConfig = field(default_factory=MatchColorConfig)
     combine: Literal["hypotheses", "matches"] = "hypotheses"
     learned_evaluation: Literal["patch", "dense"] = "patch"
     device: Literal["cpu", "cuda", "auto"] = "cpu"
@@ -148,6 +188,7 @@ class RelocalizerConfig:
         self.ransac.validate()
         self.verify.validate()
         self.changes.validate()
+        self.match_color.validate()
 
 
 @dataclass
@@ -192,9 +233,18 @@ class TargetIndex:
     """The sorted rows of ``keypoints`` whose features are held, in that order (the feature
     arrays have one row each); None: every keypoint's. Objects are matched only to these."""
 
+    _colors: dict = field(default_factory=dict, repr=False)
+
     @property
     def all_features(self) -> tuple[np.ndarray, ...]:
         return (self.features, *self.more_features)
+
+    def keypoint_colors(self, radius: float) -> np.ndarray | None:
+        """The keypoints' mean colours within ``radius`` (computed once), or None where the
+        rescan has no colours (:meth:`SceneGeometry.mean_colors`)."""
+        if radius not in self._colors:
+            self._colors[radius] = self.geometry.mean_colors(self.keypoints, radius)
+        return self._colors[radius]
 
 
 class Relocalizer:
@@ -331,13 +381,25 @@ class Relocalizer:
             return np.zeros((0, 3)), []
         kp = self.object_keypoints(source, object_points)
         rows = self._target_rows(target, instance)
+        mc = self.cfg.match_color
+        kc = tc = None
+        if mc.angle is not None:
+            with self.timer("matching"):  # the gate's colours are part of matching
+                kc = source.mean_colors(kp, mc.radius)
+                tc = target.keypoint_colors(mc.radius) if kc is not None else None
+        gated = kc is not None and tc is not None
+        k = max(self.cfg.k, mc.neighbours) if gated else self.cfg.k
         out = []
         for d, tf in zip(self.descriptors, self._target_features(target, rows), strict=True):
             feats = self._describe(d, source, kp)
             with self.timer("matching"):
-                si, ti, _ = match_features(feats, tf, self.cfg.k, self.cfg.mutual)
-            if rows is not None:
-                ti = rows[ti]
+                si, ti, _ = match_features(feats, tf, k, self.cfg.mutual)
+                if rows is not None:
+                    ti = rows[ti]
+                if gated:
+                    keep = colors_agree(kc[si], tc[ti], mc.angle, mc.ratio)
+                    si, ti = si[keep], ti[keep]
+                    si, ti = first_per_source(si, ti, self.cfg.k)
             out.append((kp[si], target.keypoints[ti]))
         return kp, out
 
@@ -381,9 +443,10 @@ class Relocalizer:
                                      changes.cloud_labels == UNEXPLAINED)
                 searched = [(T, np.zeros(0, bool)) for T in
                             search_hypotheses(obj, field, pts, nrm, self.search, tree)]
-        chosen = self._choose(cands, obj, obj_n, geometry, allowed)
+        obj_c = source.colors_at(obj) if cfg.verify.color_angle is not None else None
+        chosen = self._choose(cands, obj, obj_n, geometry, allowed, obj_c)
         if searched:
-            found = self._choose(searched, obj, obj_n, geometry, allowed)
+            found = self._choose(searched, obj, obj_n, geometry, allowed, obj_c)
             # the search's pose replaces the descriptors' only when clearly better
             if chosen is None or found[3] > chosen[3] + self.search.margin:
                 chosen = found
@@ -396,11 +459,12 @@ class Relocalizer:
 
     def _choose(self, cands: list[tuple[np.ndarray, np.ndarray]], obj: np.ndarray,
                 obj_n: np.ndarray | None, geometry: SceneGeometry,
-                allowed: np.ndarray | None = None
+                allowed: np.ndarray | None = None, source_colors: np.ndarray | None = None
                 ) -> tuple[np.ndarray, int, tuple[np.ndarray, float], float] | None:
         """The verifier's choice among hypotheses ``(transform, inlier mask)`` and its
         refinement: ``(coarse transform, inliers, (refined transform, ICP fitness), score
-        of the refined pose)``, or None without hypotheses."""
+        of the refined pose)``, or None without hypotheses. ``source_colors``: the colours
+        of ``obj``'s points, for the verifier's colour check."""
         if not cands:
             return None
         cfg = self.cfg
@@ -409,10 +473,14 @@ class Relocalizer:
         vc = cfg.verify
         thr = vc.distance or cfg.ransac.threshold
 
+        colors = target_colors = None
+        if vc.color_angle is not None:
+            colors, target_colors = source_colors, geometry.cloud_colors()
+
         def scores(Ts: list[np.ndarray]) -> np.ndarray:
             with self.timer("ransac"):
                 return hypothesis_scores(np.stack(Ts), obj, obj_n, pts, nrm, thr, vc, tree,
-                                         allowed)
+                                         allowed, colors, target_colors)
 
         first = scores([T for T, _ in cands]) if len(cands) > 1 or self.search else None
         icp = cfg.refine == "icp"

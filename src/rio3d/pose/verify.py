@@ -16,6 +16,12 @@ moves the whole object by each candidate and scores how it sits in the rescan:
     one that fails to reach a surface. Points far from every rescan surface, or beside one
     (past its edge), are unknown and count neither way.
 
+With ``color_angle`` set, a point counts as on the surface only where its colour also agrees
+with the rescan's there (:func:`colors_agree`: the angle between the two RGB vectors, which
+shading scales but does not turn, and their brightness ratio); where either scan has no
+colours, the check is skipped. This tells an object from the furniture it was wrongly put
+on, whose shape often fits as well.
+
 The rescan's normals face the free side (the fused mesh's faces do, and estimated normals of
 a point cloud are turned towards the room's middle; see
 :class:`~rio3d.volumes.scene.SceneGeometry`), so this needs neither the RGB-D sequence nor a
@@ -56,6 +62,10 @@ class VerifyConfig:
             the quarter turns), each refined and scored again; 1 tries none. Descriptors
             of a box-like object often match its other faces, which RANSAC then fits a
             quarter or half turn wrong at the right place.
+        color_angle: the largest angle (degrees) between an object point's RGB and the
+            rescan's where it lands for the point to count as on the surface; None: colour
+            is not looked at.
+        color_ratio: the largest ratio of their brightnesses (either way).
     """
 
     score: Literal["surface", "free-space"] = "surface"
@@ -65,6 +75,8 @@ class VerifyConfig:
     refine_top: int = 0
     distance: float | None = 0.03
     turns: int = 1
+    color_angle: float | None = None
+    color_ratio: float = 2.0
 
     def __post_init__(self) -> None:
         self.validate()
@@ -81,13 +93,37 @@ class VerifyConfig:
             raise UsageError("VerifyConfig.turns must be at least 1")
         if self.distance is not None and not self.distance > 0:
             raise UsageError("VerifyConfig.distance must be above 0 (or None)")
+        if self.color_angle is not None and not 0 < self.color_angle <= 180:
+            raise UsageError("VerifyConfig.color_angle must lie in (0, 180] degrees (or None)")
+        if not self.color_ratio >= 1:
+            raise UsageError("VerifyConfig.color_ratio must be at least 1")
+
+
+COLOR_FLOOR = 0.05
+"""Added to every channel before colours are compared, so that the hue of a near-black
+point (mostly sensor noise) weighs little."""
+
+
+def colors_agree(a: np.ndarray, b: np.ndarray, max_angle_deg: float, max_ratio: float
+                 ) -> np.ndarray:
+    """Per row, whether two RGB colours (in [0, 1]) agree: the angle between the vectors
+    (each channel raised by :data:`COLOR_FLOOR`) at most ``max_angle_deg``, and the ratio of
+    their lengths at most ``max_ratio`` either way. Shading and exposure scale a colour, so
+    the angle holds under them; the ratio bounds how far."""
+    a = np.asarray(a, np.float64) + COLOR_FLOOR
+    b = np.asarray(b, np.float64) + COLOR_FLOOR
+    na, nb = np.linalg.norm(a, axis=1), np.linalg.norm(b, axis=1)
+    cos = np.einsum("ij,ij->i", a, b) / (na * nb)
+    return (cos >= np.cos(np.radians(max_angle_deg))) & \
+        (np.abs(np.log(na / nb)) <= np.log(max_ratio))
 
 
 def hypothesis_scores(transforms: np.ndarray, points: np.ndarray, normals: np.ndarray | None,
                       target_points: np.ndarray, target_normals: np.ndarray | None,
                       threshold: float, cfg: VerifyConfig | None = None,
-                      tree: cKDTree | None = None, allowed: np.ndarray | None = None
-                      ) -> np.ndarray:
+                      tree: cKDTree | None = None, allowed: np.ndarray | None = None,
+                      colors: np.ndarray | None = None,
+                      target_colors: np.ndarray | None = None) -> np.ndarray:
     """The score of each hypothesis (higher is better).
 
     Args:
@@ -101,6 +137,9 @@ def hypothesis_scores(transforms: np.ndarray, points: np.ndarray, normals: np.nd
         allowed: per target point, whether the object may lie there (the change masks of
             :mod:`rio3d.pose.changes`: not surface of another, unmoved instance); an object
             point counts as on the surface only at an allowed point. None: everywhere.
+        colors, target_colors: RGB in [0, 1] of the object's and the rescan's points; with
+            ``cfg.color_angle`` set and both given, a point counts as on the surface only
+            where the colours agree (:func:`colors_agree`).
     """
     cfg = cfg or VerifyConfig()
     Ts = np.asarray(transforms, dtype=np.float64).reshape(-1, 4, 4)
@@ -108,14 +147,24 @@ def hypothesis_scores(transforms: np.ndarray, points: np.ndarray, normals: np.nd
     if len(P) == 0:
         return np.zeros(len(Ts))
     tree = tree or cKDTree(target_points)
+    use_color = cfg.color_angle is not None and colors is not None and \
+        target_colors is not None
+    if use_color:
+        C = np.asarray(colors, np.float64).reshape(-1, 3)
+        QC = np.asarray(target_colors, np.float64).reshape(-1, 3)
+
+    def same_color(j: np.ndarray) -> np.ndarray | bool:
+        return colors_agree(C, QC[j], cfg.color_angle, cfg.color_ratio) if use_color else True
+
     if cfg.score == "surface":
         out = []
         for T in Ts:
             d, j = tree.query(apply_transform(T, P), distance_upper_bound=threshold)
             near = d < threshold
+            jj = np.where(near, j, 0)
             if allowed is not None:
-                near &= np.asarray(allowed)[np.where(near, j, 0)]
-            out.append(float(np.mean(near)))
+                near &= np.asarray(allowed)[jj]
+            out.append(float(np.mean(near & same_color(jj))))
         return np.array(out)
     if normals is None or target_normals is None:
         raise UsageError("the free-space score needs the normals of the object and the rescan")
@@ -136,5 +185,6 @@ def hypothesis_scores(transforms: np.ndarray, points: np.ndarray, normals: np.nd
         signed = np.einsum("ij,ij->i", moved - Q[jj], QN[jj])
         # in front of the surface (mostly along its normal, not past its edge)
         free = found & ~near & (signed > threshold) & (signed >= np.sqrt(0.5) * d)
-        out.append(float(np.mean(near & agree)) - cfg.free_weight * float(np.mean(free)))
+        on = near & agree & same_color(jj)
+        out.append(float(np.mean(on)) - cfg.free_weight * float(np.mean(free)))
     return np.array(out)

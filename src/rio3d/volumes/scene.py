@@ -8,7 +8,9 @@ Harris response.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from functools import partial
 from typing import Literal
 
 import numpy as np
@@ -61,8 +63,10 @@ class SceneGeometry:
 
     def __init__(self, vertices: np.ndarray, faces: np.ndarray | None = None,
                  normals: np.ndarray | None = None, cfg: GeometryConfig | None = None,
-                 sequence=None, name: str = "") -> None:
+                 sequence=None, name: str = "",
+                 colors: np.ndarray | Callable[[], np.ndarray | None] | None = None) -> None:
         self.vertices = np.asarray(vertices, dtype=np.float64)
+        self._colors = colors
         self.faces = None if faces is None or len(faces) == 0 else np.asarray(faces, np.int64)
         self._normals = normals
         self._given_normals = normals  # (``_normals`` is filled on demand)
@@ -88,7 +92,8 @@ class SceneGeometry:
         cfg = cfg or GeometryConfig()
         m = scan.mesh
         seq = scan if cfg.tsdf_source == "sequence" and scan.has_sequence else None
-        return cls(m.vertices, m.faces, cfg=cfg, sequence=seq, name=scan.scan_id)
+        return cls(m.vertices, m.faces, cfg=cfg, sequence=seq, name=scan.scan_id,
+                   colors=partial(getattr, scan, "vertex_colors"))
 
     def content_digest(self) -> str | None:
         """The SHA-256 of what derived data depends on: the vertices, faces and given normals,
@@ -109,6 +114,38 @@ class SceneGeometry:
             self.cache[key] = array_digest(np.frombuffer(head, np.uint8), self.vertices,
                                            self.faces, self._given_normals, region)
         return self.cache[key]
+
+    @property
+    def colors(self) -> np.ndarray | None:
+        """Per-vertex RGB in [0, 1] (for the verifier's colour check), or None where the scan
+        has none; given as an array, or as a function called on first use (a scan's texture
+        is read only when a colour is asked for)."""
+        if callable(self._colors):
+            self._colors = self._colors()
+        if self._colors is None:
+            return None
+        c = np.asarray(self._colors, np.float64).reshape(-1, 3)
+        if len(c) != len(self.vertices):
+            raise ValueError(f"scan {self.name!r}: {len(c)} colours for "
+                             f"{len(self.vertices)} vertices")
+        if np.asarray(self._colors).dtype == np.uint8:
+            c = c / 255.0
+        self._colors = c
+        return c
+
+    def balanced_colors(self) -> np.ndarray | None:
+        """:attr:`colors` white-balanced by the grey-world rule: each channel divided by its
+        mean over the scan's vertices and multiplied by the mean of the three, so that two
+        scans of one room whose exposure or white balance differ (a real rescan's do) agree
+        again, while a colour's brightness relative to the room's is kept. What the colour
+        steps of the pose stage compare; None without colours."""
+        c = self.colors
+        if c is None:
+            return None
+        if "balanced-colors" not in self.cache:
+            m = np.maximum(c.mean(axis=0), 1e-6)
+            self.cache["balanced-colors"] = c * (m.mean() / m)
+        return self.cache["balanced-colors"]
 
     @property
     def is_point_cloud(self) -> bool:
@@ -147,12 +184,52 @@ class SceneGeometry:
     def normals_at(self, points: np.ndarray) -> np.ndarray:
         """The vertex normal of the scan vertex nearest each point (for points taken from
         the scan's own vertices, their normals)."""
+        _, j = self._vertex_tree().query(np.asarray(points, dtype=np.float64))
+        return self.vertex_normals()[j]
+
+    def _vertex_tree(self):
         if "vertex-tree" not in self.cache:
             from scipy.spatial import cKDTree
 
             self.cache["vertex-tree"] = cKDTree(self.vertices)
-        _, j = self.cache["vertex-tree"].query(np.asarray(points, dtype=np.float64))
-        return self.vertex_normals()[j]
+        return self.cache["vertex-tree"]
+
+    def colors_at(self, points: np.ndarray) -> np.ndarray | None:
+        """The (balanced, :meth:`balanced_colors`) colour of the scan vertex nearest each
+        point, ``(N, 3)``; None when the scan has no colours."""
+        c = self.balanced_colors()
+        if c is None:
+            return None
+        return c[self._vertex_tree().query(np.asarray(points, np.float64))[1]]
+
+    def mean_colors(self, points: np.ndarray, radius: float, most: int = 16
+                    ) -> np.ndarray | None:
+        """The mean (balanced) colour of the (at most ``most``) scan vertices nearest each
+        point within ``radius`` (the nearest vertex's where none is that near), ``(N, 3)``;
+        None when the scan has no colours."""
+        colors = self.balanced_colors()
+        if colors is None:
+            return None
+        p = np.asarray(points, np.float64).reshape(-1, 3)
+        if radius <= 0 or len(p) == 0:
+            return self.colors_at(p)
+        d, j = self._vertex_tree().query(p, k=most, distance_upper_bound=radius)
+        near = np.isfinite(d)
+        near[:, 0] |= ~near.any(axis=1)  # nothing within radius: the nearest vertex
+        if not np.isfinite(d[:, 0]).all():
+            j[:, 0] = np.where(np.isfinite(d[:, 0]), j[:, 0],
+                               self._vertex_tree().query(p)[1])
+        c = colors[np.where(near, j, 0)] * near[..., None]
+        return c.sum(axis=1) / near.sum(axis=1, keepdims=True)
+
+    def cloud_colors(self) -> np.ndarray | None:
+        """The (balanced) colours of :meth:`cloud`'s points (their nearest vertices'), or
+        None."""
+        if self.colors is None:
+            return None
+        if "cloud-colors" not in self.cache:
+            self.cache["cloud-colors"] = self.colors_at(self.cloud()[0])
+        return self.cache["cloud-colors"]
 
     # volumes --------------------------------------------------------------------------------
     def restrict_volumes(self, points: np.ndarray, margin: float = VOLUME_MARGIN) -> None:
