@@ -2,9 +2,10 @@
 
 For a (reference, rescan) pair: Harris keypoints and descriptors of the whole rescan once;
 then, for each object of the reference, keypoints on its labelled vertices, their
-descriptors, k-nearest-neighbour matches into the rescan's, RANSAC and Kabsch on the
-inliers. The result is the object's reference-to-rescan transform, the quantity the
-benchmark scores.
+descriptors, k-nearest-neighbour matches into the rescan's (by default only among rescan
+keypoints of the object keypoint's colour, :class:`MatchColorConfig`), RANSAC and Kabsch on
+the inliers, the verifier's choice and ICP. The result is the object's reference-to-rescan
+transform, the quantity the benchmark scores.
 """
 
 from __future__ import annotations
@@ -376,7 +377,8 @@ class Relocalizer:
         """The object's keypoints and, per descriptor, its putative matches into the target:
         ``(keypoints, [(object points matched, rescan points matched), ...])``. With the
         target's change masks, only rescan keypoints where ``instance`` may lie are
-        matched."""
+        matched; with ``cfg.match_color`` (and colours in both scans), only those whose
+        colour agrees with the object keypoint's (:class:`MatchColorConfig`)."""
         if not self.descriptors:
             return np.zeros((0, 3)), []
         kp = self.object_keypoints(source, object_points)
