@@ -25,6 +25,7 @@ from __future__ import annotations
 import argparse
 import hashlib
 import sys
+from functools import cached_property
 
 import numpy as np
 
@@ -80,8 +81,6 @@ def main(argv: list[str] | None = None) -> int:
             return c
         return shift(c, self.scan_id, args.exposure, args.balance, args.seed,
                      self.mesh.vertices, args.local, args.period)
-
-    from functools import cached_property
 
     Scan.vertex_colors = cached_property(shifted)
     Scan.vertex_colors.__set_name__(Scan, "vertex_colors")

@@ -3,6 +3,7 @@ end to end on a constructed pair (the scores themselves: tests/pose/test_verify.
 
 import numpy as np
 import pytest
+from scipy.spatial import cKDTree
 
 from rio3d.descriptors import make_descriptor, make_descriptors
 from rio3d.geometry.rotations import rotation_z
@@ -179,7 +180,7 @@ def test_colour_gated_matching_keeps_partners_of_the_objects_colour(colored):
                         RelocalizerConfig(match_color=MatchColorConfig(angle=None)))
     cfg = RelocalizerConfig(match_color=MatchColorConfig(angle=10))
     gated = Relocalizer(make_descriptor("fpfh"), cfg)
-    on_red = tree_of(apply_transform(T, cube))
+    on_red = cKDTree(apply_transform(T, cube))
     _, [(_, tgt_plain)] = plain.correspondences(ref, cube, plain.index_target(res))
     _, [(src, tgt)] = gated.correspondences(ref, cube, gated.index_target(res))
     red_share = np.mean(on_red.query(tgt)[0] < 0.03)
@@ -194,12 +195,6 @@ def test_colour_gated_matching_keeps_partners_of_the_objects_colour(colored):
                               apply_transform(T, c)) < 0.05
     else:
         assert len(tgt) == len(tgt_plain)
-
-
-def tree_of(points):
-    from scipy.spatial import cKDTree
-
-    return cKDTree(points)
 
 
 def test_match_colour_settings_are_validated():

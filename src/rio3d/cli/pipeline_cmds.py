@@ -240,7 +240,8 @@ def _add_pipeline_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--match-color", type=angle_degrees, default=_DEFAULT.match_color,
                    metavar="DEG",
                    help="match each object keypoint only to rescan keypoints whose mean colour "
-                        "(within 3 cm) agrees with its own: RGB vectors at most DEG degrees "
+                        "(--match-color-radius) agrees with its own: RGB vectors at most DEG "
+                        "degrees "
                         "apart, brightness within a factor 2 (default "
                         f"{_DEFAULT.match_color:g}; 0: off; skipped where a scan has no "
                         "colours)")

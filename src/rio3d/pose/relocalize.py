@@ -26,7 +26,12 @@ from rio3d.pose.changes import UNEXPLAINED, ChangeConfig, SceneChanges
 from rio3d.pose.matching import first_per_source, match_features
 from rio3d.pose.ransac import RansacConfig, ransac_rigid
 from rio3d.pose.search import SearchConfig, search_field, search_hypotheses
-from rio3d.pose.verify import VerifyConfig, colors_agree, hypothesis_scores
+from rio3d.pose.verify import (
+    VerifyConfig,
+    check_color_rule,
+    colors_agree,
+    hypothesis_scores,
+)
 from rio3d.utils.config import check_choice
 from rio3d.utils.device import DEVICES
 from rio3d.utils.timing import Timer
@@ -97,10 +102,8 @@ class MatchColorConfig:
 
     def validate(self) -> None:
         """Refuse values out of range (:class:`~rio3d.errors.UsageError`)."""
-        if self.angle is not None and not 0 < self.angle <= 180:
-            raise UsageError("MatchColorConfig.angle must lie in (0, 180] degrees (or None)")
-        if not self.ratio >= 1:
-            raise UsageError("MatchColorConfig.ratio must be at least 1")
+        check_color_rule("MatchColorConfig.angle", self.angle, "MatchColorConfig.ratio",
+                         self.ratio)
         if self.neighbours < 1 or not self.radius >= 0:
             raise UsageError("MatchColorConfig.neighbours must be at least 1 and .radius not "
                              "negative")

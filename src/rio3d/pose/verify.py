@@ -93,10 +93,18 @@ class VerifyConfig:
             raise UsageError("VerifyConfig.turns must be at least 1")
         if self.distance is not None and not self.distance > 0:
             raise UsageError("VerifyConfig.distance must be above 0 (or None)")
-        if self.color_angle is not None and not 0 < self.color_angle <= 180:
-            raise UsageError("VerifyConfig.color_angle must lie in (0, 180] degrees (or None)")
-        if not self.color_ratio >= 1:
-            raise UsageError("VerifyConfig.color_ratio must be at least 1")
+        check_color_rule("VerifyConfig.color_angle", self.color_angle,
+                         "VerifyConfig.color_ratio", self.color_ratio)
+
+
+def check_color_rule(angle_name: str, angle: float | None, ratio_name: str, ratio: float
+                     ) -> None:
+    """Refuse a colour rule out of range (:func:`colors_agree`'s angle in (0, 180] degrees or
+    None, ratio at least 1), naming the setting (:class:`~rio3d.errors.UsageError`)."""
+    if angle is not None and not 0 < angle <= 180:
+        raise UsageError(f"{angle_name} must lie in (0, 180] degrees (or None)")
+    if not ratio >= 1:
+        raise UsageError(f"{ratio_name} must be at least 1")
 
 
 COLOR_FLOOR = 0.05

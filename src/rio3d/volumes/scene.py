@@ -213,20 +213,17 @@ class SceneGeometry:
         p = np.asarray(points, np.float64).reshape(-1, 3)
         if radius <= 0 or len(p) == 0:
             return self.colors_at(p)
-        d, j = self._vertex_tree().query(p, k=most, distance_upper_bound=radius)
-        near = np.isfinite(d)
-        near[:, 0] |= ~near.any(axis=1)  # nothing within radius: the nearest vertex
-        if not np.isfinite(d[:, 0]).all():
-            j[:, 0] = np.where(np.isfinite(d[:, 0]), j[:, 0],
-                               self._vertex_tree().query(p)[1])
-        c = colors[np.where(near, j, 0)] * near[..., None]
+        most = min(most, len(self.vertices))
+        d, j = self._vertex_tree().query(p, k=most)
+        d, j = d.reshape(len(p), most), j.reshape(len(p), most)
+        near = d <= radius
+        near[:, 0] = True  # the nearest vertex counts, within radius or not
+        c = colors[j] * near[..., None]
         return c.sum(axis=1) / near.sum(axis=1, keepdims=True)
 
     def cloud_colors(self) -> np.ndarray | None:
         """The (balanced) colours of :meth:`cloud`'s points (their nearest vertices'), or
         None."""
-        if self.colors is None:
-            return None
         if "cloud-colors" not in self.cache:
             self.cache["cloud-colors"] = self.colors_at(self.cloud()[0])
         return self.cache["cloud-colors"]
