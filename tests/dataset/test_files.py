@@ -49,9 +49,36 @@ def test_obj_textured_polygons_and_point_cloud(tmp_path):
     assert pc.is_point_cloud and pc.vertices.shape == (2, 3)
 
 
+@pytest.mark.parametrize("text", [
+    "v 0 0 0 1 0 0\nv 1 0 0 0 1 0\nv 1 1 0 0 0 1\nf 1 2 3\nf -3 -2 -1\n",
+    "# made here\r\nmtllib m.mtl\r\nv 0 0 0\r\nv 1 0 0\r\nv 1 1 0\r\nusemtl a\r\nf 1 2 3\r\n",
+    "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\n",
+    "v 0 0 0\nf 1 1 1\nv 1 0 0\nv 1 1 0\nf 1 2 3\n",
+    "v 0 0 0\nv 1 0 0\nv 1 1 0\nvt 0 0\nf 1/1 2/1 3/1\n",
+    "v 0 0 0\nv 1 0 0 \nv 1 1 0",
+])
+def test_obj_block_parser_equals_line_parser(tmp_path, text):
+    """The block parser takes the common layout and leaves every other file to the line
+    parser; either way the mesh is the one the line parser reads."""
+    from rio3d.dataset.obj import _read_lines
+
+    path = tmp_path / "m.obj"
+    path.write_bytes(text.encode())
+    got = read_obj(path)
+    want = _read_lines(path, text)
+    for name in ("vertices", "faces", "colors", "uvs", "face_uvs", "material",
+                 "material_library"):
+        a, b = getattr(got, name), getattr(want, name)
+        assert (a is None) == (b is None), name
+        if a is not None:
+            np.testing.assert_array_equal(a, b, err_msg=name)
+
+
 @pytest.mark.parametrize(("text", "needle"), [
     ("", "no vertices"), ("v 0 0\nv 1 1 1\n", "expected"), ("v 0 0 0\nf 1 2 3\n", "out of range"),
     ("v 0 0 0\nv 0 0 x\n", "vertex"), ("v 0 0 0\nf 1 a 1\n", "face"),
+    ("v 0 0 0\nv 1 0 0\nv 1 1 0\nf 1 2 3\nf 1 2\n", "2 vertices"),
+    ("v 0 0 0\nv 1 0 0\nv 1 1 nan\n", "not finite"),
 ])
 def test_obj_errors(tmp_path, text, needle):
     (tmp_path / "bad.obj").write_text(text)

@@ -101,3 +101,25 @@ def test_the_fpfh_support_is_every_point_within_the_distance():
     rows = np.array([5, 17, 17, 900])
     near = np.flatnonzero(cdist(pts, pts[rows]).min(axis=1) <= 0.3)
     np.testing.assert_array_equal(support_of(pts, rows, 0.3), near)
+
+
+def test_fpfh_features_equal_open3d_legacy_implementation():
+    """The tensor implementation gives the features of Open3D's older one (a cloud with no
+    two neighbours at one distance), and none for an empty cloud."""
+    import open3d as o3d
+
+    from rio3d.descriptors.fpfh import fpfh_features
+
+    rng = np.random.default_rng(5)
+    pts = rng.uniform(0, 1, (1500, 3))
+    nrm = rng.normal(size=(1500, 3))
+    nrm /= np.linalg.norm(nrm, axis=1, keepdims=True)
+    pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(pts))
+    pc.normals = o3d.utility.Vector3dVector(nrm)
+    legacy = np.asarray(o3d.pipelines.registration.compute_fpfh_feature(
+        pc, o3d.geometry.KDTreeSearchParamHybrid(radius=0.15, max_nn=30)).data).T
+    got = fpfh_features(pts, nrm, 0.15, 30)
+    assert got.shape == (1500, 33) and got.dtype == np.float32
+    assert np.abs(legacy).max() > 1
+    np.testing.assert_allclose(got, legacy, atol=1e-3)
+    assert fpfh_features(np.zeros((0, 3)), np.zeros((0, 3)), 0.15).shape == (0, 33)

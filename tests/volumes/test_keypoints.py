@@ -91,3 +91,28 @@ def test_a_cap_keeps_a_seeded_choice_of_rows():
     every = uniform_keypoints(pts, 0.1)
     np.testing.assert_array_equal(uniform_keypoints(pts, 0.1, max_points=50),
                                   every[capped_rows(len(every), 50)])
+
+
+def _uniform_reference(pts: np.ndarray, spacing: float) -> np.ndarray:
+    """The plain definition: cells in lexicographic order, in each the point nearest the
+    cell's centroid (the first one on a tie)."""
+    cell = np.floor(pts / spacing).astype(np.int64)
+    _, inv = np.unique(cell, axis=0, return_inverse=True)
+    inv = inv.reshape(-1)
+    out = []
+    for c in range(inv.max() + 1):
+        rows = np.flatnonzero(inv == c)
+        cen = pts[rows].sum(axis=0) / len(rows)
+        d = np.linalg.norm(pts[rows] - cen, axis=1)
+        out.append(pts[rows[np.flatnonzero(d == d.min())[0]]])
+    return np.array(out)
+
+
+@pytest.mark.parametrize(("scale", "spacing"), [(0.01, 0.02), (1.0, 0.3), (1e6, 1e-9)])
+def test_uniform_keypoints_equal_the_plain_definition(scale, spacing):
+    """Ties (points on a lattice), an ordinary cloud, and an extent too wide for one integer
+    key per cell (the other path)."""
+    rng = np.random.default_rng(3)
+    pts = (rng.integers(0, 6, (400, 3)) if scale == 0.01 else rng.normal(size=(400, 3))) * scale
+    np.testing.assert_array_equal(uniform_keypoints(pts, spacing),
+                                  _uniform_reference(pts, spacing))

@@ -9,7 +9,9 @@ accepts an OBJ without faces (a point cloud).
 
 from __future__ import annotations
 
+import io
 import re
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -89,16 +91,108 @@ def _resolve(idx: np.ndarray, n: int, path: Path, what: str) -> np.ndarray:
 def read_obj(path: str | Path) -> Mesh:
     """Read an OBJ file, keeping the vertex order.
 
+    The common layout (a run of ``v`` lines and a run of ``f a b c`` lines, no texture
+    coordinates) is parsed in blocks by numpy; any other file line by line. Both give the
+    same mesh.
+
     Raises:
         DatasetError: the file is missing, has no vertices, or is malformed.
     """
     path = Path(path)
     try:
-        text = path.read_bytes().decode("utf-8", errors="replace")
+        data = path.read_bytes()
     except FileNotFoundError:
         raise DatasetError(path, "file not found") from None
     except OSError as exc:
         raise DatasetError(path, f"cannot read: {exc.strerror}") from None
+    blocks = _blocks(data)
+    if blocks is None:
+        return _read_lines(path, data.decode("utf-8", errors="replace"))
+    v, f, mtllib, usemtl = blocks
+    vertices, colors = _vertex_columns(path, v)
+    faces = _resolve(f, len(vertices), path, "face vertex") if len(f) else \
+        np.zeros((0, 3), np.int64)
+    return Mesh(vertices, faces, colors, None, None, mtllib, usemtl)
+
+
+_MAX_OTHER_LINES = 10_000
+"""The block parser hands a file with more lines than this that are neither ``v`` nor
+``f`` lines to the line parser."""
+
+
+def _blocks(data: bytes) -> tuple[np.ndarray, np.ndarray, str | None, str | None] | None:
+    """``(vertex rows, 1-based triangle rows, mtllib, usemtl)`` of an OBJ whose ``v`` lines
+    and ``f`` lines each form one run, whose faces are triangles of plain vertex indices and
+    which has no texture coordinates; None for any other file (or any doubt), which the line
+    parser then reads and, where malformed, names the problem of."""
+    buf = np.frombuffer(data, np.uint8)
+    if len(buf) < 2:
+        return None
+    newline = np.flatnonzero(buf == 10)
+    starts = np.r_[0, newline + 1]
+    starts = starts[starts < len(buf)]
+    ends = np.r_[newline, len(buf)][:len(starts)]
+    first, second = buf[starts], buf[np.minimum(starts + 1, len(buf) - 1)]
+    space = (second == 32) & (ends > starts + 1)
+    is_v = (first == ord("v")) & space
+    is_f = (first == ord("f")) & space
+    other = np.flatnonzero(~(is_v | is_f))
+    if len(other) > _MAX_OTHER_LINES:
+        return None
+    mtllib = usemtl = None
+    for i in other:
+        ln = data[starts[i]:ends[i]].decode("utf-8", errors="replace")
+        if ln.startswith("vt "):
+            return None
+        if ln.startswith("mtllib "):
+            mtllib = ln[7:].strip()
+        elif ln.startswith("usemtl "):
+            usemtl = ln[7:].strip()
+    rows = []
+    for kind, mask in (("v", is_v), ("f", is_f)):
+        lines = np.flatnonzero(mask)
+        if len(lines) == 0:
+            rows.append(None)
+            continue
+        if lines[-1] - lines[0] + 1 != len(lines):
+            return None  # not one run
+        block = data[starts[lines[0]] + 2:ends[lines[-1]]].replace(b"\n" + kind.encode() + b" ",
+                                                                   b"\n")
+        if kind == "f" and b"/" in block:
+            return None
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", UserWarning)
+                table = np.loadtxt(io.BytesIO(block), dtype=np.float64 if kind == "v"
+                                   else np.int64, comments=None, ndmin=2)
+        except (ValueError, OverflowError):
+            return None
+        if len(table) != len(lines) or (kind == "f" and table.shape[1] != 3):
+            return None
+        rows.append(table)
+    if rows[0] is None:
+        return None
+    faces = rows[1] if rows[1] is not None else np.zeros((0, 3), np.int64)
+    return rows[0], faces, mtllib, usemtl
+
+
+def _vertex_columns(path: Path, v: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+    """Positions and (uint8) colours of the rows of ``v`` lines."""
+    if v.shape[1] not in (3, 4, 6, 7):
+        raise DatasetError(path, f"vertex lines have {v.shape[1]} numbers, expected 3 or 6")
+    if not np.all(np.isfinite(v)):
+        raise DatasetError(path, "vertex: not finite")
+    vertices = v[:, :3].copy()
+    colors = None
+    if v.shape[1] >= 6:
+        c = v[:, -3:]
+        scale = 255.0 if c.max(initial=0) <= 1.0 else 1.0
+        colors = np.clip(np.rint(c * scale), 0, 255).astype(np.uint8)
+    return vertices, colors
+
+
+def _read_lines(path: Path, text: str) -> Mesh:
+    """The line parser: any OBJ the block parser does not take."""
     vlines: list[str] = []
     vtlines: list[str] = []
     flines: list[str] = []
@@ -116,15 +210,7 @@ def read_obj(path: str | Path) -> Mesh:
             usemtl = ln[7:].strip()
     if not vlines:
         raise DatasetError(path, "no vertices ('v' lines): not an OBJ mesh")
-    v = _floats(vlines, path, "vertex")
-    if v.shape[1] not in (3, 4, 6, 7):
-        raise DatasetError(path, f"vertex lines have {v.shape[1]} numbers, expected 3 or 6")
-    vertices = v[:, :3].copy()
-    colors = None
-    if v.shape[1] >= 6:
-        c = v[:, -3:]
-        scale = 255.0 if c.max(initial=0) <= 1.0 else 1.0
-        colors = np.clip(np.rint(c * scale), 0, 255).astype(np.uint8)
+    vertices, colors = _vertex_columns(path, _floats(vlines, path, "vertex"))
     uvs = _floats(vtlines, path, "texture coordinate")[:, :2] if vtlines else None
     n = len(vertices)
     faces = np.zeros((0, 3), np.int64)

@@ -9,7 +9,12 @@ import open3d as o3d
 from scipy.spatial import cKDTree
 
 from rio3d.descriptors.base import check_points
+from rio3d.utils.threads import query_workers
 from rio3d.volumes.scene import SceneGeometry
+
+FPFH_IMPLEMENTATION = "open3d.t"
+"""Which implementation computes the features (part of their cache key, so that features of
+another one are never read back)."""
 
 
 @dataclass
@@ -37,7 +42,7 @@ class FPFH:
 
     def identity(self) -> list:
         """What the features depend on, beside the scan and the points (a cache key)."""
-        return ["fpfh", self.radius, self.max_nn, self.dim]
+        return ["fpfh", self.radius, self.max_nn, self.dim, FPFH_IMPLEMENTATION]
 
     @property
     def _cache_key(self) -> tuple:
@@ -56,7 +61,7 @@ class FPFH:
     def compute(self, scene: SceneGeometry, points: np.ndarray) -> np.ndarray:
         p = check_points(points)
         cpts, cnrm = scene.cloud()
-        _, idx = scene.cloud_tree().query(p)
+        _, idx = scene.cloud_tree().query(p, workers=query_workers(len(p)))
         if self._cache_key not in scene.cache and len(idx):
             support = support_of(cpts, idx, 2 * self.radius)
             if len(support) < 0.9 * len(cpts):
@@ -67,17 +72,27 @@ class FPFH:
 
 def fpfh_features(points: np.ndarray, normals: np.ndarray, radius: float, max_nn: int = 100
                   ) -> np.ndarray:
-    """Open3D's FPFH of every point of a cloud with normals: ``(N, 33)`` float32."""
-    pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points))
-    pc.normals = o3d.utility.Vector3dVector(normals)
-    f = o3d.pipelines.registration.compute_fpfh_feature(
-        pc, o3d.geometry.KDTreeSearchParamHybrid(radius=radius, max_nn=max_nn))
-    return np.asarray(f.data).T.astype(np.float32)
+    """Open3D's FPFH of every point of a cloud with normals: ``(N, 33)`` float32.
+
+    Computed by Open3D's tensor implementation (``open3d.t.pipelines.registration``), which
+    gives the features of the older ``open3d.pipelines.registration.compute_fpfh_feature``
+    in about half the time. The two differ only where two neighbours of a point lie at the
+    same distance as the last of the ``max_nn`` kept, and they keep different ones of them
+    (1 point of 96,230 on a generated room, by 0.02 in a histogram bin). The result does not
+    depend on the number of threads."""
+    p = np.ascontiguousarray(points, np.float64).reshape(-1, 3)
+    if len(p) == 0:
+        return np.zeros((0, 33), np.float32)
+    pc = o3d.t.geometry.PointCloud(o3d.core.Tensor(p))
+    pc.point.normals = o3d.core.Tensor(np.ascontiguousarray(normals, np.float64).reshape(-1, 3))
+    f = o3d.t.pipelines.registration.compute_fpfh_feature(pc, max_nn=max_nn, radius=radius)
+    return f.numpy().astype(np.float32)
 
 
 def support_of(points: np.ndarray, rows: np.ndarray, distance: float) -> np.ndarray:
     """Sorted indices of the ``points`` within ``distance`` of any of ``points[rows]``
     (``rows`` included; a hair wider, so that rounding never drops a neighbour)."""
     centres = points[np.unique(np.asarray(rows, np.int64))]
-    d, _ = cKDTree(centres).query(points, distance_upper_bound=distance * (1 + 1e-6))
+    d, _ = cKDTree(centres).query(points, distance_upper_bound=distance * (1 + 1e-6),
+                                  workers=query_workers(len(points)))
     return np.flatnonzero(np.isfinite(d))

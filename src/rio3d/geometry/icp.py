@@ -15,6 +15,7 @@ from scipy.spatial import cKDTree
 
 from rio3d.geometry.rotations import axis_angle_matrix
 from rio3d.geometry.transforms import apply_transform, make_transform
+from rio3d.utils.threads import query_workers
 
 
 def icp_refine(source_points: np.ndarray, target_points: np.ndarray,
@@ -38,9 +39,10 @@ def icp_refine(source_points: np.ndarray, target_points: np.ndarray,
     T = np.asarray(init, dtype=np.float64).copy()
     if len(P) == 0:
         return T, 0.0
+    workers = query_workers(len(P))
     for _ in range(iterations):
         moved = apply_transform(T, P)
-        d, j = tree.query(moved, distance_upper_bound=max_distance)
+        d, j = tree.query(moved, distance_upper_bound=max_distance, workers=workers)
         ok = np.isfinite(d)
         if ok.sum() < 6:
             break
@@ -55,7 +57,8 @@ def icp_refine(source_points: np.ndarray, target_points: np.ndarray,
         T = dT @ T
         if ang < tolerance and np.linalg.norm(t) < tolerance:
             break
-    d, _ = tree.query(apply_transform(T, P), distance_upper_bound=max_distance)
+    d, _ = tree.query(apply_transform(T, P), distance_upper_bound=max_distance,
+                      workers=workers)
     return T, float(np.isfinite(d).mean())
 
 

@@ -10,8 +10,11 @@ def pairwise_sq_distances(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Squared L2 distances ``(len(a), len(b))`` (float32, via one matrix product)."""
     a = np.asarray(a, dtype=np.float32)
     b = np.asarray(b, dtype=np.float32)
-    d = (a * a).sum(1)[:, None] + (b * b).sum(1)[None] - 2 * a @ b.T
-    return np.maximum(d, 0.0)
+    d = (a * a).sum(1)[:, None] + (b * b).sum(1)[None]
+    ab = a @ b.T
+    ab *= 2  # exact: the same values as |a|^2 + |b|^2 - 2 a.b, with fewer temporaries
+    d -= ab
+    return np.maximum(d, 0.0, out=d)
 
 
 def match_features(source: np.ndarray, target: np.ndarray, k: int = 1, mutual: bool = False,

@@ -16,6 +16,7 @@ from rio3d.errors import DatasetError
 from rio3d.pose.changes import ChangeConfig, SceneChanges, detect_changes
 from rio3d.pose.relocalize import ObjectPose, Relocalizer, RelocalizerConfig, TargetIndex
 from rio3d.pose.search import SearchConfig
+from rio3d.utils.threads import query_workers
 from rio3d.utils.timing import Timer
 from rio3d.volumes.scene import SceneGeometry
 
@@ -43,17 +44,19 @@ def change_inputs(ref_scan, G_ref: SceneGeometry, G_res: SceneGeometry,
                   keypoints: np.ndarray) -> tuple[np.ndarray, ...]:
     """What :func:`rio3d.pose.changes.detect_changes` reads of a pair: the reference's cloud
     (points, normals) labelled by its segmentation (each cloud point takes the instance of
-    the nearest labelled vertex), the rescan's cloud, and the rescan keypoints ``keypoints``
-    with their normals."""
+    the nearest labelled vertex; kept on ``G_ref``), the rescan's cloud, and the rescan
+    keypoints ``keypoints`` with their normals."""
     from scipy.spatial import cKDTree
 
     ref_pts, ref_nrm = G_ref.cloud()
-    labels = ref_scan.labels
-    _, j = cKDTree(labels.vertices).query(ref_pts)
+    key = ("cloud-instances", str(ref_scan.path))  # once per reference, for all its rescans
+    if key not in G_ref.cache:
+        labels = ref_scan.labels
+        _, j = cKDTree(labels.vertices).query(ref_pts, workers=query_workers(len(ref_pts)))
+        G_ref.cache[key] = np.asarray(labels.object_id[j], np.int64)
     res_pts, res_nrm = G_res.cloud()
     kp = np.asarray(keypoints, np.float64)
-    return (ref_pts, ref_nrm, np.asarray(labels.object_id[j], np.int64), res_pts, res_nrm, kp,
-            G_res.normals_at(kp))
+    return (ref_pts, ref_nrm, G_ref.cache[key], res_pts, res_nrm, kp, G_res.normals_at(kp))
 
 
 def scene_changes(ref_scan, G_ref: SceneGeometry, G_res: SceneGeometry, keypoints: np.ndarray,

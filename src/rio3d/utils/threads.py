@@ -29,3 +29,17 @@ def set_threads(n: int | None) -> None:
     except ImportError:  # pragma: no cover - torch is a dependency
         return
     torch.set_num_threads(n)
+
+
+def query_workers(points: int, least: int = 4096) -> int:
+    """Threads for a KD-tree query of ``points`` points (``workers`` of scipy's
+    ``cKDTree.query``, whose results do not depend on it): the thread count of
+    :func:`set_threads` (``OMP_NUM_THREADS``; every core where unset) for a query of at
+    least ``least`` points, else 1 (a thread costs more than it saves on a small one)."""
+    if points < least:
+        return 1
+    try:
+        n = int(os.environ.get("OMP_NUM_THREADS", "0"))
+    except ValueError:
+        n = 0
+    return n if n > 0 else (os.cpu_count() or 1)

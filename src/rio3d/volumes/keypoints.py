@@ -27,18 +27,31 @@ def uniform_keypoints(points: np.ndarray, spacing: float, max_points: int | None
     pts = np.asarray(points, dtype=np.float64)
     if len(pts) == 0:
         return pts.reshape(0, 3)
-    cell = np.floor(pts / spacing).astype(np.int64)
-    _, inv = np.unique(cell, axis=0, return_inverse=True)
-    inv = inv.reshape(-1)
+    inv = cell_index(pts, spacing)
     n = inv.max() + 1
-    cen = np.zeros((n, 3))
-    np.add.at(cen, inv, pts)
-    cen /= np.bincount(inv, minlength=n)[:, None]
+    counts = np.bincount(inv, minlength=n)
+    cen = np.stack([np.bincount(inv, pts[:, k], n) for k in range(3)], axis=1)
+    cen /= counts[:, None]
     d = np.linalg.norm(pts - cen[inv], axis=1)
-    order = np.lexsort((d, inv))
-    first = order[np.r_[True, inv[order][1:] != inv[order][:-1]]]
+    # per cell the point nearest its centroid, the first of them on a tie
+    nearest = np.full(n, np.inf)
+    np.minimum.at(nearest, inv, d)
+    cand = np.flatnonzero(d == nearest[inv])
+    first = cand[np.unique(inv[cand], return_index=True)[1]]
     kp = pts[first]
     return kp[capped_rows(len(kp), max_points, seed)]
+
+
+def cell_index(points: np.ndarray, spacing: float) -> np.ndarray:
+    """The occupied cell of each point on a grid of the given spacing, numbered
+    ``0..cells-1`` in the lexicographic order of the cells' integer coordinates."""
+    cell = np.floor(np.asarray(points, np.float64) / spacing).astype(np.int64)
+    cell -= cell.min(axis=0)
+    size = cell.max(axis=0) + 1
+    if float(np.prod(size.astype(np.float64))) < 2.0 ** 62:
+        key = (cell[:, 0] * size[1] + cell[:, 1]) * size[2] + cell[:, 2]
+        return np.unique(key, return_inverse=True)[1].reshape(-1)
+    return np.unique(cell, axis=0, return_inverse=True)[1].reshape(-1)
 
 
 def capped_rows(n: int, max_points: int | None, seed: int = 0) -> np.ndarray:
