@@ -1,8 +1,9 @@
 """Point-to-plane ICP and mesh vertex normals."""
 
 import numpy as np
+from scipy.spatial import cKDTree
 
-from rio3d.geometry.icp import icp_refine, vertex_normals
+from rio3d.geometry.icp import icp_refine, icp_refine_many, vertex_normals
 from rio3d.geometry.rotations import axis_angle_matrix, rotation_angle_deg
 from rio3d.geometry.transforms import apply_transform, make_transform
 
@@ -47,3 +48,45 @@ def test_vertex_normals_of_a_square():
     v = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0.0]])
     f = np.array([[0, 1, 2], [0, 2, 3]])
     np.testing.assert_allclose(vertex_normals(v, f), np.tile([0, 0, 1.0], (4, 1)))
+
+
+def _plain_icp(P, Q, N, T, max_distance, iterations, tolerance=1e-6):
+    """One pose at a time, one query per iteration: the definition."""
+    tree = cKDTree(Q)
+    T = T.copy()
+    for _ in range(iterations):
+        moved = apply_transform(T, P)
+        d, j = tree.query(moved, distance_upper_bound=max_distance)
+        ok = np.isfinite(d)
+        if ok.sum() < 6:
+            break
+        p, q, n = moved[ok], Q[j[ok]], N[j[ok]]
+        r = np.einsum("ij,ij->i", p - q, n)
+        J = np.concatenate([np.cross(p, n), n], axis=1)
+        x = -np.linalg.solve(J.T @ J + 1e-9 * np.eye(6), J.T @ r)
+        ang = float(np.linalg.norm(x[:3]))
+        dT = make_transform(axis_angle_matrix(x[:3], ang) if ang > 0 else np.eye(3), x[3:])
+        T = dT @ T
+        if ang < tolerance and np.linalg.norm(x[3:]) < tolerance:
+            break
+    d, _ = tree.query(apply_transform(T, P), distance_upper_bound=max_distance)
+    return T, float(np.isfinite(d).mean())
+
+
+def test_icp_of_many_poses_equals_one_at_a_time():
+    """Poses that converge, that run out of iterations and that find too few pairs (far
+    off) stop at different iterations; each result is the one-pose definition's, bit for
+    bit."""
+    pts, nrm = corner_points()
+    src = pts[::4]
+    inits = [np.eye(4), make_transform(np.eye(3), [0.02, 0.01, -0.01]),
+             make_transform(axis_angle_matrix([0, 0, 1.0], np.radians(4.0)), [0.03, 0, 0]),
+             make_transform(np.eye(3), [5.0, 5.0, 5.0])]
+    for iterations in (3, 30):
+        got = icp_refine_many(src, pts, nrm, inits, 0.08, iterations)
+        for (T, fit), init in zip(got, inits, strict=True):
+            want_T, want_fit = _plain_icp(src, pts, nrm, init, 0.08, iterations)
+            np.testing.assert_array_equal(T, want_T)
+            assert fit == want_fit
+    assert got[3][1] == 0.0 and np.array_equal(got[3][0], inits[3])
+    assert icp_refine_many(src, pts, nrm, [], 0.08) == []

@@ -34,3 +34,13 @@ def test_a_custom_executor_plugs_in():
 
 def test_no_jobs():
     assert list(parallel_map(square_and_pid, [], workers=2)) == []
+
+
+def test_query_workers_follow_the_thread_setting(monkeypatch):
+    from rio3d.utils.threads import query_workers
+
+    monkeypatch.setenv("OMP_NUM_THREADS", "3")
+    assert query_workers(100_000) == 3
+    assert query_workers(10) == 1  # a small query stays on one thread
+    monkeypatch.setenv("OMP_NUM_THREADS", "not a number")
+    assert query_workers(100_000) >= 1

@@ -10,6 +10,8 @@ deterministic, so a benchmark gives byte-identical predictions for a seed.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 from scipy.spatial import cKDTree
 
@@ -26,40 +28,63 @@ def icp_refine(source_points: np.ndarray, target_points: np.ndarray,
 
     Each iteration pairs every moved source point with its nearest target point within
     ``max_distance`` and solves the linearised point-to-plane least squares for a small
-    rotation and translation.
+    rotation and translation. It stops after ``iterations``, once a step moves less than
+    ``tolerance``, or when fewer than 6 points are paired.
 
     Returns:
         ``(transform, fitness)``: fitness is the share of source points with a target point
         within ``max_distance`` at the end.
     """
+    return icp_refine_many(source_points, target_points, target_normals, [init],
+                           max_distance, iterations, tree, tolerance)[0]
+
+
+def icp_refine_many(source_points: np.ndarray, target_points: np.ndarray,
+                    target_normals: np.ndarray, inits: Sequence[np.ndarray],
+                    max_distance: float = 0.05, iterations: int = 30,
+                    tree: cKDTree | None = None, tolerance: float = 1e-6
+                    ) -> list[tuple[np.ndarray, float]]:
+    """:func:`icp_refine` of the same points from each of several starting poses, with the
+    same results: the poses still iterating share one nearest-neighbour query per
+    iteration, which costs less than one query each."""
     P = np.asarray(source_points, dtype=np.float64)
     Q = np.asarray(target_points, dtype=np.float64)
     N = np.asarray(target_normals, dtype=np.float64)
     tree = tree or cKDTree(Q)
-    T = np.asarray(init, dtype=np.float64).copy()
-    if len(P) == 0:
-        return T, 0.0
-    workers = query_workers(len(P))
+    Ts = [np.asarray(T, dtype=np.float64).copy() for T in inits]
+    n = len(P)
+    if n == 0 or not Ts:
+        return [(T, 0.0) for T in Ts]
+    active = list(range(len(Ts)))
     for _ in range(iterations):
-        moved = apply_transform(T, P)
-        d, j = tree.query(moved, distance_upper_bound=max_distance, workers=workers)
-        ok = np.isfinite(d)
-        if ok.sum() < 6:
+        if not active:
             break
-        p, q, n = moved[ok], Q[j[ok]], N[j[ok]]
-        r = np.einsum("ij,ij->i", p - q, n)
-        J = np.concatenate([np.cross(p, n), n], axis=1)
-        A = J.T @ J + 1e-9 * np.eye(6)
-        x = -np.linalg.solve(A, J.T @ r)
-        w, t = x[:3], x[3:]
-        ang = float(np.linalg.norm(w))
-        dT = make_transform(axis_angle_matrix(w, ang) if ang > 0 else np.eye(3), t)
-        T = dT @ T
-        if ang < tolerance and np.linalg.norm(t) < tolerance:
-            break
-    d, _ = tree.query(apply_transform(T, P), distance_upper_bound=max_distance,
-                      workers=workers)
-    return T, float(np.isfinite(d).mean())
+        moved = [apply_transform(Ts[h], P) for h in active]
+        d, j = tree.query(np.concatenate(moved), distance_upper_bound=max_distance,
+                          workers=query_workers(n * len(active)))
+        going = []
+        for slot, h in enumerate(active):
+            ok = np.isfinite(d[slot * n:(slot + 1) * n])
+            if ok.sum() < 6:
+                continue
+            jj = j[slot * n:(slot + 1) * n][ok]
+            p, q, nn = moved[slot][ok], Q[jj], N[jj]
+            r = np.einsum("ij,ij->i", p - q, nn)
+            J = np.concatenate([np.cross(p, nn), nn], axis=1)
+            A = J.T @ J + 1e-9 * np.eye(6)
+            x = -np.linalg.solve(A, J.T @ r)
+            w, t = x[:3], x[3:]
+            ang = float(np.linalg.norm(w))
+            dT = make_transform(axis_angle_matrix(w, ang) if ang > 0 else np.eye(3), t)
+            Ts[h] = dT @ Ts[h]
+            if not (ang < tolerance and np.linalg.norm(t) < tolerance):
+                going.append(h)
+        active = going
+    d, _ = tree.query(np.concatenate([apply_transform(T, P) for T in Ts]),
+                      distance_upper_bound=max_distance,
+                      workers=query_workers(n * len(Ts)))
+    found = np.isfinite(d).reshape(len(Ts), n)
+    return [(T, float(found[h].mean())) for h, T in enumerate(Ts)]
 
 
 def vertex_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:

@@ -34,7 +34,7 @@ from scipy.spatial import cKDTree
 
 from rio3d.descriptors.fpfh import fpfh_features
 from rio3d.errors import UsageError
-from rio3d.geometry.icp import icp_refine
+from rio3d.geometry.icp import icp_refine, icp_refine_many
 from rio3d.geometry.transforms import apply_transform
 from rio3d.pose.matching import match_features
 from rio3d.pose.ransac import RansacConfig, ransac_rigid
@@ -179,8 +179,8 @@ def align_scans(ref_points: np.ndarray, ref_normals: np.ndarray, res_points: np.
     # each hypothesis refined on the coarse clouds; the best one then on the fine ones
     coarse_tree = cKDTree(b)
     best, best_fit = np.eye(4), -1.0
-    for T, _ in r.candidates:
-        T, fit = icp_refine(a, b, bn, T, 1.5 * cfg.voxel, 15, tree=coarse_tree)
+    for T, fit in icp_refine_many(a, b, bn, [T for T, _ in r.candidates], 1.5 * cfg.voxel, 15,
+                                  tree=coarse_tree):
         if fit > best_fit:
             best, best_fit = T, fit
     tree = res_tree if res_tree is not None else cKDTree(res_points)

@@ -20,7 +20,7 @@ import numpy as np
 from rio3d.descriptors.base import Descriptor
 from rio3d.descriptors.store import FeatureStore
 from rio3d.errors import UsageError
-from rio3d.geometry.icp import icp_refine
+from rio3d.geometry.icp import icp_refine_many
 from rio3d.geometry.transforms import apply_transform, turn_about
 from rio3d.pose.changes import UNEXPLAINED, ChangeConfig, SceneChanges
 from rio3d.pose.matching import first_per_source, match_features
@@ -503,8 +503,8 @@ class Relocalizer:
         again = None if first is None else first[top]
         if icp:
             with self.timer("refine"):
-                fits = [icp_refine(obj, pts, nrm, T, cfg.icp_distance, tree=tree)
-                        for T, _ in fits]
+                fits = icp_refine_many(obj, pts, nrm, [T for T, _ in fits], cfg.icp_distance,
+                                       tree=tree)
             if len(fits) > 1 or self.search is not None:  # score the refined poses again
                 again = scores([T for T, _ in fits])
         b = int(np.argmax(again)) if again is not None and len(fits) > 1 else 0

@@ -31,7 +31,7 @@ import scipy.fft
 from scipy.ndimage import gaussian_filter, maximum_filter
 
 from rio3d.errors import UsageError
-from rio3d.geometry.icp import icp_refine
+from rio3d.geometry.icp import icp_refine_many
 from rio3d.geometry.rotations import rotation_angle_deg, rotation_z
 from rio3d.geometry.transforms import make_transform
 
@@ -221,12 +221,10 @@ def search_hypotheses(object_points: np.ndarray, field: RescanField, target_poin
         kept.append(T)
         if len(kept) >= cfg.candidates:
             break
-    out = []
-    for T in kept:
-        for d in cfg.icp_distances:
-            T, _ = icp_refine(object_points, target_points, target_normals, T, d, tree=tree)
-        out.append(T)
-    return out
+    for d in cfg.icp_distances:  # every hypothesis wide, then every one narrow
+        kept = [T for T, _ in icp_refine_many(object_points, target_points, target_normals,
+                                              kept, d, tree=tree)]
+    return kept
 
 
 def search_field(geometry, cfg: SearchConfig, surface: np.ndarray | None = None
