@@ -6,7 +6,8 @@ Both use the same keypoints (rio3d's uniform keypoints), the same down-sampled c
 normals, the same FPFH radius, matching on 3 nearest neighbours, a 6 cm RANSAC inlier
 threshold and point-to-plane ICP at 5 cm. The reference calls Open3D's
 ``compute_fpfh_feature``, ``registration_ransac_based_on_feature_matching`` and
-``registration_icp``. Prints seconds per pair by stage and the evaluator's recall for both.
+``registration_icp``. Prints seconds per pair by stage (rio3d's change masks included; the
+reference has none) and the evaluator's recall for both.
 """
 
 from __future__ import annotations
@@ -30,6 +31,9 @@ from rio3d.volumes.keypoints import uniform_keypoints
 from rio3d.volumes.scene import SceneGeometry
 
 reg = o3d.pipelines.registration
+
+COLUMNS = ("geometry", "keypoints", "descriptors", "changes", "matching", "ransac", "refine")
+"""The stages in the table; the total counts every stage the timer holds."""
 
 
 def o3d_pair(ds, scene, rescan, cfg: RelocalizerConfig, geoms, seconds) -> list[Prediction]:
@@ -121,9 +125,8 @@ def main(argv=None) -> int:
     for name, preds, sec in (("rio3d FPFH path", ours, t_ours.seconds),
                              ("Open3D reference", ref, t_ref)):
         s = evaluate(ds, preds, rescans=rescans).summary
-        per = {k: sec.get(k, 0.0) / len(pairs) for k in ("geometry", "keypoints",
-                                                         "descriptors", "matching", "ransac",
-                                                         "refine")}
+        per = {k: sec.get(k, 0.0) / len(pairs) for k in COLUMNS}
+        per["total"] = sum(sec.values()) / len(pairs)  # every stage, shown or not
         rows.append((name, s, per))
     recalls = [(rows[1][1]["at_10cm_10deg"]["recall"], rows[1][1]["at_20cm_20deg"]["recall"])]
     for _ in range(args.repeats - 1):
@@ -134,12 +137,12 @@ def main(argv=None) -> int:
         recalls.append((s["at_10cm_10deg"]["recall"], s["at_20cm_20deg"]["recall"]))
     print(f"{len(pairs)} pairs, {rows[0][1]['instances']} instances\n")
     print("| pipeline | recall 10 cm 10 deg | recall 20 cm 20 deg | geometry | keypoints | "
-          "descriptors | matching | RANSAC | ICP | total s/pair |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
+          "descriptors | change masks | matching | RANSAC | ICP | total s/pair |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
     for name, s, per in rows:
         print(f"| {name} | {s['at_10cm_10deg']['recall']:.1f} | "
               f"{s['at_20cm_20deg']['recall']:.1f} | " +
-              " | ".join(f"{per[k]:.2f}" for k in per) + f" | {sum(per.values()):.2f} |")
+              " | ".join(f"{per[k]:.2f}" for k in COLUMNS) + f" | {per['total']:.2f} |")
     if len(recalls) > 1:
         r = np.array(recalls)
         print(f"\nOpen3D's recall over {len(r)} runs of its registration on the same features: "

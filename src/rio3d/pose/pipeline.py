@@ -11,6 +11,7 @@ from rio3d.dataset.predictions import Prediction
 from rio3d.dataset.root import Dataset
 from rio3d.dataset.scan import LABELS_FILE
 from rio3d.descriptors.base import Descriptor
+from rio3d.descriptors.fpfh import FPFH_IMPLEMENTATION
 from rio3d.descriptors.store import FeatureStore
 from rio3d.errors import DatasetError
 from rio3d.pose.changes import ChangeConfig, SceneChanges, detect_changes
@@ -77,7 +78,9 @@ def scene_changes(ref_scan, G_ref: SceneGeometry, G_res: SceneGeometry, keypoint
         return {"found": np.array(found is not None),
                 **({} if found is None else found.to_arrays())}
 
-    arrays, read = store.arrays("changes", config_to_dict(cfg), inputs, compute)
+    # the alignment's features come from FPFH: its implementation is part of the key
+    settings = {"changes": config_to_dict(cfg), "fpfh": FPFH_IMPLEMENTATION}
+    arrays, read = store.arrays("changes", settings, inputs, compute)
     return (SceneChanges.from_arrays(arrays) if bool(arrays["found"]) else None), read
 
 
