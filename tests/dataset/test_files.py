@@ -78,7 +78,7 @@ def test_obj_block_parser_equals_line_parser(tmp_path, text):
     ("", "no vertices"), ("v 0 0\nv 1 1 1\n", "expected"), ("v 0 0 0\nf 1 2 3\n", "out of range"),
     ("v 0 0 0\nv 0 0 x\n", "vertex"), ("v 0 0 0\nf 1 a 1\n", "face"),
     ("v 0 0 0\nv 1 0 0\nv 1 1 0\nf 1 2 3\nf 1 2\n", "2 vertices"),
-    ("v 0 0 0\nv 1 0 0\nv 1 1 nan\n", "not finite"),
+    ("v 0 0 0\nv 1 0 0\nv 1 1 nan\n", "not finite"), ("v 0 0 0\nv \nv 1 1 1\n", "vertex"),
 ])
 def test_obj_errors(tmp_path, text, needle):
     (tmp_path / "bad.obj").write_text(text)

@@ -133,7 +133,7 @@ def _blocks(data: bytes) -> tuple[np.ndarray, np.ndarray, str | None, str | None
     starts = starts[starts < len(buf)]
     ends = np.r_[newline, len(buf)][:len(starts)]
     first, second = buf[starts], buf[np.minimum(starts + 1, len(buf) - 1)]
-    space = (second == 32) & (ends > starts + 1)
+    space = second == 32
     is_v = (first == ord("v")) & space
     is_f = (first == ord("f")) & space
     other = np.flatnonzero(~(is_v | is_f))
