@@ -95,3 +95,16 @@ def test_region_of_the_grid_equals_the_whole_grid(voxel):
     inner = 6  # voxels: more than the band (3) and the dilation's reach
     core = (slice(inner, -inner),) * 3
     np.testing.assert_array_equal(part.tsdf[core], sub[core])
+
+
+def test_tile_order_equals_a_stable_sort_by_tile():
+    """The tile-major indices are those of ``np.argwhere`` sorted stably by tile, for a
+    shape that is not a multiple of the tile."""
+    from rio3d.volumes.tsdf import tile_order_nonzero
+
+    mask = np.random.default_rng(2).random((13, 9, 20)) < 0.3
+    ijk = np.argwhere(mask)
+    tile = ijk // 4
+    want = ijk[np.lexsort((tile[:, 2], tile[:, 1], tile[:, 0]))]
+    np.testing.assert_array_equal(tile_order_nonzero(mask, 4), want)
+    assert tile_order_nonzero(np.zeros((3, 3, 3), bool), 8).shape == (0, 3)

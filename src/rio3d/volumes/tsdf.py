@@ -135,6 +135,20 @@ def ball_dilation(mask: np.ndarray, radius: float) -> np.ndarray:
     return out
 
 
+def tile_order_nonzero(mask: np.ndarray, tile: int) -> np.ndarray:
+    """The indices ``(N, 3)`` of the true voxels of a 3-D mask, tile by tile: tiles of
+    ``tile``^3 voxels in C order, and the voxels of each tile in C order (what a stable sort
+    of ``np.argwhere(mask)`` by tile would give), read from a tile-major copy of the mask
+    instead of sorted."""
+    shape = np.array(mask.shape)
+    tiles = -(-shape // tile)
+    padded = np.zeros(tuple(tiles * tile), bool)
+    padded[:shape[0], :shape[1], :shape[2]] = mask
+    blocks = padded.reshape(tiles[0], tile, tiles[1], tile, tiles[2], tile)
+    t0, t1, t2, a, b, c = np.nonzero(blocks.transpose(0, 2, 4, 1, 3, 5))
+    return np.stack([t0 * tile + a, t1 * tile + b, t2 * tile + c], axis=1).astype(np.int64)
+
+
 def tsdf_from_points(points: np.ndarray, normals: np.ndarray | None, voxel_size: float,
                      truncation: float, bounds: tuple[np.ndarray, np.ndarray] | None = None,
                      spacing: float | None = None,
@@ -174,11 +188,9 @@ def tsdf_from_points(points: np.ndarray, normals: np.ndarray | None, voxel_size:
     base = base[np.all((base >= 0) & (base < np.array(shape)), axis=1)]
     occ = np.zeros(shape, bool)
     occ[base[:, 0], base[:, 1], base[:, 2]] = True
-    ijk = np.argwhere(ball_dilation(occ, band + 0.5))
-    del occ
     # queried tile by tile, so that consecutive queries walk the same branches of the tree
-    tile = ijk // 8
-    ijk = ijk[np.lexsort((tile[:, 2], tile[:, 1], tile[:, 0]))]
+    ijk = tile_order_nonzero(ball_dilation(occ, band + 0.5), 8)
+    del occ
     centres = origin + (ijk + i0) * voxel_size  # as the whole grid computes them
     tree = cKDTree(pts)
     dist, nn = tree.query(centres, k=1, distance_upper_bound=truncation * 1.5, workers=-1)
@@ -188,8 +200,9 @@ def tsdf_from_points(points: np.ndarray, normals: np.ndarray | None, voxel_size:
     if normals is not None:
         # distance to the nearest sample's tangent plane; the part of the offset along the
         # surface beyond the sampling spacing (past a hole or an edge) counts as distance
-        n = np.asarray(normals, dtype=np.float64)[nn[ok]]
-        off = centres[ok] - pts[nn[ok]]
+        j = nn[ok]
+        n = np.asarray(normals, dtype=np.float64)[j]
+        off = (centres if ok.all() else centres[ok]) - pts[j]
         along = np.einsum("ij,ij->i", off, n)
         lateral = np.sqrt(np.maximum(d * d - along * along, 0.0))
         excess = np.maximum(lateral - s, 0.0)
@@ -199,9 +212,9 @@ def tsdf_from_points(points: np.ndarray, normals: np.ndarray | None, voxel_size:
         d = np.maximum(d - 0.5 * s, 0.0)
     tsdf = np.ones(shape, np.float32)
     weight = np.zeros(shape, np.float32)
-    sel = ijk[ok]
-    tsdf[sel[:, 0], sel[:, 1], sel[:, 2]] = np.clip(d / truncation, -1, 1)
-    weight[sel[:, 0], sel[:, 1], sel[:, 2]] = 1.0
+    flat = np.ravel_multi_index(tuple(ijk[ok].T), shape)  # one index per voxel: faster
+    tsdf.reshape(-1)[flat] = np.clip(d / truncation, -1, 1)
+    weight.reshape(-1)[flat] = 1.0
     return TSDFVolume(tsdf, origin + i0 * voxel_size, voxel_size, truncation, weight)
 
 
