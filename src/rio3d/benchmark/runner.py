@@ -131,17 +131,19 @@ def weights_used(method: str, overrides: Mapping[str, str | Path] | None = None
 def pair_stamp(cfg: BenchmarkConfig, method: str, reference: str, rescan: str) -> str:
     """What a pair file's content depends on, hashed: the pipeline settings, the method and
     its weights' content, the size and modification time of the dataset's metadata and of
-    both scans' files, the pair file format and the package version. A pair file whose
+    both scans' files, the pair file format, the package version and the FPFH
+    implementation (every method's change masks align the scans by FPFH). A pair file whose
     stamp differs is computed again."""
     from rio3d import __version__
     from rio3d.dataset.scan import LABELS_FILE, MESH_FILE, SEMSEG_FILE
+    from rio3d.descriptors.fpfh import FPFH_IMPLEMENTATION
 
     root = Path(cfg.root)
     files = [file_signature(root / "3RScan.json")]
     for sid in (reference, rescan):
         files += [file_signature(root / sid / f) for f in (MESH_FILE, LABELS_FILE, SEMSEG_FILE)]
     key = [PAIR_FORMAT, __version__, method, weights_digest(method, cfg.weights),
-           config_to_dict(cfg.reloc), files]
+           config_to_dict(cfg.reloc), files, FPFH_IMPLEMENTATION]
     return hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()[:20]
 
 
