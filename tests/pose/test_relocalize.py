@@ -204,3 +204,16 @@ def test_match_colour_settings_are_validated():
     for bad in ({"angle": 0}, {"ratio": 0.9}, {"neighbours": 0}, {"radius": -1}):
         with pytest.raises(UsageError, match="MatchColorConfig"):
             RelocalizerConfig(match_color=MatchColorConfig(**bad))
+
+
+def test_keypoint_colours_of_the_described_rows_only():
+    """With some rows described, those get the colours of the whole computation, the rest
+    none (they are never matched)."""
+    _, _, res, _ = _two_cubes(True)
+    reloc = Relocalizer(make_descriptor("fpfh"), RelocalizerConfig())
+    kp = reloc.target_keypoints(res)
+    rows = np.arange(0, len(kp), 3)
+    whole = reloc.index_target(res, kp).keypoint_colors(0.03)
+    part = reloc.index_target(res, kp, rows).keypoint_colors(0.03)
+    np.testing.assert_array_equal(part[rows], whole[rows])
+    assert np.isnan(np.delete(part, rows, axis=0)).all()

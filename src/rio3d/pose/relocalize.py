@@ -245,9 +245,19 @@ class TargetIndex:
 
     def keypoint_colors(self, radius: float) -> np.ndarray | None:
         """The keypoints' mean colours within ``radius`` (computed once), or None where the
-        rescan has no colours (:meth:`SceneGeometry.mean_colors`)."""
+        rescan has no colours (:meth:`SceneGeometry.mean_colors`). Only the described
+        keypoints, the only ones matched, get one (NaN elsewhere)."""
         if radius not in self._colors:
-            self._colors[radius] = self.geometry.mean_colors(self.keypoints, radius)
+            rows = self.described
+            if rows is None:
+                self._colors[radius] = self.geometry.mean_colors(self.keypoints, radius)
+            else:
+                part = self.geometry.mean_colors(self.keypoints[rows], radius)
+                full = None
+                if part is not None:
+                    full = np.full((len(self.keypoints), 3), np.nan)
+                    full[rows] = part
+                self._colors[radius] = full
         return self._colors[radius]
 
 
