@@ -90,3 +90,17 @@ def test_icp_of_many_poses_equals_one_at_a_time():
             assert fit == want_fit
     assert got[3][1] == 0.0 and np.array_equal(got[3][0], inits[3])
     assert icp_refine_many(src, pts, nrm, [], 0.08) == []
+
+
+def test_corner_sums_equal_the_add_at_loop():
+    """Bit for bit the sums of adding each face's value to its first, second and third
+    corners in turn (vertices in many faces, one in none)."""
+    from rio3d.geometry.icp import corner_sums
+
+    rng = np.random.default_rng(4)
+    faces = rng.integers(0, 30, (200, 3))
+    values = rng.normal(size=(200, 3)) * 10.0 ** rng.integers(-3, 4, (200, 1))
+    want = np.zeros((31, 3))
+    for k in range(3):
+        np.add.at(want, faces[:, k], values)
+    np.testing.assert_array_equal(corner_sums(faces, values, 31), want)

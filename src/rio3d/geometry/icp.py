@@ -93,7 +93,17 @@ def vertex_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     v = np.asarray(vertices, dtype=np.float64)
     f = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
     fn = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
-    n = np.zeros_like(v)
-    for k in range(3):
-        np.add.at(n, f[:, k], fn)
+    n = corner_sums(f, fn, len(v))
     return n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-12)
+
+
+def corner_sums(faces: np.ndarray, values: np.ndarray, n: int) -> np.ndarray:
+    """Per vertex, the sum of ``values`` (one row per face) over the faces it is a corner of:
+    ``(n, values.shape[1])``. The additions run in the order of adding each face's value to
+    its first corners, then its second, then its third, so the sums are those of that loop
+    of ``np.add.at`` to the last bit."""
+    f = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
+    idx = f.T.reshape(-1)  # every first corner, then every second, then every third
+    w = np.asarray(values, dtype=np.float64)
+    return np.stack([np.bincount(idx, np.tile(w[:, c], 3), minlength=n)
+                     for c in range(w.shape[1])], axis=1)

@@ -14,6 +14,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
+from rio3d.geometry.icp import corner_sums
+
 
 @dataclass
 class TSDFVolume:
@@ -237,10 +239,7 @@ def sample_mesh_surface(vertices: np.ndarray, faces: np.ndarray, spacing: float,
     p = (v[f[tri, 0]] * (1 - r1)[:, None] + v[f[tri, 1]] * (r1 * (1 - r2))[:, None]
          + v[f[tri, 2]] * (r1 * r2)[:, None])
     # the vertices themselves too, so small triangles are never missed
-    vn = np.zeros_like(v)
-    np.add.at(vn, f[:, 0], cr)
-    np.add.at(vn, f[:, 1], cr)
-    np.add.at(vn, f[:, 2], cr)
+    vn = corner_sums(f, cr, len(v))
     vn /= np.maximum(np.linalg.norm(vn, axis=1, keepdims=True), 1e-12)
     used = np.zeros(len(v), bool)
     used[f.ravel()] = True
