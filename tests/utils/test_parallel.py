@@ -44,3 +44,17 @@ def test_query_workers_follow_the_thread_setting(monkeypatch):
     assert query_workers(10) == 1  # a small query stays on one thread
     monkeypatch.setenv("OMP_NUM_THREADS", "not a number")
     assert query_workers(100_000) >= 1
+
+
+def test_tree_query_is_the_trees_query():
+    import numpy as np
+    from scipy.spatial import cKDTree
+
+    from rio3d.utils.threads import tree_query
+
+    rng = np.random.default_rng(0)
+    tree = cKDTree(rng.random((500, 3)))
+    q = rng.random((5000, 3))
+    for got, want in zip(tree_query(tree, q, k=2, distance_upper_bound=0.05),
+                         tree.query(q, k=2, distance_upper_bound=0.05), strict=True):
+        np.testing.assert_array_equal(got, want)

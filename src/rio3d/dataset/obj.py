@@ -65,9 +65,13 @@ def _floats(lines: list[str], path: Path, what: str) -> np.ndarray:
         bad = next(i for i, r in enumerate(rows) if len(r) != ncol)
         raise DatasetError(path, f"{what} {bad + 1} has {len(rows[bad])} numbers, "
                                  f"expected {ncol}")
-    if not np.all(np.isfinite(flat)):
-        raise DatasetError(path, f"{what}: not finite")
+    _check_finite(flat, path, what)
     return flat.reshape(len(lines), ncol)
+
+
+def _check_finite(values: np.ndarray, path: Path, what: str) -> None:
+    if not np.all(np.isfinite(values)):
+        raise DatasetError(path, f"{what}: not finite")
 
 
 def _face_indices(tokens: list[str], slot: int) -> list[int]:
@@ -109,6 +113,7 @@ def read_obj(path: str | Path) -> Mesh:
     if blocks is None:
         return _read_lines(path, data.decode("utf-8", errors="replace"))
     v, f, mtllib, usemtl = blocks
+    _check_finite(v, path, "vertex")  # (the line parser checks as it parses)
     vertices, colors = _vertex_columns(path, v)
     faces = _resolve(f, len(vertices), path, "face vertex") if len(f) else \
         np.zeros((0, 3), np.int64)
@@ -180,8 +185,6 @@ def _vertex_columns(path: Path, v: np.ndarray) -> tuple[np.ndarray, np.ndarray |
     """Positions and (uint8) colours of the rows of ``v`` lines."""
     if v.shape[1] not in (3, 4, 6, 7):
         raise DatasetError(path, f"vertex lines have {v.shape[1]} numbers, expected 3 or 6")
-    if not np.all(np.isfinite(v)):
-        raise DatasetError(path, "vertex: not finite")
     vertices = v[:, :3].copy()
     colors = None
     if v.shape[1] >= 6:
@@ -216,7 +219,6 @@ def _read_lines(path: Path, text: str) -> Mesh:
     faces = np.zeros((0, 3), np.int64)
     face_uvs = None
     if flines:
-        counts = {len(flines[0].split())}
         try:
             if all(len(f.split()) == 3 for f in flines):
                 joined = " ".join(flines)
@@ -230,7 +232,6 @@ def _read_lines(path: Path, text: str) -> Mesh:
                 tris = []
                 for f in flines:
                     idx = [int(t.split("/")[0]) for t in f.split()]
-                    counts.add(len(idx))
                     if len(idx) < 3:
                         raise DatasetError(path, f"a face has {len(idx)} vertices")
                     tris.extend((idx[0], idx[k], idx[k + 1]) for k in range(1, len(idx) - 1))

@@ -9,7 +9,7 @@ import open3d as o3d
 from scipy.spatial import cKDTree
 
 from rio3d.descriptors.base import check_points
-from rio3d.utils.threads import query_workers
+from rio3d.utils.threads import tree_query
 from rio3d.volumes.scene import SceneGeometry
 
 FPFH_IMPLEMENTATION = "open3d.t"
@@ -61,7 +61,7 @@ class FPFH:
     def compute(self, scene: SceneGeometry, points: np.ndarray) -> np.ndarray:
         p = check_points(points)
         cpts, cnrm = scene.cloud()
-        _, idx = scene.cloud_tree().query(p, workers=query_workers(len(p)))
+        _, idx = tree_query(scene.cloud_tree(), p)
         if self._cache_key not in scene.cache and len(idx):
             support = support_of(cpts, idx, 2 * self.radius)
             if len(support) < 0.9 * len(cpts):
@@ -93,6 +93,5 @@ def support_of(points: np.ndarray, rows: np.ndarray, distance: float) -> np.ndar
     """Sorted indices of the ``points`` within ``distance`` of any of ``points[rows]``
     (``rows`` included; a hair wider, so that rounding never drops a neighbour)."""
     centres = points[np.unique(np.asarray(rows, np.int64))]
-    d, _ = cKDTree(centres).query(points, distance_upper_bound=distance * (1 + 1e-6),
-                                  workers=query_workers(len(points)))
+    d, _ = tree_query(cKDTree(centres), points, distance_upper_bound=distance * (1 + 1e-6))
     return np.flatnonzero(np.isfinite(d))

@@ -17,7 +17,7 @@ from scipy.spatial import cKDTree
 
 from rio3d.geometry.rotations import axis_angle_matrix
 from rio3d.geometry.transforms import apply_transform, make_transform
-from rio3d.utils.threads import query_workers
+from rio3d.utils.threads import tree_query
 
 
 def icp_refine(source_points: np.ndarray, target_points: np.ndarray,
@@ -60,8 +60,7 @@ def icp_refine_many(source_points: np.ndarray, target_points: np.ndarray,
         if not active:
             break
         moved = [apply_transform(Ts[h], P) for h in active]
-        d, j = tree.query(np.concatenate(moved), distance_upper_bound=max_distance,
-                          workers=query_workers(n * len(active)))
+        d, j = tree_query(tree, np.concatenate(moved), distance_upper_bound=max_distance)
         going = []
         for slot, h in enumerate(active):
             ok = np.isfinite(d[slot * n:(slot + 1) * n])
@@ -80,9 +79,8 @@ def icp_refine_many(source_points: np.ndarray, target_points: np.ndarray,
             if not (ang < tolerance and np.linalg.norm(t) < tolerance):
                 going.append(h)
         active = going
-    d, _ = tree.query(np.concatenate([apply_transform(T, P) for T in Ts]),
-                      distance_upper_bound=max_distance,
-                      workers=query_workers(n * len(Ts)))
+    d, _ = tree_query(tree, np.concatenate([apply_transform(T, P) for T in Ts]),
+                      distance_upper_bound=max_distance)
     found = np.isfinite(d).reshape(len(Ts), n)
     return [(T, float(found[h].mean())) for h, T in enumerate(Ts)]
 

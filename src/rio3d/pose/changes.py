@@ -39,7 +39,7 @@ from rio3d.geometry.transforms import apply_transform
 from rio3d.pose.matching import match_features
 from rio3d.pose.ransac import RansacConfig, ransac_rigid
 from rio3d.utils.config import check_choice
-from rio3d.utils.threads import query_workers
+from rio3d.utils.threads import tree_query
 from rio3d.volumes.keypoints import capped_rows, uniform_keypoints
 from rio3d.volumes.scene import voxel_down
 
@@ -187,10 +187,8 @@ def align_scans(ref_points: np.ndarray, ref_normals: np.ndarray, res_points: np.
     coarse = uniform_keypoints(ref_points, cfg.coarse_spacing)
     T, _ = icp_refine(coarse, res_points, res_normals, best, 3 * cfg.distance, 15, tree=tree)
     src = uniform_keypoints(ref_points, 0.05)
-    T, _ = icp_refine(src, res_points, res_normals, T, cfg.distance, 15, tree=tree)
-    d, _ = tree.query(apply_transform(T, src), distance_upper_bound=cfg.distance,
-                      workers=query_workers(len(src)))
-    return T, float(np.isfinite(d).mean())
+    # its fitness: the share of those points within the distance of the rescan
+    return icp_refine(src, res_points, res_normals, T, cfg.distance, 15, tree=tree)
 
 
 def explaining_instance(points: np.ndarray, normals: np.ndarray, alignment: np.ndarray,
@@ -203,8 +201,7 @@ def explaining_instance(points: np.ndarray, normals: np.ndarray, alignment: np.n
     cfg = cfg or ChangeConfig()
     moved = apply_transform(alignment, ref_points)
     mn = np.asarray(ref_normals) @ np.asarray(alignment)[:3, :3].T
-    d, j = cKDTree(moved).query(np.asarray(points, np.float64), distance_upper_bound=cfg.distance,
-                                workers=query_workers(len(points)))
+    d, j = tree_query(cKDTree(moved), points, distance_upper_bound=cfg.distance)
     found = np.isfinite(d)
     jj = np.where(found, j, 0)
     agree = np.einsum("ij,ij->i", np.asarray(normals), mn[jj]) >= cfg.normal_cos

@@ -17,7 +17,7 @@ from rio3d.errors import DatasetError
 from rio3d.pose.changes import ChangeConfig, SceneChanges, detect_changes
 from rio3d.pose.relocalize import ObjectPose, Relocalizer, RelocalizerConfig, TargetIndex
 from rio3d.pose.search import SearchConfig
-from rio3d.utils.threads import query_workers
+from rio3d.utils.threads import tree_query
 from rio3d.utils.timing import Timer
 from rio3d.volumes.scene import SceneGeometry
 
@@ -53,7 +53,7 @@ def change_inputs(ref_scan, G_ref: SceneGeometry, G_res: SceneGeometry,
     key = ("cloud-instances", str(ref_scan.path))  # once per reference, for all its rescans
     if key not in G_ref.cache:
         labels = ref_scan.labels
-        _, j = cKDTree(labels.vertices).query(ref_pts, workers=query_workers(len(ref_pts)))
+        _, j = tree_query(cKDTree(labels.vertices), ref_pts)
         G_ref.cache[key] = np.asarray(labels.object_id[j], np.int64)
     res_pts, res_nrm = G_res.cloud()
     kp = np.asarray(keypoints, np.float64)

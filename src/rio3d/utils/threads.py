@@ -43,3 +43,12 @@ def query_workers(points: int, least: int = 4096) -> int:
     except ValueError:
         n = 0
     return n if n > 0 else (os.cpu_count() or 1)
+
+
+def tree_query(tree, points, **kwargs):
+    """``tree.query(points, **kwargs)`` of a scipy ``cKDTree`` on the threads of
+    :func:`query_workers` (the same result on any number)."""
+    import numpy as np
+
+    p = np.asarray(points, dtype=np.float64)
+    return tree.query(p, workers=query_workers(len(p)), **kwargs)

@@ -18,7 +18,7 @@ import open3d as o3d
 
 from rio3d.geometry.icp import vertex_normals
 from rio3d.utils.config import check_choice
-from rio3d.utils.threads import query_workers
+from rio3d.utils.threads import tree_query
 from rio3d.volumes.keypoints import HarrisConfig, harris_response
 from rio3d.volumes.tsdf import TSDFVolume, tsdf_from_mesh, tsdf_from_points
 
@@ -185,8 +185,7 @@ class SceneGeometry:
     def normals_at(self, points: np.ndarray) -> np.ndarray:
         """The vertex normal of the scan vertex nearest each point (for points taken from
         the scan's own vertices, their normals)."""
-        p = np.asarray(points, dtype=np.float64)
-        _, j = self._vertex_tree().query(p, workers=query_workers(len(p)))
+        _, j = tree_query(self._vertex_tree(), points)
         return self.vertex_normals()[j]
 
     def _vertex_tree(self):
@@ -202,8 +201,7 @@ class SceneGeometry:
         c = self.balanced_colors()
         if c is None:
             return None
-        p = np.asarray(points, np.float64)
-        return c[self._vertex_tree().query(p, workers=query_workers(len(p)))[1]]
+        return c[tree_query(self._vertex_tree(), points)[1]]
 
     def mean_colors(self, points: np.ndarray, radius: float, most: int = 16
                     ) -> np.ndarray | None:
@@ -217,7 +215,7 @@ class SceneGeometry:
         if radius <= 0 or len(p) == 0:
             return self.colors_at(p)
         most = min(most, len(self.vertices))
-        d, j = self._vertex_tree().query(p, k=most, workers=query_workers(len(p)))
+        d, j = tree_query(self._vertex_tree(), p, k=most)
         d, j = d.reshape(len(p), most), j.reshape(len(p), most)
         near = d <= radius
         near[:, 0] = True  # the nearest vertex counts, within radius or not
