@@ -4,11 +4,12 @@ import numpy as np
 import pytest
 import torch
 
-from rio3d.descriptors.dense import LATTICE, TILE, lattice_points
+from rio3d.descriptors.dense import TILE
 from rio3d.descriptors.learned import LearnedDescriptor
 from rio3d.errors import UsageError
 from rio3d.models.networks import NetConfig, build_network
 from rio3d.synth.primitives import box
+from rio3d.volumes.patches import LATTICE, lattice_points
 from rio3d.volumes.scene import SceneGeometry
 
 

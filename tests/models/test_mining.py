@@ -49,3 +49,72 @@ def test_near_points_lie_in_the_near_band():
     far = np.array([[0.0, 0, 0], [0.05, 0, 0], [2.0, 0, 0], [3.0, 0, 0]])
     np.testing.assert_array_equal(near_points(far, np.zeros((1, 3)),
                                               np.random.default_rng(0)), [[2.0, 0, 0]])
+
+
+def test_uniform_object_pairs_are_the_pipelines_true_matches(tiny_dataset):
+    from scipy.spatial import cKDTree
+
+    from rio3d.models.mining import uniform_object_pairs
+    from rio3d.volumes.keypoints import uniform_keypoints
+
+    ds = Dataset(tiny_dataset)
+    scene, rescan = next((s, r) for s, r in ds.pairs() if r.rigid)
+    G1 = SceneGeometry.from_scan(ds.scan(rescan.scan_id))
+    labels = ds.scan(scene.reference).labels
+    target = uniform_keypoints(G1.vertices, 0.05)
+    A, P = uniform_object_pairs(labels, rescan, target, 15, 0.06, np.random.default_rng(0))
+    assert len(A) == len(P) > 0
+    assert len(A) <= 15 * len(rescan.rigid)
+    tree = cKDTree(target)
+    for e in rescan.rigid:  # one object at a time
+        one = type(rescan)(rescan.scan_id, rescan.transform, [e], [], [])
+        a, p = uniform_object_pairs(labels, one, target, 15, 0.06, np.random.default_rng(0))
+        assert len(a) <= 15
+        # each anchor is a keypoint of the object on the 4 cm grid...
+        grid = uniform_keypoints(labels.instance_points(e.instance_reference).astype(float),
+                                 0.04)
+        assert all((np.abs(grid - x).sum(1) == 0).any() for x in a)
+        # ...and its positive the rescan keypoint nearest where the ground truth carries
+        # it, within the radius
+        d, j = tree.query(apply_transform(e.transform, a))
+        np.testing.assert_array_equal(target[j], p)
+        assert len(d) == 0 or d.max() <= 0.06
+    # the same draws for the same seed, none without keypoints in the rescan
+    A2, P2 = uniform_object_pairs(labels, rescan, target, 15, 0.06, np.random.default_rng(0))
+    np.testing.assert_array_equal(A, A2)
+    np.testing.assert_array_equal(P, P2)
+    A3, _ = uniform_object_pairs(labels, rescan, np.zeros((0, 3)), 15, 0.06,
+                                 np.random.default_rng(0))
+    assert A3.shape == (0, 3)
+
+
+def test_pair_settings_are_validated_and_match_the_pipelines_keypoints():
+    import pytest
+
+    from rio3d.errors import UsageError
+    from rio3d.models.mining import PairConfig
+    from rio3d.pose.relocalize import KeypointConfig
+
+    kc = KeypointConfig()
+    assert PairConfig().uniform_spacing == (kc.source_spacing, kc.target_spacing)
+    with pytest.raises(UsageError, match="dynamic_keypoints"):
+        PairConfig(dynamic_keypoints="sift")
+    with pytest.raises(UsageError, match="uniform_spacing"):
+        PairConfig(uniform_spacing=(0.04, 0.0))
+
+
+def test_lattice_patches_are_the_patches_at_the_lattice_points(tiny_dataset):
+    from rio3d.models.mining import PairConfig, _patches
+    from rio3d.volumes.patches import lattice_points
+
+    ds = Dataset(tiny_dataset)
+    G = SceneGeometry.from_scan(ds.scan(ds.scenes[0].reference))
+    vols = {v: G.volume(v) for v in (0.01875, 0.0375)}
+    pts = G.vertices[:: max(1, len(G.vertices) // 20)][:20].astype(np.float64)
+    on = _patches(vols, PairConfig(lattice=True), pts)
+    off = _patches(vols, PairConfig(), lattice_points(pts))
+    assert on.keys() == off.keys()
+    for k in on:
+        np.testing.assert_array_equal(on[k], off[k])
+    plain = _patches(vols, PairConfig(), pts)
+    assert any(not np.array_equal(on[k], plain[k]) for k in on)

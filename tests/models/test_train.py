@@ -187,3 +187,22 @@ def test_a_training_with_near_negatives_runs(tmp_path):
     assert model.is_file()
     hist = json.loads((tmp_path / "near" / "loss.json").read_text())
     assert len(hist) == 2 and all(np.isfinite(h["loss"]) for h in hist)
+
+
+def test_dynamic_stage_with_train_encoders_trains_them(tmp_path):
+    data = blob_set(48)
+    static = train(cfg_for(tmp_path, "s", 1), progress=False, data=data)
+    dyn = cfg_for(tmp_path, "d", 1)
+    dyn.stage, dyn.init, dyn.train_encoders = "dynamic", static, True
+    model = train(dyn, progress=False, data=data)
+    a = torch.load(static, weights_only=False)["state_dict"]
+    b = torch.load(model, weights_only=False)["state_dict"]
+    enc = [k for k in a if k.startswith("encoders.") and a[k].is_floating_point()]
+    assert any(not torch.equal(a[k], b[k]) for k in enc)
+    # it is a setting of its own: a frozen run in the same folder is refused
+    frozen = cfg_for(tmp_path, "d", 2)
+    frozen.stage, frozen.init = "dynamic", static
+    from rio3d.errors import RioError
+
+    with pytest.raises(RioError, match="train_encoders"):
+        train(frozen, progress=False, data=data)

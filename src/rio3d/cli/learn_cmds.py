@@ -11,6 +11,7 @@ from rio3d.cli.types import SPLIT_NAMES, positive_float, positive_int, share
 
 def cmd_train(args: argparse.Namespace) -> int:
     from rio3d.dataset.root import Dataset
+    from rio3d.models.mining import PairConfig
     from rio3d.models.train import TrainConfig, train
     from rio3d.utils.device import resolve_device
 
@@ -20,7 +21,10 @@ def cmd_train(args: argparse.Namespace) -> int:
                       init=args.init, epochs=args.epochs, steps_per_epoch=args.steps,
                       batch_size=args.batch_size, lr=args.lr, paper_width=args.paper_width,
                       seed=args.seed, threads=args.threads, cache=args.cache,
-                      workers=args.workers, device=args.device, near_share=args.near_share)
+                      workers=args.workers, device=args.device, near_share=args.near_share,
+                      train_encoders=args.train_encoders,
+                      pairs=PairConfig(dynamic_keypoints=args.pair_keypoints,
+                                       lattice=args.lattice))
     if args.fresh:
         from rio3d.models.train import discard_run
 
@@ -58,7 +62,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                        description="Train a learned descriptor on the train split: the static "
                                    "stage on pairs from two halves of each RGB-D sequence, the "
                                    "dynamic stage on moved objects (with --init from a static "
-                                   "model; the single-scale encoders stay frozen). Writes a "
+                                   "model; the single-scale encoders stay frozen unless "
+                                   "--train-encoders). Writes a "
                                    "checkpoint per epoch and resumes when run again with the "
                                    "same options.")
     p.add_argument("root", type=Path, help="dataset root")
@@ -90,6 +95,18 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="the share of each batch's negatives that are near negatives: a "
                         "patch of the positive's own scan 0.1 to 0.5 m from it (default 0, "
                         "the paper's: every negative from another scene)")
+    p.add_argument("--pair-keypoints", choices=("harris", "uniform"), default="harris",
+                   help="how the dynamic stage picks its pairs: harris (the paper's: Harris "
+                        "3D keypoints on each moved object, refined in the rescan; default) "
+                        "or uniform (re-localization's own keypoints: the object's on a 4 cm "
+                        "grid, each paired with the rescan's keypoint on a 5 cm grid nearest "
+                        "where the ground truth carries it)")
+    p.add_argument("--lattice", action="store_true",
+                   help="centre every training patch at the nearest point of the 3.75 cm "
+                        "lattice, where --learned-evaluation dense describes keypoints")
+    p.add_argument("--train-encoders", action="store_true",
+                   help="in the dynamic stage, train the single-scale encoders too (by "
+                        "default they stay frozen, as in the paper)")
     add_device_option(p, "the network's training steps")
     p.add_argument("--threads", type=positive_int, default=2, help="torch threads (default 2)")
     p.add_argument("--cache", type=Path, default=None,

@@ -9,7 +9,8 @@ from that map; only the rest of the network (two convolutions, the pooling and t
 connected head) runs per keypoint.
 
 This is exact where a patch is a plain crop of the volume at a fixed stride, so keypoints
-are moved to the nearest point of the lattice :data:`LATTICE` (the corners of the 3.75 cm
+are moved to the nearest point of the lattice
+:data:`~rio3d.volumes.patches.LATTICE` (the corners of the 3.75 cm
 grid: at most 1.875 cm from the keypoint on each axis). There the 1.2 m patch is a crop of
 the 3.75 cm volume and the 0.6 m patch a crop of the 1.875 cm volume averaged over voxel
 pairs (the trilinear sample at a voxel centre), and the features equal those of
@@ -26,22 +27,13 @@ import torch
 
 from rio3d.models.networks import SingleScaleEncoder
 from rio3d.utils.device import device_of
-from rio3d.volumes.patches import PatchSampler, locality_order, split_over_threads
-
-LATTICE = 0.0375
-"""Spacing of the lattice of dense keypoints (metres): points ``(n + 1/2) * LATTICE``."""
+from rio3d.volumes.patches import LATTICE, PatchSampler, locality_order, split_over_threads
 
 TILE = 32
 """Side of the blocks of the front's output computed at once (cells)."""
 
 GROUP = 4
 """Tiles per call of the network's front."""
-
-
-def lattice_points(points: np.ndarray) -> np.ndarray:
-    """The lattice point nearest each point (``(N, 3)``, metres)."""
-    p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
-    return (np.floor(p / LATTICE) + 0.5) * LATTICE
 
 
 @dataclass

@@ -9,14 +9,14 @@ import numpy as np
 import torch
 
 from rio3d.descriptors.base import check_points
-from rio3d.descriptors.dense import LATTICE, front_map, lattice_points
+from rio3d.descriptors.dense import front_map
 from rio3d.descriptors.weights import LEARNED_METHODS, resolve_weights
 from rio3d.errors import RioError
 from rio3d.models.checkpoint import load_checkpoint
 from rio3d.models.networks import VOXEL_OF_SCALE, NetConfig
 from rio3d.utils.config import check_choice
 from rio3d.utils.device import device_of, resolve_device
-from rio3d.volumes.patches import PatchSampler, locality_order
+from rio3d.volumes.patches import LATTICE, PatchSampler, lattice_points, locality_order
 from rio3d.volumes.scene import SceneGeometry
 
 __all__ = ["EVALUATIONS", "LEARNED_METHODS", "LearnedDescriptor"]

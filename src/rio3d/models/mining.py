@@ -26,11 +26,12 @@ import numpy as np
 from rio3d.dataset.ply import LabelledMesh
 from rio3d.dataset.records import Rescan
 from rio3d.dataset.root import Dataset
+from rio3d.errors import UsageError
 from rio3d.geometry.rotations import axis_angle_matrix, rotation_z
 from rio3d.geometry.transforms import apply_transform
 from rio3d.models.networks import VOXEL_OF_SCALE
 from rio3d.models.patchset import kind_name, quantize
-from rio3d.utils.config import config_to_dict
+from rio3d.utils.config import check_choice, config_to_dict
 from rio3d.volumes.fusion import fuse_sequence
 from rio3d.volumes.keypoints import (
     HarrisConfig,
@@ -40,9 +41,12 @@ from rio3d.volumes.keypoints import (
     refine_keypoints,
     uniform_keypoints,
 )
-from rio3d.volumes.patches import PatchSampler
+from rio3d.volumes.patches import PatchSampler, lattice_points
 from rio3d.volumes.scene import GeometryConfig, SceneGeometry
 from rio3d.volumes.tsdf import TSDFVolume
+
+DYNAMIC_KEYPOINTS = ("harris", "uniform")
+"""How the dynamic stage picks its keypoint pairs (:class:`PairConfig`)."""
 
 NEAR_NEGATIVES = (0.1, 0.5)
 """How far a near negative lies from its positive (metres), in training and in Table 2's
@@ -90,6 +94,17 @@ class PairConfig:
         tilt_deg: ...and tilts by up to this.
         near_negatives: also sample each pair's near negative (:func:`near_points`, on the
             positive's scan, turned as the positive is).
+        dynamic_keypoints: how the dynamic stage picks its pairs: ``harris`` (the paper's:
+            Harris 3D keypoints on the moved object, refined in the rescan) or ``uniform``
+            (the pipeline's own keypoints, :func:`uniform_object_pairs`: object keypoints
+            on a grid of ``uniform_spacing[0]``, each paired with the rescan keypoint, on a
+            grid of ``uniform_spacing[1]``, nearest where the ground truth carries it).
+        uniform_spacing: the grids of ``uniform`` pairs (metres; the defaults of
+            re-localization's keypoints, ``rio3d.pose.relocalize.KeypointConfig``).
+        lattice: centre every patch at the nearest point of the 3.75 cm lattice
+            (:func:`rio3d.volumes.patches.lattice_points`), where dense evaluation
+            (``--learned-evaluation dense``) describes each keypoint, so that the network
+            learns the patches it will be given there.
         seed: sampling seed.
     """
 
@@ -104,12 +119,20 @@ class PairConfig:
     augment_deg: float = 180.0
     tilt_deg: float = 8.0
     near_negatives: bool = True
+    dynamic_keypoints: str = "harris"
+    uniform_spacing: tuple[float, float] = (0.04, 0.05)
+    lattice: bool = False
     seed: int = 0
 
     def __post_init__(self) -> None:
         if self.harris is None:
             self.harris = HarrisConfig(nms_radius=0.05, max_scene=2000, max_object=60,
                                        min_object=20)
+        check_choice("PairConfig", "dynamic_keypoints", self.dynamic_keypoints,
+                     DYNAMIC_KEYPOINTS)
+        self.uniform_spacing = tuple(float(x) for x in self.uniform_spacing)
+        if len(self.uniform_spacing) != 2 or min(self.uniform_spacing) <= 0:
+            raise UsageError("PairConfig.uniform_spacing must be two spacings above 0")
 
     def key(self) -> dict:
         """Plain JSON data of the settings (what the cache key hashes)."""
@@ -118,7 +141,10 @@ class PairConfig:
 
 def _patches(vols: dict[float, TSDFVolume], cfg: PairConfig, points: np.ndarray,
              rotations: np.ndarray | None = None) -> dict[str, np.ndarray]:
-    """Patches of every kind at the points; ``vols`` maps voxel size to volume."""
+    """Patches of every kind at the points (at their lattice points with ``cfg.lattice``);
+    ``vols`` maps voxel size to volume."""
+    if cfg.lattice:
+        points = lattice_points(points)
     out = {}
     for size, res in cfg.patches:
         sampler = PatchSampler(vols[VOXEL_OF_SCALE[size]], size, res)
@@ -237,6 +263,47 @@ def moved_object_pairs(v0: TSDFVolume, r0: np.ndarray, v1: TSDFVolume, r1: np.nd
     return np.concatenate(A), np.concatenate(B)
 
 
+def uniform_object_pairs(labels: LabelledMesh, rescan: Rescan, target_keypoints: np.ndarray,
+                         per_object: int, radius: float, rng: np.random.Generator,
+                         spacing: float = 0.04, min_points: int = 10
+                         ) -> tuple[np.ndarray, np.ndarray]:
+    """Keypoint pairs on the moved objects of a rescan as re-localization sees them.
+
+    Each moved object's keypoints are its labelled points on a grid of ``spacing`` (at most
+    ``per_object``, drawn with ``rng``); each is carried into the rescan by the ground truth
+    and paired with the nearest of ``target_keypoints`` (the rescan's own keypoints), kept
+    when that lies within ``radius``: the true matches that the pipeline's descriptors must
+    find. Objects without a transform, or with fewer than ``min_points`` points, are
+    skipped.
+
+    Returns:
+        ``(anchors (N, 3) in the reference, positives (N, 3) in the rescan)``.
+    """
+    from scipy.spatial import cKDTree
+
+    target = np.asarray(target_keypoints, np.float64).reshape(-1, 3)
+    if len(target) == 0:
+        return np.zeros((0, 3)), np.zeros((0, 3))
+    tree = cKDTree(target)
+    A, B = [], []
+    for e in rescan.rigid:
+        if e.transform is None:
+            continue
+        pts = labels.instance_points(e.instance_reference)
+        if len(pts) < min_points:
+            continue
+        kp = uniform_keypoints(pts.astype(np.float64), spacing)
+        if len(kp) > per_object:
+            kp = kp[np.sort(rng.choice(len(kp), per_object, replace=False))]
+        d, j = tree.query(apply_transform(e.transform, kp))
+        ok = d <= radius
+        A.append(kp[ok])
+        B.append(target[j[ok]])
+    if not A:
+        return np.zeros((0, 3)), np.zeros((0, 3))
+    return np.concatenate(A), np.concatenate(B)
+
+
 def dynamic_pairs(ds: Dataset, scene, rescan, cfg: PairConfig, geoms: dict,
                   gcfg: GeometryConfig, rng: np.random.Generator | None = None
                   ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray],
@@ -248,18 +315,24 @@ def dynamic_pairs(ds: Dataset, scene, rescan, cfg: PairConfig, geoms: dict,
         if sid not in geoms:
             geoms[sid] = SceneGeometry.from_scan(ds.scan(sid), gcfg)
     G0, G1 = geoms[scene.reference], geoms[rescan.scan_id]
-    v0, v1 = G0.volume(cfg.keypoint_voxel), G1.volume(cfg.keypoint_voxel)
-    r0 = harris_response(v0, cfg.harris)
-    r1 = harris_response(v1, cfg.harris)
-    kp, ref = moved_object_pairs(v0, r0, v1, r1, ds.scan(scene.reference).labels, rescan,
-                                 cfg.harris, cfg.dynamic_per_object, cfg.refine_radius,
-                                 max_shift=cfg.refine_radius)
+    rng = rng if rng is not None else np.random.default_rng(cfg.seed)
+    labels = ds.scan(scene.reference).labels
+    if cfg.dynamic_keypoints == "uniform":
+        kp, ref = uniform_object_pairs(
+            labels, rescan, uniform_keypoints(G1.vertices, cfg.uniform_spacing[1]),
+            cfg.dynamic_per_object, cfg.refine_radius, rng, cfg.uniform_spacing[0])
+    else:
+        v0, v1 = G0.volume(cfg.keypoint_voxel), G1.volume(cfg.keypoint_voxel)
+        r0 = harris_response(v0, cfg.harris)
+        r1 = harris_response(v1, cfg.harris)
+        kp, ref = moved_object_pairs(v0, r0, v1, r1, labels, rescan, cfg.harris,
+                                     cfg.dynamic_per_object, cfg.refine_radius,
+                                     max_shift=cfg.refine_radius)
     if len(kp) == 0:
         return None
     v1s = _volumes_of(G1, cfg)
     near = None
     if cfg.near_negatives:
-        rng = rng if rng is not None else np.random.default_rng(cfg.seed)
         near = _patches(v1s, cfg, near_points(uniform_keypoints(G1.vertices, 0.05), ref, rng))
     return _patches(_volumes_of(G0, cfg), cfg, kp), _patches(v1s, cfg, ref), near
 

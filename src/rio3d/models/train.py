@@ -2,9 +2,9 @@
 
 ``L = mean(max(0, |f_a - f_p|^2 - |f_a - f_n|^2 + margin))`` with margin 1, Adam with
 learning rate 1e-3. The static stage trains the whole network on static pairs; the dynamic
-stage starts from a static checkpoint and, with the single-scale encoders frozen, trains the
-multi-scale encoder on dynamic pairs. Every epoch writes a checkpoint (atomically); a run
-started again with the same settings resumes from the last one.
+stage starts from a static checkpoint and, with the single-scale encoders frozen (unless
+``train_encoders``), trains the multi-scale encoder on dynamic pairs. Every epoch writes a
+checkpoint (atomically); a run started again with the same settings resumes from the last one.
 """
 
 from __future__ import annotations
@@ -50,6 +50,8 @@ class TrainConfig:
             the positive's own scan 0.1 to 0.5 m from it, mined with the pairs); the others
             come from other scenes. 0: the paper's negatives.
         pairs: how training pairs are made.
+        train_encoders: in the dynamic stage, train the single-scale encoders too (the
+            paper freezes them there, and so does the default).
         device: where the network trains: ``cpu`` (default), ``cuda`` or ``auto``
             (:mod:`rio3d.utils.device`); the patches are made on the CPU either way, and
             the checkpoints are written with CPU tensors, so they load anywhere.
@@ -74,6 +76,7 @@ class TrainConfig:
     near_share: float = 0.0
     pairs: PairConfig = field(default_factory=PairConfig)
     device: str = "cpu"
+    train_encoders: bool = False
 
     def identity(self) -> dict:
         """The settings that must match for a run to resume (the schedule's length, the
@@ -208,7 +211,7 @@ def train(cfg: TrainConfig, progress: bool = True, data: PatchSet | None = None)
             raise RioError(f"{cfg.init}: a {init_cfg.kind} network of other shape; cannot "
                            f"initialise a {cfg.model} network from it")
         net.load_state_dict(init_net.state_dict())
-    if cfg.stage == "dynamic" and hasattr(net, "freeze_encoders"):
+    if cfg.stage == "dynamic" and not cfg.train_encoders:
         net.freeze_encoders(True)
     params = [p for p in net.parameters() if p.requires_grad]
     opt = torch.optim.Adam(params, lr=cfg.lr)

@@ -18,6 +18,19 @@ import torch.nn.functional as F
 
 from rio3d.volumes.tsdf import TSDFVolume
 
+LATTICE = 0.0375
+"""Spacing of the lattice of dense keypoints (metres): points ``(n + 1/2) * LATTICE``, the
+corners of the 3.75 cm voxels. At these points both of the paper's patch scales are plain
+crops, which dense evaluation (:mod:`rio3d.descriptors.dense`) computes exactly, and
+training can centre its patches there too (:class:`rio3d.models.mining.PairConfig`)."""
+
+
+def lattice_points(points: np.ndarray) -> np.ndarray:
+    """The lattice point nearest each point (``(N, 3)``, metres)."""
+    p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    return (np.floor(p / LATTICE) + 0.5) * LATTICE
+
+
 _POOLS: dict[int, ThreadPoolExecutor] = {}
 
 
