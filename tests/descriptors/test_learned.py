@@ -54,3 +54,32 @@ def test_shipped_models_load(method):
         pytest.skip(f"no shipped weights for {method}")
     desc = LearnedDescriptor.load(method)
     assert desc.dim == 512 and path.stat().st_size < 10 * 2 ** 20
+
+
+def test_auto_evaluation_follows_how_the_weights_were_trained(tmp_path):
+    from rio3d.descriptors.learned import evaluation_for
+    from rio3d.errors import UsageError
+
+    assert evaluation_for("auto", {"lattice": True}) == "dense"
+    assert evaluation_for("auto", {"lattice": False}) == "patch"
+    assert evaluation_for("auto", None) == "patch"  # weights without the record
+    assert evaluation_for("patch", {"lattice": True}) == "patch"  # asked for: kept
+    assert evaluation_for("dense", None) == "dense"
+    with pytest.raises(UsageError, match="mode"):
+        evaluation_for("fast", None)
+    plain = save_random(tmp_path, "rio")
+    ck = torch.load(plain, weights_only=True)
+    ck["meta"] = {"lattice": True}
+    lattice = tmp_path / "lattice.pt"
+    torch.save(ck, lattice)
+    assert not LearnedDescriptor.load("rio", plain).dense
+    assert LearnedDescriptor.load("rio", lattice).dense
+    assert not LearnedDescriptor.load("rio", lattice, evaluation="patch").dense
+    # 3dmatch has no dense form: per patch whatever its weights say
+    ck3 = torch.load(save_random(tmp_path, "3dmatch"), weights_only=True)
+    ck3["meta"] = {"lattice": True}
+    torch.save(ck3, tmp_path / "3dm.pt")
+    assert not LearnedDescriptor.load("3dmatch", tmp_path / "3dm.pt").dense
+    with pytest.raises(UsageError):
+        LearnedDescriptor(build_network(NetConfig.for_method("rio")),
+                          NetConfig.for_method("rio"), evaluation="auto")

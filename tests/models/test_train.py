@@ -199,6 +199,10 @@ def test_dynamic_stage_with_train_encoders_trains_them(tmp_path):
     b = torch.load(model, weights_only=False)["state_dict"]
     enc = [k for k in a if k.startswith("encoders.") and a[k].is_floating_point()]
     assert any(not torch.equal(a[k], b[k]) for k in enc)
+    # the model records how it was trained (evaluation "auto" reads "lattice")
+    meta = torch.load(model, weights_only=False)["meta"]
+    assert meta["train_encoders"] is True and meta["lattice"] is False
+    assert meta["pair_keypoints"] == "harris"
     # it is a setting of its own: a frozen run in the same folder is refused
     frozen = cfg_for(tmp_path, "d", 2)
     frozen.stage, frozen.init = "dynamic", static

@@ -113,18 +113,25 @@ def weights_digest(method: str, overrides: Mapping[str, str | Path] | None = Non
     return None if rec is None else rec["sha256"]
 
 
-def weights_used(method: str, overrides: Mapping[str, str | Path] | None = None
-                 ) -> dict[str, dict]:
+def weights_used(method: str, overrides: Mapping[str, str | Path] | None = None,
+                 evaluation: str | None = None) -> dict[str, dict]:
     """Each learned descriptor of a method with the weights it loads (source, path,
-    SHA-256): what ``OUT/<method>/weights.json`` records."""
+    SHA-256) and, given the run's ``evaluation`` setting, the evaluation it resolves to
+    (``patch`` or ``dense``): what ``OUT/<method>/weights.json`` records."""
     from rio3d.descriptors import method_parts
     from rio3d.descriptors.weights import weights_record
 
     out = {}
     for p in method_parts(method):
         rec = weights_record(p, overrides)
-        if rec is not None:
-            out[p] = rec
+        if rec is None:
+            continue
+        if evaluation is not None and rec["sha256"] is not None:
+            from rio3d.descriptors.learned import LearnedDescriptor
+
+            d = LearnedDescriptor.load(p, rec["path"], evaluation=evaluation)
+            rec["evaluation"] = "dense" if d.dense else "patch"
+        out[p] = rec
     return out
 
 
@@ -327,7 +334,8 @@ def summarize_method(cfg: BenchmarkConfig, method: str, ds: Dataset,
     per_pair = {s: seconds.get(s, 0.0) / n for s in STAGES}
     per_pair["total"] = sum(per_pair.values())
     desc_s = seconds.get("descriptors", 0.0)
-    write_json_atomic(mdir / "weights.json", weights_used(method, cfg.weights))
+    write_json_atomic(mdir / "weights.json",
+                      weights_used(method, cfg.weights, cfg.reloc.learned_evaluation))
     write_json_atomic(mdir / "timing.json", {
         "pairs": len(pairs), "seconds_per_pair": per_pair,
         "keypoints_per_second": keypoints / desc_s if desc_s > 0 else 0.0,
@@ -372,10 +380,11 @@ def _weights_line(cfg: BenchmarkConfig) -> str:
     """The weights the learned methods of a run loaded, as a sentence (empty for none)."""
     seen: dict[str, dict] = {}
     for m in cfg.methods:
-        seen.update(weights_used(m, cfg.weights))
+        seen.update(weights_used(m, cfg.weights, cfg.reloc.learned_evaluation))
     if not seen:
         return ""
-    parts = [f"`{d}` {r['source']} (`{r['path']}`, sha256 {str(r['sha256'])[:12]})"
+    parts = [f"`{d}` {r['source']} (`{r['path']}`, sha256 {str(r['sha256'])[:12]}"
+             + (f", evaluated {r['evaluation']}" if "evaluation" in r else "") + ")"
              for d, r in seen.items()]
     return " Weights: " + "; ".join(parts) + "."
 

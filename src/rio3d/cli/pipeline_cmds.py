@@ -185,7 +185,7 @@ class _DEFAULT:
     match_color_neighbours = 20
     match_color_radius = 0.03
     changes = "mask"
-    learned_evaluation = "patch"
+    learned_evaluation = "auto"
 
 
 def add_weights_option(p: argparse.ArgumentParser) -> None:
@@ -270,13 +270,14 @@ def _add_pipeline_options(p: argparse.ArgumentParser) -> None:
                         "--hypotheses, --candidates, --verify-refine, --verify-turns, --changes, "
                         "--match-color, --verify-color "
                         "and --refine)")
-    p.add_argument("--learned-evaluation", choices=("patch", "dense"),
+    p.add_argument("--learned-evaluation", choices=("auto", "patch", "dense"),
                    default=_DEFAULT.learned_evaluation,
                    help="patch: one TSDF patch per keypoint, at the keypoint; dense: the RIO "
                         "networks' early layers run once over each scan and keypoints move to "
-                        "the nearest point of a 3.75 cm lattice (about twice as fast per pair, "
-                        f"less accurate) (default {_DEFAULT.learned_evaluation}; 3dmatch is "
-                        "always per patch)")
+                        "the nearest point of a 3.75 cm lattice (several times faster); auto: "
+                        "dense for weights trained on lattice-centred patches (rio3d train "
+                        "--lattice), per patch for others "
+                        f"(default {_DEFAULT.learned_evaluation}; 3dmatch is always per patch)")
     p.add_argument("--k", type=positive_int, default=_DEFAULT.k,
                    help="nearest neighbours in descriptor space per object keypoint (default "
                         f"{_DEFAULT.k}; the first waves used 3)")

@@ -11,12 +11,12 @@ from rio3d.errors import UsageError
 
 
 def make_descriptor(name: str, weights: Mapping[str, str | Path] | None = None,
-                    learned_evaluation: str = "patch", device: str = "cpu",
+                    learned_evaluation: str = "auto", device: str = "cpu",
                     **kwargs) -> Descriptor:
     """A descriptor by method name: ``fpfh``, ``shot``, or a learned one (``rio``,
     ``rio-static``, ``rio-60``, ``rio-120``, ``3dmatch``), which loads ``weights[name]`` when
     given, else its installed or shipped weights (:mod:`rio3d.descriptors.weights`), and is
-    evaluated as ``learned_evaluation`` says (``patch`` or ``dense``, see
+    evaluated as ``learned_evaluation`` says (``auto``, ``patch`` or ``dense``, see
     :class:`~rio3d.descriptors.learned.LearnedDescriptor`; the hand-crafted ones ignore
     it), on ``device`` (``cpu``, ``cuda`` or ``auto``; the hand-crafted ones always run on
     the CPU)."""

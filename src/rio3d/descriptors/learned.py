@@ -19,10 +19,25 @@ from rio3d.utils.device import device_of, resolve_device
 from rio3d.volumes.patches import LATTICE, PatchSampler, lattice_points, locality_order
 from rio3d.volumes.scene import SceneGeometry
 
-__all__ = ["EVALUATIONS", "LEARNED_METHODS", "LearnedDescriptor"]
+__all__ = ["EVALUATIONS", "LEARNED_METHODS", "LearnedDescriptor", "evaluation_for"]
 
-EVALUATIONS = ("patch", "dense")
-"""How a learned descriptor is evaluated (:attr:`LearnedDescriptor.evaluation`)."""
+EVALUATIONS = ("auto", "patch", "dense")
+"""How a learned descriptor is evaluated (:attr:`LearnedDescriptor.evaluation`); ``auto``
+is resolved from the weights when they are loaded (:func:`evaluation_for`)."""
+
+
+def evaluation_for(requested: str, meta: dict | None) -> str:
+    """The evaluation a network is run with: ``requested`` itself, or for ``auto``,
+    ``dense`` where the weights were trained on lattice-centred patches (their checkpoint's
+    ``meta["lattice"]``, written by training with ``--lattice``) and ``patch`` otherwise.
+
+    Raises:
+        UsageError: ``requested`` is not one of :data:`EVALUATIONS`.
+    """
+    check_choice("learned evaluation", "mode", requested, EVALUATIONS)
+    if requested != "auto":
+        return requested
+    return "dense" if bool((meta or {}).get("lattice", False)) else "patch"
 
 
 @dataclass
@@ -43,19 +58,21 @@ class LearnedDescriptor:
     networks' early layers run once over the scan's volumes and each keypoint is described
     at the nearest point of a 3.75 cm lattice (:mod:`rio3d.descriptors.dense`; several times
     faster, but the described point moves by up to 1.9 cm on each axis, which the networks
-    are sensitive to). 3DMatch and the paper-sized networks are always evaluated per
-    patch."""
+    are sensitive to, unless they were trained on lattice-centred patches). 3DMatch and the
+    paper-sized networks are always evaluated per patch. ``auto`` is resolved by
+    :meth:`load` from the weights (:func:`evaluation_for`)."""
 
     def __post_init__(self) -> None:
-        check_choice("LearnedDescriptor", "evaluation", self.evaluation, EVALUATIONS)
+        check_choice("LearnedDescriptor", "evaluation", self.evaluation, ("patch", "dense"))
 
     @classmethod
     def load(cls, method: str, checkpoint: str | Path | None = None,
-             batch_size: int = 64, evaluation: str = "patch", device: str = "cpu"
+             batch_size: int = 64, evaluation: str = "auto", device: str = "cpu"
              ) -> LearnedDescriptor:
         """A checkpoint's model, or else the method's installed or shipped one (see
         :mod:`rio3d.descriptors.weights`), on ``device`` (``cpu``, ``cuda`` or ``auto``,
-        :mod:`rio3d.utils.device`).
+        :mod:`rio3d.utils.device`), evaluated as ``evaluation`` says (``auto``: as the
+        weights were trained, :func:`evaluation_for`).
 
         Raises:
             UsageError: an unknown device, or ``cuda`` without a GPU.
@@ -72,8 +89,9 @@ class LearnedDescriptor:
                                f"train them with 'rio3d train ... --model {method} --install' "
                                f"or pass --weights {method}=PATH")
             path = found.path
-        net, cfg, _ = load_checkpoint(path)
-        return cls(net.to(dev), cfg, method, cfg.feature_dim, batch_size, evaluation)
+        net, cfg, ck = load_checkpoint(path)
+        return cls(net.to(dev), cfg, method, cfg.feature_dim, batch_size,
+                   evaluation_for(evaluation, ck.get("meta")))
 
     def samplers(self, scene: SceneGeometry) -> list[PatchSampler]:
         """One patch sampler per scale of the network (kept with the scene's volumes)."""

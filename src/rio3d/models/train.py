@@ -287,7 +287,9 @@ def train(cfg: TrainConfig, progress: bool = True, data: PatchSet | None = None)
     _save(model, {"config": config_to_dict(net_cfg), "state_dict": _cpu_state(net),
                   "meta": {"model": cfg.model, "stage": cfg.stage, "epochs": cfg.epochs,
                            "pairs": len(data), "history": history,
-                           "dataset": str(cfg.root)}})
+                           "dataset": str(cfg.root), "lattice": cfg.pairs.lattice,
+                           "pair_keypoints": cfg.pairs.dynamic_keypoints,
+                           "train_encoders": cfg.train_encoders}})
     return model
 
 

@@ -20,7 +20,7 @@ SEARCH = "search"
 
 
 def method_components(name: str, weights: Mapping[str, str | Path] | None = None,
-                      learned_evaluation: str = "patch", device: str = "cpu"
+                      learned_evaluation: str = "auto", device: str = "cpu"
                       ) -> tuple[list[Descriptor], SearchConfig | None]:
     """The descriptors of a method (the learned ones with ``weights`` over their installed
     or shipped ones, evaluated per ``patch`` or ``dense``, see

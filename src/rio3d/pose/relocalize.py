@@ -139,9 +139,11 @@ class RelocalizerConfig:
             descriptor's matches, the verification chooses among all their hypotheses) or
             ``matches`` (one RANSAC on the union of the matches).
         learned_evaluation: how the learned descriptors are computed: ``patch`` (one patch
-            per keypoint, at the keypoint) or ``dense`` (the RIO networks' early layers once
-            over each scan, keypoints moved to a 3.75 cm lattice: faster, less accurate,
-            :mod:`rio3d.descriptors.dense`).
+            per keypoint, at the keypoint), ``dense`` (the RIO networks' early layers once
+            over each scan, keypoints moved to a 3.75 cm lattice: several times faster,
+            :mod:`rio3d.descriptors.dense`) or ``auto`` (the default: ``dense`` for weights
+            trained on lattice-centred patches, ``patch`` for others;
+            :func:`rio3d.descriptors.learned.evaluation_for`).
         device: where the learned descriptors' networks run: ``cpu`` (the default; the
             only one with byte-identical results for any thread count), ``cuda`` or
             ``auto`` (:mod:`rio3d.utils.device`). The rest of the pipeline runs on the CPU.
@@ -165,7 +167,7 @@ class RelocalizerConfig:
     icp_distance: float = 0.05
     match_color: MatchColorConfig = field(default_factory=MatchColorConfig)
     combine: Literal["hypotheses", "matches"] = "hypotheses"
-    learned_evaluation: Literal["patch", "dense"] = "patch"
+    learned_evaluation: Literal["auto", "patch", "dense"] = "auto"
     device: Literal["cpu", "cuda", "auto"] = "cpu"
     changes: ChangeConfig = field(default_factory=ChangeConfig)
 
@@ -179,7 +181,7 @@ class RelocalizerConfig:
         check_choice("RelocalizerConfig", "refine", self.refine, ("icp", "none"))
         check_choice("RelocalizerConfig", "combine", self.combine, ("hypotheses", "matches"))
         check_choice("RelocalizerConfig", "learned_evaluation", self.learned_evaluation,
-                     ("patch", "dense"))
+                     ("auto", "patch", "dense"))
         check_choice("RelocalizerConfig", "device", self.device, DEVICES)
         if self.k < 1 or self.candidates < 1:
             raise UsageError("RelocalizerConfig.k and .candidates must be at least 1")
