@@ -220,6 +220,17 @@ def static_pairs(scan, cfg: PairConfig, rng: np.random.Generator
     return anchors, positives, _patches(vb_all, cfg, near, R)
 
 
+def _moved_objects(labels: LabelledMesh, rescan: Rescan, min_points: int):
+    """The rigid entries of a rescan that have a transform and at least ``min_points``
+    labelled reference points, each with those points."""
+    for e in rescan.rigid:
+        if e.transform is None:
+            continue
+        pts = labels.instance_points(e.instance_reference)
+        if len(pts) >= min_points:
+            yield e, pts
+
+
 def moved_object_pairs(v0: TSDFVolume, r0: np.ndarray, v1: TSDFVolume, r1: np.ndarray,
                        labels: LabelledMesh, rescan: Rescan, harris: HarrisConfig,
                        per_object: int, refine_radius: float, max_shift: float | None = None,
@@ -244,12 +255,7 @@ def moved_object_pairs(v0: TSDFVolume, r0: np.ndarray, v1: TSDFVolume, r1: np.nd
         ``(anchors (N, 3) in the reference, positives (N, 3) in the rescan)``.
     """
     A, B = [], []
-    for e in rescan.rigid:
-        if e.transform is None:
-            continue
-        pts = labels.instance_points(e.instance_reference)
-        if len(pts) < min_points:
-            continue
+    for e, pts in _moved_objects(labels, rescan, min_points):
         kp = object_keypoints(v0, r0, pts, harris)[:per_object]
         carried = apply_transform(e.transform, kp)
         ref, _ = refine_keypoints(v1, r1, carried, refine_radius)
@@ -286,12 +292,7 @@ def uniform_object_pairs(labels: LabelledMesh, rescan: Rescan, target_keypoints:
         return np.zeros((0, 3)), np.zeros((0, 3))
     tree = cKDTree(target)
     A, B = [], []
-    for e in rescan.rigid:
-        if e.transform is None:
-            continue
-        pts = labels.instance_points(e.instance_reference)
-        if len(pts) < min_points:
-            continue
+    for e, pts in _moved_objects(labels, rescan, min_points):
         kp = uniform_keypoints(pts.astype(np.float64), spacing)
         if len(kp) > per_object:
             kp = kp[np.sort(rng.choice(len(kp), per_object, replace=False))]
