@@ -274,7 +274,8 @@ def _add_pipeline_options(p: argparse.ArgumentParser) -> None:
                    default=_DEFAULT.learned_evaluation,
                    help="patch: one TSDF patch per keypoint, at the keypoint; dense: the RIO "
                         "networks' early layers run once over each scan and keypoints move to "
-                        "the nearest point of a 3.75 cm lattice (several times faster); auto: "
+                        "the nearest point of a 3.75 cm lattice (several times faster for many "
+                        "keypoints, no faster for a benchmark pair's masked ones); auto: "
                         "dense for weights trained on lattice-centred patches (rio3d train "
                         "--lattice), per patch for others "
                         f"(default {_DEFAULT.learned_evaluation}; 3dmatch is always per patch)")

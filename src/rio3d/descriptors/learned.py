@@ -57,7 +57,8 @@ class LearnedDescriptor:
     """``patch``: one patch per keypoint, at the keypoint itself. ``dense``: the RIO
     networks' early layers run once over the scan's volumes and each keypoint is described
     at the nearest point of a 3.75 cm lattice (:mod:`rio3d.descriptors.dense`; several times
-    faster, but the described point moves by up to 1.9 cm on each axis, which the networks
+    faster where keypoints are dense in the volume, no faster where they are spread thin
+    over a room, and the described point moves by up to 1.9 cm on each axis, which the networks
     are sensitive to, unless they were trained on lattice-centred patches). 3DMatch and the
     paper-sized networks are always evaluated per patch. ``auto`` is resolved by
     :meth:`load` from the weights (:func:`evaluation_for`)."""

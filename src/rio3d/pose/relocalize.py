@@ -140,9 +140,10 @@ class RelocalizerConfig:
             ``matches`` (one RANSAC on the union of the matches).
         learned_evaluation: how the learned descriptors are computed: ``patch`` (one patch
             per keypoint, at the keypoint), ``dense`` (the RIO networks' early layers once
-            over each scan, keypoints moved to a 3.75 cm lattice: several times faster,
-            :mod:`rio3d.descriptors.dense`) or ``auto`` (the default: ``dense`` for weights
-            trained on lattice-centred patches, ``patch`` for others;
+            over each scan, keypoints moved to a 3.75 cm lattice: several times faster for
+            keypoints dense in the volume, :mod:`rio3d.descriptors.dense`) or ``auto`` (the
+            default: ``dense`` for weights trained on lattice-centred patches, ``patch`` for
+            others;
             :func:`rio3d.descriptors.learned.evaluation_for`).
         device: where the learned descriptors' networks run: ``cpu`` (the default; the
             only one with byte-identical results for any thread count), ``cuda`` or
