@@ -318,10 +318,17 @@ def dynamic_pairs(ds: Dataset, scene, rescan, cfg: PairConfig, geoms: dict,
     G0, G1 = geoms[scene.reference], geoms[rescan.scan_id]
     rng = rng if rng is not None else np.random.default_rng(cfg.seed)
     labels = ds.scan(scene.reference).labels
+    grids: dict[float, np.ndarray] = {}  # the rescan's keypoint grids, each made once
+
+    def grid(spacing: float) -> np.ndarray:
+        if spacing not in grids:
+            grids[spacing] = uniform_keypoints(G1.vertices, spacing)
+        return grids[spacing]
+
     if cfg.dynamic_keypoints == "uniform":
-        kp, ref = uniform_object_pairs(
-            labels, rescan, uniform_keypoints(G1.vertices, cfg.uniform_spacing[1]),
-            cfg.dynamic_per_object, cfg.refine_radius, rng, cfg.uniform_spacing[0])
+        kp, ref = uniform_object_pairs(labels, rescan, grid(cfg.uniform_spacing[1]),
+                                       cfg.dynamic_per_object, cfg.refine_radius, rng,
+                                       cfg.uniform_spacing[0])
     else:
         v0, v1 = G0.volume(cfg.keypoint_voxel), G1.volume(cfg.keypoint_voxel)
         r0 = harris_response(v0, cfg.harris)
@@ -334,7 +341,7 @@ def dynamic_pairs(ds: Dataset, scene, rescan, cfg: PairConfig, geoms: dict,
     v1s = _volumes_of(G1, cfg)
     near = None
     if cfg.near_negatives:
-        near = _patches(v1s, cfg, near_points(uniform_keypoints(G1.vertices, 0.05), ref, rng))
+        near = _patches(v1s, cfg, near_points(grid(0.05), ref, rng))
     return _patches(_volumes_of(G0, cfg), cfg, kp), _patches(v1s, cfg, ref), near
 
 
