@@ -78,6 +78,21 @@ def test_dataset_opens_metadata_only(tmp_path):
         ds.rescan("a")
 
 
+def test_dataset_keeps_its_recent_scans_open(tmp_path, monkeypatch):
+    import rio3d.dataset.root as root
+
+    (tmp_path / "3RScan.json").write_text(json.dumps(REAL_LIKE))
+    ds = Dataset(tmp_path)
+    a = ds.scan("a")
+    assert ds.scan("a") is a  # what it has read is read once
+    monkeypatch.setattr(root, "OPEN_SCANS", 2)
+    ds.scan("a1")
+    assert ds.scan("a") is a  # asked for again: the most recent
+    ds.scan("b")
+    ds.scan("b1")
+    assert len(ds._open) == 2 and ds.scan("a") is not a  # bounded: the oldest let go
+
+
 def test_missing_root_and_file(tmp_path):
     with pytest.raises(DatasetError, match="not found"):
         Dataset(tmp_path / "nope")

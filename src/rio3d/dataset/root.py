@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections import OrderedDict
 from functools import cached_property
 from pathlib import Path
 
@@ -22,6 +23,12 @@ from rio3d.errors import DatasetError, UsageError
 META_FILE = "3RScan.json"
 OBJECTS_FILE = "objects.json"
 SPLITS_DIR = "splits"
+
+OPEN_SCANS = 4
+"""How many :class:`Scan` objects a :class:`Dataset` keeps open (the most recently asked
+for): enough for a scene's reference and its rescans, so that what a scan has read (its
+mesh, its labels) is read once while its scene is worked on, and memory stays bounded over
+a long run."""
 
 SPLIT_NAMES = (*SPLITS, "val", "all")
 """Every split name :meth:`Dataset.scenes_in` accepts (``val`` is ``validation``, ``all``
@@ -46,6 +53,7 @@ class Dataset:
         self.scenes: list[Scene] = read_scenes(self.root / META_FILE)
         self._scene_of: dict[str, Scene] = {}
         self._rescan_of: dict[str, Rescan] = {}
+        self._open: OrderedDict[str, Scan] = OrderedDict()
         for sc in self.scenes:
             self._scene_of[sc.reference] = sc
             for r in sc.scans:
@@ -83,9 +91,17 @@ class Dataset:
         return scan_id in self._scene_of and scan_id not in self._rescan_of
 
     def scan(self, scan_id: str) -> Scan:
-        """The lazily loaded scan folder of an id listed in ``3RScan.json``."""
+        """The lazily loaded scan folder of an id listed in ``3RScan.json``; the same object
+        for the :data:`OPEN_SCANS` most recently asked for, so that their files are read
+        once."""
         self.scene_of(scan_id)
-        return Scan(self.root / scan_id, scan_id)
+        scan = self._open.pop(scan_id, None)
+        if scan is None:
+            scan = Scan(self.root / scan_id, scan_id)
+        self._open[scan_id] = scan
+        while len(self._open) > OPEN_SCANS:
+            self._open.popitem(last=False)
+        return scan
 
     # splits ---------------------------------------------------------------------------------
     def scenes_in(self, split: str | None = None) -> list[Scene]:
