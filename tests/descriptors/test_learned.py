@@ -83,3 +83,32 @@ def test_auto_evaluation_follows_how_the_weights_were_trained(tmp_path):
     with pytest.raises(UsageError):
         LearnedDescriptor(build_network(NetConfig.for_method("rio")),
                           NetConfig.for_method("rio"), evaluation="auto")
+
+
+@pytest.mark.parametrize("evaluation", ["patch", "dense"])
+def test_turned_features_are_those_of_turned_patches(tmp_path, evaluation):
+    from rio3d.geometry.rotations import rotation_z
+    from rio3d.volumes.patches import lattice_points
+
+    # an asymmetric scene, so that a turn changes the patches
+    v1, f1 = box((1.0, 0.4, 0.6), (0.0, 0.0, 0.3))
+    v2, f2 = box((0.2, 0.8, 0.3), (0.5, 0.3, 0.15))
+    scene = SceneGeometry(np.concatenate([v1, v2]), np.concatenate([f1, f2 + len(v1)]))
+    desc = LearnedDescriptor.load("rio", save_random(tmp_path, "rio"), batch_size=4,
+                                  evaluation=evaluation)
+    pts = np.array([[0.5, 0.0, 0.3], [0.0, 0.2, 0.6], [0.45, 0.6, 0.2], [-0.3, -0.2, 0.6]])
+    at = lattice_points(pts) if desc.dense else pts
+    plain = desc.compute(scene, pts)
+    turned = desc.compute_turned(scene, pts, [0, 1, 2, 3, 4])
+    np.testing.assert_array_equal(turned[0], plain)
+    np.testing.assert_array_equal(turned[4], plain)
+    for q in (1, 2, 3):
+        got = turned[q]
+        # the same as patches sampled along axes turned by -90 q degrees (trilinear)
+        R = np.repeat(rotation_z(q * np.pi / 2).T[None], len(pts), 0)
+        with torch.inference_mode():
+            want = desc.net(*[s(at, R) for s in desc.samplers(scene)]).numpy()
+        # (a random network's features vary little: compare with what a turn changes)
+        assert np.abs(got - want).max() < 0.05 * np.abs(got - plain).max()
+        # one turn alone gives the same features as several together
+        np.testing.assert_array_equal(desc.compute_turned(scene, pts, [q])[0], got)

@@ -217,3 +217,49 @@ def test_keypoint_colours_of_the_described_rows_only():
     part = reloc.index_target(res, kp, rows).keypoint_colors(0.03)
     np.testing.assert_array_equal(part[rows], whole[rows])
     assert np.isnan(np.delete(part, rows, axis=0)).all()
+
+
+def test_learned_turns_match_each_turn_on_its_own(tmp_path):
+    """With learned_turns=4 a learned descriptor's object keypoints are matched four times,
+    once per quarter turn, each set on its own; FPFH, invariant to turns, is matched once;
+    other counts are refused."""
+    import torch
+
+    from rio3d.descriptors.learned import LearnedDescriptor
+    from rio3d.errors import UsageError
+    from rio3d.models.networks import NetConfig, build_network
+
+    ncfg = NetConfig.for_method("rio-60")
+    torch.manual_seed(0)
+    net = build_network(ncfg)
+    learned = LearnedDescriptor(net, ncfg, "rio-60", ncfg.feature_dim, batch_size=16)
+    obj = grid_cloud((0, 0, 0), (0.3, 0.2, 0.3), 0.04)
+    obj = obj[(obj == 0).any(1) | (np.isclose(obj, [0.3, 0.2, 0.3])).any(1)]
+    ref = SceneGeometry(np.concatenate([obj, grid_cloud((-0.3, -0.3, -0.05),
+                                                        (0.6, 0.6, -0.03), 0.04)]))
+    res = SceneGeometry(apply_transform(make_transform(rotation_z(1.6), [0.2, 0.0, 0.0]),
+                                        ref.vertices))
+    cfg = RelocalizerConfig(learned_turns=4)
+    cfg.match_color.angle = None
+    turned = Relocalizer(learned, cfg)
+    idx = turned.index_target(res)
+    _, sets = turned.correspondences(ref, obj, idx)
+    assert len(sets) == 4
+    # each turn's features are the turned patches' (not the unturned ones again)
+    assert not np.array_equal(sets[0][1], sets[2][1])
+    plain = Relocalizer(learned, RelocalizerConfig(match_color=cfg.match_color))
+    _, [(_, tgt0)] = plain.correspondences(ref, obj, idx)
+    np.testing.assert_array_equal(sets[0][1], tgt0)  # the first is the unturned one
+    # the pose stage runs on every set, and the diagnostics see every turn's matches
+    pose = turned.estimate_pose(ref, obj, sets, res)
+    assert pose.matches == sum(len(a) for a, _ in sets)
+    np.testing.assert_array_equal(pose.correspondences[1],
+                                  np.concatenate([b for _, b in sets]))
+    half = Relocalizer(learned, RelocalizerConfig(learned_turns=2, match_color=cfg.match_color))
+    _, two = half.correspondences(ref, obj, idx)
+    np.testing.assert_array_equal(two[1][1], sets[2][1])  # the half turn
+    _, once = Relocalizer(make_descriptor("fpfh"), cfg).correspondences(
+        ref, obj, Relocalizer(make_descriptor("fpfh"), cfg).index_target(res))
+    assert len(once) == 1 and len(once[0]) == 2
+    with pytest.raises(UsageError, match="learned_turns"):
+        RelocalizerConfig(learned_turns=3)

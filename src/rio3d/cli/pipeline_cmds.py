@@ -38,12 +38,14 @@ def _reloc_config(args: argparse.Namespace):
     cfg.match_color.radius = args.match_color_radius
     cfg.changes.mode = args.changes
     cfg.learned_evaluation = args.learned_evaluation
+    cfg.learned_turns = args.learned_turns
     cfg.device = args.device
     resolve_device(cfg.device)  # refuse cuda without a GPU before any work
     if args.paper_pose:
         cfg.ransac.dof, cfg.candidates, cfg.refine = 6, 1, "none"
         cfg.verify.refine_top, cfg.verify.turns, cfg.changes.mode = 0, 1, "off"
         cfg.match_color.angle = cfg.verify.color_angle = None
+        cfg.learned_turns = 1
     cfg.validate()
     return cfg
 
@@ -186,6 +188,7 @@ class _DEFAULT:
     match_color_radius = 0.03
     changes = "mask"
     learned_evaluation = "auto"
+    learned_turns = 1
 
 
 def add_weights_option(p: argparse.ArgumentParser) -> None:
@@ -268,7 +271,7 @@ def _add_pipeline_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--paper-pose", action="store_true",
                    help="the paper's pose stage: 6-DoF RANSAC's own choice, no ICP (overrides "
                         "--hypotheses, --candidates, --verify-refine, --verify-turns, --changes, "
-                        "--match-color, --verify-color "
+                        "--match-color, --verify-color, --learned-turns "
                         "and --refine)")
     p.add_argument("--learned-evaluation", choices=("auto", "patch", "dense"),
                    default=_DEFAULT.learned_evaluation,
@@ -279,6 +282,14 @@ def _add_pipeline_options(p: argparse.ArgumentParser) -> None:
                         "dense for weights trained on lattice-centred patches (rio3d train "
                         "--lattice), per patch for others "
                         f"(default {_DEFAULT.learned_evaluation}; 3dmatch is always per patch)")
+    p.add_argument("--learned-turns", type=int, choices=(1, 2, 4),
+                   default=_DEFAULT.learned_turns,
+                   help="describe each object's keypoints with the learned networks also with "
+                        "their patches turned about the vertical by every multiple of 360/N "
+                        "degrees, match each turn on its own and let the verifier choose "
+                        "among the poses of every turn's RANSAC (the networks are not "
+                        "invariant to turns; FPFH and SHOT are, and are described once) "
+                        f"(default {_DEFAULT.learned_turns}: unturned only)")
     p.add_argument("--k", type=positive_int, default=_DEFAULT.k,
                    help="nearest neighbours in descriptor space per object keypoint (default "
                         f"{_DEFAULT.k}; the first waves used 3)")

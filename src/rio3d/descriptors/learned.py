@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -138,6 +139,24 @@ class LearnedDescriptor:
             return self._compute_dense(scene, p)
         return self._compute_patches(scene, p)
 
+    def compute_turned(self, scene: SceneGeometry, points: np.ndarray,
+                       quarter_turns: Sequence[int]) -> list[np.ndarray]:
+        """Features of ``points`` with every patch turned about the vertical, once for each
+        of ``quarter_turns`` (in quarter turns): the features their surroundings would have
+        if the scan were turned the other way about each point. A patch's samples lie on a
+        grid symmetric about its centre, so a quarter turn maps samples onto samples and the
+        turned patch is exact (``torch.rot90``; the same samples as a patch sampled along
+        axes turned by ``-90 * q`` degrees). Each patch is sampled once for all the turns.
+        With dense evaluation the points are described at their lattice points, as
+        :meth:`compute` describes them."""
+        p = check_points(points)
+        qs = [int(q) % 4 for q in quarter_turns]
+        if self.dense and len(p):
+            if all(q == 0 for q in qs):
+                return [self._compute_dense(scene, p) for _ in qs]
+            p = lattice_points(p)
+        return self._compute_patches(scene, p, qs)
+
     @torch.inference_mode()
     def _compute_dense(self, scene: SceneGeometry, p: np.ndarray) -> np.ndarray:
         """Features at the lattice points nearest ``p``, each distinct one computed once."""
@@ -184,15 +203,21 @@ class LearnedDescriptor:
         return fmap, fmap.index(plan[1])
 
     @torch.inference_mode()
-    def _compute_patches(self, scene: SceneGeometry, p: np.ndarray) -> np.ndarray:
+    def _compute_patches(self, scene: SceneGeometry, p: np.ndarray,
+                         quarter_turns: Sequence[int] | None = None
+                         ) -> np.ndarray | list[np.ndarray]:
+        """Features per patch; with ``quarter_turns``, one array per turn of the patches."""
         samplers = self.samplers(scene)
-        out = np.zeros((len(p), self.dim), np.float32)
+        qs = [0] if quarter_turns is None else list(quarter_turns)
+        out = [np.zeros((len(p), self.dim), np.float32) for _ in qs]
         self.net.eval()
         dev = device_of(self.net)
         # batches of neighbouring points: their patches overlap and are cut from cache
         order = locality_order(np.floor(p / VOXEL_OF_SCALE[min(self.config.scales)]))
         for s in range(0, len(p), self.batch_size):
             rows = order[s:s + self.batch_size]
-            patches = [sm(p[rows]).to(dev) for sm in samplers]
-            out[rows] = self.net(*patches).cpu().numpy()
-        return out
+            patches = [sm(p[rows]) for sm in samplers]
+            for q, o in zip(qs, out, strict=True):
+                turned = patches if q == 0 else [torch.rot90(x, q, (1, 2)) for x in patches]
+                o[rows] = self.net(*[x.to(dev) for x in turned]).cpu().numpy()
+        return out[0] if quarter_turns is None else out

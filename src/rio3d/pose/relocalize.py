@@ -154,6 +154,16 @@ class RelocalizerConfig:
             default) the pair's scans are aligned, each object is matched only to rescan
             keypoints that no other reference instance explains, and the verifier counts
             only such surface.
+        learned_turns: with 2 or 4, each object's keypoints are also described by the
+            learned descriptors with their patches turned about the vertical by every
+            multiple of 360/N degrees (exact quarter turns of the patch grid), each turn is
+            matched on its own, RANSAC runs on each turn's matches, and the verifier
+            chooses among all their hypotheses, as for a combination of descriptors. The
+            networks are not invariant to turns (FPFH and SHOT are, by construction); on
+            the development sets the gain came mostly where the object had turned little,
+            so it acts as several views of each patch more than as invariance
+            (docs/benchmarks.md). 1: described once, unturned. Descriptors without turned
+            features (FPFH, SHOT) are described once whatever it says.
     """
 
     geometry: GeometryConfig = field(default_factory=GeometryConfig)
@@ -171,6 +181,7 @@ class RelocalizerConfig:
     learned_evaluation: Literal["auto", "patch", "dense"] = "auto"
     device: Literal["cpu", "cuda", "auto"] = "cpu"
     changes: ChangeConfig = field(default_factory=ChangeConfig)
+    learned_turns: int = 1
 
     def __post_init__(self) -> None:
         self.validate()
@@ -184,6 +195,7 @@ class RelocalizerConfig:
         check_choice("RelocalizerConfig", "learned_evaluation", self.learned_evaluation,
                      ("auto", "patch", "dense"))
         check_choice("RelocalizerConfig", "device", self.device, DEVICES)
+        check_choice("RelocalizerConfig", "learned_turns", self.learned_turns, (1, 2, 4))
         if self.k < 1 or self.candidates < 1:
             raise UsageError("RelocalizerConfig.k and .candidates must be at least 1")
         if self.ransac.candidates not in (1, self.candidates):
@@ -407,18 +419,24 @@ class Relocalizer:
                 tc = target.keypoint_colors(mc.radius) if kc is not None else None
         gated = kc is not None and tc is not None
         k = max(self.cfg.k, mc.neighbours) if gated else self.cfg.k
-        out = []
+        out: list = []
+        turns = self.cfg.learned_turns
         for d, tf in zip(self.descriptors, self._target_features(target, rows), strict=True):
-            feats = self._describe(d, source, kp)
-            with self.timer("matching"):
-                si, ti, _ = match_features(feats, tf, k, self.cfg.mutual)
-                if rows is not None:
-                    ti = rows[ti]
-                if gated:
-                    keep = colors_agree(kc[si], tc[ti], mc.angle, mc.ratio)
-                    si, ti = si[keep], ti[keep]
-                    si, ti = first_per_source(si, ti, self.cfg.k)
-            out.append((kp[si], target.keypoints[ti]))
+            views = [self._describe(d, source, kp)]
+            if turns > 1 and hasattr(d, "compute_turned"):
+                t = time.perf_counter()
+                views += d.compute_turned(source, kp, [4 * q // turns for q in range(1, turns)])
+                self.timer.add("descriptors", time.perf_counter() - t, (turns - 1) * len(kp))
+            for feats in views:
+                with self.timer("matching"):
+                    si, ti, _ = match_features(feats, tf, k, self.cfg.mutual)
+                    if rows is not None:
+                        ti = rows[ti]
+                    if gated:
+                        keep = colors_agree(kc[si], tc[ti], mc.angle, mc.ratio)
+                        si, ti = si[keep], ti[keep]
+                        si, ti = first_per_source(si, ti, self.cfg.k)
+                out.append((kp[si], target.keypoints[ti]))
         return kp, out
 
     def estimate_pose(self, source: SceneGeometry, object_points: np.ndarray,
@@ -426,9 +444,10 @@ class Relocalizer:
                       geometry: SceneGeometry, instance: int = 0,
                       keypoints: int = 0, changes: SceneChanges | None = None) -> ObjectPose:
         """The pose stage, shared by every descriptor: RANSAC on each set of matches
-        ``src[i] -> tgt[i]`` (one set per descriptor), the choice among the hypotheses
-        (``cfg.verify``) and the refinement against the rescan ``geometry``; with
-        ``changes``, the verifier counts only rescan surface where the object may lie."""
+        ``src[i] -> tgt[i]`` (one set per descriptor, or per descriptor and turn with
+        ``cfg.learned_turns``), the choice among the hypotheses (``cfg.verify``) and the
+        refinement against the rescan ``geometry``; with ``changes``, the verifier counts
+        only rescan surface where the object may lie."""
         cfg = self.cfg
         sets = [(np.asarray(a, np.float64).reshape(-1, 3), np.asarray(b, np.float64)
                  .reshape(-1, 3)) for a, b in matches]
