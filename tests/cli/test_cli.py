@@ -77,10 +77,15 @@ def test_pipeline_option_defaults_are_the_pipelines():
     for ev in ("dense", "patch"):
         args = parser.parse_args(["benchmark", "root", "--out", "o", "--learned-evaluation", ev])
         assert _reloc_config(args).learned_evaluation == ev
+    for n in (1, 2, 4):
+        args = parser.parse_args(["benchmark", "root", "--out", "o", "--learned-turns", str(n)])
+        assert _reloc_config(args).learned_turns == n
+    with pytest.raises(SystemExit):
+        parser.parse_args(["benchmark", "root", "--out", "o", "--learned-turns", "3"])
     cfg = _reloc_config(parser.parse_args(["benchmark", "root", "--out", "o",
                                            "--paper-pose"]))
-    assert (cfg.ransac.dof, cfg.candidates, cfg.refine, cfg.verify.refine_top) == \
-        (6, 1, "none", 0)
+    assert (cfg.ransac.dof, cfg.candidates, cfg.refine, cfg.verify.refine_top,
+            cfg.learned_turns) == (6, 1, "none", 0, 1)
 
 
 def test_combined_methods_are_checked_part_by_part():

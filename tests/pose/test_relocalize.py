@@ -247,7 +247,7 @@ def test_learned_turns_match_each_turn_on_its_own(tmp_path):
     assert len(sets) == 4
     # each turn's features are the turned patches' (not the unturned ones again)
     assert not np.array_equal(sets[0][1], sets[2][1])
-    plain = Relocalizer(learned, RelocalizerConfig(match_color=cfg.match_color))
+    plain = Relocalizer(learned, RelocalizerConfig(learned_turns=1, match_color=cfg.match_color))
     _, [(_, tgt0)] = plain.correspondences(ref, obj, idx)
     np.testing.assert_array_equal(sets[0][1], tgt0)  # the first is the unturned one
     # the pose stage runs on every set, and the diagnostics see every turn's matches

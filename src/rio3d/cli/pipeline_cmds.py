@@ -188,7 +188,7 @@ class _DEFAULT:
     match_color_radius = 0.03
     changes = "mask"
     learned_evaluation = "auto"
-    learned_turns = 1
+    learned_turns = 4
 
 
 def add_weights_option(p: argparse.ArgumentParser) -> None:
@@ -289,7 +289,8 @@ def _add_pipeline_options(p: argparse.ArgumentParser) -> None:
                         "degrees, match each turn on its own and let the verifier choose "
                         "among the poses of every turn's RANSAC (the networks are not "
                         "invariant to turns; FPFH and SHOT are, and are described once) "
-                        f"(default {_DEFAULT.learned_turns}: unturned only)")
+                        f"(default {_DEFAULT.learned_turns}: the quarter turns; 1: unturned "
+                        "only, faster)")
     p.add_argument("--k", type=positive_int, default=_DEFAULT.k,
                    help="nearest neighbours in descriptor space per object keypoint (default "
                         f"{_DEFAULT.k}; the first waves used 3)")

@@ -154,16 +154,17 @@ class RelocalizerConfig:
             default) the pair's scans are aligned, each object is matched only to rescan
             keypoints that no other reference instance explains, and the verifier counts
             only such surface.
-        learned_turns: with 2 or 4, each object's keypoints are also described by the
-            learned descriptors with their patches turned about the vertical by every
-            multiple of 360/N degrees (exact quarter turns of the patch grid), each turn is
-            matched on its own, RANSAC runs on each turn's matches, and the verifier
-            chooses among all their hypotheses, as for a combination of descriptors. The
-            networks are not invariant to turns (FPFH and SHOT are, by construction); on
-            the development sets the gain came mostly where the object had turned little,
-            so it acts as several views of each patch more than as invariance
-            (docs/benchmarks.md). 1: described once, unturned. Descriptors without turned
-            features (FPFH, SHOT) are described once whatever it says.
+        learned_turns: with 2 or 4 (the default), each object's keypoints are also
+            described by the learned descriptors with their patches turned about the
+            vertical by every multiple of 360/N degrees (exact quarter turns of the patch
+            grid), each turn is matched on its own, RANSAC runs on each turn's matches, and
+            the verifier chooses among all their hypotheses, as for a combination of
+            descriptors. The networks are not invariant to turns (FPFH and SHOT are, by
+            construction); on the development sets the gain came mostly where the object
+            had turned little, so it acts as several views of each patch more than as
+            invariance (docs/benchmarks.md, "Learned descriptors on turned patches"). 1:
+            described once, unturned (the paper; less time per pair). Descriptors without
+            turned features (FPFH, SHOT) are described once whatever it says.
     """
 
     geometry: GeometryConfig = field(default_factory=GeometryConfig)
@@ -181,7 +182,7 @@ class RelocalizerConfig:
     learned_evaluation: Literal["auto", "patch", "dense"] = "auto"
     device: Literal["cpu", "cuda", "auto"] = "cpu"
     changes: ChangeConfig = field(default_factory=ChangeConfig)
-    learned_turns: int = 1
+    learned_turns: int = 4
 
     def __post_init__(self) -> None:
         self.validate()
