@@ -137,7 +137,7 @@ class LearnedDescriptor:
         p = check_points(points)
         if self.dense and len(p):
             return self._compute_dense(scene, p)
-        return self._compute_patches(scene, p)
+        return self._compute_patches(scene, p, [0])[0]
 
     def compute_turned(self, scene: SceneGeometry, points: np.ndarray,
                        quarter_turns: Sequence[int]) -> list[np.ndarray]:
@@ -151,11 +151,13 @@ class LearnedDescriptor:
         :meth:`compute` describes them."""
         p = check_points(points)
         qs = [int(q) % 4 for q in quarter_turns]
-        if self.dense and len(p):
-            if all(q == 0 for q in qs):
-                return [self._compute_dense(scene, p) for _ in qs]
-            p = lattice_points(p)
-        return self._compute_patches(scene, p, qs)
+        turned = sorted({q for q in qs if q})
+        at = lattice_points(p) if self.dense and len(p) else p
+        feats = dict(zip(turned, self._compute_patches(scene, at, turned), strict=True)) \
+            if turned else {}
+        if 0 in qs:  # no turn: exactly what compute() gives
+            feats[0] = self.compute(scene, p)
+        return [feats[q] for q in qs]
 
     @torch.inference_mode()
     def _compute_dense(self, scene: SceneGeometry, p: np.ndarray) -> np.ndarray:
@@ -168,7 +170,7 @@ class LearnedDescriptor:
                                            strict=True):
             found = self._front_map(scene, scale, encoder, sampler, lattice)
             if found is None:  # not exact here (a volume off the lattice): per patch
-                return self._compute_patches(scene, lattice)[inverse]
+                return self._compute_patches(scene, lattice, [0])[0][inverse]
             cells.append(found)
         self.net.eval()
         dev = device_of(self.net)
@@ -204,11 +206,10 @@ class LearnedDescriptor:
 
     @torch.inference_mode()
     def _compute_patches(self, scene: SceneGeometry, p: np.ndarray,
-                         quarter_turns: Sequence[int] | None = None
-                         ) -> np.ndarray | list[np.ndarray]:
-        """Features per patch; with ``quarter_turns``, one array per turn of the patches."""
+                         quarter_turns: Sequence[int]) -> list[np.ndarray]:
+        """Features per patch, one array for each of ``quarter_turns`` (0: unturned)."""
         samplers = self.samplers(scene)
-        qs = [0] if quarter_turns is None else list(quarter_turns)
+        qs = list(quarter_turns)
         out = [np.zeros((len(p), self.dim), np.float32) for _ in qs]
         self.net.eval()
         dev = device_of(self.net)
@@ -220,4 +221,4 @@ class LearnedDescriptor:
             for q, o in zip(qs, out, strict=True):
                 turned = patches if q == 0 else [torch.rot90(x, q, (1, 2)) for x in patches]
                 o[rows] = self.net(*[x.to(dev) for x in turned]).cpu().numpy()
-        return out[0] if quarter_turns is None else out
+        return out

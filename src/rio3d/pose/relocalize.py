@@ -420,7 +420,7 @@ class Relocalizer:
                 tc = target.keypoint_colors(mc.radius) if kc is not None else None
         gated = kc is not None and tc is not None
         k = max(self.cfg.k, mc.neighbours) if gated else self.cfg.k
-        out: list = []
+        out = []
         turns = self.cfg.learned_turns
         for d, tf in zip(self.descriptors, self._target_features(target, rows), strict=True):
             views = [self._describe(d, source, kp)]
