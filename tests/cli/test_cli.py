@@ -82,10 +82,14 @@ def test_pipeline_option_defaults_are_the_pipelines():
         assert _reloc_config(args).learned_turns == n
     with pytest.raises(SystemExit):
         parser.parse_args(["benchmark", "root", "--out", "o", "--learned-turns", "3"])
+    args = parser.parse_args(["benchmark", "root", "--out", "o", "--verify-tie", "0.05"])
+    assert _reloc_config(args).verify.tie_margin == 0.05
+    with pytest.raises(SystemExit):
+        parser.parse_args(["benchmark", "root", "--out", "o", "--verify-tie", "-1"])
     cfg = _reloc_config(parser.parse_args(["benchmark", "root", "--out", "o",
                                            "--paper-pose"]))
     assert (cfg.ransac.dof, cfg.candidates, cfg.refine, cfg.verify.refine_top,
-            cfg.learned_turns) == (6, 1, "none", 0, 1)
+            cfg.learned_turns, cfg.verify.tie_margin) == (6, 1, "none", 0, 1, 0)
 
 
 def test_combined_methods_are_checked_part_by_part():

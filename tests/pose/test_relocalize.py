@@ -263,3 +263,36 @@ def test_learned_turns_match_each_turn_on_its_own(tmp_path):
     assert len(once) == 1 and len(once[0]) == 2
     with pytest.raises(UsageError, match="learned_turns"):
         RelocalizerConfig(learned_turns=3)
+
+
+def test_a_near_tie_with_the_half_turn_goes_to_the_smaller_turn():
+    """A box, symmetric under a half turn about the vertical, moved and turned by 20 degrees
+    in a rescan whose frame is turned by 90: every match agrees with the half-turned pose,
+    which the geometry cannot tell from the right one. With the pair's alignment (the
+    change masks') and a tie margin, the pose that turns the box least against the room
+    wins; without a margin the matches' half turn stays."""
+    from rio3d.geometry.rotations import rotation_angle_deg
+    from rio3d.geometry.transforms import turn_about
+    from rio3d.pose.changes import SceneChanges
+
+    box = grid_cloud((0, 0, 0), (0.4, 0.3, 0.2), 0.02)
+    box = box[np.isclose(box, 0).any(1) | np.isclose(box, [0.4, 0.3, 0.2]).any(1)]
+    floor = grid_cloud((-1, -1, -0.02), (1.5, 1.5, -0.02), 0.03)
+    still = make_transform(rotation_z(np.pi / 2), [2.0, 0.5, 0.0])
+    T = still @ make_transform(rotation_z(np.radians(20)), [0.3, 0.1, 0.0])
+    ref = SceneGeometry(np.concatenate([box, floor]))
+    res = SceneGeometry(apply_transform(still, floor))
+    res = SceneGeometry(np.concatenate([apply_transform(T, box), res.vertices]))
+    flipped = turn_about(apply_transform(T, box.mean(0, keepdims=True))[0], np.pi) @ T
+    src = box[::5]
+    n = len(res.cloud()[0])
+    changes = SceneChanges(still, 1.0, np.zeros(0, int), np.full(n, -1))
+    errs = []
+    for margin in (0.0, 0.1):
+        cfg = RelocalizerConfig(verify=VerifyConfig("free-space", refine_top=3, turns=4,
+                                                    tie_margin=margin))
+        pose = Relocalizer(make_descriptor("fpfh"), cfg).estimate_pose(
+            ref, box, [(src, apply_transform(flipped, src))], res, instance=1,
+            changes=changes)
+        errs.append(float(rotation_angle_deg(pose.transform[:3, :3] @ T[:3, :3].T)))
+    assert errs[0] > 170 and errs[1] < 3

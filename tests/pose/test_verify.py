@@ -83,7 +83,7 @@ def test_free_space_picks_the_right_hypothesis_where_the_share_ties():
 
 @pytest.mark.parametrize("kwargs", [{"score": "volume"}, {"normal_cos": 2.0},
                                     {"free_weight": -1.0}, {"refine_top": -1},
-                                    {"turns": 0}])
+                                    {"turns": 0}, {"tie_margin": -0.1}])
 def test_modes_are_validated(kwargs):
     with pytest.raises(UsageError, match="VerifyConfig"):
         VerifyConfig(**kwargs)
@@ -134,3 +134,27 @@ def test_colour_tells_the_object_from_a_same_shaped_surface(floor):
 def test_colour_settings_are_validated(bad):
     with pytest.raises(UsageError, match=r"VerifyConfig\.color"):
         VerifyConfig(**bad)
+
+
+def test_a_near_tie_goes_to_the_pose_that_turns_the_object_least():
+    """Against a pair turned 90 degrees about the vertical (the rescan's own frame): a pose
+    that moved the object by 170 degrees scores best, one that moved it by 10 degrees scores
+    0.05 lower. Within the margin the smaller turn wins; outside it, or with no margin, the
+    best score; a near-identical pose (within 20 degrees of the best) is no tie; a tie with a
+    pose that turns more changes nothing."""
+    from rio3d.pose.verify import least_turned
+
+    still = make_transform(rotation_z(np.pi / 2), [1.0, 0, 0])
+
+    def moved(deg, t=(0, 0, 0)):
+        return make_transform(rotation_z(np.radians(deg)), t) @ still
+
+    Ts = np.stack([moved(170), moved(10, (0.2, 0, 0)), moved(165)])
+    s = np.array([0.9, 0.85, 0.89])
+    assert least_turned(s, Ts, still, 0.1) == 1
+    assert least_turned(s, Ts, still, 0.03) == 0
+    assert least_turned(s, Ts, still, 0.0) == 0
+    near = np.stack([moved(170), moved(160)])  # the same pose, refined apart
+    assert least_turned(np.array([0.9, 0.88]), near, still, 0.1) == 0
+    more = np.stack([moved(10), moved(170)])
+    assert least_turned(np.array([0.9, 0.88]), more, still, 0.1) == 0

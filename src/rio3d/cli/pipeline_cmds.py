@@ -33,6 +33,7 @@ def _reloc_config(args: argparse.Namespace):
     cfg.verify.distance = args.verify_distance
     cfg.verify.turns = args.verify_turns
     cfg.verify.color_angle = args.verify_color or None
+    cfg.verify.tie_margin = args.verify_tie
     cfg.match_color.angle = args.match_color or None
     cfg.match_color.neighbours = args.match_color_neighbours
     cfg.match_color.radius = args.match_color_radius
@@ -45,7 +46,7 @@ def _reloc_config(args: argparse.Namespace):
         cfg.ransac.dof, cfg.candidates, cfg.refine = 6, 1, "none"
         cfg.verify.refine_top, cfg.verify.turns, cfg.changes.mode = 0, 1, "off"
         cfg.match_color.angle = cfg.verify.color_angle = None
-        cfg.learned_turns = 1
+        cfg.learned_turns, cfg.verify.tie_margin = 1, 0.0
     cfg.validate()
     return cfg
 
@@ -183,6 +184,7 @@ class _DEFAULT:
     verify_distance = 0.03
     verify_turns = 4
     verify_color = 0.0
+    verify_tie = 0.1
     match_color = 5.0
     match_color_neighbours = 20
     match_color_radius = 0.03
@@ -263,6 +265,13 @@ def _add_pipeline_options(p: argparse.ArgumentParser) -> None:
                    help="in scoring, an object point counts as on the rescan's surface only "
                         "where its colour agrees with the rescan's there (within DEG degrees, "
                         f"brightness within a factor 2) (default {_DEFAULT.verify_color:g}: off)")
+    p.add_argument("--verify-tie", type=non_negative_float, default=_DEFAULT.verify_tie,
+                   metavar="S",
+                   help="refined hypotheses scoring within S of the best (a share of the "
+                        "object's points) and over 20 degrees apart from it are a tie, won by "
+                        "the one that turns the object least against the pair's alignment "
+                        f"(default {_DEFAULT.verify_tie:g}; 0: the best score; needs --changes "
+                        "mask)")
     p.add_argument("--changes", choices=("mask", "off"), default=_DEFAULT.changes,
                    help="mask: align the pair's scans (FPFH and RANSAC on the whole rooms, "
                         "no ground truth) and keep each object off rescan surface that another "
@@ -271,7 +280,7 @@ def _add_pipeline_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--paper-pose", action="store_true",
                    help="the paper's pose stage: 6-DoF RANSAC's own choice, no ICP (overrides "
                         "--hypotheses, --candidates, --verify-refine, --verify-turns, --changes, "
-                        "--match-color, --verify-color, --learned-turns "
+                        "--match-color, --verify-color, --verify-tie, --learned-turns "
                         "and --refine)")
     p.add_argument("--learned-evaluation", choices=("auto", "patch", "dense"),
                    default=_DEFAULT.learned_evaluation,

@@ -31,6 +31,7 @@ from rio3d.pose.verify import (
     check_color_rule,
     colors_agree,
     hypothesis_scores,
+    least_turned,
 )
 from rio3d.utils.config import check_choice
 from rio3d.utils.device import DEVICES
@@ -131,7 +132,8 @@ class RelocalizerConfig:
         verify: how the hypotheses are scored (see :mod:`rio3d.pose.verify`); by default
             the free-space score; the 3 best hypotheses, each also at its three other
             quarter turns about the vertical, refined by ICP and scored again before the
-            choice.
+            choice; a near tie (within 0.1) goes to the pose that turns the object least
+            against the pair's alignment (``tie_margin``).
         refine: ``icp`` refines the RANSAC pose by point-to-plane ICP of the object's points
             against the rescan; ``none`` keeps the paper's RANSAC + Kabsch pose.
         icp_distance: ICP correspondence distance (metres).
@@ -174,7 +176,7 @@ class RelocalizerConfig:
     ransac: RansacConfig = field(default_factory=lambda: RansacConfig(dof=4))
     candidates: int = 10
     verify: VerifyConfig = field(default_factory=lambda: VerifyConfig(
-        "free-space", refine_top=3, turns=4))
+        "free-space", refine_top=3, turns=4, tie_margin=0.1))
     refine: Literal["icp", "none"] = "icp"
     icp_distance: float = 0.05
     match_color: MatchColorConfig = field(default_factory=MatchColorConfig)
@@ -482,9 +484,10 @@ class Relocalizer:
                 searched = [(T, np.zeros(0, bool)) for T in
                             search_hypotheses(obj, field, pts, nrm, self.search, tree)]
         obj_c = source.colors_at(obj) if cfg.verify.color_angle is not None else None
-        chosen = self._choose(cands, obj, obj_n, geometry, allowed, obj_c)
+        still = None if changes is None else changes.alignment
+        chosen = self._choose(cands, obj, obj_n, geometry, allowed, obj_c, still)
         if searched:
-            found = self._choose(searched, obj, obj_n, geometry, allowed, obj_c)
+            found = self._choose(searched, obj, obj_n, geometry, allowed, obj_c, still)
             # the search's pose replaces the descriptors' only when clearly better
             if chosen is None or found[3] > chosen[3] + self.search.margin:
                 chosen = found
@@ -497,12 +500,14 @@ class Relocalizer:
 
     def _choose(self, cands: list[tuple[np.ndarray, np.ndarray]], obj: np.ndarray,
                 obj_n: np.ndarray | None, geometry: SceneGeometry,
-                allowed: np.ndarray | None = None, source_colors: np.ndarray | None = None
+                allowed: np.ndarray | None = None, source_colors: np.ndarray | None = None,
+                still: np.ndarray | None = None
                 ) -> tuple[np.ndarray, int, tuple[np.ndarray, float], float] | None:
         """The verifier's choice among hypotheses ``(transform, inlier mask)`` and its
         refinement: ``(coarse transform, inliers, (refined transform, ICP fitness), score
         of the refined pose)``, or None without hypotheses. ``source_colors``: the colours
-        of ``obj``'s points, for the verifier's colour check."""
+        of ``obj``'s points, for the verifier's colour check; ``still``: the pair's
+        alignment, which near ties are broken against (``cfg.verify.tie_margin``)."""
         if not cands:
             return None
         cfg = self.cfg
@@ -540,7 +545,10 @@ class Relocalizer:
                                        tree=tree)
             if len(fits) > 1 or self.search is not None:  # score the refined poses again
                 again = scores([T for T, _ in fits])
-        b = int(np.argmax(again)) if again is not None and len(fits) > 1 else 0
+        b = 0
+        if again is not None and len(fits) > 1:
+            b = least_turned(again, np.stack([T for T, _ in fits]), still, vc.tie_margin) \
+                if still is not None else int(np.argmax(again))
         score = float(again[b]) if again is not None else 0.0
         i, coarse = tried[b]
         return coarse, int(cands[i][1].sum()), fits[b], score

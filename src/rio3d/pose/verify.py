@@ -37,6 +37,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from rio3d.errors import UsageError
+from rio3d.geometry.rotations import rotation_angle_deg
 from rio3d.geometry.transforms import apply_transform
 from rio3d.utils.config import check_choice
 
@@ -66,6 +67,13 @@ class VerifyConfig:
             rescan's where it lands for the point to count as on the surface; None: colour
             is not looked at.
         color_ratio: the largest ratio of their brightnesses (either way).
+        tie_margin: refined hypotheses that score within this of the best are a tie, which
+            goes to the one that turns the object least against the room (the rotation of
+            the pose relative to the pair's alignment, the pose of an object that did not
+            move; :mod:`rio3d.pose.changes`). Half the objects of real rescans turn by less
+            than 12.4 degrees and one in ten by more than 108 (3RScan's change figures), so
+            of a pose and its half turn, which a nearly symmetric object fits alike, the
+            smaller turn is the likelier. 0, or no alignment: the best score wins.
     """
 
     score: Literal["surface", "free-space"] = "surface"
@@ -77,6 +85,7 @@ class VerifyConfig:
     turns: int = 1
     color_angle: float | None = None
     color_ratio: float = 2.0
+    tie_margin: float = 0.0
 
     def __post_init__(self) -> None:
         self.validate()
@@ -86,9 +95,9 @@ class VerifyConfig:
         check_choice("VerifyConfig", "score", self.score, SCORES)
         if not -1 <= self.normal_cos <= 1:
             raise UsageError("VerifyConfig.normal_cos must lie in [-1, 1]")
-        if self.free_range < 0 or self.free_weight < 0 or self.refine_top < 0:
-            raise UsageError("VerifyConfig.free_range, .free_weight and .refine_top must not "
-                             "be negative")
+        if min(self.free_range, self.free_weight, self.refine_top, self.tie_margin) < 0:
+            raise UsageError("VerifyConfig.free_range, .free_weight, .refine_top and "
+                             ".tie_margin must not be negative")
         if self.turns < 1:
             raise UsageError("VerifyConfig.turns must be at least 1")
         if self.distance is not None and not self.distance > 0:
@@ -124,6 +133,28 @@ def colors_agree(a: np.ndarray, b: np.ndarray, max_angle_deg: float, max_ratio: 
     cos = np.einsum("ij,ij->i", a, b) / (na * nb)
     return (cos >= np.cos(np.radians(max_angle_deg))) & \
         (np.abs(np.log(na / nb)) <= np.log(max_ratio))
+
+
+def least_turned(scores: np.ndarray, transforms: np.ndarray, still: np.ndarray,
+                 margin: float, distinct_deg: float = 20.0) -> int:
+    """The index of the chosen hypothesis: the best scored, unless another within ``margin``
+    of its score turns the object less against ``still`` (the pose of an object that did not
+    move) and differs from it in rotation by more than ``distinct_deg`` (a pose and its own
+    refinement's neighbours are one pose, not a tie); then the least turned of those, the
+    first among equals. ``margin`` 0: the best score (its first)."""
+    s = np.asarray(scores, np.float64)
+    best = int(np.argmax(s))
+    if margin <= 0:
+        return best
+    R = np.asarray(transforms, np.float64).reshape(-1, 4, 4)[:, :3, :3]
+    turn = np.atleast_1d(rotation_angle_deg(np.einsum("ji,njk->nik",
+                                                      np.asarray(still)[:3, :3], R)))
+    apart = np.atleast_1d(rotation_angle_deg(np.einsum("ji,njk->nik", R[best], R)))
+    near = np.flatnonzero((s >= s[best] - margin) & (apart > distinct_deg) &
+                          (turn < turn[best]))
+    if len(near) == 0:
+        return best
+    return int(near[int(np.argmin(np.round(turn[near], 6)))])
 
 
 def hypothesis_scores(transforms: np.ndarray, points: np.ndarray, normals: np.ndarray | None,
