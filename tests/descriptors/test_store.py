@@ -66,6 +66,35 @@ def test_learned_weights_are_part_of_the_key(tmp_path):
         store.key(a, scene, pts)
 
 
+def test_turned_features_are_kept_per_list_of_turns(tmp_path):
+    """The turned patches' features of a learned descriptor are read back byte for byte,
+    all turns in one file; another list of turns is another file, and the unturned features
+    of the same points keep their own key."""
+    store, scene, d = FeatureStore(tmp_path), bumpy(), make_descriptor("rio")
+    pts = scene.vertices[::200]
+    calls = []
+
+    def compute(qs):
+        def run():
+            calls.append(qs)
+            return d.compute_turned(scene, pts, qs)
+        return run
+
+    a, read_a = store.turned_features(d, scene, pts, [1, 2, 3], compute([1, 2, 3]))
+    b, read_b = store.turned_features(d, bumpy(), pts, [1, 2, 3], compute([1, 2, 3]))
+    assert (read_a, read_b) == (False, True) and len(calls) == 1
+    assert len(a) == len(b) == 3
+    for x, y in zip(a, b, strict=True):
+        assert x.dtype == y.dtype == np.float32
+        np.testing.assert_array_equal(x, y)
+    c, read_c = store.turned_features(d, scene, pts, [2], compute([2]))
+    assert not read_c
+    np.testing.assert_array_equal(c[0], a[1])
+    assert len(list(tmp_path.glob("rio-turned/*/*.npy"))) == 2
+    assert store.key(d, scene, pts) != store.key(d, scene, pts, {"quarter_turns": [1, 2, 3]})
+    assert store.key(d, scene, pts) == store.key(d, scene, pts, None)
+
+
 def test_volumes_from_a_sequence_are_never_cached(tmp_path):
     scene = bumpy()
     scene.sequence = object()  # fused from RGB-D frames the digest does not read

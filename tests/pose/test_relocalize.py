@@ -263,6 +263,19 @@ def test_learned_turns_match_each_turn_on_its_own(tmp_path):
     assert len(once) == 1 and len(once[0]) == 2
     with pytest.raises(UsageError, match="learned_turns"):
         RelocalizerConfig(learned_turns=3)
+    # with a feature store, a second run reads every turn back: the same matches, nothing
+    # described
+    from rio3d.descriptors.store import FeatureStore
+
+    kept = []
+    for _ in range(2):
+        r = Relocalizer(learned, cfg, store=FeatureStore(tmp_path / "features"))
+        kp, again = r.correspondences(ref, obj, idx)
+        kept.append((again, r.timer.counts["descriptors"], r.timer.counts["feature_cache"]))
+    for a, b in zip(kept[1][0], sets, strict=True):
+        np.testing.assert_array_equal(a[1], b[1])
+    assert (kept[0][1], kept[0][2]) == (4 * len(kp), 0)  # the object's own and 3 turns
+    assert (kept[1][1], kept[1][2]) == (0, 4 * len(kp))
 
 
 def test_a_near_tie_with_the_half_turn_goes_to_the_smaller_turn():

@@ -16,6 +16,10 @@ features themselves, byte for byte what the descriptor returns. A descriptor wit
 ``identity`` method, or a scan whose volumes are fused from its RGB-D sequence (whose files
 the digest does not read), is described every time.
 
+A learned descriptor's features of patches turned about the vertical (``--learned-turns``)
+are kept the same way, one file for all the turns of a set of points, in
+``<folder>/<method>-turned/``, their list of turns part of the name.
+
 Other results that many runs share (the change masks of a pair of scans) are kept the same
 way by :meth:`FeatureStore.arrays`: named arrays in one ``.npz`` file, named by the SHA-256
 of the package version, their kind, their settings and the bytes of every input array.
@@ -47,8 +51,11 @@ class FeatureStore:
         self.hits = 0
         self.misses = 0
 
-    def key(self, descriptor, scene: SceneGeometry, points: np.ndarray) -> str | None:
-        """The digest that names these features, or None where they cannot be cached."""
+    def key(self, descriptor, scene: SceneGeometry, points: np.ndarray,
+            variant: object = None) -> str | None:
+        """The digest that names these features, or None where they cannot be cached.
+        ``variant`` (anything JSON can write) names another kind of features of the same
+        points, such as their turned patches' (None: the descriptor's own)."""
         from rio3d import __version__
 
         identity = getattr(descriptor, "identity", None)
@@ -56,7 +63,10 @@ class FeatureStore:
         if identity is None or scan is None:
             return None
         p = np.ascontiguousarray(points, dtype=np.float64)
-        head = json.dumps([__version__, identity(), scan, list(p.shape)], sort_keys=True)
+        head = [__version__, identity(), scan, list(p.shape)]
+        if variant is not None:
+            head.append(variant)
+        head = json.dumps(head, sort_keys=True)
         h = hashlib.sha256(head.encode())
         h.update(p.tobytes())
         return h.hexdigest()
@@ -80,6 +90,33 @@ class FeatureStore:
 
         def save(f, feats: np.ndarray) -> None:
             np.save(f, np.ascontiguousarray(feats), allow_pickle=False)
+
+        return self._read_or_compute(path, load, save, compute)
+
+    def turned_features(self, descriptor, scene: SceneGeometry, points: np.ndarray,
+                        quarter_turns: Sequence[int],
+                        compute: Callable[[], list[np.ndarray]]
+                        ) -> tuple[list[np.ndarray], bool]:
+        """The features of ``points`` with their patches turned by each of
+        ``quarter_turns`` (:meth:`~rio3d.descriptors.learned.LearnedDescriptor.compute_turned`),
+        one array per turn: read from the folder when it has them, else ``compute()`` and
+        kept, all turns in one file (``<folder>/<method>-turned/``). Returns
+        ``(features, was_read)``."""
+        qs = [int(q) for q in quarter_turns]
+        key = self.key(descriptor, scene, points, {"quarter_turns": qs})
+        if key is None:
+            self.misses += 1
+            return compute(), False
+        path = self.path(f"{descriptor.name}-turned", key)
+
+        def load() -> list[np.ndarray] | None:
+            feats = np.load(path, allow_pickle=False)
+            if feats.ndim != 3 or feats.shape[:2] != (len(qs), len(points)):
+                return None
+            return list(feats)
+
+        def save(f, feats: list[np.ndarray]) -> None:
+            np.save(f, np.ascontiguousarray(np.stack(feats)), allow_pickle=False)
 
         return self._read_or_compute(path, load, save, compute)
 

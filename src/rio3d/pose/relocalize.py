@@ -386,6 +386,24 @@ class Relocalizer:
                        len(kp))
         return feats
 
+    def _describe_turned(self, descriptor: Descriptor, scene: SceneGeometry, kp: np.ndarray,
+                         quarter_turns: list[int]) -> list[np.ndarray]:
+        """Features of ``kp`` with their patches turned by each of ``quarter_turns``, timed
+        and counted as :meth:`_describe` does (each turn's keypoints count as described)."""
+        t = time.perf_counter()
+
+        def compute() -> list[np.ndarray]:
+            return descriptor.compute_turned(scene, kp, quarter_turns)
+
+        if self.store is None:
+            feats, read = compute(), False
+        else:
+            feats, read = self.store.turned_features(descriptor, scene, kp, quarter_turns,
+                                                     compute)
+        self.timer.add("feature_cache" if read else "descriptors", time.perf_counter() - t,
+                       len(quarter_turns) * len(kp))
+        return feats
+
     def object_keypoints(self, source: SceneGeometry, object_points: np.ndarray) -> np.ndarray:
         """Keypoints of one object, from its labelled points."""
         kc = self.cfg.keypoints
@@ -427,9 +445,8 @@ class Relocalizer:
         for d, tf in zip(self.descriptors, self._target_features(target, rows), strict=True):
             views = [self._describe(d, source, kp)]
             if turns > 1 and hasattr(d, "compute_turned"):
-                t = time.perf_counter()
-                views += d.compute_turned(source, kp, [4 * q // turns for q in range(1, turns)])
-                self.timer.add("descriptors", time.perf_counter() - t, (turns - 1) * len(kp))
+                views += self._describe_turned(d, source, kp,
+                                               [4 * q // turns for q in range(1, turns)])
             for feats in views:
                 with self.timer("matching"):
                     si, ti, _ = match_features(feats, tf, k, self.cfg.mutual)
