@@ -184,7 +184,7 @@ class _DEFAULT:
     verify_distance = 0.03
     verify_turns = 4
     verify_color = 0.0
-    verify_tie = 0.1
+    verify_tie = 0.0
     match_color = 5.0
     match_color_neighbours = 20
     match_color_radius = 0.03

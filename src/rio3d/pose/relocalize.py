@@ -132,8 +132,8 @@ class RelocalizerConfig:
         verify: how the hypotheses are scored (see :mod:`rio3d.pose.verify`); by default
             the free-space score; the 3 best hypotheses, each also at its three other
             quarter turns about the vertical, refined by ICP and scored again before the
-            choice; a near tie (within 0.1) goes to the pose that turns the object least
-            against the pair's alignment (``tie_margin``).
+            choice (the best score wins; ``tie_margin`` can give near ties to the pose
+            that turns the object least against the pair's alignment instead).
         refine: ``icp`` refines the RANSAC pose by point-to-plane ICP of the object's points
             against the rescan; ``none`` keeps the paper's RANSAC + Kabsch pose.
         icp_distance: ICP correspondence distance (metres).
@@ -176,7 +176,7 @@ class RelocalizerConfig:
     ransac: RansacConfig = field(default_factory=lambda: RansacConfig(dof=4))
     candidates: int = 10
     verify: VerifyConfig = field(default_factory=lambda: VerifyConfig(
-        "free-space", refine_top=3, turns=4, tie_margin=0.1))
+        "free-space", refine_top=3, turns=4))
     refine: Literal["icp", "none"] = "icp"
     icp_distance: float = 0.05
     match_color: MatchColorConfig = field(default_factory=MatchColorConfig)
