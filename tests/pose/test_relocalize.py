@@ -264,13 +264,13 @@ def test_learned_turns_match_each_turn_on_its_own(tmp_path):
     with pytest.raises(UsageError, match="learned_turns"):
         RelocalizerConfig(learned_turns=3)
     # with a feature store, a second run reads every turn back: the same matches, nothing
-    # described
+    # described (a new geometry each time, as a new process has: none in memory)
     from rio3d.descriptors.store import FeatureStore
 
     kept = []
     for _ in range(2):
         r = Relocalizer(learned, cfg, store=FeatureStore(tmp_path / "features"))
-        kp, again = r.correspondences(ref, obj, idx)
+        kp, again = r.correspondences(SceneGeometry(ref.vertices), obj, idx)
         kept.append((again, r.timer.counts["descriptors"], r.timer.counts["feature_cache"]))
     for a, b in zip(kept[1][0], sets, strict=True):
         np.testing.assert_array_equal(a[1], b[1])
@@ -309,3 +309,29 @@ def test_a_near_tie_with_the_half_turn_goes_to_the_smaller_turn():
             changes=changes)
         errs.append(float(rotation_angle_deg(pose.transform[:3, :3] @ T[:3, :3].T)))
     assert errs[0] > 170 and errs[1] < 3
+
+
+def test_an_objects_features_are_described_once_per_scan():
+    """The same object of the same reference, localized again (in its next rescan), is not
+    described again: its features come from the reference's memory, the same bytes, counted
+    as reused; once the reference's volumes cover another region, they are described anew."""
+    obj = grid_cloud((0, 0, 0), (0.3, 0.3, 0.3), 0.03)
+    obj = obj[(obj == 0).any(1) | (np.isclose(obj, 0.3)).any(1)]
+    ref = SceneGeometry(np.concatenate([obj, grid_cloud((-1, -1, -0.05), (1.5, 1.5, -0.03),
+                                                        0.03)]))
+    res = SceneGeometry(apply_transform(make_transform(rotation_z(0.4), [0.2, 0.1, 0.0]),
+                                        ref.vertices))
+    reloc = Relocalizer(make_descriptor("fpfh"))
+    idx = reloc.index_target(res)
+    described = reloc.timer.counts["descriptors"]
+    kp, first = reloc.correspondences(ref, obj, idx)
+    assert reloc.timer.counts["descriptors"] == described + len(kp)
+    _, again = reloc.correspondences(ref, obj, idx)
+    assert reloc.timer.counts["descriptors"] == described + len(kp)
+    assert reloc.timer.counts["feature_cache"] == len(kp)
+    for (a, b), (c, d) in zip(first, again, strict=True):
+        np.testing.assert_array_equal(a, c)
+        np.testing.assert_array_equal(b, d)
+    ref.restrict_volumes(obj)  # another region: other volumes, described anew
+    reloc.correspondences(ref, obj, idx)
+    assert reloc.timer.counts["descriptors"] == described + 2 * len(kp)

@@ -375,33 +375,54 @@ class Relocalizer:
     def _describe(self, descriptor: Descriptor, scene: SceneGeometry, kp: np.ndarray
                   ) -> np.ndarray:
         """Features of ``kp``: computed (timed as ``descriptors``, counted as described), or
-        read from the feature store (timed as ``feature_cache``, counted apart)."""
-        t = time.perf_counter()
-        if self.store is None:
-            feats, read = descriptor.compute(scene, kp), False
-        else:
-            feats, read = self.store.features(descriptor, scene, kp,
-                                              lambda: descriptor.compute(scene, kp))
-        self.timer.add("feature_cache" if read else "descriptors", time.perf_counter() - t,
-                       len(kp))
-        return feats
+        reused (timed as ``feature_cache``, counted apart): from the scene's memory where
+        this process described the same points of the same scan with the same descriptor
+        before (an object of a reference in its next rescan), else from the feature store."""
+        return self._fetch(descriptor, scene, kp, None, lambda: descriptor.compute(scene, kp),
+                           lambda: self.store.features(descriptor, scene, kp,
+                                                       lambda: descriptor.compute(scene, kp)),
+                           len(kp))
 
     def _describe_turned(self, descriptor: Descriptor, scene: SceneGeometry, kp: np.ndarray,
                          quarter_turns: list[int]) -> list[np.ndarray]:
-        """Features of ``kp`` with their patches turned by each of ``quarter_turns``, timed
-        and counted as :meth:`_describe` does (each turn's keypoints count as described)."""
-        t = time.perf_counter()
+        """Features of ``kp`` with their patches turned by each of ``quarter_turns``, timed,
+        counted and reused as :meth:`_describe`'s (each turn's keypoints count)."""
 
         def compute() -> list[np.ndarray]:
             return descriptor.compute_turned(scene, kp, quarter_turns)
 
-        if self.store is None:
+        return self._fetch(descriptor, scene, kp, {"quarter_turns": list(quarter_turns)},
+                           compute,
+                           lambda: self.store.turned_features(descriptor, scene, kp,
+                                                              quarter_turns, compute),
+                           len(quarter_turns) * len(kp))
+
+    def _fetch(self, descriptor: Descriptor, scene: SceneGeometry, kp: np.ndarray,
+               variant: object, compute, from_store, count: int):
+        """``compute()``'s features, or the same features kept in ``scene.cache`` (keyed on
+        the descriptor's identity, the scan's content digest, the points' bytes and
+        ``variant``), or ``from_store()``'s ``(features, was_read)`` with a store; timed
+        and counted (``count`` keypoints)."""
+        import json
+
+        from rio3d.utils.digest import array_digest
+
+        t = time.perf_counter()
+        identity = getattr(descriptor, "identity", None)
+        digest = scene.content_digest() if identity is not None else None
+        key = None if digest is None else (
+            "features", json.dumps(identity(), sort_keys=True, default=str), digest,
+            array_digest(np.asarray(kp, np.float64)), json.dumps(variant, sort_keys=True))
+        if key is not None and key in scene.cache:
+            feats, read = scene.cache[key], True
+        elif self.store is None:
             feats, read = compute(), False
         else:
-            feats, read = self.store.turned_features(descriptor, scene, kp, quarter_turns,
-                                                     compute)
+            feats, read = from_store()
+        if key is not None:
+            scene.cache[key] = feats
         self.timer.add("feature_cache" if read else "descriptors", time.perf_counter() - t,
-                       len(quarter_turns) * len(kp))
+                       count)
         return feats
 
     def object_keypoints(self, source: SceneGeometry, object_points: np.ndarray) -> np.ndarray:
