@@ -10,8 +10,9 @@ transform, the quantity the benchmark scores.
 
 from __future__ import annotations
 
+import json
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -35,6 +36,7 @@ from rio3d.pose.verify import (
 )
 from rio3d.utils.config import check_choice
 from rio3d.utils.device import DEVICES
+from rio3d.utils.digest import array_digest
 from rio3d.utils.timing import Timer
 from rio3d.volumes.keypoints import (
     capped_rows,
@@ -398,15 +400,12 @@ class Relocalizer:
                            len(quarter_turns) * len(kp))
 
     def _fetch(self, descriptor: Descriptor, scene: SceneGeometry, kp: np.ndarray,
-               variant: object, compute, from_store, count: int):
+               variant: object, compute: Callable[[], object],
+               from_store: Callable[[], tuple[object, bool]], count: int):
         """``compute()``'s features, or the same features kept in ``scene.cache`` (keyed on
         the descriptor's identity, the scan's content digest, the points' bytes and
         ``variant``), or ``from_store()``'s ``(features, was_read)`` with a store; timed
         and counted (``count`` keypoints)."""
-        import json
-
-        from rio3d.utils.digest import array_digest
-
         t = time.perf_counter()
         identity = getattr(descriptor, "identity", None)
         digest = scene.content_digest() if identity is not None else None

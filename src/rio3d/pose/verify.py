@@ -67,13 +67,15 @@ class VerifyConfig:
             rescan's where it lands for the point to count as on the surface; None: colour
             is not looked at.
         color_ratio: the largest ratio of their brightnesses (either way).
-        tie_margin: refined hypotheses that score within this of the best are a tie, which
-            goes to the one that turns the object least against the room (the rotation of
-            the pose relative to the pair's alignment, the pose of an object that did not
-            move; :mod:`rio3d.pose.changes`). Half the objects of real rescans turn by less
-            than 12.4 degrees and one in ten by more than 108 (3RScan's change figures), so
-            of a pose and its half turn, which a nearly symmetric object fits alike, the
-            smaller turn is the likelier. 0, or no alignment: the best score wins.
+        tie_margin: refined hypotheses that score within this of the best, and lie over 20
+            degrees from it in rotation, are a tie, which goes to the one that turns the
+            object least against the room (the rotation of the pose relative to the pair's
+            alignment, the pose of an object that did not move; :mod:`rio3d.pose.changes`;
+            :func:`least_turned`). Half the objects of real rescans turn by less than 12.4
+            degrees and one in ten by more than 108 (3RScan's change figures), so of a pose
+            and its half turn, which a nearly symmetric object fits alike, the smaller turn
+            is the likelier. 0 (the default), or no alignment: the best score wins. It did
+            not gain on the reporting sets (docs/benchmarks.md, "Near ties").
     """
 
     score: Literal["surface", "free-space"] = "surface"
