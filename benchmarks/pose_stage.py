@@ -10,6 +10,10 @@ stage's alone. Use it on development data to choose defaults; report on other se
     python benchmarks/pose_stage.py --root data/dev12-new --methods fpfh shot \
         --cache runs/pose-cache --variants paper first-wave free free-top5 dof4-free-top5
 
+``--matching default`` caches the matches of the default pipeline (the colour gate, and a
+set per turned view of the learned descriptors) instead of the plain ones the earlier
+variants were chosen on.
+
 Prints recall at both thresholds per (method, variant), the instances a variant wins and
 loses against the first named one, and the pose stage's seconds per pair; ``--json`` writes
 the same as a file.
@@ -114,6 +118,12 @@ VARIANTS: dict[str, tuple[str, dict]] = {
         f"where its colour agrees (within {a} degrees, brightness within a factor 2)",
         refine_top=3, **{"changes.mode": "mask", "verify.turns": 4,
                          "verify.color_angle": float(a)}) for a in (5, 10, 20)},
+    **{f"mask-top3-turn4-tie{t}": _v(
+        f"the default stage (masks, 3 best refined at 4 turns), a near tie (within {t}, over "
+        f"20 degrees apart) given to the pose that turns the object least against the "
+        f"pair's alignment", refine_top=3, **{"changes.mode": "mask", "verify.turns": 4,
+                                              "verify.tie_margin": float(t)})
+       for t in ("0.05", "0.1", "0.15")},
     "mask-search-only": _v("the correspondence-free search alone, its field and the verifier "
                            "with the change masks, 3 best refined at 4 turns (the search "
                            "method's default)", refine_top=3, search={}, matches=False,
@@ -153,7 +163,7 @@ def variant_config(changes: dict) -> RelocalizerConfig:
 
 
 def _stamp(root: Path, method: str, reference: str, rescan: str, cfg: RelocalizerConfig,
-           masked: bool = False) -> str:
+           masked: bool = False, matching: str = "plain") -> str:
     from rio3d import __version__
     from rio3d.benchmark.runner import weights_digest
     from rio3d.dataset.scan import LABELS_FILE, MESH_FILE
@@ -166,32 +176,41 @@ def _stamp(root: Path, method: str, reference: str, rescan: str, cfg: Relocalize
            config_to_dict(cfg.match_color), files]
     if masked:  # and the rescan keypoints described, capped after the masks
         key += [config_to_dict(cfg.changes), "described-after-masks"]
+    if matching != "plain":  # the default matching: colour gate and turned patches
+        key += [matching, cfg.learned_turns]
     return hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()[:20]
 
 
 def cached_matches(ds: Dataset, method: str, reference: str, rescan: str, cache: Path,
-                   geoms: dict, masked: bool = False) -> dict:
+                   geoms: dict, masked: bool = False, matching: str = "plain",
+                   features: Path | None = None) -> dict:
     """Each instance's object points and matches for one pair, computed once (a cache file
-    whose stamp differs is computed again); matched without the colour gate
-    (``RelocalizerConfig.match_color``), as when the variants were chosen. ``masked``:
-    with the change masks (``RelocalizerConfig.changes``), kept in the record as
-    ``changes``. Features are kept in
-    ``cache/features`` (:mod:`rio3d.descriptors.store`), so the masked matches reuse the
-    unmasked ones' features."""
+    whose stamp differs is computed again). ``matching``: ``plain`` matches without the
+    colour gate (``RelocalizerConfig.match_color``) and describes the object once, as when
+    the earlier variants were chosen; ``default`` matches as the default pipeline does
+    (the colour gate, and for the learned descriptors one set of matches per turned view,
+    ``RelocalizerConfig.learned_turns``). ``masked``: with the change masks
+    (``RelocalizerConfig.changes``), kept in the record as ``changes``. Features are kept in
+    ``features`` (default ``cache/features``; :mod:`rio3d.descriptors.store`), so the
+    masked matches reuse the unmasked ones' features."""
     from rio3d.descriptors import make_descriptor
     from rio3d.descriptors.store import FeatureStore
     from rio3d.pose.pipeline import index_rescan
 
     cfg = RelocalizerConfig()
     cfg.changes.mode = "mask" if masked else "off"
-    cfg.match_color.angle = None  # the matches as the variants below were chosen on
-    stamp = _stamp(ds.root, method, reference, rescan, cfg, masked)
-    path = cache / method / f"{'masked-' if masked else ''}{rescan}.pkl"
+    if matching == "plain":  # the matches as the earlier variants were chosen on
+        cfg.match_color.angle = None
+        cfg.learned_turns = 1
+    stamp = _stamp(ds.root, method, reference, rescan, cfg, masked, matching)
+    prefix = ("masked-" if masked else "") + ("" if matching == "plain" else f"{matching}-")
+    path = cache / method / f"{prefix}{rescan}.pkl"
     if path.exists():
         rec = pickle.loads(path.read_bytes())
         if rec.get("stamp") == stamp:
             return rec
-    reloc = Relocalizer(make_descriptor(method), cfg, store=FeatureStore(cache / "features"))
+    reloc = Relocalizer(make_descriptor(method), cfg,
+                        store=FeatureStore(features or cache / "features"))
     G_res = _geometry(ds, rescan, geoms, cfg)
     G_ref = _geometry(ds, reference, geoms, cfg)
     scan = ds.scan(reference)
@@ -200,9 +219,8 @@ def cached_matches(ds: Dataset, method: str, reference: str, rescan: str, cache:
     items = []
     for inst in instances:
         pts = scan.instance_points(inst)
-        kp, [(src, tgt)] = reloc.correspondences(G_ref, pts, target, inst)
-        items.append({"instance": inst, "points": pts, "keypoints": len(kp), "src": src,
-                      "tgt": tgt})
+        kp, sets = reloc.correspondences(G_ref, pts, target, inst)
+        items.append({"instance": inst, "points": pts, "keypoints": len(kp), "sets": sets})
     rec = {"stamp": stamp, "reference": reference, "rescan": rescan, "items": items,
            "changes": target.changes}
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -210,6 +228,11 @@ def cached_matches(ds: Dataset, method: str, reference: str, rescan: str, cache:
     tmp.write_bytes(pickle.dumps(rec))
     tmp.replace(path)
     return rec
+
+
+def _sets(item: dict) -> list:
+    """An item's match sets (records written before the turned views held one pair)."""
+    return item["sets"] if "sets" in item else [(item["src"], item["tgt"])]
 
 
 def _geometry(ds: Dataset, sid: str, geoms: dict, cfg: RelocalizerConfig) -> SceneGeometry:
@@ -238,8 +261,7 @@ def run_variant(ds: Dataset, records: list[list[dict]], cfg: RelocalizerConfig, 
         G_ref = _geometry(ds, rec["reference"], geoms, cfg)
         G_res = _geometry(ds, rec["rescan"], geoms, cfg)
         for j, it in enumerate(rec["items"]):
-            matches = [(p["items"][j]["src"], p["items"][j]["tgt"]) for p in parts
-                       if use_matches]
+            matches = [m for p in parts if use_matches for m in _sets(p["items"][j])]
             pose = reloc.estimate_pose(G_ref, it["points"], matches, G_res, it["instance"],
                                        it["keypoints"], changes=rec.get("changes"))
             preds.append(Prediction(rec["reference"], rec["rescan"], pose.instance,
@@ -257,6 +279,13 @@ def main(argv: list[str] | None = None) -> int:
                     choices=list(VARIANTS), help="pose-stage variants; the first is the base")
     ap.add_argument("--cache", type=Path, default=Path("runs/pose-cache"),
                     help="where the matches are cached (default runs/pose-cache)")
+    ap.add_argument("--matching", choices=("plain", "default"), default="plain",
+                    help="plain: no colour gate, each object described once (as the earlier "
+                         "variants were chosen); default: the matches of the default "
+                         "pipeline (the colour gate, a set per turned view of the learned "
+                         "descriptors) (default plain)")
+    ap.add_argument("--feature-cache", type=Path, default=None,
+                    help="where features are kept (default CACHE/features)")
     ap.add_argument("--json", type=Path, help="also write the results to this file")
     ap.add_argument("--list", action="store_true", help="list the variants and stop")
     args = ap.parse_args(argv)
@@ -272,7 +301,8 @@ def main(argv: list[str] | None = None) -> int:
     for method in args.methods:
         geoms: dict = {}
         kinds = sorted({_masked(VARIANTS[n][1]) for n in args.variants})
-        records = {masked: [[cached_matches(ds, m, ref, rid, args.cache, geoms, masked)
+        records = {masked: [[cached_matches(ds, m, ref, rid, args.cache, geoms, masked,
+                                            args.matching, args.feature_cache)
                              for m in method.split("+")]
                             for ref, rid in tqdm(pairs, desc=f"{method} matches"
                                                  f"{' (masked)' if masked else ''}",
