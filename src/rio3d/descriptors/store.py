@@ -38,6 +38,28 @@ from rio3d.utils.io import atomic_open
 from rio3d.volumes.scene import SceneGeometry
 
 
+def feature_key(descriptor, scene: SceneGeometry, points: np.ndarray,
+                variant: object = None) -> str | None:
+    """The SHA-256 of everything a descriptor's features of ``points`` depend on (see the
+    module docstring), or None where that cannot be known (no ``identity``, or volumes
+    fused from a sequence). ``variant`` (anything JSON can write) names another kind of
+    features of the same points, such as their turned patches' (None: the descriptor's
+    own)."""
+    from rio3d import __version__
+
+    identity = getattr(descriptor, "identity", None)
+    scan = scene.content_digest()
+    if identity is None or scan is None:
+        return None
+    p = np.ascontiguousarray(points, dtype=np.float64)
+    head = [__version__, identity(), scan, list(p.shape)]
+    if variant is not None:
+        head.append(variant)
+    h = hashlib.sha256(json.dumps(head, sort_keys=True).encode())
+    h.update(p.tobytes())
+    return h.hexdigest()
+
+
 class FeatureStore:
     """A folder of feature files (see the module docstring).
 
@@ -53,23 +75,9 @@ class FeatureStore:
 
     def key(self, descriptor, scene: SceneGeometry, points: np.ndarray,
             variant: object = None) -> str | None:
-        """The digest that names these features, or None where they cannot be cached.
-        ``variant`` (anything JSON can write) names another kind of features of the same
-        points, such as their turned patches' (None: the descriptor's own)."""
-        from rio3d import __version__
-
-        identity = getattr(descriptor, "identity", None)
-        scan = scene.content_digest()
-        if identity is None or scan is None:
-            return None
-        p = np.ascontiguousarray(points, dtype=np.float64)
-        head = [__version__, identity(), scan, list(p.shape)]
-        if variant is not None:
-            head.append(variant)
-        head = json.dumps(head, sort_keys=True)
-        h = hashlib.sha256(head.encode())
-        h.update(p.tobytes())
-        return h.hexdigest()
+        """The digest that names these features (:func:`feature_key`), or None where they
+        cannot be cached."""
+        return feature_key(descriptor, scene, points, variant)
 
     def path(self, name: str, key: str) -> Path:
         return self.folder / name / key[:2] / f"{key}.npy"

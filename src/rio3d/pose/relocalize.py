@@ -10,7 +10,6 @@ transform, the quantity the benchmark scores.
 
 from __future__ import annotations
 
-import json
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -19,7 +18,7 @@ from typing import Literal
 import numpy as np
 
 from rio3d.descriptors.base import Descriptor
-from rio3d.descriptors.store import FeatureStore
+from rio3d.descriptors.store import FeatureStore, feature_key
 from rio3d.errors import UsageError
 from rio3d.geometry.icp import icp_refine_many
 from rio3d.geometry.transforms import apply_transform, turn_about
@@ -36,7 +35,6 @@ from rio3d.pose.verify import (
 )
 from rio3d.utils.config import check_choice
 from rio3d.utils.device import DEVICES
-from rio3d.utils.digest import array_digest
 from rio3d.utils.timing import Timer
 from rio3d.volumes.keypoints import (
     capped_rows,
@@ -380,9 +378,12 @@ class Relocalizer:
         reused (timed as ``feature_cache``, counted apart): from the scene's memory where
         this process described the same points of the same scan with the same descriptor
         before (an object of a reference in its next rescan), else from the feature store."""
-        return self._fetch(descriptor, scene, kp, None, lambda: descriptor.compute(scene, kp),
-                           lambda: self.store.features(descriptor, scene, kp,
-                                                       lambda: descriptor.compute(scene, kp)),
+
+        def compute() -> np.ndarray:
+            return descriptor.compute(scene, kp)
+
+        return self._fetch(descriptor, scene, kp, None, compute,
+                           lambda: self.store.features(descriptor, scene, kp, compute),
                            len(kp))
 
     def _describe_turned(self, descriptor: Descriptor, scene: SceneGeometry, kp: np.ndarray,
@@ -393,7 +394,8 @@ class Relocalizer:
         def compute() -> list[np.ndarray]:
             return descriptor.compute_turned(scene, kp, quarter_turns)
 
-        return self._fetch(descriptor, scene, kp, {"quarter_turns": list(quarter_turns)},
+        return self._fetch(descriptor, scene, kp, {"quarter_turns": [int(q) for q in
+                                                                     quarter_turns]},
                            compute,
                            lambda: self.store.turned_features(descriptor, scene, kp,
                                                               quarter_turns, compute),
@@ -402,16 +404,13 @@ class Relocalizer:
     def _fetch(self, descriptor: Descriptor, scene: SceneGeometry, kp: np.ndarray,
                variant: object, compute: Callable[[], object],
                from_store: Callable[[], tuple[object, bool]], count: int):
-        """``compute()``'s features, or the same features kept in ``scene.cache`` (keyed on
-        the descriptor's identity, the scan's content digest, the points' bytes and
-        ``variant``), or ``from_store()``'s ``(features, was_read)`` with a store; timed
-        and counted (``count`` keypoints)."""
+        """``compute()``'s features, or the same features kept in ``scene.cache`` (under the
+        feature store's own key, :func:`~rio3d.descriptors.store.feature_key`), or
+        ``from_store()``'s ``(features, was_read)`` with a store; timed and counted
+        (``count`` keypoints)."""
         t = time.perf_counter()
-        identity = getattr(descriptor, "identity", None)
-        digest = scene.content_digest() if identity is not None else None
-        key = None if digest is None else (
-            "features", json.dumps(identity(), sort_keys=True, default=str), digest,
-            array_digest(np.asarray(kp, np.float64)), json.dumps(variant, sort_keys=True))
+        digest = feature_key(descriptor, scene, kp, variant)
+        key = None if digest is None else ("features", digest)
         if key is not None and key in scene.cache:
             feats, read = scene.cache[key], True
         elif self.store is None:
@@ -584,8 +583,7 @@ class Relocalizer:
                 again = scores([T for T, _ in fits])
         b = 0
         if again is not None and len(fits) > 1:
-            b = least_turned(again, np.stack([T for T, _ in fits]), still, vc.tie_margin) \
-                if still is not None else int(np.argmax(again))
+            b = least_turned(again, np.stack([T for T, _ in fits]), still, vc.tie_margin)
         score = float(again[b]) if again is not None else 0.0
         i, coarse = tried[b]
         return coarse, int(cands[i][1].sum()), fits[b], score

@@ -137,16 +137,16 @@ def colors_agree(a: np.ndarray, b: np.ndarray, max_angle_deg: float, max_ratio: 
         (np.abs(np.log(na / nb)) <= np.log(max_ratio))
 
 
-def least_turned(scores: np.ndarray, transforms: np.ndarray, still: np.ndarray,
+def least_turned(scores: np.ndarray, transforms: np.ndarray, still: np.ndarray | None,
                  margin: float, distinct_deg: float = 20.0) -> int:
     """The index of the chosen hypothesis: the best scored, unless another within ``margin``
     of its score turns the object less against ``still`` (the pose of an object that did not
     move) and differs from it in rotation by more than ``distinct_deg`` (a pose and its own
     refinement's neighbours are one pose, not a tie); then the least turned of those, the
-    first among equals. ``margin`` 0: the best score (its first)."""
+    first among equals. ``margin`` 0, or no ``still``: the best score (its first)."""
     s = np.asarray(scores, np.float64)
     best = int(np.argmax(s))
-    if margin <= 0:
+    if margin <= 0 or still is None:
         return best
     R = np.asarray(transforms, np.float64).reshape(-1, 4, 4)[:, :3, :3]
     turn = np.atleast_1d(rotation_angle_deg(np.einsum("ji,njk->nik",
