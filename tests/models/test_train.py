@@ -210,3 +210,75 @@ def test_dynamic_stage_with_train_encoders_trains_them(tmp_path):
 
     with pytest.raises(RioError, match="train_encoders"):
         train(frozen, progress=False, data=data)
+
+
+def test_hardest_negatives_pick_the_nearest_of_another_scene():
+    """Each anchor gets the candidate nearest it in feature space, never one of its own
+    scene; an anchor with no candidate of another scene is flagged."""
+    from rio3d.models.train import hardest_negatives
+
+    anchors = torch.tensor([[1.0, 0.0], [0.0, 1.0], [0.6, 0.8]])
+    cands = torch.tensor([[0.99, 0.14], [0.8, 0.6], [0.0, 1.0], [-1.0, 0.0]])
+    cand_scene = np.array([0, 1, 1, 2])
+    hard, found = hardest_negatives(anchors, cands, np.array([0, 1, 9]), cand_scene)
+    # anchor 0 (scene 0): candidate 0 is nearer but of its scene, so candidate 1
+    torch.testing.assert_close(hard[0], cands[1])
+    # anchor 1 (scene 1): candidates 1 and 2 are its own; of 0 and 3, candidate 0
+    torch.testing.assert_close(hard[1], cands[0])
+    # anchor 2 (scene 9): all candidates allowed; candidate 1 is the nearest
+    torch.testing.assert_close(hard[2], cands[1])
+    assert found.tolist() == [True, True, True]
+    _, found = hardest_negatives(anchors[:1], cands[:1], np.array([0]), np.array([0]))
+    assert found.tolist() == [False]
+
+
+def test_mined_negatives_replace_their_share_and_spare_the_near_ones():
+    """``_mine`` replaces about its share of the far negatives by the batch's hardest and
+    leaves the near negatives and the anchors without a candidate as they were."""
+    from rio3d.models.train import _mine, hardest_negatives
+
+    g = torch.Generator().manual_seed(0)
+    fa, fp, fn = (torch.nn.functional.normalize(torch.randn(400, 8, generator=g), dim=1)
+                  for _ in range(3))
+    scene_a = np.arange(400) % 5
+    scene_n = (scene_a + 1) % 5
+    near = np.zeros(400, bool)
+    near[:100] = True
+    scene_n[near] = scene_a[near]
+    out = _mine(fa, fp, fn, (scene_a, scene_n, near), 0.5, np.random.default_rng(1))
+    hard, _ = hardest_negatives(fa, torch.cat([fa, fp, fn]), scene_a,
+                                np.concatenate([scene_a, scene_a, scene_n]))
+    changed = ~torch.isclose(out, fn).all(1)
+    assert not bool(changed[:100].any())
+    share = float(changed[100:].float().mean())
+    assert 0.4 < share < 0.6
+    torch.testing.assert_close(out[changed], hard[changed])
+    # the mined ones are harder: nearer the anchor than the negatives they replace
+    d_out = (fa[changed] - out[changed]).pow(2).sum(1)
+    d_fn = (fa[changed] - fn[changed]).pow(2).sum(1)
+    assert bool((d_out <= d_fn).all())
+    torch.testing.assert_close(_mine(fa, fp, fn, (scene_a, scene_n, near), 0.0,
+                                     np.random.default_rng(1)), fn)
+
+
+def test_a_training_with_mined_negatives_runs_and_records_it(tmp_path):
+    """A run with ``mined_share`` trains, records the share in its model, differs from the
+    run without, and a share outside [0, 1] is refused."""
+    from rio3d.errors import RioError
+
+    data = blob_set(48)
+    plain = train(cfg_for(tmp_path, "plain", 2), progress=False, data=data)
+    cfg = cfg_for(tmp_path, "mined", 2)
+    cfg.mined_share = 0.5
+    model = train(cfg, progress=False, data=data)
+    meta = torch.load(model, weights_only=False)["meta"]
+    assert meta["mined_share"] == 0.5
+    hist = json.loads((tmp_path / "mined" / "loss.json").read_text())
+    assert len(hist) == 2 and all(np.isfinite(h["loss"]) for h in hist)
+    a = torch.load(plain, weights_only=False)["state_dict"]
+    b = torch.load(model, weights_only=False)["state_dict"]
+    assert any(not torch.equal(a[k], b[k]) for k in a if a[k].is_floating_point())
+    cfg = cfg_for(tmp_path, "bad", 1)
+    cfg.mined_share = -0.1
+    with pytest.raises(RioError, match="mined-share"):
+        train(cfg, progress=False, data=data)

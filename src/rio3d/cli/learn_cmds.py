@@ -22,7 +22,7 @@ def cmd_train(args: argparse.Namespace) -> int:
                       batch_size=args.batch_size, lr=args.lr, paper_width=args.paper_width,
                       seed=args.seed, threads=args.threads, cache=args.cache,
                       workers=args.workers, device=args.device, near_share=args.near_share,
-                      train_encoders=args.train_encoders,
+                      mined_share=args.mined_share, train_encoders=args.train_encoders,
                       pairs=PairConfig(dynamic_keypoints=args.pair_keypoints,
                                        lattice=args.lattice))
     if args.fresh:
@@ -95,6 +95,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="the share of each batch's negatives that are near negatives: a "
                         "patch of the positive's own scan 0.1 to 0.5 m from it (default 0, "
                         "the paper's: every negative from another scene)")
+    p.add_argument("--mined-share", type=share, default=0.0,
+                   help="the share of the other negatives replaced by the batch's hardest: "
+                        "of the batch's patches from other scenes, the one whose feature lies "
+                        "nearest the anchor's (default 0: none)")
     p.add_argument("--pair-keypoints", choices=("harris", "uniform"), default="harris",
                    help="how the dynamic stage picks its pairs: harris (the paper's: Harris "
                         "3D keypoints on each moved object, refined in the rescan; default) "

@@ -49,6 +49,10 @@ class TrainConfig:
         near_share: the share of negatives that are the pair's near negative (a patch of
             the positive's own scan 0.1 to 0.5 m from it, mined with the pairs); the others
             come from other scenes. 0: the paper's negatives.
+        mined_share: the share of the other negatives replaced by the hardest negative of
+            the batch, mined in descriptor space: of every patch in the batch from another
+            scene (the other pairs' anchors, positives and negatives), the one whose feature
+            lies nearest the anchor's (:func:`hardest_negatives`). 0: none (the default).
         pairs: how training pairs are made.
         train_encoders: in the dynamic stage, train the single-scale encoders too (the
             paper freezes them there, and so does the default).
@@ -74,6 +78,7 @@ class TrainConfig:
     workers: int = 1
     validation_share: float = 0.1
     near_share: float = 0.0
+    mined_share: float = 0.0
     pairs: PairConfig = field(default_factory=PairConfig)
     device: str = "cpu"
     train_encoders: bool = False
@@ -134,6 +139,27 @@ def _forward(net: torch.nn.Module, patches: torch.Tensor) -> torch.Tensor:
     return net(*[patches[:, s] for s in range(patches.shape[1])])
 
 
+def hardest_negatives(anchors: torch.Tensor, candidates: torch.Tensor,
+                      anchor_scene: np.ndarray, candidate_scene: np.ndarray
+                      ) -> tuple[torch.Tensor, torch.Tensor]:
+    """For each anchor feature ``(B, D)``, the candidate feature ``(M, D)`` nearest to it
+    (squared L2) among the candidates of other scenes than the anchor's.
+
+    A candidate of the anchor's own scene is never chosen: without the patches' positions,
+    it could be the anchor's own surface a few centimetres away. Returns the chosen
+    features ``(B, D)`` (differentiable through ``candidates``) and, per anchor, whether
+    it had a candidate at all (where not, its row is the anchor's first candidate and must
+    not be used).
+    """
+    d = torch.cdist(anchors.detach(), candidates.detach()).pow(2)
+    same = torch.from_numpy(np.asarray(anchor_scene)[:, None]
+                            == np.asarray(candidate_scene)[None, :]).to(d.device)
+    d = d.masked_fill(same, float("inf"))
+    j = d.argmin(1)
+    found = torch.isfinite(d.gather(1, j[:, None])).squeeze(1)
+    return candidates[j], found
+
+
 class TripletSampler:
     """Batches of (anchor, positive, negative) patches ``(B, S, R, R, R)`` of the given patch
     kinds from a :class:`PatchSet`; negatives come from other scenes whenever the pool has
@@ -146,6 +172,8 @@ class TripletSampler:
         self.rng = rng
         self.kinds = kinds
         self.near_share = near_share
+        self.last_scenes: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        """The last batch's anchor scenes, negative scenes and near-negative flags."""
         if near_share > 0 and any(k not in data.near for k in kinds):
             raise RioError("the training patches hold no near negatives (they were mined "
                            "without them); use --near-share 0")
@@ -168,14 +196,34 @@ class TripletSampler:
                                              axis=1))
 
         ta, tp, tn = stack(d.anchor, i), stack(d.positive, i), stack(d.negatives, neg)
+        near = np.zeros(n, bool)
         if self.near_share > 0:
             near = self.rng.random(n) < self.near_share
             if near.any():
                 tn[torch.from_numpy(near)] = stack(d.near, i[near])
+        scene_a = d.anchor_scene[i]
+        self.last_scenes = (scene_a, np.where(near, scene_a, d.negative_scene[neg]), near)
         if augment:
             ks = [torch.from_numpy(self.rng.integers(0, 4, n)) for _ in range(3)]
             ta, tp, tn = (quarter_turns(t, k) for t, k in zip((ta, tp, tn), ks, strict=True))
         return ta, tp, tn
+
+
+def _mine(fa: torch.Tensor, fp: torch.Tensor, fn: torch.Tensor,
+          scenes: tuple[np.ndarray, np.ndarray, np.ndarray], share: float,
+          rng: np.random.Generator) -> torch.Tensor:
+    """The batch's negative features with a ``share`` of those that are not near negatives
+    replaced by the batch's hardest negative of another scene (:func:`hardest_negatives`
+    over the batch's anchors, positives and negatives)."""
+    scene_a, scene_n, near = scenes
+    pick = (rng.random(len(fa)) < share) & ~near
+    if not pick.any():
+        return fn
+    cand = torch.cat([fa, fp, fn])
+    cand_scene = np.concatenate([scene_a, scene_a, scene_n])
+    hard, found = hardest_negatives(fa, cand, scene_a, cand_scene)
+    use = torch.from_numpy(pick).to(fa.device) & found
+    return torch.where(use[:, None], hard, fn)
 
 
 def _cpu_state(net: torch.nn.Module) -> dict:
@@ -198,6 +246,8 @@ def train(cfg: TrainConfig, progress: bool = True, data: PatchSet | None = None)
         raise RioError(f"--stage must be static or dynamic, not {cfg.stage!r}")
     if not 0.0 <= cfg.near_share <= 1.0:
         raise RioError(f"--near-share must lie from 0 to 1, not {cfg.near_share}")
+    if not 0.0 <= cfg.mined_share <= 1.0:
+        raise RioError(f"--mined-share must lie from 0 to 1, not {cfg.mined_share}")
     out = Path(cfg.out)
     out.mkdir(parents=True, exist_ok=True)
     net_cfg = NetConfig.for_method(cfg.model, cfg.paper_width)
@@ -252,6 +302,7 @@ def train(cfg: TrainConfig, progress: bool = True, data: PatchSet | None = None)
                                  np.random.default_rng(np.random.SeedSequence([cfg.seed, 3,
                                                                                epoch])), kinds,
                                  cfg.near_share)
+        mine_rng = np.random.default_rng(np.random.SeedSequence([cfg.seed, 4, epoch]))
         torch.manual_seed(cfg.seed * 1000 + epoch)
         net.train()
         losses = []
@@ -259,8 +310,10 @@ def train(cfg: TrainConfig, progress: bool = True, data: PatchSet | None = None)
                    unit="step", disable=not progress, leave=False)
         for _ in bar:
             a, p, n = (t.to(dev) for t in sampler.batch(cfg.batch_size))
-            loss = triplet_loss(_forward(net, a), _forward(net, p), _forward(net, n),
-                                cfg.margin)
+            fa, fp, fn = _forward(net, a), _forward(net, p), _forward(net, n)
+            if cfg.mined_share > 0:
+                fn = _mine(fa, fp, fn, sampler.last_scenes, cfg.mined_share, mine_rng)
+            loss = triplet_loss(fa, fp, fn, cfg.margin)
             opt.zero_grad()
             loss.backward()
             opt.step()
@@ -289,7 +342,8 @@ def train(cfg: TrainConfig, progress: bool = True, data: PatchSet | None = None)
                            "pairs": len(data), "history": history,
                            "dataset": str(cfg.root), "lattice": cfg.pairs.lattice,
                            "pair_keypoints": cfg.pairs.dynamic_keypoints,
-                           "train_encoders": cfg.train_encoders}})
+                           "train_encoders": cfg.train_encoders,
+                           "near_share": cfg.near_share, "mined_share": cfg.mined_share}})
     return model
 
 
