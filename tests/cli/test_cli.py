@@ -86,6 +86,11 @@ def test_pipeline_option_defaults_are_the_pipelines():
     assert _reloc_config(args).verify.tie_margin == 0.05
     with pytest.raises(SystemExit):
         parser.parse_args(["benchmark", "root", "--out", "o", "--verify-tie", "-1"])
+    args = parser.parse_args(["relocalize", "root", "--reference", "a", "--rescan", "b",
+                              "--out", "o", "--rescan-spacing", "0.075"])
+    assert _reloc_config(args).keypoints.target_spacing == 0.075
+    with pytest.raises(SystemExit):
+        parser.parse_args(["benchmark", "root", "--out", "o", "--rescan-spacing", "0"])
     cfg = _reloc_config(parser.parse_args(["benchmark", "root", "--out", "o",
                                            "--paper-pose"]))
     assert (cfg.ransac.dof, cfg.candidates, cfg.refine, cfg.verify.refine_top,

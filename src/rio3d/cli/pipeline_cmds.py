@@ -22,6 +22,7 @@ def _reloc_config(args: argparse.Namespace):
 
     cfg = RelocalizerConfig()
     cfg.keypoints.method = args.keypoints
+    cfg.keypoints.target_spacing = args.rescan_spacing
     cfg.refine = args.refine
     cfg.ransac.seed = args.seed
     cfg.k = args.k
@@ -216,6 +217,9 @@ def _add_pipeline_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--keypoints", choices=("uniform", "harris"), default="uniform",
                    help="uniform: one keypoint per 4 cm (objects) / 5 cm (rescan) cell of the "
                         "surface (default); harris: Harris 3D maxima on the TSDF (the paper)")
+    p.add_argument("--rescan-spacing", type=positive_float, default=0.05, metavar="M",
+                   help="with --keypoints uniform, the cell of the rescan's keypoints "
+                        "(metres, default 0.05): a coarser cell describes fewer of them")
     p.add_argument("--refine", choices=("icp", "none"), default="icp",
                    help="icp: refine each RANSAC pose by point-to-plane ICP (default); none: "
                         "the paper's RANSAC and Kabsch pose")
