@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Reproduces the weights shipped in src/rio3d/data/ (see docs/model-card.md).
-#   scripts/train_shipped_models.sh [DATA_DIR] [RUN_DIR]
-# About 50 minutes on 2 CPU cores, 7 GB of data and 5.5 GB of training-patch cache.
+#   scripts/train_shipped_models.sh [DATA_DIR] [RUN_DIR] [DATA_DIR_2]
+# About 1.5 hours on 2 CPU cores, 10 GB of data and 7 GB of training-patch cache.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 R=${RIO3D:-.venv/bin/rio3d}
@@ -12,6 +12,11 @@ C=$O/cache
 $R synth "$D" --scenes 40 --seed 100 --workers 2
 $R train "$D" --model rio --stage static --out "$O/rio-static" --epochs 6 --steps 200 --cache "$C" --workers 2
 $R train "$D" --model rio --stage dynamic --init "$O/rio-static/model.pt" --out "$O/rio-dynamic" --epochs 5 --steps 200 --cache "$C" --workers 2
+# rio's dynamic stage again, every layer, on re-localization's own keypoint pairs of 30 rooms
+# of the current generator (24 in the train split), with near and mined negatives
+D5=${3:-data/train30-v5}
+$R synth "$D5" --scenes 30 --seed 7070 --no-sequence --workers 2
+$R train "$D5" --model rio --stage dynamic --init "$O/rio-dynamic/model.pt" --out "$O/rio-mined" --epochs 10 --steps 200 --cache "$O/cache-v5" --workers 2 --near-share 0.5 --mined-share 0.5 --pair-keypoints uniform --lattice --train-encoders --lr 3e-4
 $R train "$D" --model 3dmatch --stage static --out "$O/3dmatch-static" --epochs 4 --steps 200 --cache "$C"
 $R train "$D" --model 3dmatch --stage dynamic --init "$O/3dmatch-static/model.pt" --out "$O/3dmatch-dynamic" --epochs 4 --steps 200 --cache "$C"
 $R train "$D" --model rio-60 --stage static --out "$O/rio60" --epochs 4 --steps 200 --cache "$C"
@@ -20,7 +25,7 @@ $R train "$D" --model rio-120 --stage static --out "$O/rio120" --epochs 4 --step
 # user cache, $RIO3D_CACHE/models)
 P=src/rio3d/data
 cp "$O/rio-static/model.pt" "$P/rio-static.pt"
-cp "$O/rio-dynamic/model.pt" "$P/rio.pt"
+cp "$O/rio-mined/model.pt" "$P/rio.pt"
 cp "$O/3dmatch-dynamic/model.pt" "$P/3dmatch.pt"
 cp "$O/rio60/model.pt" "$P/rio-60.pt"
 cp "$O/rio120/model.pt" "$P/rio-120.pt"

@@ -62,7 +62,7 @@ def test_learned_weights_are_part_of_the_key(tmp_path):
         next(b.net.parameters()).add_(1e-3)
     b._identity = None  # computed once per descriptor: a new one sees the new weights
     assert store.key(a, scene, pts) != store.key(b, scene, pts)
-    assert store.key(make_descriptor("rio", learned_evaluation="dense"), scene, pts) != \
+    assert store.key(make_descriptor("rio", learned_evaluation="patch"), scene, pts) != \
         store.key(a, scene, pts)
 
 
