@@ -172,8 +172,6 @@ class TripletSampler:
         self.rng = rng
         self.kinds = kinds
         self.near_share = near_share
-        self.last_scenes: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
-        """The last batch's anchor scenes, negative scenes and near-negative flags."""
         if near_share > 0 and any(k not in data.near for k in kinds):
             raise RioError("the training patches hold no near negatives (they were mined "
                            "without them); use --near-share 0")
@@ -183,6 +181,14 @@ class TripletSampler:
 
     def batch(self, n: int, augment: bool = True
               ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """``n`` triplets (anchor, positive, negative)."""
+        return self.batch_with_scenes(n, augment)[:3]
+
+    def batch_with_scenes(self, n: int, augment: bool = True
+                          ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor,
+                                     tuple[np.ndarray, np.ndarray, np.ndarray]]:
+        """``n`` triplets and, per triplet, the anchor's scene, the negative's scene (the
+        anchor's for a near negative) and whether the negative is a near one."""
         d = self.data
         i = self.rng.choice(self.idx, size=n)
         neg = np.empty(n, np.int64)
@@ -202,11 +208,11 @@ class TripletSampler:
             if near.any():
                 tn[torch.from_numpy(near)] = stack(d.near, i[near])
         scene_a = d.anchor_scene[i]
-        self.last_scenes = (scene_a, np.where(near, scene_a, d.negative_scene[neg]), near)
+        scenes = (scene_a, np.where(near, scene_a, d.negative_scene[neg]), near)
         if augment:
             ks = [torch.from_numpy(self.rng.integers(0, 4, n)) for _ in range(3)]
             ta, tp, tn = (quarter_turns(t, k) for t, k in zip((ta, tp, tn), ks, strict=True))
-        return ta, tp, tn
+        return ta, tp, tn, scenes
 
 
 def _mine(fa: torch.Tensor, fp: torch.Tensor, fn: torch.Tensor,
@@ -309,10 +315,11 @@ def train(cfg: TrainConfig, progress: bool = True, data: PatchSet | None = None)
         bar = tqdm(range(cfg.steps_per_epoch), desc=f"epoch {epoch + 1}/{cfg.epochs}",
                    unit="step", disable=not progress, leave=False)
         for _ in bar:
-            a, p, n = (t.to(dev) for t in sampler.batch(cfg.batch_size))
+            *batch, scenes = sampler.batch_with_scenes(cfg.batch_size)
+            a, p, n = (t.to(dev) for t in batch)
             fa, fp, fn = _forward(net, a), _forward(net, p), _forward(net, n)
             if cfg.mined_share > 0:
-                fn = _mine(fa, fp, fn, sampler.last_scenes, cfg.mined_share, mine_rng)
+                fn = _mine(fa, fp, fn, scenes, cfg.mined_share, mine_rng)
             loss = triplet_loss(fa, fp, fn, cfg.margin)
             opt.zero_grad()
             loss.backward()
