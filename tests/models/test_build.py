@@ -29,8 +29,13 @@ def test_static_pairs_from_two_halves_of_a_sequence(seq_dataset):
     scan = ds.scan(ds.scenes[0].reference)
     out = static_pairs(scan, small_cfg(), np.random.default_rng(0))
     assert out is not None
-    a, p, near = out
+    a, p, near, where = out
     assert set(a) == {"0.6m32", "1.2m32", "0.3m30"}
+    n = len(a["0.6m32"])
+    assert where["anchor"].shape == where["positive"].shape == where["near"].shape == (n, 3)
+    # each near negative lies 0.1 to 0.5 m from its positive, in the positive's scan
+    gap = np.linalg.norm(where["near"] - where["positive"], axis=1)
+    assert np.all(gap >= 0.1 - 1e-6) and np.median(gap) <= 0.5
     for k in a:
         assert a[k].shape == p[k].shape == near[k].shape and a[k].dtype == np.uint8
         assert not np.array_equal(near[k], p[k])  # another place of the same scan
@@ -72,10 +77,26 @@ def test_patch_sets_and_their_cache(seq_dataset, tmp_path):
     assert cache_key(ds, "train", "static", cfg) == key
     assert static.near["0.6m32"].shape == static.anchor["0.6m32"].shape
     np.testing.assert_array_equal(again.near["1.2m32"], static.near["1.2m32"])
+    assert static.anchor_pos.shape == (len(static), 3) and static.room == {}
+    np.testing.assert_array_equal(again.pair_scan, static.pair_scan)
     if any(e.transform is not None for _, r in ds.pairs() for e in r.rigid):
         dyn = build_patch_set(ds, "dynamic", cfg, cache_dir=tmp_path, progress=False)
         assert np.all(dyn.kind == 1)
         assert dyn.near["0.3m30"].shape == dyn.anchor["0.3m30"].shape
+        # the room pool: patches of the pairs' own rescans, where they were sampled
+        assert dyn.room["0.6m32"].shape[0] == len(dyn.room_pos) == len(dyn.room_scan) > 0
+        assert set(dyn.room_scan) <= set(dyn.pair_scan)
+        back = build_patch_set(ds, "dynamic", cfg, cache_dir=tmp_path, progress=False)
+        np.testing.assert_array_equal(back.room["1.2m32"], dyn.room["1.2m32"])
+        np.testing.assert_array_equal(back.room_pos, dyn.room_pos)
+        # the pool draws from a stream of its own: the pairs are those of a set without it
+        bare = small_cfg()
+        bare.room_per_scan = 0
+        plain = build_patch_set(ds, "dynamic", bare, progress=False)
+        assert plain.room == {} and plain.room_pos is None
+        np.testing.assert_array_equal(plain.anchor["0.6m32"], dyn.anchor["0.6m32"])
+        np.testing.assert_array_equal(plain.near["0.6m32"], dyn.near["0.6m32"])
+        np.testing.assert_array_equal(plain.negatives["0.6m32"], dyn.negatives["0.6m32"])
     without = small_cfg()
     without.near_negatives = False
     assert build_patch_set(ds, "static", without, progress=False).near == {}

@@ -282,3 +282,108 @@ def test_a_training_with_mined_negatives_runs_and_records_it(tmp_path):
     cfg.mined_share = -0.1
     with pytest.raises(RioError, match="mined-share"):
         train(cfg, progress=False, data=data)
+
+
+def room_set(n=64, seed=0):
+    """:func:`blob_set` with places: the pairs' positives lie in 4 rescans, 0.2 m apart
+    along a line, beside a room pool of 12 patches per rescan."""
+    data = blob_set(n, seed)
+    rng = np.random.default_rng(seed + 1)
+    data.pair_scan = (np.arange(n) % 4).astype(np.int32)
+    data.positive_pos = np.stack([np.arange(n) * 0.2, np.zeros(n), np.zeros(n)], 1
+                                 ).astype(np.float32)
+    data.anchor_pos = data.positive_pos.copy()
+    data.near_pos = data.positive_pos + np.float32([0.3, 0, 0])
+    data.near = {k: v[rng.permutation(n)] for k, v in data.anchor.items()}
+    rows = rng.choice(n, 48)
+    data.room = {k: v[rows] for k, v in data.negatives.items()}
+    data.room_scan = (np.arange(48) % 4).astype(np.int32)
+    data.room_pos = rng.uniform(0, n * 0.2, (48, 3)).astype(np.float32)
+    return data
+
+
+def test_hardest_in_room_takes_the_nearest_far_enough_of_the_same_scan():
+    """Each anchor gets the candidate nearest it in feature space among those of its
+    positive's scan over 0.5 m from the positive; an anchor with none is flagged."""
+    from rio3d.models.train import hardest_in_room
+
+    anchors = torch.tensor([[1.0, 0.0], [0.0, 1.0]])
+    cands = torch.tensor([[1.0, 0.0], [0.9, 0.1], [0.5, 0.5], [0.0, 1.0]])
+    c_scan = np.array([0, 0, 0, 1])
+    c_pos = np.array([[0.1, 0, 0], [2.0, 0, 0], [0.0, 3.0, 0], [5.0, 0, 0]])
+    hard, found = hardest_in_room(anchors, cands, np.array([0, 0]),
+                                  np.zeros((2, 3)), c_scan, c_pos)
+    # anchor 0: candidate 0 is its own surface (0.1 m), candidate 3 another scan: so 1
+    torch.testing.assert_close(hard[0], cands[1])
+    # anchor 1: candidate 3 would be nearest, but it lies in another scan: so 2
+    torch.testing.assert_close(hard[1], cands[2])
+    assert found.tolist() == [True, True]
+    _, found = hardest_in_room(anchors[:1], cands[:1], np.array([0]), np.zeros((1, 3)),
+                               c_scan[:1], c_pos[:1])
+    assert found.tolist() == [False]
+
+
+def test_room_batches_come_from_few_rescans_with_their_pools():
+    """A room batch draws its pairs from ``room_groups`` rescans and the pool patches of
+    those rescans; a set without places or pool is refused."""
+    from rio3d.errors import RioError
+    from rio3d.models.train import TripletSampler
+
+    data = room_set()
+    kinds = ["0.6m32", "1.2m32"]
+    s = TripletSampler(data, np.arange(64), np.random.default_rng(2), kinds, 0.5, 2, 6)
+    for _ in range(5):
+        ta, tp, tn, (scene_a, _, near), room = s.room_batch(10)
+        tr, r_scan, r_pos, p_scan, p_pos, n_pos = room
+        assert ta.shape == tp.shape == tn.shape == (10, 2, 32, 32, 32) and tr.shape[0] == 12
+        assert len(set(p_scan)) == 2 and set(r_scan) == set(p_scan)
+        assert np.sum(p_scan == p_scan[0]) == 5  # an equal number from each
+        assert len(scene_a) == len(near) == 10
+        # the places are those of the drawn pairs and pool rows
+        for pos, scan, npos in zip(p_pos, p_scan, n_pos, strict=True):
+            rows = np.flatnonzero((data.positive_pos == pos).all(1))
+            assert len(rows) == 1 and data.pair_scan[rows[0]] == scan
+            np.testing.assert_array_equal(npos, data.near_pos[rows[0]])
+        for pos, scan in zip(r_pos, r_scan, strict=True):
+            assert scan in data.room_scan[(data.room_pos == pos).all(1)]
+    bare = blob_set(64)
+    with pytest.raises(RioError, match="no room pool"):
+        TripletSampler(bare, np.arange(64), np.random.default_rng(2), kinds, 0.0, 2, 6)
+
+
+def test_room_mining_replaces_its_share_and_a_run_records_it(tmp_path):
+    """``_mine_room`` replaces about its share of the far negatives by the hardest of the
+    positive's room and spares the near ones; a training run with it (and the other
+    negatives' mining) trains and records the share."""
+    from rio3d.models.train import _mine_room, hardest_in_room
+
+    g = torch.Generator().manual_seed(0)
+    fa, fp, fn, fr = (torch.nn.functional.normalize(torch.randn(m, 8, generator=g), dim=1)
+                      for m in (200, 200, 200, 40))
+    near = np.zeros(200, bool)
+    near[:50] = True
+    p_scan = np.arange(200) % 2
+    p_pos = np.stack([np.arange(200) * 0.1, np.zeros(200), np.zeros(200)], 1)
+    n_pos = p_pos + [0.3, 0, 0]
+    r_scan, r_pos = np.arange(40) % 2, np.stack([np.arange(40) * 0.5] + [np.zeros(40)] * 2, 1)
+    room = (None, r_scan, r_pos, p_scan, p_pos, n_pos)
+    scenes = (np.zeros(200), np.ones(200), near)
+    out, taken = _mine_room(fa, fp, fn, fr, scenes, room, 0.5, np.random.default_rng(1))
+    assert not taken[:50].any() and 0.4 < taken[50:].mean() < 0.6
+    hard, _ = hardest_in_room(fa, torch.cat([fr, fp, fn[:50]]), p_scan, p_pos,
+                              np.concatenate([r_scan, p_scan, p_scan[:50]]),
+                              np.concatenate([r_pos, p_pos, n_pos[:50]]))
+    torch.testing.assert_close(out[taken], hard[taken])
+    torch.testing.assert_close(out[~taken], fn[~taken])
+    cfg = cfg_for(tmp_path, "room", 2)
+    cfg.near_share, cfg.room_share, cfg.mined_share = 0.3, 0.5, 0.5
+    cfg.room_groups, cfg.room_pool = 2, 4
+    model = train(cfg, progress=False, data=room_set(48))
+    hist = json.loads((tmp_path / "room" / "loss.json").read_text())
+    assert len(hist) == 2 and all(np.isfinite(h["loss"]) for h in hist)
+    assert torch.load(model, weights_only=False)["meta"]["room_share"] == 0.5
+    cfg.room_share = 2.0
+    from rio3d.errors import RioError
+
+    with pytest.raises(RioError, match="room-share"):
+        train(cfg, progress=False, data=room_set(48))

@@ -22,7 +22,8 @@ def cmd_train(args: argparse.Namespace) -> int:
                       batch_size=args.batch_size, lr=args.lr, paper_width=args.paper_width,
                       seed=args.seed, threads=args.threads, cache=args.cache,
                       workers=args.workers, device=args.device, near_share=args.near_share,
-                      mined_share=args.mined_share, train_encoders=args.train_encoders,
+                      mined_share=args.mined_share, room_share=args.room_share,
+                      train_encoders=args.train_encoders,
                       pairs=PairConfig(dynamic_keypoints=args.pair_keypoints,
                                        lattice=args.lattice))
     if args.fresh:
@@ -99,6 +100,12 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="the share of the other negatives replaced by the batch's hardest: "
                         "of the batch's patches from other scenes, the one whose feature lies "
                         "nearest the anchor's (default 0: none)")
+    p.add_argument("--room-share", type=share, default=0.0,
+                   help="the share of the negatives that are not near ones replaced by the "
+                        "hardest look-alike elsewhere in the positive's own room: of the "
+                        "rescan's room pool and the batch's patches there over 0.5 m from the "
+                        "positive, the one whose feature lies nearest the anchor's; batches "
+                        "then come from 4 rescans each (dynamic stage; default 0: none)")
     p.add_argument("--pair-keypoints", choices=("harris", "uniform"), default="harris",
                    help="how the dynamic stage picks its pairs: harris (the paper's: Harris "
                         "3D keypoints on each moved object, refined in the rescan; default) "

@@ -11,14 +11,20 @@ import numpy as np
 
 from rio3d.dataset.root import Dataset
 from rio3d.errors import DatasetError, UsageError
-from rio3d.models.mining import PairConfig, dynamic_pairs, negative_patches, static_pairs
+from rio3d.models.mining import (
+    PairConfig,
+    dynamic_pairs,
+    negative_patches,
+    room_patches,
+    static_pairs,
+)
 from rio3d.models.patchset import PatchSet, kind_name
 from rio3d.utils.config import config_from_dict
 from rio3d.utils.io import file_signature
 from rio3d.utils.parallel import parallel_map
 from rio3d.volumes.scene import GeometryConfig
 
-CACHE_VERSION = 4
+CACHE_VERSION = 5
 
 
 def cache_key(ds: Dataset, split: str, stage: str, cfg: PairConfig) -> str:
@@ -46,17 +52,22 @@ def _scene_patches(ds: Dataset, stage: str, cfg: PairConfig, si: int, scene) -> 
     rng = np.random.default_rng(np.random.SeedSequence([cfg.seed, si]))
     gcfg = GeometryConfig()
     geoms: dict = {}
-    pairs = []
+    pairs = []  # (patches, kind, index of the positive's scan within the scene, room pool)
     if stage == "static":
-        for sid in scene.scan_ids:
+        for j, sid in enumerate(scene.scan_ids):
             out = static_pairs(ds.scan(sid), cfg, rng)
             if out is not None:
-                pairs.append((out, 0))
+                pairs.append((out, 0, j, None))
     else:
-        for r in scene.scans:
+        for j, r in enumerate(scene.scans):
             out = dynamic_pairs(ds, scene, r, cfg, geoms, gcfg, rng)
-            if out is not None:
-                pairs.append((out, 1))
+            if out is None:
+                continue
+            room = None
+            if cfg.room_per_scan > 0:  # a stream of its own: the pairs do not depend on it
+                room_rng = np.random.default_rng(np.random.SeedSequence([cfg.seed, si, 1, j]))
+                room = room_patches(ds, r.scan_id, cfg, room_rng, geoms, gcfg)
+            pairs.append((out, 1, j, room))
     return {"index": si, "pairs": pairs,
             "negatives": negative_patches(ds, scene, cfg, rng, geoms, gcfg)}
 
@@ -95,10 +106,14 @@ def build_patch_set(ds: Dataset, stage: str, cfg: PairConfig, split: str = "trai
     P: dict[str, list] = {k: [] for k in kinds}
     N: dict[str, list] = {k: [] for k in kinds}
     NN: dict[str, list] = {k: [] for k in kinds}
+    RM: dict[str, list] = {k: [] for k in kinds}
     S, K, NS = [], [], []
+    places: dict[str, list] = {"anchor": [], "positive": [], "near": [], "scan": [],
+                               "room": [], "room_scan": []}
+    scan_ids: dict[tuple[int, int], int] = {}  # (scene, scan within it) -> number in the set
     for si in sorted(results):
         rec = results[si]
-        for (anchors, positives, near), kind in rec["pairs"]:
+        for (anchors, positives, near, where), kind, j, room in rec["pairs"]:
             for k in kinds:
                 A[k].append(anchors[k])
                 P[k].append(positives[k])
@@ -107,6 +122,17 @@ def build_patch_set(ds: Dataset, stage: str, cfg: PairConfig, split: str = "trai
             n = len(anchors[kinds[0]])
             S.append(np.full(n, si))
             K.append(np.full(n, kind, np.uint8))
+            scan = scan_ids.setdefault((si, j), len(scan_ids))
+            places["anchor"].append(where["anchor"])
+            places["positive"].append(where["positive"])
+            if "near" in where:
+                places["near"].append(where["near"])
+            places["scan"].append(np.full(n, scan, np.int32))
+            if room is not None:
+                for k in kinds:
+                    RM[k].append(room[0][k])
+                places["room"].append(room[1])
+                places["room_scan"].append(np.full(len(room[1]), scan, np.int32))
         neg = rec["negatives"]
         for k in kinds:
             N[k].append(neg[k])
@@ -118,7 +144,15 @@ def build_patch_set(ds: Dataset, stage: str, cfg: PairConfig, split: str = "trai
     ps = PatchSet({k: np.concatenate(v) for k, v in A.items()},
                   {k: np.concatenate(v) for k, v in P.items()}, np.concatenate(S),
                   {k: np.concatenate(v) for k, v in N.items()}, np.concatenate(NS),
-                  np.concatenate(K), {k: np.concatenate(v) for k, v in NN.items() if v})
+                  np.concatenate(K), {k: np.concatenate(v) for k, v in NN.items() if v},
+                  anchor_pos=np.concatenate(places["anchor"]),
+                  positive_pos=np.concatenate(places["positive"]),
+                  near_pos=np.concatenate(places["near"]) if places["near"] else None,
+                  pair_scan=np.concatenate(places["scan"]),
+                  room={k: np.concatenate(v) for k, v in RM.items() if v},
+                  room_pos=np.concatenate(places["room"]) if places["room"] else None,
+                  room_scan=(np.concatenate(places["room_scan"]) if places["room_scan"]
+                             else None))
     if path is not None:
         path.parent.mkdir(parents=True, exist_ok=True)
         ps.save(path)

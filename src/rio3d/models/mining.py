@@ -9,7 +9,9 @@
 - Negatives: patches from other scenes' scans and from removed objects; and, per pair, a
   near negative: a patch of the positive's own scan 0.1 to 0.5 m from the positive
   (:data:`NEAR_NEGATIVES`), the look-alike neighbour that re-localization must tell apart
-  (the training uses a share of them, ``TrainConfig.near_share``).
+  (the training uses a share of them, ``TrainConfig.near_share``); and, per rescan, a room
+  pool (:func:`room_patches`), among which training mines the look-alikes elsewhere in the
+  room (``TrainConfig.room_share``). Every pair keeps where it was sampled.
 
 Patches are sampled once for every patch kind the networks use (0.6 m and 1.2 m at 32^3 for
 RIO, 0.3 m at 30^3 for 3DMatch), with a random turn about the vertical (and a small tilt) on
@@ -101,6 +103,9 @@ class PairConfig:
             grid of ``uniform_spacing[1]``, nearest where the ground truth carries it).
         uniform_spacing: the grids of ``uniform`` pairs (metres; the defaults of
             re-localization's keypoints, ``rio3d.pose.relocalize.KeypointConfig``).
+        room_per_scan: the dynamic stage's room pool: patches at this many of each rescan's
+            keypoints (:func:`room_patches`, 0 for none), drawn from a stream of their own
+            so that the pairs do not depend on it.
         lattice: centre every patch at the nearest point of the 3.75 cm lattice
             (:func:`rio3d.volumes.patches.lattice_points`), where dense evaluation
             (``--learned-evaluation dense``) describes each keypoint, so that the network
@@ -121,6 +126,7 @@ class PairConfig:
     near_negatives: bool = True
     dynamic_keypoints: str = "harris"
     uniform_spacing: tuple[float, float] = (0.04, 0.05)
+    room_per_scan: int = 64
     lattice: bool = False
     seed: int = 0
 
@@ -133,6 +139,8 @@ class PairConfig:
         self.uniform_spacing = tuple(float(x) for x in self.uniform_spacing)
         if len(self.uniform_spacing) != 2 or min(self.uniform_spacing) <= 0:
             raise UsageError("PairConfig.uniform_spacing must be two spacings above 0")
+        if self.room_per_scan < 0:
+            raise UsageError("PairConfig.room_per_scan must be 0 or more")
 
     def key(self) -> dict:
         """Plain JSON data of the settings (what the cache key hashes)."""
@@ -166,6 +174,18 @@ def _random_rotations(rng: np.random.Generator, n: int, cfg: PairConfig) -> np.n
     return out
 
 
+def _places(anchors: np.ndarray, positives: np.ndarray, near: np.ndarray | None
+            ) -> dict[str, np.ndarray]:
+    """Where a scan's pairs were sampled: ``anchor`` (in the anchor's scan), ``positive``
+    and ``near`` (in the positive's scan), ``(N, 3)`` float32 metres (``near`` absent
+    without near negatives); the lattice snap of :func:`_patches` is not applied."""
+    out = {"anchor": np.asarray(anchors, np.float32).reshape(-1, 3),
+           "positive": np.asarray(positives, np.float32).reshape(-1, 3)}
+    if near is not None:
+        out["near"] = np.asarray(near, np.float32).reshape(-1, 3)
+    return out
+
+
 def _voxels(cfg: PairConfig) -> list[float]:
     return sorted({VOXEL_OF_SCALE[s] for s, _ in cfg.patches})
 
@@ -176,9 +196,10 @@ def _volumes_of(geometry: SceneGeometry, cfg: PairConfig) -> dict[float, TSDFVol
 
 def static_pairs(scan, cfg: PairConfig, rng: np.random.Generator
                  ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray],
-                            dict[str, np.ndarray] | None] | None:
+                            dict[str, np.ndarray] | None, dict[str, np.ndarray]] | None:
     """Anchor, positive and near-negative patches of one scan's sequence (the near ones None
-    without ``cfg.near_negatives``), or None without a sequence."""
+    without ``cfg.near_negatives``) and where they were sampled (:func:`_places`), or None
+    without a sequence."""
     if not scan.has_sequence:
         return None
     with scan.sequence() as seq:
@@ -214,10 +235,10 @@ def static_pairs(scan, cfg: PairConfig, rng: np.random.Generator
     vb_all = {v: vols["b", v] for v in _voxels(cfg)}
     positives = _patches(vb_all, cfg, ref, R)
     if not cfg.near_negatives:
-        return anchors, positives, None
+        return anchors, positives, None, _places(kp, ref, None)
     near = near_points(uniform_keypoints(scan.mesh.vertices.astype(np.float64), 0.05), ref,
                        rng)
-    return anchors, positives, _patches(vb_all, cfg, near, R)
+    return anchors, positives, _patches(vb_all, cfg, near, R), _places(kp, ref, near)
 
 
 def _moved_objects(labels: LabelledMesh, rescan: Rescan, min_points: int):
@@ -308,10 +329,10 @@ def uniform_object_pairs(labels: LabelledMesh, rescan: Rescan, target_keypoints:
 def dynamic_pairs(ds: Dataset, scene, rescan, cfg: PairConfig, geoms: dict,
                   gcfg: GeometryConfig, rng: np.random.Generator | None = None
                   ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray],
-                             dict[str, np.ndarray] | None] | None:
+                             dict[str, np.ndarray] | None, dict[str, np.ndarray]] | None:
     """Anchor patches on the moved objects of a reference scan, positives in the rescan,
-    and near negatives in the rescan (None without ``cfg.near_negatives``; drawn with
-    ``rng``)."""
+    near negatives in the rescan (None without ``cfg.near_negatives``; drawn with
+    ``rng``), and where they were sampled (:func:`_places`)."""
     for sid in (scene.reference, rescan.scan_id):
         if sid not in geoms:
             geoms[sid] = SceneGeometry.from_scan(ds.scan(sid), gcfg)
@@ -339,10 +360,28 @@ def dynamic_pairs(ds: Dataset, scene, rescan, cfg: PairConfig, geoms: dict,
     if len(kp) == 0:
         return None
     v1s = _volumes_of(G1, cfg)
-    near = None
+    near = near_at = None
     if cfg.near_negatives:
-        near = _patches(v1s, cfg, near_points(grid(0.05), ref, rng))
-    return _patches(_volumes_of(G0, cfg), cfg, kp), _patches(v1s, cfg, ref), near
+        near_at = near_points(grid(0.05), ref, rng)
+        near = _patches(v1s, cfg, near_at)
+    return (_patches(_volumes_of(G0, cfg), cfg, kp), _patches(v1s, cfg, ref), near,
+            _places(kp, ref, near_at))
+
+
+def room_patches(ds: Dataset, scan_id: str, cfg: PairConfig, rng: np.random.Generator,
+                 geoms: dict, gcfg: GeometryConfig
+                 ) -> tuple[dict[str, np.ndarray], np.ndarray]:
+    """The room pool of a rescan: patches at ``cfg.room_per_scan`` of its keypoints on the
+    5 cm grid that re-localization describes (drawn with ``rng``), and their places
+    ``(M, 3)`` float32; the look-alike surfaces elsewhere in the room among which training
+    with ``room_share`` mines each pair's hardest negative."""
+    if scan_id not in geoms:
+        geoms[scan_id] = SceneGeometry.from_scan(ds.scan(scan_id), gcfg)
+    G = geoms[scan_id]
+    pts = uniform_keypoints(G.vertices, 0.05)
+    n = min(cfg.room_per_scan, len(pts))
+    pts = pts[np.sort(rng.choice(len(pts), n, replace=False))]
+    return _patches(_volumes_of(G, cfg), cfg, pts), pts.astype(np.float32).reshape(-1, 3)
 
 
 def negative_patches(ds: Dataset, scene, cfg: PairConfig, rng: np.random.Generator,

@@ -22,7 +22,13 @@ class PatchSet:
     ``(N, R, R, R)`` uint8 (TSDF quantised to [-1, 1] by 127.5), and a pool of
     ``negatives[kind]``, with the scene of every anchor and negative; and, where mined,
     one near negative per pair, ``near[kind]`` ``(N, R, R, R)`` (a patch of the positive's
-    own scan 0.1 to 0.5 m from it)."""
+    own scan 0.1 to 0.5 m from it).
+
+    Where the patches were sampled (None in sets made without it): ``anchor_pos`` in the
+    anchor's scan, ``positive_pos`` and ``near_pos`` in the positive's scan (``(N, 3)``
+    metres), ``pair_scan`` the positive's scan as a number within the set; and the room
+    pool of the dynamic stage, ``room[kind]`` ``(M, R, R, R)`` patches of the rescans at
+    ``room_pos`` ``(M, 3)`` in their scan ``room_scan`` ``(M,)`` (empty where none)."""
 
     anchor: dict[str, np.ndarray]
     positive: dict[str, np.ndarray]
@@ -33,6 +39,13 @@ class PatchSet:
     """0 static, 1 dynamic, per pair."""
     near: dict[str, np.ndarray] = field(default_factory=dict)
     """Per pair, its near negative (empty where none were mined)."""
+    anchor_pos: np.ndarray | None = None
+    positive_pos: np.ndarray | None = None
+    near_pos: np.ndarray | None = None
+    pair_scan: np.ndarray | None = None
+    room: dict[str, np.ndarray] = field(default_factory=dict)
+    room_pos: np.ndarray | None = None
+    room_scan: np.ndarray | None = None
 
     def __len__(self) -> int:
         return len(self.anchor_scene)
@@ -40,7 +53,10 @@ class PatchSet:
     def save(self, path: Path) -> None:
         arrays = {"anchor_scene": self.anchor_scene, "negative_scene": self.negative_scene,
                   "kind": self.kind}
-        for name in ("anchor", "positive", "negatives", "near"):
+        for name in _PLACES:
+            if getattr(self, name) is not None:
+                arrays[name] = getattr(self, name)
+        for name in ("anchor", "positive", "negatives", "near", "room"):
             for k, v in getattr(self, name).items():
                 arrays[f"{name}/{k}"] = v
         with atomic_open(path, "wb") as f:
@@ -50,13 +66,18 @@ class PatchSet:
     def load(path: Path) -> PatchSet:
         z = np.load(path)
         parts: dict[str, dict[str, np.ndarray]] = {"anchor": {}, "positive": {},
-                                                   "negatives": {}, "near": {}}
+                                                   "negatives": {}, "near": {}, "room": {}}
         for key in z.files:
             if "/" in key:
                 name, k = key.split("/", 1)
                 parts[name][k] = z[key]
+        places = {name: z[name] for name in _PLACES if name in z.files}
         return PatchSet(parts["anchor"], parts["positive"], z["anchor_scene"],
-                        parts["negatives"], z["negative_scene"], z["kind"], parts["near"])
+                        parts["negatives"], z["negative_scene"], z["kind"], parts["near"],
+                        room=parts["room"], **places)
+
+
+_PLACES = ("anchor_pos", "positive_pos", "near_pos", "pair_scan", "room_pos", "room_scan")
 
 
 def quantize(p) -> np.ndarray:

@@ -53,6 +53,14 @@ class TrainConfig:
             the batch, mined in descriptor space: of every patch in the batch from another
             scene (the other pairs' anchors, positives and negatives), the one whose feature
             lies nearest the anchor's (:func:`hardest_negatives`). 0: none (the default).
+        room_share: the share of the negatives that are not near ones replaced, before
+            ``mined_share`` draws from the rest, by the hardest look-alike elsewhere in the
+            positive's own room, mined in descriptor space (:func:`hardest_in_room`): of the
+            room pool's patches of that rescan and the batch's other positives and near
+            negatives there, the nearest to the anchor's feature among those over
+            :data:`ROOM_MIN_DISTANCE` from the positive. Batches then come from
+            ``room_groups`` rescans each, with ``room_pool`` pool patches of each. 0: none
+            (the default; the batches are then drawn as before).
         pairs: how training pairs are made.
         train_encoders: in the dynamic stage, train the single-scale encoders too (the
             paper freezes them there, and so does the default).
@@ -79,6 +87,9 @@ class TrainConfig:
     validation_share: float = 0.1
     near_share: float = 0.0
     mined_share: float = 0.0
+    room_share: float = 0.0
+    room_groups: int = 4
+    room_pool: int = 16
     pairs: PairConfig = field(default_factory=PairConfig)
     device: str = "cpu"
     train_encoders: bool = False
@@ -160,21 +171,73 @@ def hardest_negatives(anchors: torch.Tensor, candidates: torch.Tensor,
     return candidates[j], found
 
 
+ROOM_MIN_DISTANCE = 0.5
+"""How far from a pair's positive a patch of its room must lie to be mined as its negative
+(metres): the far end of the near negatives (:data:`rio3d.models.mining.NEAR_NEGATIVES`),
+beyond a 0.6 m patch's half-width and any true match's reach."""
+
+
+def hardest_in_room(anchors: torch.Tensor, candidates: torch.Tensor,
+                    anchor_scan: np.ndarray, anchor_pos: np.ndarray,
+                    candidate_scan: np.ndarray, candidate_pos: np.ndarray,
+                    min_distance: float = ROOM_MIN_DISTANCE
+                    ) -> tuple[torch.Tensor, torch.Tensor]:
+    """For each anchor feature ``(B, D)`` whose positive lies at ``anchor_pos[b]`` in the
+    scan ``anchor_scan[b]``, the candidate feature ``(M, D)`` nearest to it (squared L2)
+    among the candidates of that same scan that lie over ``min_distance`` from the positive:
+    the look-alike elsewhere in the room that re-localization could match instead.
+
+    Returns the chosen features ``(B, D)`` (differentiable through ``candidates``) and, per
+    anchor, whether it had a candidate at all (where not, its row must not be used).
+    """
+    d = torch.cdist(anchors.detach(), candidates.detach()).pow(2)
+    a_scan, c_scan = np.asarray(anchor_scan), np.asarray(candidate_scan)
+    gap = np.linalg.norm(np.asarray(anchor_pos, np.float64)[:, None, :]
+                         - np.asarray(candidate_pos, np.float64)[None, :, :], axis=2)
+    allowed = (a_scan[:, None] == c_scan[None, :]) & (gap > min_distance)
+    d = d.masked_fill(torch.from_numpy(~allowed).to(d.device), float("inf"))
+    j = d.argmin(1)
+    found = torch.isfinite(d.gather(1, j[:, None])).squeeze(1)
+    return candidates[j], found
+
+
 class TripletSampler:
     """Batches of (anchor, positive, negative) patches ``(B, S, R, R, R)`` of the given patch
     kinds from a :class:`PatchSet`; negatives come from other scenes whenever the pool has
-    some, and a ``near_share`` of them are the pairs' own near negatives."""
+    some, and a ``near_share`` of them are the pairs' own near negatives.
+
+    With ``room_groups`` > 0 (:meth:`room_batch`), a batch's pairs come from that many
+    rescans (drawn by their number of pairs), an equal number from each, beside
+    ``room_pool`` patches of each of those rescans' room pools."""
 
     def __init__(self, data: PatchSet, indices: np.ndarray, rng: np.random.Generator,
-                 kinds: list[str], near_share: float = 0.0) -> None:
+                 kinds: list[str], near_share: float = 0.0, room_groups: int = 0,
+                 room_pool: int = 0) -> None:
         self.data = data
         self.idx = indices
         self.rng = rng
         self.kinds = kinds
         self.near_share = near_share
+        self.room_groups = room_groups
+        self.room_pool = room_pool
         if near_share > 0 and any(k not in data.near for k in kinds):
             raise RioError("the training patches hold no near negatives (they were mined "
                            "without them); use --near-share 0")
+        self.scans: list[tuple[np.ndarray, np.ndarray]] = []  # (pairs, pool rows) per scan
+        if room_groups > 0:
+            if (data.pair_scan is None or data.room_scan is None
+                    or any(k not in data.room for k in kinds)):
+                raise RioError("the training patches hold no room pool or no places (a "
+                               "static set, or one made with room_per_scan 0, or by an "
+                               "older rio3d); use --room-share 0")
+            scan_of = data.pair_scan[indices]
+            for sc in np.unique(scan_of):
+                rows = np.flatnonzero(data.room_scan == sc)
+                if len(rows):
+                    self.scans.append((indices[scan_of == sc], rows))
+            if not self.scans:
+                raise RioError("no training pair has a room pool of its rescan; use "
+                               "--room-share 0")
         self.by_scene: dict[int, np.ndarray] = {}
         for s in np.unique(data.negative_scene):
             self.by_scene[int(s)] = np.flatnonzero(data.negative_scene != s)
@@ -189,18 +252,45 @@ class TripletSampler:
                                      tuple[np.ndarray, np.ndarray, np.ndarray]]:
         """``n`` triplets and, per triplet, the anchor's scene, the negative's scene (the
         anchor's for a near negative) and whether the negative is a near one."""
+        return self._triplets(self.rng.choice(self.idx, size=n), augment)
+
+    def room_batch(self, n: int, augment: bool = True) -> tuple:
+        """``n`` triplets from ``room_groups`` rescans, as :meth:`batch_with_scenes` gives
+        them, then the room candidates: ``room_pool`` pool patches of each of those rescans
+        ``(G * P, S, R, R, R)``, their scans and places, and per triplet the positive's
+        scan and place and the near negative's place."""
         d = self.data
-        i = self.rng.choice(self.idx, size=n)
+        sizes = np.array([len(p) for p, _ in self.scans], np.float64)
+        g = min(self.room_groups, len(self.scans))
+        groups = self.rng.choice(len(self.scans), size=g, replace=False, p=sizes / sizes.sum())
+        per = [n // g + (1 if q < n % g else 0) for q in range(g)]
+        i = np.concatenate([self.rng.choice(self.scans[s][0], size=c)
+                            for s, c in zip(groups, per, strict=True)])
+        rows = np.concatenate([self.rng.choice(self.scans[s][1], size=self.room_pool)
+                               for s in groups])
+        ta, tp, tn, scenes = self._triplets(i, augment)
+        tr = self._stack(d.room, rows)
+        if augment:
+            tr = quarter_turns(tr, torch.from_numpy(self.rng.integers(0, 4, len(rows))))
+        near_pos = d.near_pos[i] if d.near_pos is not None else np.full((n, 3), np.inf)
+        room = (tr, d.room_scan[rows], d.room_pos[rows], d.pair_scan[i], d.positive_pos[i],
+                near_pos)
+        return ta, tp, tn, scenes, room
+
+    def _stack(self, part: dict, rows: np.ndarray) -> torch.Tensor:
+        return torch.from_numpy(np.stack([dequantize(part[k][rows]) for k in self.kinds],
+                                         axis=1))
+
+    def _triplets(self, i: np.ndarray, augment: bool) -> tuple:
+        d = self.data
+        n = len(i)
         neg = np.empty(n, np.int64)
         for b, a in enumerate(i):
             pool = self.by_scene.get(int(d.anchor_scene[a]))
             if pool is None or len(pool) == 0:
                 pool = np.arange(len(d.negative_scene))
             neg[b] = pool[self.rng.integers(len(pool))]
-        def stack(part: dict, rows: np.ndarray) -> torch.Tensor:
-            return torch.from_numpy(np.stack([dequantize(part[k][rows]) for k in self.kinds],
-                                             axis=1))
-
+        stack = self._stack
         ta, tp, tn = stack(d.anchor, i), stack(d.positive, i), stack(d.negatives, neg)
         near = np.zeros(n, bool)
         if self.near_share > 0:
@@ -232,6 +322,27 @@ def _mine(fa: torch.Tensor, fp: torch.Tensor, fn: torch.Tensor,
     return torch.where(use[:, None], hard, fn)
 
 
+def _mine_room(fa: torch.Tensor, fp: torch.Tensor, fn: torch.Tensor, fr: torch.Tensor,
+               scenes: tuple[np.ndarray, np.ndarray, np.ndarray], room: tuple,
+               share: float, rng: np.random.Generator) -> tuple[torch.Tensor, np.ndarray]:
+    """The batch's negative features with a ``share`` of those that are not near negatives
+    replaced by the hardest look-alike of the positive's room (:func:`hardest_in_room` over
+    the room pool's features ``fr``, the batch's positives and its near negatives), and
+    which rows were replaced (spared by the mining of other scenes)."""
+    _, _, near = scenes
+    _, r_scan, r_pos, p_scan, p_pos, n_pos = room
+    pick = (rng.random(len(fa)) < share) & ~near
+    if not pick.any():
+        return fn, pick
+    cand = torch.cat([fr, fp, fn[torch.from_numpy(near).to(fn.device)]])
+    cand_scan = np.concatenate([r_scan, p_scan, p_scan[near]])
+    cand_pos = np.concatenate([r_pos, p_pos, n_pos[near]])
+    hard, found = hardest_in_room(fa, cand, p_scan, p_pos, cand_scan, cand_pos)
+    use = pick & found.cpu().numpy()
+    out = torch.where(torch.from_numpy(use)[:, None].to(fa.device), hard, fn)
+    return out, use
+
+
 def _cpu_state(net: torch.nn.Module) -> dict:
     """The network's weights as CPU tensors (a checkpoint that loads on any machine)."""
     return {k: v.detach().cpu() for k, v in net.state_dict().items()}
@@ -254,6 +365,10 @@ def train(cfg: TrainConfig, progress: bool = True, data: PatchSet | None = None)
         raise RioError(f"--near-share must lie from 0 to 1, not {cfg.near_share}")
     if not 0.0 <= cfg.mined_share <= 1.0:
         raise RioError(f"--mined-share must lie from 0 to 1, not {cfg.mined_share}")
+    if not 0.0 <= cfg.room_share <= 1.0:
+        raise RioError(f"--room-share must lie from 0 to 1, not {cfg.room_share}")
+    if cfg.room_share > 0 and (cfg.room_groups < 1 or cfg.room_pool < 1):
+        raise RioError("room mining needs room_groups and room_pool of 1 or more")
     out = Path(cfg.out)
     out.mkdir(parents=True, exist_ok=True)
     net_cfg = NetConfig.for_method(cfg.model, cfg.paper_width)
@@ -304,10 +419,12 @@ def train(cfg: TrainConfig, progress: bool = True, data: PatchSet | None = None)
                    for _ in range(4)] if n_val else []
     for epoch in range(start, cfg.epochs):
         # resumable: the sampling of an epoch depends on (seed, epoch) only
+        room_on = cfg.room_share > 0
         sampler = TripletSampler(data, train_idx,
                                  np.random.default_rng(np.random.SeedSequence([cfg.seed, 3,
                                                                                epoch])), kinds,
-                                 cfg.near_share)
+                                 cfg.near_share, cfg.room_groups if room_on else 0,
+                                 cfg.room_pool if room_on else 0)
         mine_rng = np.random.default_rng(np.random.SeedSequence([cfg.seed, 4, epoch]))
         torch.manual_seed(cfg.seed * 1000 + epoch)
         net.train()
@@ -315,9 +432,18 @@ def train(cfg: TrainConfig, progress: bool = True, data: PatchSet | None = None)
         bar = tqdm(range(cfg.steps_per_epoch), desc=f"epoch {epoch + 1}/{cfg.epochs}",
                    unit="step", disable=not progress, leave=False)
         for _ in bar:
-            *batch, scenes = sampler.batch_with_scenes(cfg.batch_size)
+            if room_on:
+                *batch, scenes, room = sampler.room_batch(cfg.batch_size)
+            else:
+                *batch, scenes = sampler.batch_with_scenes(cfg.batch_size)
             a, p, n = (t.to(dev) for t in batch)
             fa, fp, fn = _forward(net, a), _forward(net, p), _forward(net, n)
+            if room_on:
+                fn, taken = _mine_room(fa, fp, fn, _forward(net, room[0].to(dev)), scenes,
+                                       room, cfg.room_share, mine_rng)
+                # the rows taken by the room are spared by the mining of other scenes
+                # (and are of the anchor's own scene, as its candidates)
+                scenes = (scenes[0], np.where(taken, scenes[0], scenes[1]), scenes[2] | taken)
             if cfg.mined_share > 0:
                 fn = _mine(fa, fp, fn, scenes, cfg.mined_share, mine_rng)
             loss = triplet_loss(fa, fp, fn, cfg.margin)
@@ -350,7 +476,8 @@ def train(cfg: TrainConfig, progress: bool = True, data: PatchSet | None = None)
                            "dataset": str(cfg.root), "lattice": cfg.pairs.lattice,
                            "pair_keypoints": cfg.pairs.dynamic_keypoints,
                            "train_encoders": cfg.train_encoders,
-                           "near_share": cfg.near_share, "mined_share": cfg.mined_share}})
+                           "near_share": cfg.near_share, "mined_share": cfg.mined_share,
+                           "room_share": cfg.room_share}})
     return model
 
 
