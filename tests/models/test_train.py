@@ -321,6 +321,12 @@ def test_hardest_in_room_takes_the_nearest_far_enough_of_the_same_scan():
     _, found = hardest_in_room(anchors[:1], cands[:1], np.array([0]), np.zeros((1, 3)),
                                c_scan[:1], c_pos[:1])
     assert found.tolist() == [False]
+    # semi-hard: only candidates farther than the positive (squared distance 0.05 here):
+    # for anchor 0, candidate 1 (0.02) is then too near and candidate 2 (0.5) is taken
+    hard, found = hardest_in_room(anchors, cands, np.array([0, 0]), np.zeros((2, 3)),
+                                  c_scan, c_pos, beyond=torch.tensor([0.05, 2.0]))
+    torch.testing.assert_close(hard[0], cands[2])
+    assert found.tolist() == [True, False]  # anchor 1: nothing farther than 2.0 there
 
 
 def test_room_batches_come_from_few_rescans_with_their_pools():
@@ -377,11 +383,12 @@ def test_room_mining_replaces_its_share_and_a_run_records_it(tmp_path):
     torch.testing.assert_close(out[~taken], fn[~taken])
     cfg = cfg_for(tmp_path, "room", 2)
     cfg.near_share, cfg.room_share, cfg.mined_share = 0.3, 0.5, 0.5
-    cfg.room_groups, cfg.room_pool = 2, 4
+    cfg.room_groups, cfg.room_pool, cfg.room_semi_hard = 2, 4, True
     model = train(cfg, progress=False, data=room_set(48))
     hist = json.loads((tmp_path / "room" / "loss.json").read_text())
     assert len(hist) == 2 and all(np.isfinite(h["loss"]) for h in hist)
-    assert torch.load(model, weights_only=False)["meta"]["room_share"] == 0.5
+    meta = torch.load(model, weights_only=False)["meta"]
+    assert meta["room_share"] == 0.5 and meta["room_semi_hard"] is True
     cfg.room_share = 2.0
     from rio3d.errors import RioError
 

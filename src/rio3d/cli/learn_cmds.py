@@ -23,6 +23,7 @@ def cmd_train(args: argparse.Namespace) -> int:
                       seed=args.seed, threads=args.threads, cache=args.cache,
                       workers=args.workers, device=args.device, near_share=args.near_share,
                       mined_share=args.mined_share, room_share=args.room_share,
+                      room_semi_hard=args.room_semi_hard,
                       train_encoders=args.train_encoders,
                       pairs=PairConfig(dynamic_keypoints=args.pair_keypoints,
                                        lattice=args.lattice))
@@ -106,6 +107,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "rescan's room pool and the batch's patches there over 0.5 m from the "
                         "positive, the one whose feature lies nearest the anchor's; batches "
                         "then come from 4 rescans each (dynamic stage; default 0: none)")
+    p.add_argument("--room-semi-hard", action="store_true",
+                   help="with --room-share, mine only among the room's patches farther from "
+                        "the anchor in feature space than its positive (semi-hard)")
     p.add_argument("--pair-keypoints", choices=("harris", "uniform"), default="harris",
                    help="how the dynamic stage picks its pairs: harris (the paper's: Harris "
                         "3D keypoints on each moved object, refined in the rescan; default) "

@@ -61,6 +61,8 @@ class TrainConfig:
             :data:`ROOM_MIN_DISTANCE` from the positive. Batches then come from
             ``room_groups`` rescans each, with ``room_pool`` pool patches of each. 0: none
             (the default; the batches are then drawn as before).
+        room_semi_hard: mine in the room only among the candidates farther from the anchor
+            than its positive (the hardest of those).
         pairs: how training pairs are made.
         train_encoders: in the dynamic stage, train the single-scale encoders too (the
             paper freezes them there, and so does the default).
@@ -90,6 +92,7 @@ class TrainConfig:
     room_share: float = 0.0
     room_groups: int = 4
     room_pool: int = 16
+    room_semi_hard: bool = False
     pairs: PairConfig = field(default_factory=PairConfig)
     device: str = "cpu"
     train_encoders: bool = False
@@ -180,12 +183,16 @@ beyond a 0.6 m patch's half-width and any true match's reach."""
 def hardest_in_room(anchors: torch.Tensor, candidates: torch.Tensor,
                     anchor_scan: np.ndarray, anchor_pos: np.ndarray,
                     candidate_scan: np.ndarray, candidate_pos: np.ndarray,
-                    min_distance: float = ROOM_MIN_DISTANCE
+                    min_distance: float = ROOM_MIN_DISTANCE,
+                    beyond: torch.Tensor | None = None
                     ) -> tuple[torch.Tensor, torch.Tensor]:
     """For each anchor feature ``(B, D)`` whose positive lies at ``anchor_pos[b]`` in the
     scan ``anchor_scan[b]``, the candidate feature ``(M, D)`` nearest to it (squared L2)
     among the candidates of that same scan that lie over ``min_distance`` from the positive:
-    the look-alike elsewhere in the room that re-localization could match instead.
+    the look-alike elsewhere in the room that re-localization could match instead. With
+    ``beyond`` ``(B,)`` (the anchor's squared distance to its positive), only candidates
+    farther than that count (semi-hard: a surface the network cannot yet tell from the
+    positive at all, often one of the same shape, is left out).
 
     Returns the chosen features ``(B, D)`` (differentiable through ``candidates``) and, per
     anchor, whether it had a candidate at all (where not, its row must not be used).
@@ -194,8 +201,11 @@ def hardest_in_room(anchors: torch.Tensor, candidates: torch.Tensor,
     a_scan, c_scan = np.asarray(anchor_scan), np.asarray(candidate_scan)
     gap = np.linalg.norm(np.asarray(anchor_pos, np.float64)[:, None, :]
                          - np.asarray(candidate_pos, np.float64)[None, :, :], axis=2)
-    allowed = (a_scan[:, None] == c_scan[None, :]) & (gap > min_distance)
-    d = d.masked_fill(torch.from_numpy(~allowed).to(d.device), float("inf"))
+    allowed = torch.from_numpy((a_scan[:, None] == c_scan[None, :]) & (gap > min_distance)
+                               ).to(d.device)
+    if beyond is not None:
+        allowed &= d > beyond.detach()[:, None]
+    d = d.masked_fill(~allowed, float("inf"))
     j = d.argmin(1)
     found = torch.isfinite(d.gather(1, j[:, None])).squeeze(1)
     return candidates[j], found
@@ -324,11 +334,13 @@ def _mine(fa: torch.Tensor, fp: torch.Tensor, fn: torch.Tensor,
 
 def _mine_room(fa: torch.Tensor, fp: torch.Tensor, fn: torch.Tensor, fr: torch.Tensor,
                scenes: tuple[np.ndarray, np.ndarray, np.ndarray], room: tuple,
-               share: float, rng: np.random.Generator) -> tuple[torch.Tensor, np.ndarray]:
+               share: float, rng: np.random.Generator, semi_hard: bool = False
+               ) -> tuple[torch.Tensor, np.ndarray]:
     """The batch's negative features with a ``share`` of those that are not near negatives
     replaced by the hardest look-alike of the positive's room (:func:`hardest_in_room` over
-    the room pool's features ``fr``, the batch's positives and its near negatives), and
-    which rows were replaced (spared by the mining of other scenes)."""
+    the room pool's features ``fr``, the batch's positives and its near negatives; with
+    ``semi_hard``, the hardest of those farther than the positive), and which rows were
+    replaced (spared by the mining of other scenes)."""
     _, _, near = scenes
     _, r_scan, r_pos, p_scan, p_pos, n_pos = room
     pick = (rng.random(len(fa)) < share) & ~near
@@ -337,7 +349,8 @@ def _mine_room(fa: torch.Tensor, fp: torch.Tensor, fn: torch.Tensor, fr: torch.T
     cand = torch.cat([fr, fp, fn[torch.from_numpy(near).to(fn.device)]])
     cand_scan = np.concatenate([r_scan, p_scan, p_scan[near]])
     cand_pos = np.concatenate([r_pos, p_pos, n_pos[near]])
-    hard, found = hardest_in_room(fa, cand, p_scan, p_pos, cand_scan, cand_pos)
+    beyond = (fa - fp).pow(2).sum(1) if semi_hard else None
+    hard, found = hardest_in_room(fa, cand, p_scan, p_pos, cand_scan, cand_pos, beyond=beyond)
     use = pick & found.cpu().numpy()
     out = torch.where(torch.from_numpy(use)[:, None].to(fa.device), hard, fn)
     return out, use
@@ -440,7 +453,7 @@ def train(cfg: TrainConfig, progress: bool = True, data: PatchSet | None = None)
             fa, fp, fn = _forward(net, a), _forward(net, p), _forward(net, n)
             if room_on:
                 fn, taken = _mine_room(fa, fp, fn, _forward(net, room[0].to(dev)), scenes,
-                                       room, cfg.room_share, mine_rng)
+                                       room, cfg.room_share, mine_rng, cfg.room_semi_hard)
                 # the rows taken by the room are spared by the mining of other scenes
                 # (and are of the anchor's own scene, as its candidates)
                 scenes = (scenes[0], np.where(taken, scenes[0], scenes[1]), scenes[2] | taken)
@@ -477,7 +490,8 @@ def train(cfg: TrainConfig, progress: bool = True, data: PatchSet | None = None)
                            "pair_keypoints": cfg.pairs.dynamic_keypoints,
                            "train_encoders": cfg.train_encoders,
                            "near_share": cfg.near_share, "mined_share": cfg.mined_share,
-                           "room_share": cfg.room_share}})
+                           "room_share": cfg.room_share,
+                           "room_semi_hard": cfg.room_semi_hard}})
     return model
 
 
