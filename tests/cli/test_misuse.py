@@ -33,6 +33,7 @@ def run(capsys, argv):
     ["match-eval", "{root}", "--weights", "rio=", "--out", "{tmp}/m"],
     ["benchmark", "{root}", "--device", "tpu", "--out", "{tmp}/b"],
     ["train", "{root}", "--device", "gpu", "--out", "{tmp}/t"],
+    ["train", "{root}", "--room-share", "1.5", "--out", "{tmp}/t"],
 ])
 def test_usage_errors_exit_2_in_one_line(toy, tmp_path, capsys, argv):
     argv = [a.format(root=toy.root, tmp=tmp_path) for a in argv]

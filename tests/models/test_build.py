@@ -21,7 +21,8 @@ def seq_dataset(tmp_path_factory):
 
 
 def small_cfg():
-    return PairConfig(static_per_scan=30, dynamic_per_object=10, negatives_per_scan=15)
+    return PairConfig(static_per_scan=30, dynamic_per_object=10, negatives_per_scan=15,
+                      room_per_scan=8)
 
 
 def test_static_pairs_from_two_halves_of_a_sequence(seq_dataset):
@@ -113,4 +114,6 @@ def test_workers_do_not_change_the_patches(seq_dataset):
         np.testing.assert_array_equal(one.anchor[k], two.anchor[k])
         np.testing.assert_array_equal(one.negatives[k], two.negatives[k])
         np.testing.assert_array_equal(one.near[k], two.near[k])
+        np.testing.assert_array_equal(one.room[k], two.room[k])
     np.testing.assert_array_equal(one.anchor_scene, two.anchor_scene)
+    np.testing.assert_array_equal(one.room_pos, two.room_pos)

@@ -11,7 +11,7 @@ from rio3d.cli.types import SPLIT_NAMES, positive_float, positive_int, share
 
 def cmd_train(args: argparse.Namespace) -> int:
     from rio3d.dataset.root import Dataset
-    from rio3d.models.mining import PairConfig
+    from rio3d.models.mining import ROOM_PER_SCAN, PairConfig
     from rio3d.models.train import TrainConfig, train
     from rio3d.utils.device import resolve_device
 
@@ -26,7 +26,9 @@ def cmd_train(args: argparse.Namespace) -> int:
                       room_semi_hard=args.room_semi_hard,
                       train_encoders=args.train_encoders,
                       pairs=PairConfig(dynamic_keypoints=args.pair_keypoints,
-                                       lattice=args.lattice))
+                                       lattice=args.lattice,
+                                       room_per_scan=ROOM_PER_SCAN if args.room_share > 0
+                                       else 0))
     if args.fresh:
         from rio3d.models.train import discard_run
 

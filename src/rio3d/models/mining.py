@@ -50,6 +50,9 @@ from rio3d.volumes.tsdf import TSDFVolume
 DYNAMIC_KEYPOINTS = ("harris", "uniform")
 """How the dynamic stage picks its keypoint pairs (:class:`PairConfig`)."""
 
+ROOM_PER_SCAN = 64
+"""The room pool's patches per rescan that ``rio3d train --room-share`` asks for."""
+
 NEAR_NEGATIVES = (0.1, 0.5)
 """How far a near negative lies from its positive (metres), in training and in Table 2's
 ``near`` protocol."""
@@ -104,7 +107,8 @@ class PairConfig:
         uniform_spacing: the grids of ``uniform`` pairs (metres; the defaults of
             re-localization's keypoints, ``rio3d.pose.relocalize.KeypointConfig``).
         room_per_scan: the dynamic stage's room pool: patches at this many of each rescan's
-            keypoints (:func:`room_patches`, 0 for none), drawn from a stream of their own
+            keypoints (:func:`room_patches`; 0, the default, for none; ``rio3d train
+            --room-share`` asks for :data:`ROOM_PER_SCAN`), drawn from a stream of their own
             so that the pairs do not depend on it.
         lattice: centre every patch at the nearest point of the 3.75 cm lattice
             (:func:`rio3d.volumes.patches.lattice_points`), where dense evaluation
@@ -126,7 +130,7 @@ class PairConfig:
     near_negatives: bool = True
     dynamic_keypoints: str = "harris"
     uniform_spacing: tuple[float, float] = (0.04, 0.05)
-    room_per_scan: int = 64
+    room_per_scan: int = 0
     lattice: bool = False
     seed: int = 0
 
