@@ -82,3 +82,16 @@ def test_near_negatives_lie_near_the_partner(tiny_dataset):
         assert n > 0
     with pytest.raises(UsageError, match="unknown negatives"):
         next(dynamic_keypoint_pairs(ds, "test", negatives="close"))
+
+
+def test_match_eval_learned_evaluation_is_recorded(tiny_dataset, tmp_path):
+    """``--learned-evaluation dense`` describes the keypoints as re-localization's dense
+    evaluation does, and the run records how it described them."""
+    for how in ("patch", "dense"):
+        out = tmp_path / how
+        assert main(["match-eval", str(tiny_dataset), "--split", "test", "--methods", "rio",
+                     "--out", str(out), "--quiet", "--max-pairs", "20",
+                     "--learned-evaluation", how]) == 0
+        res = json.loads((out / "match_metrics.json").read_text())
+        assert res["_pairs"]["learned_evaluation"] == how
+        assert set(res["rio"]) == KEYS and all(0 <= v <= 100 for v in res["rio"].values())

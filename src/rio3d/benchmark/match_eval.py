@@ -156,12 +156,15 @@ def precision_recall(d_pos: np.ndarray, d_neg: np.ndarray) -> tuple[np.ndarray, 
 def run_match_eval(root: Path, methods: tuple[str, ...], out: Path, split: str = "test",
                    seed: int = 0, max_pairs: int = 3000, progress: bool = True,
                    weights: Mapping[str, str | Path] | None = None,
-                   negatives: str = "far", device: str = "cpu") -> dict[str, dict]:
+                   negatives: str = "far", device: str = "cpu",
+                   learned_evaluation: str = "patch") -> dict[str, dict]:
     """Evaluate each method on the same pairs; write ``match_metrics.json`` (with the weights
     each learned method loaded) and a precision-recall picture into ``out``. ``weights``
     overrides a learned method's installed or shipped weights; ``negatives`` picks the
     protocol (``far``, the paper's, or ``near``); ``device`` is where the learned networks
-    run."""
+    run; ``learned_evaluation`` how they describe (``patch``, the default: each sampled
+    keypoint itself; ``dense`` or ``auto`` as re-localization does, each keypoint at its
+    nearest lattice point where the evaluation is dense)."""
     from tqdm import tqdm
 
     from rio3d.descriptors import make_descriptor
@@ -169,9 +172,10 @@ def run_match_eval(root: Path, methods: tuple[str, ...], out: Path, split: str =
     ds = Dataset(root)
     from rio3d.descriptors.weights import weights_record
 
-    # Table 2 describes the sampled keypoints themselves: learned methods per patch (dense
-    # evaluation would move each point to the nearest lattice point first)
-    descriptors = {m: make_descriptor(m, weights, learned_evaluation="patch", device=device)
+    # by default Table 2 describes the sampled keypoints themselves: learned methods per
+    # patch (dense evaluation moves each point to the nearest lattice point first)
+    descriptors = {m: make_descriptor(m, weights, learned_evaluation=learned_evaluation,
+                                      device=device)
                    for m in methods}
     dists: dict[str, list[tuple[np.ndarray, np.ndarray, np.ndarray]]] = {m: [] for m in methods}
     n_pairs = 0
@@ -193,6 +197,7 @@ def run_match_eval(root: Path, methods: tuple[str, ...], out: Path, split: str =
         curves[m] = precision_recall(dp, dn)
     used = {m: weights_record(m, weights) for m in methods}
     results_meta = {"pairs": n_pairs, "split": split, "negatives": negatives,
+                    "learned_evaluation": learned_evaluation,
                     "weights": {m: r for m, r in used.items() if r is not None}}
     out.mkdir(parents=True, exist_ok=True)
     write_json_atomic(out / "match_metrics.json", {**results, "_pairs": results_meta})

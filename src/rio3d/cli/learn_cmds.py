@@ -55,7 +55,7 @@ def cmd_match_eval(args: argparse.Namespace) -> int:
     res = run_match_eval(args.root, _methods(args.methods), args.out, args.split, args.seed,
                          args.max_pairs, progress=not args.quiet,
                          weights=parse_weights_options(args.weights), negatives=args.negatives,
-                         device=args.device)
+                         device=args.device, learned_evaluation=args.learned_evaluation)
     print(table2(res))
     print(f"\nwrote {args.out / 'match_metrics.json'} and {args.out / 'precision_recall.png'}")
     return 0
@@ -150,6 +150,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--negatives", choices=("far", "near"), default="far",
                    help="far: the paper's protocol, negatives at least 0.5 m from the true "
                         "partner (default); near: 0.1 to 0.5 m from it, in the same rescan")
+    p.add_argument("--learned-evaluation", choices=("patch", "auto", "dense"), default="patch",
+                   help="patch: each learned method describes every sampled keypoint itself "
+                        "(default, the paper's); auto or dense: as re-localization does, auto "
+                        "evaluating densely the weights trained on lattice-centred patches, "
+                        "each keypoint at its nearest point of the 3.75 cm lattice")
     p.add_argument("--max-pairs", type=positive_int, default=3000,
                    help="pairs at most (default 3000)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
