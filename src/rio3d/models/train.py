@@ -12,6 +12,7 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 import torch
@@ -165,10 +166,18 @@ def hardest_negatives(anchors: torch.Tensor, candidates: torch.Tensor,
     it had a candidate at all (where not, its row is the anchor's first candidate and must
     not be used).
     """
-    d = torch.cdist(anchors.detach(), candidates.detach()).pow(2)
-    same = torch.from_numpy(np.asarray(anchor_scene)[:, None]
-                            == np.asarray(candidate_scene)[None, :]).to(d.device)
-    d = d.masked_fill(same, float("inf"))
+    same = np.asarray(anchor_scene)[:, None] == np.asarray(candidate_scene)[None, :]
+    return _nearest_allowed(anchors, candidates, torch.from_numpy(~same))
+
+
+def _nearest_allowed(anchors: torch.Tensor, candidates: torch.Tensor, allowed: torch.Tensor,
+                     d: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor]:
+    """Per anchor, the candidate nearest it (squared L2, ``d`` when already computed) among
+    those ``allowed`` ``(B, M)``, and whether it had any (the hard-negative choice of
+    :func:`hardest_negatives` and :func:`hardest_in_room`)."""
+    if d is None:
+        d = torch.cdist(anchors.detach(), candidates.detach()).pow(2)
+    d = d.masked_fill(~allowed.to(d.device), float("inf"))
     j = d.argmin(1)
     found = torch.isfinite(d.gather(1, j[:, None])).squeeze(1)
     return candidates[j], found
@@ -205,10 +214,20 @@ def hardest_in_room(anchors: torch.Tensor, candidates: torch.Tensor,
                                ).to(d.device)
     if beyond is not None:
         allowed &= d > beyond.detach()[:, None]
-    d = d.masked_fill(~allowed, float("inf"))
-    j = d.argmin(1)
-    found = torch.isfinite(d.gather(1, j[:, None])).squeeze(1)
-    return candidates[j], found
+    return _nearest_allowed(anchors, candidates, allowed, d)
+
+
+class RoomCandidates(NamedTuple):
+    """What :meth:`TripletSampler.room_batch` gives beside its triplets: the pool patches
+    ``(G * P, S, R, R, R)`` with their scans and places, and per triplet the positive's scan
+    and place and the near negative's place (inf without near negatives)."""
+
+    patches: torch.Tensor
+    pool_scan: np.ndarray
+    pool_pos: np.ndarray
+    pair_scan: np.ndarray
+    positive_pos: np.ndarray
+    near_pos: np.ndarray
 
 
 class TripletSampler:
@@ -266,9 +285,8 @@ class TripletSampler:
 
     def room_batch(self, n: int, augment: bool = True) -> tuple:
         """``n`` triplets from ``room_groups`` rescans, as :meth:`batch_with_scenes` gives
-        them, then the room candidates: ``room_pool`` pool patches of each of those rescans
-        ``(G * P, S, R, R, R)``, their scans and places, and per triplet the positive's
-        scan and place and the near negative's place."""
+        them, then their :class:`RoomCandidates` (``room_pool`` pool patches of each of
+        those rescans)."""
         d = self.data
         sizes = np.array([len(p) for p, _ in self.scans], np.float64)
         g = min(self.room_groups, len(self.scans))
@@ -283,8 +301,8 @@ class TripletSampler:
         if augment:
             tr = quarter_turns(tr, torch.from_numpy(self.rng.integers(0, 4, len(rows))))
         near_pos = d.near_pos[i] if d.near_pos is not None else np.full((n, 3), np.inf)
-        room = (tr, d.room_scan[rows], d.room_pos[rows], d.pair_scan[i], d.positive_pos[i],
-                near_pos)
+        room = RoomCandidates(tr, d.room_scan[rows], d.room_pos[rows], d.pair_scan[i],
+                              d.positive_pos[i], near_pos)
         return ta, tp, tn, scenes, room
 
     def _stack(self, part: dict, rows: np.ndarray) -> torch.Tensor:
@@ -333,7 +351,7 @@ def _mine(fa: torch.Tensor, fp: torch.Tensor, fn: torch.Tensor,
 
 
 def _mine_room(fa: torch.Tensor, fp: torch.Tensor, fn: torch.Tensor, fr: torch.Tensor,
-               scenes: tuple[np.ndarray, np.ndarray, np.ndarray], room: tuple,
+               scenes: tuple[np.ndarray, np.ndarray, np.ndarray], room: RoomCandidates,
                share: float, rng: np.random.Generator, semi_hard: bool = False
                ) -> tuple[torch.Tensor, np.ndarray]:
     """The batch's negative features with a ``share`` of those that are not near negatives
@@ -430,9 +448,9 @@ def train(cfg: TrainConfig, progress: bool = True, data: PatchSet | None = None)
     val_batches = [TripletSampler(data, val_idx, val_rng, kinds, cfg.near_share
                                   ).batch(cfg.batch_size, False)
                    for _ in range(4)] if n_val else []
+    room_on = cfg.room_share > 0
     for epoch in range(start, cfg.epochs):
         # resumable: the sampling of an epoch depends on (seed, epoch) only
-        room_on = cfg.room_share > 0
         sampler = TripletSampler(data, train_idx,
                                  np.random.default_rng(np.random.SeedSequence([cfg.seed, 3,
                                                                                epoch])), kinds,
@@ -452,7 +470,7 @@ def train(cfg: TrainConfig, progress: bool = True, data: PatchSet | None = None)
             a, p, n = (t.to(dev) for t in batch)
             fa, fp, fn = _forward(net, a), _forward(net, p), _forward(net, n)
             if room_on:
-                fn, taken = _mine_room(fa, fp, fn, _forward(net, room[0].to(dev)), scenes,
+                fn, taken = _mine_room(fa, fp, fn, _forward(net, room.patches.to(dev)), scenes,
                                        room, cfg.room_share, mine_rng, cfg.room_semi_hard)
                 # the rows taken by the room are spared by the mining of other scenes
                 # (and are of the anchor's own scene, as its candidates)
