@@ -108,3 +108,29 @@ def test_tile_order_equals_a_stable_sort_by_tile():
     want = ijk[np.lexsort((tile[:, 2], tile[:, 1], tile[:, 0]))]
     np.testing.assert_array_equal(tile_order_nonzero(mask, 4), want)
     assert tile_order_nonzero(np.zeros((3, 3, 3), bool), 8).shape == (0, 3)
+
+
+@pytest.mark.parametrize("slab", [8, 16])
+def test_band_voxels_slab_by_slab_equal_the_whole_grid_dilation(slab):
+    """The slabs' band voxels, one slab after another, are the whole grid's ball dilation
+    in the whole grid's tile order, for a grid that is not a multiple of the slab."""
+    from scipy.ndimage import binary_dilation
+
+    from rio3d.volumes.tsdf import band_voxels, tile_order_nonzero
+
+    rng = np.random.default_rng(3)
+    shape = (37, 21, 26)
+    occupied = rng.integers(0, shape, (60, 3))
+    occupied = np.concatenate([occupied, occupied[:5], [[0, 0, 0], [36, 20, 25]]])
+    radius = 3.5
+    g = np.arange(-3, 4)
+    ball = (g[:, None, None] ** 2 + g[None, :, None] ** 2 + g[None, None, :] ** 2) \
+        <= radius ** 2
+    occ = np.zeros(shape, bool)
+    occ[occupied[:, 0], occupied[:, 1], occupied[:, 2]] = True
+    want = tile_order_nonzero(binary_dilation(occ, structure=ball), 8)
+    got = np.concatenate(list(band_voxels(occupied, shape, radius, slab=slab, tile=8)))
+    np.testing.assert_array_equal(got, want)
+    assert list(band_voxels(np.zeros((0, 3), np.int64), shape, radius)) == []
+    with pytest.raises(ValueError, match="multiple of the tile"):
+        list(band_voxels(occupied, shape, radius, slab=12, tile=8))

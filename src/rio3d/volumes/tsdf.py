@@ -151,6 +151,56 @@ def tile_order_nonzero(mask: np.ndarray, tile: int) -> np.ndarray:
     return np.stack([t0 * tile + a, t1 * tile + b, t2 * tile + c], axis=1).astype(np.int64)
 
 
+SLAB = 32
+"""Voxels along the first axis of the grid slabs that :func:`tsdf_from_points` works
+through one at a time."""
+
+QUERY_TILE = 8
+"""Side of the tiles whose voxels :func:`tsdf_from_points` queries together, so that
+consecutive queries walk the same branches of the tree."""
+
+
+def band_voxels(occupied: np.ndarray, shape: tuple[int, int, int], radius: float,
+                slab: int = SLAB, tile: int = QUERY_TILE):
+    """The voxels of a grid within ``radius`` voxels (centre to centre) of an occupied one,
+    slab by slab along the first axis: for each slab of ``slab`` voxels, its voxels of the
+    ball dilation of the occupancy, as indices ``(N, 3)`` in the order of
+    :func:`tile_order_nonzero` with tiles of ``tile`` (``slab`` a multiple of it, so that the
+    slabs, one after the other, give the whole grid's tile order). Each slab is dilated
+    with a halo of the radius, so the result equals the dilation of the whole grid, while
+    every array stays the size of a slab (a room's grid is mostly empty: passes over all of
+    it cost more than the band itself).
+
+    Args:
+        occupied: ``(M, 3)`` integer indices of the occupied voxels (repeats allowed), all
+            inside ``shape``.
+        shape: the grid.
+        radius: the ball's radius in voxels.
+        slab: the slab's thickness (voxels), a multiple of ``tile``.
+        tile: the tiles of the order.
+    """
+    if slab % tile:
+        raise ValueError(f"the slab ({slab}) must be a multiple of the tile ({tile})")
+    occupied = np.asarray(occupied, dtype=np.int64).reshape(-1, 3)
+    r = int(np.floor(radius))
+    X = int(shape[0])
+    order = np.argsort(occupied[:, 0], kind="stable")
+    xs = occupied[order, 0]
+    for x0 in range(0, X, slab):
+        lo, hi = max(x0 - r, 0), min(x0 + slab + r, X)
+        a, b = np.searchsorted(xs, [lo, hi])
+        if a == b:
+            continue
+        part = occupied[order[a:b]]
+        occ = np.zeros((hi - lo, shape[1], shape[2]), bool)
+        occ[part[:, 0] - lo, part[:, 1], part[:, 2]] = True
+        core = ball_dilation(occ, radius)[x0 - lo:min(x0 + slab, X) - lo]
+        ijk = tile_order_nonzero(core, tile)
+        if len(ijk):
+            ijk[:, 0] += x0
+            yield ijk
+
+
 def tsdf_from_points(points: np.ndarray, normals: np.ndarray | None, voxel_size: float,
                      truncation: float, bounds: tuple[np.ndarray, np.ndarray] | None = None,
                      spacing: float | None = None,
@@ -184,39 +234,37 @@ def tsdf_from_points(points: np.ndarray, normals: np.ndarray | None, voxel_size:
         i1 = np.clip(np.ceil((np.asarray(region[1]) - origin) / voxel_size).astype(np.int64)
                      + 2, i0 + 1, i1)
     shape = tuple(int(x) for x in i1 - i0)
-    # candidate voxels: those within the band of some point (a dilation on the dense grid)
     band = int(np.ceil(truncation / voxel_size))
     base = np.rint((pts - origin) / voxel_size).astype(np.int64) - i0
     base = base[np.all((base >= 0) & (base < np.array(shape)), axis=1)]
-    occ = np.zeros(shape, bool)
-    occ[base[:, 0], base[:, 1], base[:, 2]] = True
-    # queried tile by tile, so that consecutive queries walk the same branches of the tree
-    ijk = tile_order_nonzero(ball_dilation(occ, band + 0.5), 8)
-    del occ
-    centres = origin + (ijk + i0) * voxel_size  # as the whole grid computes them
     tree = cKDTree(pts)
-    dist, nn = tree.query(centres, k=1, distance_upper_bound=truncation * 1.5, workers=-1)
-    ok = np.isfinite(dist)
+    nrm = None if normals is None else np.asarray(normals, dtype=np.float64)
     s = spacing if spacing is not None else 0.0
-    d = dist[ok]
-    if normals is not None:
-        # distance to the nearest sample's tangent plane; the part of the offset along the
-        # surface beyond the sampling spacing (past a hole or an edge) counts as distance
-        j = nn[ok]
-        n = np.asarray(normals, dtype=np.float64)[j]
-        off = (centres if ok.all() else centres[ok]) - pts[j]
-        along = np.einsum("ij,ij->i", off, n)
-        lateral = np.sqrt(np.maximum(d * d - along * along, 0.0))
-        excess = np.maximum(lateral - s, 0.0)
-        d = np.sqrt(along * along + excess * excess)
-        d = np.where(along < 0, -d, d)
-    else:
-        d = np.maximum(d - 0.5 * s, 0.0)
     tsdf = np.ones(shape, np.float32)
     weight = np.zeros(shape, np.float32)
-    flat = np.ravel_multi_index(tuple(ijk[ok].T), shape)  # one index per voxel: faster
-    tsdf.reshape(-1)[flat] = np.clip(d / truncation, -1, 1)
-    weight.reshape(-1)[flat] = 1.0
+    for ijk in band_voxels(base, shape, band + 0.5):
+        centres = origin + (ijk + i0) * voxel_size  # as the whole grid computes them
+        dist, nn = tree.query(centres, k=1, distance_upper_bound=truncation * 1.5,
+                              workers=-1)
+        ok = np.isfinite(dist)
+        d = dist[ok]
+        if nrm is not None:
+            # distance to the nearest sample's tangent plane; the part of the offset along
+            # the surface beyond the sampling spacing (past a hole or an edge) counts as
+            # distance
+            j = nn[ok]
+            n = nrm[j]
+            off = (centres if ok.all() else centres[ok]) - pts[j]
+            along = np.einsum("ij,ij->i", off, n)
+            lateral = np.sqrt(np.maximum(d * d - along * along, 0.0))
+            excess = np.maximum(lateral - s, 0.0)
+            d = np.sqrt(along * along + excess * excess)
+            d = np.where(along < 0, -d, d)
+        else:
+            d = np.maximum(d - 0.5 * s, 0.0)
+        flat = np.ravel_multi_index(tuple(ijk[ok].T), shape)  # one index per voxel: faster
+        tsdf.reshape(-1)[flat] = np.clip(d / truncation, -1, 1)
+        weight.reshape(-1)[flat] = 1.0
     return TSDFVolume(tsdf, origin + i0 * voxel_size, voxel_size, truncation, weight)
 
 
