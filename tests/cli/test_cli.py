@@ -4,6 +4,7 @@ import pytest
 
 from rio3d.cli.main import build_parser, main
 from rio3d.dataset.predictions import Prediction, write_predictions
+from rio3d.errors import UsageError
 
 
 def test_every_command_has_help(capsys):
@@ -77,6 +78,16 @@ def test_pipeline_option_defaults_are_the_pipelines():
     for ev in ("dense", "patch"):
         args = parser.parse_args(["benchmark", "root", "--out", "o", "--learned-evaluation", ev])
         assert _reloc_config(args).learned_evaluation == ev
+    from rio3d.utils.device import cpu_has_bf16
+
+    args = parser.parse_args(["benchmark", "root", "--out", "o", "--learned-precision", "bf16"])
+    if cpu_has_bf16():
+        assert _reloc_config(args).learned_precision == "bf16"
+    else:  # refused in one line before any work
+        with pytest.raises(UsageError, match="bfloat16"):
+            _reloc_config(args)
+    with pytest.raises(SystemExit):
+        parser.parse_args(["benchmark", "root", "--out", "o", "--learned-precision", "fp16"])
     for n in (1, 2, 4):
         args = parser.parse_args(["benchmark", "root", "--out", "o", "--learned-turns", str(n)])
         assert _reloc_config(args).learned_turns == n

@@ -112,3 +112,72 @@ def test_turned_features_are_those_of_turned_patches(tmp_path, evaluation):
         assert np.abs(got - want).max() < 0.05 * np.abs(got - plain).max()
         # one turn alone gives the same features as several together
         np.testing.assert_array_equal(desc.compute_turned(scene, pts, [q])[0], got)
+
+
+def _room_and_points(n=48, seed=0):
+    v, f = box((2.0, 0.8, 0.6), (0.0, 0.0, 0.3))
+    v2, f2 = box((0.3, 0.3, 0.3), (0.6, 0.1, 0.75))
+    scene = SceneGeometry(np.vstack([v, v2]), np.vstack([f, f2 + len(v)]))
+    rng = np.random.default_rng(seed)
+    pts = scene.vertices[rng.choice(len(scene.vertices), n)] + rng.normal(0, 0.01, (n, 3))
+    return scene, pts
+
+
+def _needs_bf16():
+    from rio3d.utils.device import cpu_has_bf16
+
+    if not cpu_has_bf16():
+        pytest.skip("this CPU has no bfloat16 arithmetic")
+
+
+@pytest.mark.parametrize(("method", "evaluation"), [("rio", "dense"), ("rio", "patch"),
+                                                    ("rio-static", "patch"),
+                                                    ("3dmatch", "patch")])
+def test_bf16_features_are_close_to_fp32(method, evaluation):
+    """The shipped networks in bfloat16 give float32 unit features within a cosine of
+    0.999 of the fp32 ones (the stated tolerance), and are cached under another key."""
+    _needs_bf16()
+    if shipped_weights(method) is None:
+        pytest.skip(f"no shipped weights for {method}")
+    scene, pts = _room_and_points()
+    a = LearnedDescriptor.load(method, evaluation=evaluation)
+    b = LearnedDescriptor.load(method, evaluation=evaluation, precision="bf16")
+    assert b.precision == "bf16" and next(b.net.parameters()).dtype == torch.bfloat16
+    fa, fb = a.compute(scene, pts), b.compute(scene, pts)
+    assert fb.dtype == np.float32 and fb.shape == fa.shape
+    np.testing.assert_allclose(np.linalg.norm(fb, axis=1), 1, atol=1e-2)
+    cos = np.sum(fa * fb, axis=1) / np.linalg.norm(fb, axis=1)
+    assert cos.min() > 0.999
+    assert a.identity() != b.identity() and a.identity() == a.identity()[:7]
+    # in bfloat16 a feature also depends a little on the batch it was computed in (oneDNN
+    # picks other kernels for other batch sizes): the unturned features of a smaller batch
+    turned = b.compute_turned(scene, pts[:8], [0, 2])
+    assert np.sum(turned[0] * fb[:8], axis=1).min() > 0.99
+
+
+def test_bf16_same_result_for_one_and_two_threads():
+    _needs_bf16()
+    scene, pts = _room_and_points(seed=1)
+    before = torch.get_num_threads()
+    try:
+        out = []
+        for n in (1, 2):
+            torch.set_num_threads(n)
+            for ev in ("dense", "patch"):
+                d = LearnedDescriptor.load("rio", evaluation=ev, precision="bf16")
+                out.append(d.compute(scene, pts))
+    finally:
+        torch.set_num_threads(before)
+    np.testing.assert_array_equal(out[0], out[2])
+    np.testing.assert_array_equal(out[1], out[3])
+
+
+def test_bf16_is_refused_without_bfloat16_arithmetic(monkeypatch):
+    from rio3d.errors import UsageError
+    from rio3d.utils import device
+
+    monkeypatch.setattr(device, "cpu_has_bf16", lambda: False)
+    with pytest.raises(UsageError, match="bfloat16"):
+        LearnedDescriptor.load("rio", precision="bf16")
+    with pytest.raises(UsageError, match="precision"):
+        LearnedDescriptor.load("rio", precision="fp16")

@@ -245,7 +245,8 @@ def run_scene(cfg: BenchmarkConfig, reference: str, rescans: list[str]) -> list[
                 continue
             if method not in descriptors:
                 descriptors[method] = method_components(
-                    method, cfg.weights, cfg.reloc.learned_evaluation, cfg.reloc.device)
+                    method, cfg.weights, cfg.reloc.learned_evaluation, cfg.reloc.device,
+                    cfg.reloc.learned_precision)
             timer = Timer()
             descs, search = descriptors[method]
             res = relocalize_pair(ds, reference, rid, descs, cfg.reloc, geometries=geoms,

@@ -18,7 +18,7 @@ from rio3d.errors import UsageError
 
 def _reloc_config(args: argparse.Namespace):
     from rio3d.pose.relocalize import RelocalizerConfig
-    from rio3d.utils.device import resolve_device
+    from rio3d.utils.device import check_precision, resolve_device
 
     cfg = RelocalizerConfig()
     cfg.keypoints.method = args.keypoints
@@ -42,7 +42,9 @@ def _reloc_config(args: argparse.Namespace):
     cfg.learned_evaluation = args.learned_evaluation
     cfg.learned_turns = args.learned_turns
     cfg.device = args.device
-    resolve_device(cfg.device)  # refuse cuda without a GPU before any work
+    cfg.learned_precision = args.learned_precision
+    # refuse cuda without a GPU, or bf16 without its arithmetic, before any work
+    check_precision(cfg.learned_precision, resolve_device(cfg.device))
     if args.paper_pose:
         cfg.ransac.dof, cfg.candidates, cfg.refine = 6, 1, "none"
         cfg.verify.refine_top, cfg.verify.turns, cfg.changes.mode = 0, 1, "off"
@@ -90,7 +92,7 @@ def cmd_relocalize(args: argparse.Namespace) -> int:
     weights = parse_weights_options(args.weights)
     cfg = _reloc_config(args)
     descriptors, search = method_components(method, weights, cfg.learned_evaluation,
-                                            cfg.device)
+                                            cfg.device, cfg.learned_precision)
     store = None
     if args.feature_cache is not None:
         from rio3d.descriptors.store import FeatureStore
@@ -191,6 +193,7 @@ class _DEFAULT:
     match_color_radius = 0.03
     changes = "mask"
     learned_evaluation = "auto"
+    learned_precision = "fp32"
     learned_turns = 4
 
 
@@ -295,6 +298,12 @@ def _add_pipeline_options(p: argparse.ArgumentParser) -> None:
                         "dense for weights trained on lattice-centred patches (rio3d train "
                         "--lattice), per patch for others "
                         f"(default {_DEFAULT.learned_evaluation}; 3dmatch is always per patch)")
+    p.add_argument("--learned-precision", choices=("fp32", "bf16"),
+                   default=_DEFAULT.learned_precision,
+                   help="the learned networks' number format: fp32, or bf16 (bfloat16: "
+                        "faster on CPUs with AMX or AVX512-BF16, refused on others; features "
+                        "close to fp32's, not equal to the bit) "
+                        f"(default {_DEFAULT.learned_precision})")
     p.add_argument("--learned-turns", type=int, choices=(1, 2, 4),
                    default=_DEFAULT.learned_turns,
                    help="describe each object's keypoints with the learned networks also with "

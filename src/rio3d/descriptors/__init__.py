@@ -12,14 +12,14 @@ from rio3d.errors import UsageError
 
 def make_descriptor(name: str, weights: Mapping[str, str | Path] | None = None,
                     learned_evaluation: str = "auto", device: str = "cpu",
-                    **kwargs) -> Descriptor:
+                    precision: str = "fp32", **kwargs) -> Descriptor:
     """A descriptor by method name: ``fpfh``, ``shot``, or a learned one (``rio``,
     ``rio-static``, ``rio-60``, ``rio-120``, ``3dmatch``), which loads ``weights[name]`` when
     given, else its installed or shipped weights (:mod:`rio3d.descriptors.weights`), and is
     evaluated as ``learned_evaluation`` says (``auto``, ``patch`` or ``dense``, see
     :class:`~rio3d.descriptors.learned.LearnedDescriptor`; the hand-crafted ones ignore
-    it), on ``device`` (``cpu``, ``cuda`` or ``auto``; the hand-crafted ones always run on
-    the CPU)."""
+    it), on ``device`` (``cpu``, ``cuda`` or ``auto``) in ``precision`` (``fp32`` or
+    ``bf16``; the hand-crafted ones always run on the CPU in double precision)."""
     if name == "fpfh":
         return FPFH(**kwargs)
     if name == "shot":
@@ -31,7 +31,7 @@ def make_descriptor(name: str, weights: Mapping[str, str | Path] | None = None,
 
         checkpoint = (weights or {}).get(name)
         return LearnedDescriptor.load(name, checkpoint, evaluation=learned_evaluation,
-                                      device=device, **kwargs)
+                                      device=device, precision=precision, **kwargs)
     raise UsageError(f"unknown method {name!r}")
 
 

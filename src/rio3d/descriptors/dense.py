@@ -102,7 +102,7 @@ class FrontMap:
                         block[i, 0, :b[0] - a[0], :b[1] - a[1], :b[2] - a[2]] = \
                             vol[a[0]:b[0], a[1]:b[1], a[2]:b[2]]
                 out = self.encoder.front(torch.from_numpy(block).to(dev), self.step)
-                out = out.permute(0, 2, 3, 4, 1).cpu().numpy()
+                out = out.permute(0, 2, 3, 4, 1).float().cpu().numpy()
                 for i, t in enumerate(group):
                     c = t * TILE
                     self.cells[c[0]:c[0] + TILE, c[1]:c[1] + TILE, c[2]:c[2] + TILE] = out[i]

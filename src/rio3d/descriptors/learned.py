@@ -16,7 +16,7 @@ from rio3d.errors import RioError
 from rio3d.models.checkpoint import load_checkpoint
 from rio3d.models.networks import VOXEL_OF_SCALE, NetConfig
 from rio3d.utils.config import check_choice
-from rio3d.utils.device import device_of, resolve_device
+from rio3d.utils.device import PRECISIONS, check_precision, device_of, dtype_of, resolve_device
 from rio3d.volumes.patches import LATTICE, PatchSampler, lattice_points, locality_order
 from rio3d.volumes.scene import SceneGeometry
 
@@ -64,22 +64,32 @@ class LearnedDescriptor:
     paper-sized networks are always evaluated per patch. ``auto`` is resolved by
     :meth:`load` from the weights (:func:`evaluation_for`)."""
 
+    precision: str = "fp32"
+    """The number format the network runs in: ``fp32`` (the default), or ``bf16``
+    (bfloat16, about twice as fast on CPUs with AMX or AVX512-BF16; the features agree with
+    fp32's to a cosine of about 0.9999, not to the bit). :meth:`load` converts the
+    network's weights; the features are float32 either way."""
+
     def __post_init__(self) -> None:
         check_choice("LearnedDescriptor", "evaluation", self.evaluation, ("patch", "dense"))
+        check_choice("LearnedDescriptor", "precision", self.precision, PRECISIONS)
 
     @classmethod
     def load(cls, method: str, checkpoint: str | Path | None = None,
-             batch_size: int = 64, evaluation: str = "auto", device: str = "cpu"
-             ) -> LearnedDescriptor:
+             batch_size: int = 64, evaluation: str = "auto", device: str = "cpu",
+             precision: str = "fp32") -> LearnedDescriptor:
         """A checkpoint's model, or else the method's installed or shipped one (see
         :mod:`rio3d.descriptors.weights`), on ``device`` (``cpu``, ``cuda`` or ``auto``,
         :mod:`rio3d.utils.device`), evaluated as ``evaluation`` says (``auto``: as the
-        weights were trained, :func:`evaluation_for`).
+        weights were trained, :func:`evaluation_for`), in ``precision`` (``fp32`` or
+        ``bf16``, see the attribute).
 
         Raises:
-            UsageError: an unknown device, or ``cuda`` without a GPU.
+            UsageError: an unknown device or precision, ``cuda`` without a GPU, or ``bf16`` on
+                a CPU without bfloat16 arithmetic.
         """
         dev = resolve_device(device)
+        check_precision(precision, dev)
         if method not in LEARNED_METHODS:
             raise ValueError(f"unknown learned method {method!r}")
         if checkpoint:
@@ -92,8 +102,9 @@ class LearnedDescriptor:
                                f"or pass --weights {method}=PATH")
             path = found.path
         net, cfg, ck = load_checkpoint(path)
-        return cls(net.to(dev), cfg, method, cfg.feature_dim, batch_size,
-                   evaluation_for(evaluation, ck.get("meta")))
+        return cls(net.to(device=dev, dtype=dtype_of(precision)), cfg, method,
+                   cfg.feature_dim, batch_size, evaluation_for(evaluation, ck.get("meta")),
+                   precision)
 
     def samplers(self, scene: SceneGeometry) -> list[PatchSampler]:
         """One patch sampler per scale of the network (kept with the scene's volumes)."""
@@ -109,17 +120,18 @@ class LearnedDescriptor:
     def identity(self) -> list:
         """What the features depend on, beside the scan and the points (a cache key): the
         method, the SHA-256 of the network's weights and its shape, the evaluation, the
-        batch size and the device (computed once)."""
+        batch size, the device and, unless it is ``fp32``, the precision (computed once)."""
         if getattr(self, "_identity", None) is None:
             import hashlib
 
             h = hashlib.sha256()
             for k, v in self.net.state_dict().items():
                 h.update(k.encode())
-                h.update(v.detach().cpu().contiguous().numpy().tobytes())
-            self._identity = [self.name, h.hexdigest(), str(self.config), self.dim,
-                              "dense" if self.dense else "patch", self.batch_size,
-                              device_of(self.net).type]
+                h.update(v.detach().cpu().contiguous().float().numpy().tobytes())
+            ident = [self.name, h.hexdigest(), str(self.config), self.dim,
+                     "dense" if self.dense else "patch", self.batch_size,
+                     device_of(self.net).type]
+            self._identity = ident if self.precision == "fp32" else [*ident, self.precision]
         return self._identity
 
     @property
@@ -183,7 +195,7 @@ class LearnedDescriptor:
             rows = order[s:s + step]
             z = [enc.back(fmap.fronts(c[rows]).to(dev))
                  for enc, (fmap, c) in zip(self.net.encoders, cells, strict=True)]
-            out[rows] = self.net.head(torch.cat(z, dim=1)).cpu().numpy()
+            out[rows] = self.net.head(torch.cat(z, dim=1)).float().cpu().numpy()
         return out[inverse]
 
     def _front_map(self, scene: SceneGeometry, scale: float, encoder, sampler,
@@ -220,5 +232,5 @@ class LearnedDescriptor:
             patches = [sm(p[rows]) for sm in samplers]
             for q, o in zip(qs, out, strict=True):
                 turned = patches if q == 0 else [torch.rot90(x, q, (1, 2)) for x in patches]
-                o[rows] = self.net(*[x.to(dev) for x in turned]).cpu().numpy()
+                o[rows] = self.net(*[x.to(dev) for x in turned]).float().cpu().numpy()
         return out

@@ -78,6 +78,14 @@ class InvertTSDF(nn.Module):
         return 1.0 - x.abs()
 
 
+def _in_weights_dtype(x: torch.Tensor, module: nn.Module) -> torch.Tensor:
+    """``x`` in the number format of ``module``'s weights (float32, or bfloat16 for a network
+    converted for ``--learned-precision bf16``)."""
+    for p in module.parameters():
+        return x if x.dtype == p.dtype else x.to(p.dtype)
+    return x
+
+
 def _conv(cin: int, cout: int) -> list[nn.Module]:
     return [nn.Conv3d(cin, cout, 3), nn.ReLU(inplace=True)]
 
@@ -107,7 +115,8 @@ class SingleScaleEncoder(nn.Module):
 
     def forward(self, patches: torch.Tensor) -> torch.Tensor:
         # channels-last activations make the small 3D convolutions much faster on CPUs
-        x = patches.unsqueeze(1).contiguous(memory_format=torch.channels_last_3d)
+        x = _in_weights_dtype(patches.unsqueeze(1), self)
+        x = x.contiguous(memory_format=torch.channels_last_3d)
         return self.body(x).flatten(1)
 
     # dense evaluation: the layers up to the first pooling, run over a whole volume -------
@@ -147,7 +156,8 @@ class SingleScaleEncoder(nn.Module):
             raise ValueError(f"front step must be 1 or 2, not {step}")
         stem, c1, c2 = self.body[1], self.body[3], self.body[5]
         d = 2 // step
-        x = (1.0 - volume.abs()).contiguous(memory_format=torch.channels_last_3d)
+        x = (1.0 - _in_weights_dtype(volume, self).abs()).contiguous(
+            memory_format=torch.channels_last_3d)
         x = F.relu(F.conv3d(x, stem.weight, stem.bias, stride=step), inplace=True)
         x = F.relu(F.conv3d(x, c1.weight, c1.bias, dilation=d), inplace=True)
         x = F.relu(F.conv3d(x, c2.weight, c2.bias, dilation=d), inplace=True)
@@ -155,7 +165,7 @@ class SingleScaleEncoder(nn.Module):
 
     def back(self, fronts: torch.Tensor) -> torch.Tensor:
         """The rest of the encoder on front outputs ``(B, C, S, S, S)``: ``(B, out_dim)``."""
-        x = fronts.contiguous(memory_format=torch.channels_last_3d)
+        x = _in_weights_dtype(fronts, self).contiguous(memory_format=torch.channels_last_3d)
         return self.body[self.FRONT:](x).flatten(1)
 
 
@@ -221,7 +231,8 @@ class ThreeDMatchNet(nn.Module):
                                                      cfg.resolution)).numel())
 
     def forward(self, patches: torch.Tensor) -> torch.Tensor:
-        x = patches.unsqueeze(1).contiguous(memory_format=torch.channels_last_3d)
+        x = _in_weights_dtype(patches.unsqueeze(1), self)
+        x = x.contiguous(memory_format=torch.channels_last_3d)
         return F.normalize(self.body(x).flatten(1), dim=1)
 
     def freeze_encoders(self, frozen: bool = True) -> None:

@@ -34,7 +34,7 @@ from rio3d.pose.verify import (
     least_turned,
 )
 from rio3d.utils.config import check_choice
-from rio3d.utils.device import DEVICES
+from rio3d.utils.device import DEVICES, PRECISIONS
 from rio3d.utils.timing import Timer
 from rio3d.volumes.keypoints import (
     capped_rows,
@@ -150,6 +150,10 @@ class RelocalizerConfig:
         device: where the learned descriptors' networks run: ``cpu`` (the default; the
             only one with byte-identical results for any thread count), ``cuda`` or
             ``auto`` (:mod:`rio3d.utils.device`). The rest of the pipeline runs on the CPU.
+        learned_precision: the number format of the learned networks: ``fp32`` (the
+            default) or ``bf16`` (bfloat16: faster on CPUs with AMX or AVX512-BF16, refused
+            on others; features that agree with fp32's closely, not to the bit;
+            :class:`~rio3d.descriptors.learned.LearnedDescriptor`).
         match_color: colour-gated matching (:class:`MatchColorConfig`): by default an object
             keypoint is matched only to rescan keypoints of its colour.
         changes: the change masks (:mod:`rio3d.pose.changes`): with ``mode="mask"`` (the
@@ -183,6 +187,7 @@ class RelocalizerConfig:
     combine: Literal["hypotheses", "matches"] = "hypotheses"
     learned_evaluation: Literal["auto", "patch", "dense"] = "auto"
     device: Literal["cpu", "cuda", "auto"] = "cpu"
+    learned_precision: Literal["fp32", "bf16"] = "fp32"
     changes: ChangeConfig = field(default_factory=ChangeConfig)
     learned_turns: int = 4
 
@@ -198,6 +203,8 @@ class RelocalizerConfig:
         check_choice("RelocalizerConfig", "learned_evaluation", self.learned_evaluation,
                      ("auto", "patch", "dense"))
         check_choice("RelocalizerConfig", "device", self.device, DEVICES)
+        check_choice("RelocalizerConfig", "learned_precision", self.learned_precision,
+                     PRECISIONS)
         check_choice("RelocalizerConfig", "learned_turns", self.learned_turns, (1, 2, 4))
         if self.k < 1 or self.candidates < 1:
             raise UsageError("RelocalizerConfig.k and .candidates must be at least 1")

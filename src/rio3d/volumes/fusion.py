@@ -84,32 +84,32 @@ class Fusion:
         observed). Deterministic: the fused values do not depend on the thread count."""
         vs = self.cfg.voxel_size
         coords, flat = self.grid.voxel_coordinates_and_flattened_indices()
-        xyz = coords.numpy().astype(np.float64)
         idx = flat.numpy()
         w = self.grid.attribute("weight").reshape((-1,)).numpy()[idx]
-        seen = w > 0
+        # only the observed voxels go on (most of each allocated 16^3 block is not)
+        seen = np.flatnonzero(w > 0)
+        xyz = coords.numpy()[seen].astype(np.float64)
+        idx, w = idx[seen], w[seen]
         if bounds is None:
-            if not seen.any():
+            if len(seen) == 0:
                 raise ValueError("nothing was fused")
-            lo, hi = xyz[seen].min(axis=0), xyz[seen].max(axis=0)
+            lo, hi = xyz.min(axis=0), xyz.max(axis=0)
         else:
             lo, hi = (np.asarray(b, dtype=np.float64) for b in bounds)
         origin = np.floor(lo / vs + 1e-6) * vs
         shape = tuple(int(x) for x in np.floor((hi - origin) / vs + 1e-6) + 1)
         ijk = np.rint((xyz - origin) / vs).astype(np.int64)
-        ok = seen & np.all((ijk >= 0) & (ijk < np.asarray(shape)), axis=1)
-        ijk = ijk[ok]
+        ok = np.all((ijk >= 0) & (ijk < np.asarray(shape)), axis=1)
+        flat_ijk = np.ravel_multi_index(tuple(ijk[ok].T), shape)
         tsdf = np.ones(shape, np.float32)
         weight = np.zeros(shape, np.float32)
-        tsdf[ijk[:, 0], ijk[:, 1], ijk[:, 2]] = self.grid.attribute("tsdf").reshape(
-            (-1,)).numpy()[idx[ok]]
-        weight[ijk[:, 0], ijk[:, 1], ijk[:, 2]] = w[ok]
+        tsdf.reshape(-1)[flat_ijk] = self.grid.attribute("tsdf").reshape((-1,)).numpy()[idx[ok]]
+        weight.reshape(-1)[flat_ijk] = w[ok]
         color = None
         if self.with_color:
             col = self.grid.attribute("color").reshape((-1, 3)).numpy()[idx[ok]]
             color = np.zeros((*shape, 3), np.uint8)
-            color[ijk[:, 0], ijk[:, 1], ijk[:, 2]] = np.clip(np.rint(col), 0, 255).astype(
-                np.uint8)
+            color.reshape(-1, 3)[flat_ijk] = np.clip(np.rint(col), 0, 255).astype(np.uint8)
         return TSDFVolume(tsdf, origin, vs, self.cfg.truncation, weight, color)
 
     def mesh(self, weight_threshold: float = 2.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
