@@ -7,9 +7,8 @@ Uses the first rescan of ROOT, uniform keypoints on its surface (5 cm apart, the
 keypoints of the pipeline, at most ``--n``), and for the learned methods the shipped weights,
 evaluated each way in ``--evaluation`` (3dmatch is always per patch) and in each number format
 of ``--precision``. Each row runs in a fresh process, so that its volumes are built anew (a
-cold start) and its peak memory is its own; like the ``rio3d`` command, the process keeps the
-memory it frees (:mod:`rio3d.utils.memory`) unless ``RIO3D_KEEP_MEMORY=0``. ``volumes`` is the
-time to build the TSDF volumes (part of ``seconds``).
+cold start) and its peak memory is its own. ``volumes`` is the time to build the TSDF volumes
+(part of ``seconds``).
 """
 
 from __future__ import annotations
@@ -29,11 +28,6 @@ from rio3d.volumes.scene import SceneGeometry
 root, method, n, batch, evaluation, precision = sys.argv[1:7]
 n, batch = int(n), int(batch)
 torch.set_num_threads(2)
-try:  # as the rio3d command does (absent from checkouts before it)
-    from rio3d.utils.memory import keep_freed_memory
-    keep_freed_memory()
-except ImportError:
-    pass
 ds = Dataset(root)
 scan = ds.scan(ds.pairs()[0][1].scan_id)
 G = SceneGeometry.from_scan(scan)

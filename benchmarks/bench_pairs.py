@@ -4,9 +4,7 @@ Runs the first ``--pairs`` (reference, rescan) pairs of a dataset through
 :func:`rio3d.pose.pipeline.relocalize_pair` (no feature cache: everything is computed),
 prints each pair's wall clock and the keypoints described, then the seconds per stage summed
 over the pairs. ``--poses FILE.npz`` also writes every predicted transform, so that two
-checkouts can be compared pose for pose (``--compare OTHER.npz``). Like the ``rio3d``
-command, it keeps freed memory in the process (:mod:`rio3d.utils.memory`) unless
-``RIO3D_KEEP_MEMORY=0``::
+checkouts can be compared pose for pose (``--compare OTHER.npz``)::
 
     python benchmarks/bench_pairs.py data/dev10-v5 --method fpfh --pairs 4 --poses /tmp/a.npz
     python benchmarks/bench_pairs.py data/dev10-v5 --method fpfh --pairs 4 --compare /tmp/a.npz
@@ -37,12 +35,6 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--learned-precision", default="fp32",
                     help="the learned networks' number format (fp32, the default, or bf16)")
     args = ap.parse_args(argv)
-    try:  # as the rio3d command does (absent from checkouts before it)
-        from rio3d.utils.memory import keep_freed_memory
-    except ImportError:
-        keep_freed_memory = None
-    if keep_freed_memory is not None:
-        print(f"freed memory kept in the process: {keep_freed_memory()}")
     ds = Dataset(args.root)
     pairs = [(sc.reference, r.scan_id) for sc in ds.scenes_in("all") for r in sc.scans]
     descriptors, search = method_components(args.method) if args.learned_precision == "fp32" \

@@ -48,9 +48,6 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit status."""
-    from rio3d.utils.memory import keep_freed_memory
-
-    keep_freed_memory()  # the same results, without paying page faults again and again
     parser = build_parser()
     argv = list(sys.argv[1:] if argv is None else argv)
     args = parser.parse_args(argv)

@@ -66,9 +66,11 @@ class LearnedDescriptor:
 
     precision: str = "fp32"
     """The number format the network runs in: ``fp32`` (the default), or ``bf16``
-    (bfloat16, about twice as fast on CPUs with AMX or AVX512-BF16; the features agree with
-    fp32's to a cosine of about 0.9999, not to the bit). :meth:`load` converts the
-    network's weights; the features are float32 either way."""
+    (bfloat16: the networks about twice as fast on CPUs with AMX or AVX512-BF16). In
+    ``bf16`` the features agree with fp32's to a cosine above 0.999 (tested), not to the
+    bit, and a feature also varies a little with the batch it was computed in (oneDNN
+    picks other kernels for other batch sizes); results are still the same from run to run.
+    :meth:`load` converts the network's weights; the features are float32 either way."""
 
     def __post_init__(self) -> None:
         check_choice("LearnedDescriptor", "evaluation", self.evaluation, ("patch", "dense"))

@@ -21,9 +21,6 @@ Executor = Callable[[Callable[[Any], Any], Sequence[Any]], Iterable[Any]]
 
 
 def _init_worker() -> None:
-    from rio3d.utils.memory import keep_freed_memory
-
-    keep_freed_memory()
     install_lazy_open3d_ml()
 
 
