@@ -124,6 +124,10 @@ VARIANTS: dict[str, tuple[str, dict]] = {
         f"pair's alignment", refine_top=3, **{"changes.mode": "mask", "verify.turns": 4,
                                               "verify.tie_margin": float(t)})
        for t in ("0.05", "0.1", "0.15")},
+    **{f"mask-top3-turn4-d{d}": _v(
+        f"the default stage (masks, 3 best refined at 4 turns), a point on the surface within "
+        f"{d} m (not 0.03)", distance=float(d), refine_top=3,
+        **{"changes.mode": "mask", "verify.turns": 4}) for d in ("0.015", "0.02")},
     "mask-search-only": _v("the correspondence-free search alone, its field and the verifier "
                            "with the change masks, 3 best refined at 4 turns (the search "
                            "method's default)", refine_top=3, search={}, matches=False,
