@@ -9,6 +9,7 @@ is centred at ``origin + (i, j, k) * voxel_size``. It is made either by fusing d
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -161,7 +162,7 @@ consecutive queries walk the same branches of the tree."""
 
 
 def band_voxels(occupied: np.ndarray, shape: tuple[int, int, int], radius: float,
-                slab: int = SLAB, tile: int = QUERY_TILE):
+                slab: int = SLAB, tile: int = QUERY_TILE) -> Iterator[np.ndarray]:
     """The voxels of a grid within ``radius`` voxels (centre to centre) of an occupied one,
     slab by slab along the first axis: for each slab of ``slab`` voxels, its voxels of the
     ball dilation of the occupancy, as indices ``(N, 3)`` in the order of
