@@ -34,7 +34,7 @@ G = SceneGeometry.from_scan(scan)
 kp = uniform_keypoints(G.vertices, 0.05, max_points=n)
 learned = method not in ("fpfh", "shot")
 kw = {"batch_size": batch, "learned_evaluation": evaluation} if learned else {}
-if learned and precision != "fp32":
+if learned and precision != "fp32":  # fp32 passes none: older checkouts run it too
     kw["precision"] = precision
 d = make_descriptor(method, **kw)
 d.compute(SceneGeometry(G.vertices[:2000], None), G.vertices[:8])  # warm the libraries

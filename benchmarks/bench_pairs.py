@@ -37,6 +37,8 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     ds = Dataset(args.root)
     pairs = [(sc.reference, r.scan_id) for sc in ds.scenes_in("all") for r in sc.scans]
+    # fp32 passes no precision, so that checkouts from before the option run it too
+    # (PYTHONPATH=OLD/src, for the before-and-after comparisons of docs/benchmarks.md)
     descriptors, search = method_components(args.method) if args.learned_precision == "fp32" \
         else method_components(args.method, precision=args.learned_precision)
     poses: dict[str, np.ndarray] = {}

@@ -8,6 +8,7 @@ from rio3d.errors import RioError
 from rio3d.models.networks import NetConfig, build_network
 from rio3d.synth.primitives import box
 from rio3d.volumes.scene import SceneGeometry
+from tests.descriptors.test_dense import room, surface_points
 
 
 def save_random(tmp_path, method):
@@ -114,15 +115,6 @@ def test_turned_features_are_those_of_turned_patches(tmp_path, evaluation):
         np.testing.assert_array_equal(desc.compute_turned(scene, pts, [q])[0], got)
 
 
-def _room_and_points(n=48, seed=0):
-    v, f = box((2.0, 0.8, 0.6), (0.0, 0.0, 0.3))
-    v2, f2 = box((0.3, 0.3, 0.3), (0.6, 0.1, 0.75))
-    scene = SceneGeometry(np.vstack([v, v2]), np.vstack([f, f2 + len(v)]))
-    rng = np.random.default_rng(seed)
-    pts = scene.vertices[rng.choice(len(scene.vertices), n)] + rng.normal(0, 0.01, (n, 3))
-    return scene, pts
-
-
 def _needs_bf16():
     from rio3d.utils.device import cpu_has_bf16
 
@@ -139,7 +131,8 @@ def test_bf16_features_are_close_to_fp32(method, evaluation):
     _needs_bf16()
     if shipped_weights(method) is None:
         pytest.skip(f"no shipped weights for {method}")
-    scene, pts = _room_and_points()
+    scene = room()
+    pts = surface_points(scene, 48)
     a = LearnedDescriptor.load(method, evaluation=evaluation)
     b = LearnedDescriptor.load(method, evaluation=evaluation, precision="bf16")
     assert b.precision == "bf16" and next(b.net.parameters()).dtype == torch.bfloat16
@@ -157,7 +150,8 @@ def test_bf16_features_are_close_to_fp32(method, evaluation):
 
 def test_bf16_same_result_for_one_and_two_threads():
     _needs_bf16()
-    scene, pts = _room_and_points(seed=1)
+    scene = room()
+    pts = surface_points(scene, 48, seed=1)
     before = torch.get_num_threads()
     try:
         out = []
