@@ -128,6 +128,43 @@ VARIANTS: dict[str, tuple[str, dict]] = {
         f"the default stage (masks, 3 best refined at 4 turns), a point on the surface within "
         f"{d} m (not 0.03)", distance=float(d), refine_top=3,
         **{"changes.mode": "mask", "verify.turns": 4}) for d in ("0.015", "0.02")},
+    **{f"mask-top3-turn4-soft{'' if d == '0.03' else '-d' + d}": _v(
+        f"the default stage (masks, 3 best refined at 4 turns), each point on the surface "
+        f"counted by the soft kernel 1 - (d / {d} m)^2", distance=float(d), refine_top=3,
+        **{"changes.mode": "mask", "verify.turns": 4, "verify.kernel": "soft"})
+       for d in ("0.03", "0.04")},
+    **{f"mask-top3-turn4-support{w}": _v(
+        f"the default stage (masks, 3 best refined at 4 turns), plus {w} times the share of "
+        f"object keypoints with a match the refined pose agrees with", refine_top=3,
+        **{"changes.mode": "mask", "verify.turns": 4, "verify.support_weight": float(w)})
+       for w in ("0.1", "0.2", "0.5")},
+    **{f"mask-top3-turn4-soft-support{w}": _v(
+        f"the soft kernel, plus {w} times the share of object keypoints with a match the "
+        f"refined pose agrees with", refine_top=3,
+        **{"changes.mode": "mask", "verify.turns": 4, "verify.kernel": "soft",
+           "verify.support_weight": float(w)}) for w in ("0.1", "0.2")},
+    **{f"mask-top3-turn4-iter{n}k": _v(
+        f"the default stage (masks, 3 best refined at 4 turns), RANSAC drawing at least "
+        f"{n},000 hypotheses per set of matches", refine_top=3,
+        **{"changes.mode": "mask", "verify.turns": 4, "ransac.min_iterations": 1000 * n})
+       for n in (20, 50)},
+    **{f"mask-top3-turn4-iter{n}k-c{c}": _v(
+        f"RANSAC drawing at least {n},000 hypotheses, {c} candidates, the 3 best refined at "
+        f"4 turns", candidates=c, refine_top=3,
+        **{"changes.mode": "mask", "verify.turns": 4, "ransac.min_iterations": 1000 * n})
+       for n, c in ((20, 20), (50, 20))},
+    **{f"mask-top3-turn4-lo{m}{'' if n == 0 else f'-iter{n}k'}": _v(
+        f"the default stage (masks, 3 best refined at 4 turns), RANSAC's {m} best hypotheses "
+        f"of each batch fitted again to their inliers before ranking"
+        + ("" if n == 0 else f", at least {n},000 hypotheses"), refine_top=3,
+        **{"changes.mode": "mask", "verify.turns": 4, "ransac.local_refits": m,
+           "ransac.min_iterations": 1000 * n})
+       for m, n in ((20, 0), (100, 0), (100, 20))},
+    "mask-top3-turn4-soft-lo100": _v(
+        "the soft kernel, and RANSAC's 100 best hypotheses of each batch fitted again to "
+        "their inliers before ranking", refine_top=3,
+        **{"changes.mode": "mask", "verify.turns": 4, "verify.kernel": "soft",
+           "ransac.local_refits": 100}),
     "mask-search-only": _v("the correspondence-free search alone, its field and the verifier "
                            "with the change masks, 3 best refined at 4 turns (the search "
                            "method's default)", refine_top=3, search={}, matches=False,
@@ -239,6 +276,15 @@ def _sets(item: dict) -> list:
     return item["sets"] if "sets" in item else [(item["src"], item["tgt"])]
 
 
+def _scene_geometries(geoms: dict, reference: str) -> dict:
+    """``geoms`` emptied when a new reference's pairs begin: the descriptors' volumes of a
+    whole set of rooms do not fit in memory at once."""
+    if geoms.get("_reference") != reference:
+        geoms.clear()
+        geoms["_reference"] = reference
+    return geoms
+
+
 def _geometry(ds: Dataset, sid: str, geoms: dict, cfg: RelocalizerConfig) -> SceneGeometry:
     if sid not in geoms:
         geoms[sid] = SceneGeometry.from_scan(ds.scan(sid), cfg.geometry)
@@ -290,6 +336,10 @@ def main(argv: list[str] | None = None) -> int:
                          "descriptors) (default plain)")
     ap.add_argument("--feature-cache", type=Path, default=None,
                     help="where features are kept (default CACHE/features)")
+    ap.add_argument("--seeds", nargs="+", type=int, default=[0],
+                    help="RANSAC seeds: each variant runs with each, and with several its mean "
+                         "right count is printed, which tells a setting's gain from the pose "
+                         "stage's own chance (default 0, the pipeline's)")
     ap.add_argument("--json", type=Path, help="also write the results to this file")
     ap.add_argument("--list", action="store_true", help="list the variants and stop")
     args = ap.parse_args(argv)
@@ -305,33 +355,45 @@ def main(argv: list[str] | None = None) -> int:
     for method in args.methods:
         geoms: dict = {}
         kinds = sorted({_masked(VARIANTS[n][1]) for n in args.variants})
-        records = {masked: [[cached_matches(ds, m, ref, rid, args.cache, geoms, masked,
+        records = {masked: [[cached_matches(ds, m, ref, rid, args.cache,
+                                            _scene_geometries(geoms, ref), masked,
                                             args.matching, args.feature_cache)
                              for m in method.split("+")]
                             for ref, rid in tqdm(pairs, desc=f"{method} matches"
                                                  f"{' (masked)' if masked else ''}",
                                                  unit="pair")]
                    for masked in kinds}
-        base_ok = None
+        geoms.clear()  # the variants need the scans' clouds, not the descriptors' volumes
+        base_ok: dict[int, np.ndarray] = {}
         for name in args.variants:
-            cfg = variant_config(VARIANTS[name][1])
-            changes = VARIANTS[name][1]
-            preds, secs = run_variant(ds, records[_masked(changes)], copy.deepcopy(cfg), geoms,
-                                      changes.get("search"), changes.get("matches", True))
-            ev = evaluate(ds, preds, rescans=[r for _, r in pairs])
-            ok = np.array([r.error is not None and r.error.correct(THRESHOLDS[1])
-                           for r in ev.results])
-            s = ev.summary
-            row = {"recall_10": s["at_10cm_10deg"]["recall"],
-                   "recall_20": s["at_20cm_20deg"]["recall"], "instances": len(ok),
-                   "pose_seconds_per_pair": secs / max(len(pairs), 1)}
-            if base_ok is None:
-                base_ok = ok
-            row["won"], row["lost"] = int((ok & ~base_ok).sum()), int((~ok & base_ok).sum())
-            out.setdefault(method, {})[name] = row
-            print(f"{method:>6} {name:>18}: {row['recall_10']:5.1f} / {row['recall_20']:5.1f}"
-                  f"  (+{row['won']} -{row['lost']} vs {args.variants[0]}), "
-                  f"{row['pose_seconds_per_pair']:.2f} s/pair", flush=True)
+            rights = []
+            for seed in args.seeds:
+                cfg = variant_config(VARIANTS[name][1])
+                cfg.ransac.seed = seed
+                changes = VARIANTS[name][1]
+                preds, secs = run_variant(ds, records[_masked(changes)], copy.deepcopy(cfg),
+                                          geoms, changes.get("search"),
+                                          changes.get("matches", True))
+                ev = evaluate(ds, preds, rescans=[r for _, r in pairs])
+                ok = np.array([r.error is not None and r.error.correct(THRESHOLDS[1])
+                               for r in ev.results])
+                s = ev.summary
+                row = {"recall_10": s["at_10cm_10deg"]["recall"],
+                       "recall_20": s["at_20cm_20deg"]["recall"], "instances": len(ok),
+                       "right_20": int(ok.sum()),
+                       "pose_seconds_per_pair": secs / max(len(pairs), 1)}
+                base = base_ok.setdefault(seed, ok)
+                row["won"], row["lost"] = int((ok & ~base).sum()), int((~ok & base).sum())
+                key = name if len(args.seeds) == 1 else f"{name}@seed{seed}"
+                out.setdefault(method, {})[key] = row
+                rights.append(row["right_20"])
+                print(f"{method:>6} {key:>18}: {row['recall_10']:5.1f} / {row['recall_20']:5.1f}"
+                      f"  (+{row['won']} -{row['lost']} vs {args.variants[0]}), "
+                      f"{row['pose_seconds_per_pair']:.2f} s/pair", flush=True)
+            if len(args.seeds) > 1:
+                print(f"{method:>6} {name:>18}: right at 20 cm {rights} over seeds "
+                      f"{args.seeds}, mean {np.mean(rights):.2f} of {len(ok)}", flush=True)
+                out[method][f"{name}@mean"] = {"right_20": rights, "seeds": args.seeds}
     if args.json:
         args.json.write_text(json.dumps(out, indent=1))
     return 0

@@ -97,6 +97,13 @@ def test_pipeline_option_defaults_are_the_pipelines():
     assert _reloc_config(args).verify.tie_margin == 0.05
     with pytest.raises(SystemExit):
         parser.parse_args(["benchmark", "root", "--out", "o", "--verify-tie", "-1"])
+    args = parser.parse_args(["benchmark", "root", "--out", "o", "--verify-kernel", "soft",
+                              "--verify-support", "0.2"])
+    assert (_reloc_config(args).verify.kernel, _reloc_config(args).verify.support_weight) == \
+        ("soft", 0.2)
+    for bad in (["--verify-kernel", "gauss"], ["--verify-support", "-1"]):
+        with pytest.raises(SystemExit):
+            parser.parse_args(["benchmark", "root", "--out", "o", *bad])
     args = parser.parse_args(["relocalize", "root", "--reference", "a", "--rescan", "b",
                               "--out", "o", "--rescan-spacing", "0.075"])
     assert _reloc_config(args).keypoints.target_spacing == 0.075

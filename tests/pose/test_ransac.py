@@ -95,3 +95,57 @@ def test_candidates_hold_each_consistent_motion_once():
     # one candidate is plain RANSAC
     one = ransac_rigid(P, Q, RansacConfig(threshold=0.02))
     np.testing.assert_array_equal(one.transform, res.transform)
+
+
+def test_min_iterations_find_a_pose_of_few_matches_that_confidence_stops_short_of():
+    """200 matches agree on a wrong pose (a look-alike surface), 10 on the true one, 290 are
+    outliers. The wrong pose's inlier ratio satisfies the confidence after the first batch,
+    where a sample of two true matches (4 in 10,000) is unlikely; with at least 50,000
+    hypotheses drawn, the true pose is among the candidates."""
+    rng = np.random.default_rng(4)
+    P = rng.uniform(-0.3, 0.3, (500, 3))
+    wrong = make_transform(rotation_z(2.0), [1.0, 0.5, 0.0])
+    true = make_transform(rotation_z(0.3), [-1.0, 0.2, 0.0])
+    Q = rng.uniform(-2, 2, (500, 3))
+    Q[:200] = apply_transform(wrong, P[:200])
+    Q[200:210] = apply_transform(true, P[200:210])
+
+    def found(cfg):
+        res = ransac_rigid(P, Q, cfg)
+        return res.iterations, any(
+            rotation_angle_deg(T[:3, :3].T @ true[:3, :3]) < 2 and
+            np.linalg.norm(T[:3, 3] - true[:3, 3]) < 0.02 for T, _ in res.candidates)
+
+    base = dict(dof=4, threshold=0.03, batch=200, candidates=10, seed=1)
+    n, hit = found(RansacConfig(**base))
+    assert n == 200 and not hit
+    n, hit = found(RansacConfig(**base, min_iterations=50000))
+    assert n == 50000 and hit
+    with pytest.raises(Exception, match="min_iterations"):
+        RansacConfig(min_iterations=-1)
+
+
+def test_local_refits_let_noisy_true_matches_beat_exact_false_ones():
+    """40 true matches, each 3 cm off (a sample of two fits a pose a few degrees wrong, which
+    keeps fewer of them), against 30 exact matches of a wrong pose and 400 outliers. Fitting
+    each batch's best hypotheses again to their inliers finds the true pose for more of 10
+    seeds, and keeps it wherever the plain ranking found it."""
+
+    def right(seed, lo):
+        rng = np.random.default_rng(seed)
+        P = rng.uniform(-0.2, 0.2, (470, 3))
+        true = make_transform(rotation_z(0.4), [1.0, 0.0, 0.0])
+        wrong = make_transform(rotation_z(2.5), [-1.0, 0.5, 0.0])
+        Q = rng.uniform(-2, 2, (470, 3))
+        Q[:40] = apply_transform(true, P[:40]) + rng.normal(0, 0.03, (40, 3))
+        Q[40:70] = apply_transform(wrong, P[40:70])
+        r = ransac_rigid(P, Q, RansacConfig(dof=4, threshold=0.06, seed=seed,
+                                            local_refits=lo))
+        return rotation_angle_deg(r.transform[:3, :3].T @ true[:3, :3]) < 5
+
+    plain = [right(s, 0) for s in range(10)]
+    refit = [right(s, 50) for s in range(10)]
+    assert sum(refit) >= sum(plain) + 2
+    assert all(b for a, b in zip(plain, refit, strict=True) if a)
+    with pytest.raises(Exception, match="local_refits"):
+        RansacConfig(local_refits=-1)

@@ -83,7 +83,8 @@ def test_free_space_picks_the_right_hypothesis_where_the_share_ties():
 
 @pytest.mark.parametrize("kwargs", [{"score": "volume"}, {"normal_cos": 2.0},
                                     {"free_weight": -1.0}, {"refine_top": -1},
-                                    {"turns": 0}, {"tie_margin": -0.1}])
+                                    {"turns": 0}, {"tie_margin": -0.1}, {"kernel": "gauss"},
+                                    {"support_weight": -0.5}])
 def test_modes_are_validated(kwargs):
     with pytest.raises(UsageError, match="VerifyConfig"):
         VerifyConfig(**kwargs)
@@ -158,3 +159,49 @@ def test_a_near_tie_goes_to_the_pose_that_turns_the_object_least():
     assert least_turned(np.array([0.9, 0.88]), near, still, 0.1) == 0
     more = np.stack([moved(10), moved(170)])
     assert least_turned(np.array([0.9, 0.88]), more, still, 0.1) == 0
+
+
+def test_the_soft_kernel_counts_a_point_by_how_close_it_lies(floor):
+    """On the floor a point counts 1 either way; 1.5 cm above it, 1 under the hard rule and
+    1 - 0.5**2 under the soft one; 3 cm or more above it, 0."""
+    pts, nrm, obj, on = floor
+    Ts = np.stack([np.eye(4), make_transform(translation=[0, 0, 0.015]),
+                   make_transform(translation=[0, 0, 0.031])])
+    hard = hypothesis_scores(Ts, obj, None, pts, None, 0.03)
+    soft = hypothesis_scores(Ts, obj, None, pts, None, 0.03, VerifyConfig(kernel="soft"))
+    np.testing.assert_allclose(hard, [1, 1, 0])
+    np.testing.assert_allclose(soft, [1, 0.75, 0], atol=1e-9)
+    free = hypothesis_scores(Ts[:2], obj, on, pts, nrm, 0.03,
+                             VerifyConfig("free-space", kernel="soft"))
+    np.testing.assert_allclose(free, [1, 0.75], atol=1e-9)
+
+
+def test_the_soft_kernel_tells_a_pocket_from_its_half_turn():
+    """A box 0.3 m wide with a pocket 2.5 cm deep on its front: half turned about its own
+    centre, the plain front of the body lies 2.5 cm from the rescan's pocket, which the hard
+    rule within 3 cm counts as on the surface, the soft rule hardly."""
+    body = np.concatenate([grid((0, 0, 0), (0.3, 0, 0.4), 0.01),        # front
+                           grid((0, 0.2, 0), (0.3, 0.2, 0.4), 0.01)])   # back
+    pocket = grid((0.05, -0.025, 0.05), (0.25, -0.025, 0.25), 0.01)
+    obj = np.concatenate([body, pocket])
+    centre = np.array([0.15, 0.1, 0.2])
+    R = rotation_z(np.pi)
+    turned = make_transform(R, centre - R @ centre)
+    Ts = np.stack([np.eye(4), turned])
+    hard = hypothesis_scores(Ts, obj, None, obj, None, 0.03)
+    soft = hypothesis_scores(Ts, obj, None, obj, None, 0.03, VerifyConfig(kernel="soft"))
+    assert hard[0] == 1 and hard[1] > 0.99  # the hard rule: a tie, bar a pocket edge
+    # the pocket is 441 of the 2,983 points; each counts 1 - (2.5 / 3)**2 = 0.31 turned
+    assert soft[0] == 1 and soft[0] - soft[1] > 0.09
+
+
+def test_match_support_counts_each_object_keypoint_once():
+    from rio3d.pose.verify import match_support
+
+    src = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 1, 0.0]])
+    shift = np.array([0.5, 0, 0])
+    # keypoint 2 is matched twice, once right (row 3); keypoint 1's match is wrong
+    tgt = np.array([src[0] + shift, [9, 9, 9], [5, 5, 5], src[3] + shift])
+    Ts = np.stack([make_transform(translation=shift), np.eye(4)])
+    np.testing.assert_allclose(match_support(Ts, src, tgt, 0.05), [2 / 3, 0])
+    assert match_support(Ts, np.zeros((0, 3)), np.zeros((0, 3)), 0.05).tolist() == [0, 0]

@@ -35,6 +35,8 @@ def _reloc_config(args: argparse.Namespace):
     cfg.verify.turns = args.verify_turns
     cfg.verify.color_angle = args.verify_color or None
     cfg.verify.tie_margin = args.verify_tie
+    cfg.verify.kernel = args.verify_kernel
+    cfg.verify.support_weight = args.verify_support
     cfg.match_color.angle = args.match_color or None
     cfg.match_color.neighbours = args.match_color_neighbours
     cfg.match_color.radius = args.match_color_radius
@@ -50,6 +52,7 @@ def _reloc_config(args: argparse.Namespace):
         cfg.verify.refine_top, cfg.verify.turns, cfg.changes.mode = 0, 1, "off"
         cfg.match_color.angle = cfg.verify.color_angle = None
         cfg.learned_turns, cfg.verify.tie_margin = 1, 0.0
+        cfg.verify.kernel, cfg.verify.support_weight = "hard", 0.0
     cfg.validate()
     return cfg
 
@@ -188,6 +191,8 @@ class _DEFAULT:
     verify_turns = 4
     verify_color = 0.0
     verify_tie = 0.0
+    verify_kernel = "hard"
+    verify_support = 0.0
     match_color = 5.0
     match_color_neighbours = 20
     match_color_radius = 0.03
@@ -279,6 +284,15 @@ def _add_pipeline_options(p: argparse.ArgumentParser) -> None:
                         "the one that turns the object least against the pair's alignment "
                         f"(default {_DEFAULT.verify_tie:g}; 0: the best score; needs --changes "
                         "mask)")
+    p.add_argument("--verify-kernel", choices=("hard", "soft"), default=_DEFAULT.verify_kernel,
+                   help="in scoring, how much an object point within --verify-distance of the "
+                        "rescan counts: hard (1) or soft (1 - (d / distance)^2, so that a "
+                        f"close fit counts more) (default {_DEFAULT.verify_kernel})")
+    p.add_argument("--verify-support", type=non_negative_float,
+                   default=_DEFAULT.verify_support, metavar="W",
+                   help="add W times the share of the object's keypoints with a match that "
+                        "the refined pose agrees with (within the RANSAC threshold) to its "
+                        f"score (default {_DEFAULT.verify_support:g}: geometry only)")
     p.add_argument("--changes", choices=("mask", "off"), default=_DEFAULT.changes,
                    help="mask: align the pair's scans (FPFH and RANSAC on the whole rooms, "
                         "no ground truth) and keep each object off rescan surface that another "
@@ -287,8 +301,8 @@ def _add_pipeline_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--paper-pose", action="store_true",
                    help="the paper's pose stage: 6-DoF RANSAC's own choice, no ICP (overrides "
                         "--hypotheses, --candidates, --verify-refine, --verify-turns, --changes, "
-                        "--match-color, --verify-color, --verify-tie, --learned-turns "
-                        "and --refine)")
+                        "--match-color, --verify-color, --verify-tie, --verify-kernel, "
+                        "--verify-support, --learned-turns and --refine)")
     p.add_argument("--learned-evaluation", choices=("auto", "patch", "dense"),
                    default=_DEFAULT.learned_evaluation,
                    help="patch: one TSDF patch per keypoint, at the keypoint; dense: the RIO "

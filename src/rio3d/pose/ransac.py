@@ -28,6 +28,17 @@ class RansacConfig:
         batch: hypotheses scored at once.
         confidence: stop once this probability of having drawn an all-inlier sample is
             reached (given the best inlier ratio so far).
+        min_iterations: draw at least this many hypotheses whatever the confidence says
+            (0: none). The confidence is that of the best hypothesis so far: where false
+            matches on look-alike surfaces make a wrong pose with many inliers, it is reached
+            after the first batch, long before a sample of the object's few true matches
+            is likely to have been drawn.
+        local_refits: in each batch, the hypotheses with the most inliers (this many) are fitted
+            again to their inliers before they are ranked, repeatedly while that gains inliers
+            (local optimisation, Chum et al. 2003); 0: ranked as drawn. A sample of two true
+            matches, a few centimetres off each, fits a pose a few degrees off, which keeps
+            fewer inliers than the true pose has, and can rank below wrong poses that would
+            otherwise never beat it.
         min_inliers: fewer inliers than this is a failure.
         dof: 6 (any rotation) or 4 (rotation about +z only).
         refine_iterations: re-estimations on the inlier set.
@@ -44,6 +55,8 @@ class RansacConfig:
     iterations: int = 100000
     batch: int = 5000
     confidence: float = 0.999
+    min_iterations: int = 0
+    local_refits: int = 0
     min_inliers: int = 3
     dof: int = 6
     refine_iterations: int = 3
@@ -60,6 +73,9 @@ class RansacConfig:
         if self.threshold <= 0 or self.iterations < 1 or self.batch < 1 or self.candidates < 1:
             raise UsageError("RansacConfig.threshold, .iterations, .batch and .candidates must "
                              "be above 0")
+        if self.min_iterations < 0 or self.local_refits < 0:
+            raise UsageError("RansacConfig.min_iterations and .local_refits must not be "
+                             "negative")
 
 
 @dataclass
@@ -108,7 +124,7 @@ def ransac_rigid(source: np.ndarray, target: np.ndarray, cfg: RansacConfig | Non
     keep = max(1, cfg.candidates)
     best: list[tuple[int, np.ndarray]] = []  # (count, transform), best first
     done, needed = 0, cfg.iterations
-    while done < min(cfg.iterations, needed):
+    while done < min(cfg.iterations, max(needed, cfg.min_iterations)):
         b = min(cfg.batch, cfg.iterations - done)
         idx = np.stack([rng.choice(n, size=k, replace=False, p=p) for _ in range(b)]) \
             if p is not None else _sample_distinct(rng, n, k, b)
@@ -120,6 +136,8 @@ def ransac_rigid(source: np.ndarray, target: np.ndarray, cfg: RansacConfig | Non
         moved = apply_transform(Ts, P[None])  # (b, n, 3)
         err = ((moved - Q[None]) ** 2).sum(-1)
         counts = (err < thr2).sum(1)
+        if cfg.local_refits:
+            Ts, counts = _local_refits(P, Q, Ts, err < thr2, counts, cfg, thr2)
         order = _distinct_best(Ts, counts, keep, P.mean(axis=0), cfg.threshold)
         before = best[0][0] if best else -1
         best = _merge_candidates(best, [(int(counts[j]), Ts[j]) for j in order], keep,
@@ -152,6 +170,34 @@ def _refine(P: np.ndarray, Q: np.ndarray, T: np.ndarray, cfg: RansacConfig, thr2
             break
         T, inl = T_new, inl_new
     return T, inl
+
+
+def _local_refits(P: np.ndarray, Q: np.ndarray, Ts: np.ndarray, inl: np.ndarray,
+                  counts: np.ndarray, cfg: RansacConfig, thr2: float
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """A batch's hypotheses with its ``cfg.local_refits`` best (by inliers) each fitted
+    again to its inliers, up to ``cfg.refine_iterations`` times while that gains inliers;
+    the others as they were."""
+    top = np.argsort(-counts, kind="stable")[:cfg.local_refits]
+    T, mask, c = Ts[top], inl[top], counts[top]
+    for _ in range(max(cfg.refine_iterations, 1)):
+        k = 3 if cfg.dof == 6 else 2
+        ok = c >= k
+        if not ok.any():
+            break
+        shape = (len(T), *P.shape)
+        T_new = _fit(np.broadcast_to(P, shape), np.broadcast_to(Q, shape), cfg.dof,
+                     mask.astype(np.float64))
+        m_new = ((apply_transform(T_new, P[None]) - Q[None]) ** 2).sum(-1) < thr2
+        c_new = m_new.sum(1)
+        better = ok & (c_new > c)
+        if not better.any():
+            break
+        T, mask, c = np.where(better[:, None, None], T_new, T), \
+            np.where(better[:, None], m_new, mask), np.where(better, c_new, c)
+    Ts, counts = Ts.copy(), counts.copy()
+    Ts[top], counts[top] = T, c
+    return Ts, counts
 
 
 _SAME_ROTATION_COS = float(np.cos(np.radians(15)))

@@ -32,6 +32,7 @@ from rio3d.pose.verify import (
     colors_agree,
     hypothesis_scores,
     least_turned,
+    match_support,
 )
 from rio3d.utils.config import check_choice
 from rio3d.utils.device import DEVICES, PRECISIONS
@@ -528,9 +529,10 @@ class Relocalizer:
                             search_hypotheses(obj, field, pts, nrm, self.search, tree)]
         obj_c = source.colors_at(obj) if cfg.verify.color_angle is not None else None
         still = None if changes is None else changes.alignment
-        chosen = self._choose(cands, obj, obj_n, geometry, allowed, obj_c, still)
+        votes = (src, tgt) if cfg.verify.support_weight > 0 and len(src) else None
+        chosen = self._choose(cands, obj, obj_n, geometry, allowed, obj_c, still, votes)
         if searched:
-            found = self._choose(searched, obj, obj_n, geometry, allowed, obj_c, still)
+            found = self._choose(searched, obj, obj_n, geometry, allowed, obj_c, still, votes)
             # the search's pose replaces the descriptors' only when clearly better
             if chosen is None or found[3] > chosen[3] + self.search.margin:
                 chosen = found
@@ -544,13 +546,17 @@ class Relocalizer:
     def _choose(self, cands: list[tuple[np.ndarray, np.ndarray]], obj: np.ndarray,
                 obj_n: np.ndarray | None, geometry: SceneGeometry,
                 allowed: np.ndarray | None = None, source_colors: np.ndarray | None = None,
-                still: np.ndarray | None = None
+                still: np.ndarray | None = None,
+                votes: tuple[np.ndarray, np.ndarray] | None = None
                 ) -> tuple[np.ndarray, int, tuple[np.ndarray, float], float] | None:
         """The verifier's choice among hypotheses ``(transform, inlier mask)`` and its
         refinement: ``(coarse transform, inliers, (refined transform, ICP fitness), score
         of the refined pose)``, or None without hypotheses. ``source_colors``: the colours
         of ``obj``'s points, for the verifier's colour check; ``still``: the pair's
-        alignment, which near ties are broken against (``cfg.verify.tie_margin``)."""
+        alignment, which near ties are broken against (``cfg.verify.tie_margin``);
+        ``votes``: the putative matches ``(object points, rescan points)`` whose support
+        adds to the refined poses' scores (``cfg.verify.support_weight``, :func:`~rio3d.pose.
+        verify.match_support`)."""
         if not cands:
             return None
         cfg = self.cfg
@@ -588,6 +594,10 @@ class Relocalizer:
                                        tree=tree)
             if len(fits) > 1 or self.search is not None:  # score the refined poses again
                 again = scores([T for T, _ in fits])
+                if votes is not None:
+                    with self.timer("ransac"):
+                        again = again + vc.support_weight * match_support(
+                            np.stack([T for T, _ in fits]), *votes, cfg.ransac.threshold)
         b = 0
         if again is not None and len(fits) > 1:
             b = least_turned(again, np.stack([T for T, _ in fits]), still, vc.tie_margin)

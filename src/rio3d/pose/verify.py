@@ -42,6 +42,7 @@ from rio3d.geometry.transforms import apply_transform
 from rio3d.utils.config import check_choice
 
 SCORES = ("surface", "free-space")
+KERNELS = ("hard", "soft")
 
 
 @dataclass
@@ -67,6 +68,15 @@ class VerifyConfig:
             rescan's where it lands for the point to count as on the surface; None: colour
             is not looked at.
         color_ratio: the largest ratio of their brightnesses (either way).
+        kernel: how much a point on the surface counts: ``hard`` (1 within the distance, the
+            first waves' rule) or ``soft`` (``1 - (d / distance)**2`` at distance ``d``, so
+            that a point 1 cm off counts less than one that touches: a pose that fits the
+            object's small asymmetric parts, a pocket or a handle, wins over its half turn,
+            which covers them only from a few centimetres away).
+        support_weight: add this many times the share of the object's keypoints that have a
+            putative match within the RANSAC threshold of where the refined pose puts them
+            (the descriptors' own vote, which the quarter turns the verifier tries lack); 0
+            (the default): geometry only.
         tie_margin: refined hypotheses that score within this of the best, and lie over 20
             degrees from it in rotation, are a tie, which goes to the one that turns the
             object least against the room (the rotation of the pose relative to the pair's
@@ -88,6 +98,8 @@ class VerifyConfig:
     color_angle: float | None = None
     color_ratio: float = 2.0
     tie_margin: float = 0.0
+    kernel: Literal["hard", "soft"] = "hard"
+    support_weight: float = 0.0
 
     def __post_init__(self) -> None:
         self.validate()
@@ -95,11 +107,13 @@ class VerifyConfig:
     def validate(self) -> None:
         """Refuse unknown scores and values out of range (:class:`~rio3d.errors.UsageError`)."""
         check_choice("VerifyConfig", "score", self.score, SCORES)
+        check_choice("VerifyConfig", "kernel", self.kernel, KERNELS)
         if not -1 <= self.normal_cos <= 1:
             raise UsageError("VerifyConfig.normal_cos must lie in [-1, 1]")
-        if min(self.free_range, self.free_weight, self.refine_top, self.tie_margin) < 0:
-            raise UsageError("VerifyConfig.free_range, .free_weight, .refine_top and "
-                             ".tie_margin must not be negative")
+        if min(self.free_range, self.free_weight, self.refine_top, self.tie_margin,
+               self.support_weight) < 0:
+            raise UsageError("VerifyConfig.free_range, .free_weight, .refine_top, "
+                             ".tie_margin and .support_weight must not be negative")
         if self.turns < 1:
             raise UsageError("VerifyConfig.turns must be at least 1")
         if self.distance is not None and not self.distance > 0:
@@ -197,6 +211,12 @@ def hypothesis_scores(transforms: np.ndarray, points: np.ndarray, normals: np.nd
     def same_color(j: np.ndarray) -> np.ndarray | bool:
         return colors_agree(C, QC[j], cfg.color_angle, cfg.color_ratio) if use_color else True
 
+    def weight(d: np.ndarray, on: np.ndarray) -> np.ndarray:
+        """Each point's count: ``on`` as 1 or 0, or the soft kernel of its distance."""
+        if cfg.kernel == "hard":
+            return on
+        return np.where(on, 1.0 - np.square(np.minimum(d, threshold) / threshold), 0.0)
+
     if cfg.score == "surface":
         out = []
         for T in Ts:
@@ -205,7 +225,7 @@ def hypothesis_scores(transforms: np.ndarray, points: np.ndarray, normals: np.nd
             jj = np.where(near, j, 0)
             if allowed is not None:
                 near &= np.asarray(allowed)[jj]
-            out.append(float(np.mean(near & same_color(jj))))
+            out.append(float(np.mean(weight(d, near & same_color(jj)))))
         return np.array(out)
     if normals is None or target_normals is None:
         raise UsageError("the free-space score needs the normals of the object and the rescan")
@@ -227,5 +247,26 @@ def hypothesis_scores(transforms: np.ndarray, points: np.ndarray, normals: np.nd
         # in front of the surface (mostly along its normal, not past its edge)
         free = found & ~near & (signed > threshold) & (signed >= np.sqrt(0.5) * d)
         on = near & agree & same_color(jj)
-        out.append(float(np.mean(on)) - cfg.free_weight * float(np.mean(free)))
+        out.append(float(np.mean(weight(d, on))) - cfg.free_weight * float(np.mean(free)))
     return np.array(out)
+
+
+def match_support(transforms: np.ndarray, source: np.ndarray, target: np.ndarray,
+                  threshold: float) -> np.ndarray:
+    """Per pose, the share of the distinct object keypoints among ``source`` that have at
+    least one putative match ``source[i] -> target[i]`` within ``threshold`` of where the
+    pose puts them: how much of the descriptors' evidence a pose agrees with. A keypoint
+    matched in several views or to several rescan keypoints counts once."""
+    Ts = np.asarray(transforms, np.float64).reshape(-1, 4, 4)
+    src = np.asarray(source, np.float64).reshape(-1, 3)
+    tgt = np.asarray(target, np.float64).reshape(-1, 3)
+    if len(src) == 0:
+        return np.zeros(len(Ts))
+    _, which = np.unique(src, axis=0, return_inverse=True)
+    which = which.ravel()
+    n = int(which.max()) + 1
+    out = np.empty(len(Ts))
+    for h, T in enumerate(Ts):
+        close = np.linalg.norm(apply_transform(T, src) - tgt, axis=1) < threshold
+        out[h] = np.count_nonzero(np.bincount(which[close], minlength=n)) / n
+    return out
