@@ -152,7 +152,11 @@ VARIANTS: dict[str, tuple[str, dict]] = {
         f"RANSAC drawing at least {n},000 hypotheses, {c} candidates, the 3 best refined at "
         f"4 turns", candidates=c, refine_top=3,
         **{"changes.mode": "mask", "verify.turns": 4, "ransac.min_iterations": 1000 * n})
-       for n, c in ((20, 20), (50, 20))},
+       for n, c in ((20, 20), (50, 20), (100, 20))},
+    "mask-top3-turn4-iter100k": _v(
+        "the default stage (masks, 3 best refined at 4 turns), RANSAC drawing at least "
+        "100,000 hypotheses per set of matches", refine_top=3,
+        **{"changes.mode": "mask", "verify.turns": 4, "ransac.min_iterations": 100000}),
     **{f"mask-top3-turn4-lo{m}{'' if n == 0 else f'-iter{n}k'}": _v(
         f"the default stage (masks, 3 best refined at 4 turns), RANSAC's {m} best hypotheses "
         f"of each batch fitted again to their inliers before ranking"
@@ -321,7 +325,7 @@ def run_variant(ds: Dataset, records: list[list[dict]], cfg: RelocalizerConfig, 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--root", type=Path, required=True, help="dataset root")
+    ap.add_argument("--root", type=Path, help="dataset root (needed but with --list)")
     ap.add_argument("--split", default="all", help="split to run (default all)")
     ap.add_argument("--methods", nargs="+", default=["fpfh"],
                     help="descriptor methods; a combination joins them with + (fpfh+shot)")
@@ -347,6 +351,8 @@ def main(argv: list[str] | None = None) -> int:
         for k, (d, _) in VARIANTS.items():
             print(f"{k:>18}: {d}")
         return 0
+    if args.root is None:
+        ap.error("--root is needed")
     from tqdm import tqdm
 
     ds = Dataset(args.root)

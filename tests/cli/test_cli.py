@@ -101,7 +101,12 @@ def test_pipeline_option_defaults_are_the_pipelines():
                               "--verify-support", "0.2"])
     assert (_reloc_config(args).verify.kernel, _reloc_config(args).verify.support_weight) == \
         ("soft", 0.2)
-    for bad in (["--verify-kernel", "gauss"], ["--verify-support", "-1"]):
+    args = parser.parse_args(["benchmark", "root", "--out", "o", "--ransac-refits", "50",
+                              "--ransac-min-hypotheses", "20000"])
+    assert (_reloc_config(args).ransac.local_refits,
+            _reloc_config(args).ransac.min_iterations) == (50, 20000)
+    for bad in (["--verify-kernel", "gauss"], ["--verify-support", "-1"],
+                ["--ransac-refits", "-1"]):
         with pytest.raises(SystemExit):
             parser.parse_args(["benchmark", "root", "--out", "o", *bad])
     args = parser.parse_args(["relocalize", "root", "--reference", "a", "--rescan", "b",

@@ -28,6 +28,8 @@ def _reloc_config(args: argparse.Namespace):
     cfg.k = args.k
     cfg.mutual = args.mutual
     cfg.ransac.dof = 4 if args.hypotheses == "gravity" else 6
+    cfg.ransac.min_iterations = args.ransac_min_hypotheses
+    cfg.ransac.local_refits = args.ransac_refits
     cfg.candidates = args.candidates
     cfg.verify.score = args.verify
     cfg.verify.refine_top = args.verify_refine
@@ -53,6 +55,7 @@ def _reloc_config(args: argparse.Namespace):
         cfg.match_color.angle = cfg.verify.color_angle = None
         cfg.learned_turns, cfg.verify.tie_margin = 1, 0.0
         cfg.verify.kernel, cfg.verify.support_weight = "hard", 0.0
+        cfg.ransac.min_iterations = cfg.ransac.local_refits = 0
     cfg.validate()
     return cfg
 
@@ -235,6 +238,13 @@ def _add_pipeline_options(p: argparse.ArgumentParser) -> None:
                    help="gravity: RANSAC fits a turn about the vertical from 2-point samples "
                         "(ICP then allows tilts); 6dof: any rotation from 3-point samples "
                         f"(default {_DEFAULT.hypotheses})")
+    p.add_argument("--ransac-min-hypotheses", type=non_negative_int, default=0, metavar="N",
+                   help="RANSAC draws at least N hypotheses per set of matches, whatever its "
+                        "confidence says (default 0: it stops once confident)")
+    p.add_argument("--ransac-refits", type=non_negative_int, default=0, metavar="N",
+                   help="RANSAC fits the N best hypotheses of each batch again to their "
+                        "inliers before ranking them (local optimisation; default 0: ranked "
+                        "as drawn)")
     p.add_argument("--candidates", type=positive_int, default=_DEFAULT.candidates,
                    help="RANSAC hypotheses kept for verification per descriptor "
                         f"(default {_DEFAULT.candidates}; 1 keeps RANSAC's own choice)")
@@ -302,7 +312,8 @@ def _add_pipeline_options(p: argparse.ArgumentParser) -> None:
                    help="the paper's pose stage: 6-DoF RANSAC's own choice, no ICP (overrides "
                         "--hypotheses, --candidates, --verify-refine, --verify-turns, --changes, "
                         "--match-color, --verify-color, --verify-tie, --verify-kernel, "
-                        "--verify-support, --learned-turns and --refine)")
+                        "--verify-support, --ransac-min-hypotheses, --ransac-refits, "
+                        "--learned-turns and --refine)")
     p.add_argument("--learned-evaluation", choices=("auto", "patch", "dense"),
                    default=_DEFAULT.learned_evaluation,
                    help="patch: one TSDF patch per keypoint, at the keypoint; dense: the RIO "
