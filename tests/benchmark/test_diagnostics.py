@@ -105,6 +105,14 @@ def test_cause_counts_lists_every_cause():
     assert sum(c.values()) == 3
 
 
+def test_scored_right_counts_only_the_lost():
+    recs = [{"correct_20": True, "scored_right_20": True},
+            {"correct_20": False, "scored_right_20": True},
+            {"correct_20": False, "scored_right_20": False},
+            {"correct_20": False, "scored_right_20": None}, {"correct_20": False}]
+    assert dg.scored_right_count(recs) == 1
+
+
 # --- the records, on the hand-made toy scene (every answer known) --------------------------
 
 
@@ -176,10 +184,14 @@ def test_benchmark_writes_instances_json(tiny_dataset, tmp_path):
         assert 0.0 <= r["visible_share"] <= 1.0
         assert 0 <= r["true_matches"] <= r["matches"]
         assert 0 <= r["inliers"] <= r["matches"]
+        # the chosen pose is one the verifier scored: a correct one was there to be chosen
+        assert not r["correct_20"] or r["scored_right_20"] is True
     recall = 100.0 * sum(r["correct_20"] for r in recs) / len(recs)
     assert recall == pytest.approx(summaries["fpfh"]["at_20cm_20deg"]["recall"])
     tables = (tmp_path / "b" / "tables.md").read_text()
     assert "Why instances were lost" in tables and "| no_true_matches |" in tables
+    lost_right = sum(1 for r in recs if not r["correct_20"] and r["scored_right_20"])
+    assert f"| lost, a right pose among those the verifier scored | {lost_right} |" in tables
     # a correct instance has true matches; an object found must have been seen
     assert all(r["true_matches"] >= dg.MIN_TRUE_MATCHES for r in recs if r["correct_20"])
 

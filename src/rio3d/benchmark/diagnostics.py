@@ -31,6 +31,12 @@ instance gets exactly one cause, the first that applies in :data:`CAUSES`:
 ``other``
     anything else (for example true matches that are too few or too clustered to fix the
     pose).
+
+Beside the cause, ``scored_right_20`` says whether any of the refined poses the verifier
+chose among (RANSAC's best hypotheses, each at its quarter turns, refined by ICP) was correct
+at 20 cm / 20 deg: of a lost object, whether the right pose was there to be chosen (a better
+verifier would find it) or not (better hypotheses or matches are needed). The benchmark
+counts these losses beside the causes (:func:`scored_right_count`).
 """
 
 from __future__ import annotations
@@ -139,3 +145,14 @@ def classify(correct_20: bool, visible: float | None, true_count: int | None,
 def cause_counts(causes: Sequence[str]) -> dict[str, int]:
     """How many instances have each cause (every cause listed, in order)."""
     return {c: sum(1 for x in causes if x == c) for c in CAUSES}
+
+
+SCORED_RIGHT = "lost_with_right_pose_scored"
+"""The key, beside the causes' counts, of :func:`scored_right_count`."""
+
+
+def scored_right_count(records: Sequence[dict]) -> int:
+    """How many lost instances (not correct at 20 cm 20 degrees) had a right pose among the
+    refined poses the verifier chose among (``scored_right_20`` of ``instances.json``): the
+    losses a better choice among the same hypotheses would have found."""
+    return sum(1 for r in records if not r.get("correct_20") and r.get("scored_right_20"))

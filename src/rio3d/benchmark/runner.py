@@ -195,7 +195,9 @@ class _TruthOfPair:
                "coarse_transform": None if pose.coarse_transform is None
                else matrix_to_json(pose.coarse_transform),
                "visible_share": self.visible.get(inst), "true_matches": None,
-               "oracle_transform": None}
+               "oracle_transform": None,
+               "scored_transforms": None if pose.scored is None
+               else [matrix_to_json(T) for T in pose.scored]}
         H = self.hypotheses.get(inst)
         if H is not None and pose.correspondences is not None:
             src, tgt = pose.correspondences
@@ -293,6 +295,9 @@ def _instance_record(r: InstanceResult, diag: dict | None) -> dict:
     visible, true_count = diag.get("visible_share"), diag.get("true_matches")
     coarse_ok = correct_20("coarse_transform")
     oracle_ok = correct_20("oracle_transform")
+    scored = diag.get("scored_transforms")
+    scored_ok = None if scored is None or e is None else any(
+        r.error_of(matrix_from_json(T)).correct(THRESHOLDS[1]) for T in scored)
     return {
         "reference": r.reference, "rescan": r.rescan, "instance": int(r.instance),
         "label": r.label, "rio7": r.rio7, "symmetry": Symmetry.parse(int(r.symmetry)).short_name,
@@ -303,6 +308,7 @@ def _instance_record(r: InstanceResult, diag: dict | None) -> dict:
         "keypoints": diag.get("keypoints"), "matches": diag.get("matches"),
         "inliers": diag.get("inliers"), "true_matches": true_count,
         "coarse_correct_20": coarse_ok, "oracle_correct_20": oracle_ok,
+        "scored_right_20": scored_ok,
         "cause": dg.classify(ok[1], visible, true_count, coarse_ok, oracle_ok),
     }
 
@@ -341,7 +347,9 @@ def summarize_method(cfg: BenchmarkConfig, method: str, ds: Dataset,
         "pairs": len(pairs), "seconds_per_pair": per_pair,
         "keypoints_per_second": keypoints / desc_s if desc_s > 0 else 0.0,
         "keypoints_read_from_cache": cached})
-    return ev.summary, dg.cause_counts([r["cause"] for r in records])
+    counts = dg.cause_counts([r["cause"] for r in records])
+    counts[dg.SCORED_RIGHT] = dg.scored_right_count(records)
+    return ev.summary, counts
 
 
 def run_benchmark(cfg: BenchmarkConfig, progress: bool = True) -> dict[str, dict]:

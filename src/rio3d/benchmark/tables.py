@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from rio3d.benchmark.diagnostics import CAUSES
+from rio3d.benchmark.diagnostics import CAUSES, SCORED_RIGHT
 from rio3d.dataset.labels import RIO7_CLASSES
 
 PAPER_TABLE3: dict[str, tuple[float, float, float, float, float, float]] = {
@@ -75,10 +75,12 @@ def paper_tables() -> str:
 
 def causes_table(causes: dict[str, dict[str, int]]) -> str:
     """Why instances were lost: per method, the count (and share) of each cause of
-    :mod:`rio3d.benchmark.diagnostics`, in their order of precedence."""
+    :mod:`rio3d.benchmark.diagnostics`, in their order of precedence; where the counts hold
+    :data:`~rio3d.benchmark.diagnostics.SCORED_RIGHT`, a last row of the lost instances
+    whose right pose the verifier had among those it scored."""
     names = list(causes)
     lines = ["| cause | " + " | ".join(names) + " |", "|---|" + "---|" * len(names)]
-    totals = {n: sum(causes[n].values()) for n in names}
+    totals = {n: sum(v for c, v in causes[n].items() if c in CAUSES) for n in names}
     for c in CAUSES:
         cells = []
         for n in names:
@@ -86,4 +88,7 @@ def causes_table(causes: dict[str, dict[str, int]]) -> str:
             cells.append(f"{k} ({100.0 * k / tot:.1f}%)" if tot else "0")
         lines.append(f"| {c} | " + " | ".join(cells) + " |")
     lines.append("| **instances** | " + " | ".join(str(totals[n]) for n in names) + " |")
+    if any(SCORED_RIGHT in causes[n] for n in names):
+        lines.append("| lost, a right pose among those the verifier scored | " + " | ".join(
+            str(causes[n].get(SCORED_RIGHT, "-")) for n in names) + " |")
     return "\n".join(lines)

@@ -237,6 +237,9 @@ class ObjectPose:
     correspondences: tuple[np.ndarray, np.ndarray] | None = field(default=None, repr=False)
     """The putative matches RANSAC saw: ``(object keypoints, rescan keypoints)``, each
     ``(matches, 3)``, row for row; for diagnostics (see :mod:`rio3d.benchmark.diagnostics`)."""
+    scored: np.ndarray | None = field(default=None, repr=False)
+    """The refined poses the verifier chose among, ``(K, 4, 4)``; for diagnostics (whether a
+    right pose was among them); None where none was refined."""
 
     @property
     def score(self) -> float:
@@ -531,14 +534,16 @@ class Relocalizer:
         still = None if changes is None else changes.alignment
         votes = (src, tgt) if cfg.verify.support_weight > 0 and len(src) else None
         chosen = self._choose(cands, obj, obj_n, geometry, allowed, obj_c, still, votes)
+        found = None
         if searched:
             found = self._choose(searched, obj, obj_n, geometry, allowed, obj_c, still, votes)
             # the search's pose replaces the descriptors' only when clearly better
             if chosen is None or found[3] > chosen[3] + self.search.margin:
-                chosen = found
+                chosen, found = found, chosen
         if chosen is None:
             return pose
-        coarse, inliers, (pose.transform, pose.fitness), _ = chosen
+        pose.scored = np.concatenate([c[4] for c in (chosen, found) if c is not None])
+        coarse, inliers, (pose.transform, pose.fitness), _, _ = chosen
         pose.coarse_transform = coarse.copy()
         pose.inliers = inliers
         return pose
@@ -548,10 +553,11 @@ class Relocalizer:
                 allowed: np.ndarray | None = None, source_colors: np.ndarray | None = None,
                 still: np.ndarray | None = None,
                 votes: tuple[np.ndarray, np.ndarray] | None = None
-                ) -> tuple[np.ndarray, int, tuple[np.ndarray, float], float] | None:
+                ) -> tuple[np.ndarray, int, tuple[np.ndarray, float], float, np.ndarray] | None:
         """The verifier's choice among hypotheses ``(transform, inlier mask)`` and its
         refinement: ``(coarse transform, inliers, (refined transform, ICP fitness), score
-        of the refined pose)``, or None without hypotheses. ``source_colors``: the colours
+        of the refined pose, every refined pose it chose among (K, 4, 4))``, or None without
+        hypotheses. ``source_colors``: the colours
         of ``obj``'s points, for the verifier's colour check; ``still``: the pair's
         alignment, which near ties are broken against (``cfg.verify.tie_margin``);
         ``votes``: the putative matches ``(object points, rescan points)`` whose support
@@ -603,4 +609,4 @@ class Relocalizer:
             b = least_turned(again, np.stack([T for T, _ in fits]), still, vc.tie_margin)
         score = float(again[b]) if again is not None else 0.0
         i, coarse = tried[b]
-        return coarse, int(cands[i][1].sum()), fits[b], score
+        return coarse, int(cands[i][1].sum()), fits[b], score, np.stack([T for T, _ in fits])
