@@ -8,7 +8,7 @@ import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from rio3d.benchmark.diagnostics import cause_counts
+from rio3d.benchmark.diagnostics import loss_counts
 from rio3d.benchmark.runner import BenchmarkConfig, run_benchmark
 from rio3d.benchmark.tables import causes_table, table3, table4
 from rio3d.synth.config import SynthConfig
@@ -130,8 +130,8 @@ def run_demo(cfg: DemoConfig, progress: bool = True) -> dict[str, dict]:
     print("\nTable 4: recall per class at 20 cm, 20 deg")
     print(table4(summaries))
     print("\nWhy instances were lost (per instance: <method>/instances.json)")
-    print(causes_table({m: cause_counts([r["cause"] for r in json.loads(
-        (bench.out / m / "instances.json").read_text())]) for m in cfg.methods}))
+    print(causes_table({m: loss_counts(json.loads(
+        (bench.out / m / "instances.json").read_text())) for m in cfg.methods}))
     pics = write_pictures(root, bench.out, cfg.methods, cfg.out / "pictures")
     print(f"\ndataset:  {root}")
     print(f"results:  {bench.out} (predictions, metrics, timing per method; tables.md)")

@@ -156,3 +156,11 @@ def scored_right_count(records: Sequence[dict]) -> int:
     refined poses the verifier chose among (``scored_right_20`` of ``instances.json``): the
     losses a better choice among the same hypotheses would have found."""
     return sum(1 for r in records if not r.get("correct_20") and r.get("scored_right_20"))
+
+
+def loss_counts(records: Sequence[dict]) -> dict[str, int]:
+    """The counts of ``instances.json`` records that ``tables.md`` shows: each cause
+    (:func:`cause_counts`), and :data:`SCORED_RIGHT` (:func:`scored_right_count`)."""
+    counts = cause_counts([r["cause"] for r in records])
+    counts[SCORED_RIGHT] = scored_right_count(records)
+    return counts

@@ -316,7 +316,8 @@ def _instance_record(r: InstanceResult, diag: dict | None) -> dict:
 def summarize_method(cfg: BenchmarkConfig, method: str, ds: Dataset,
                      pairs: list[str]) -> tuple[dict, dict[str, int]]:
     """Merge a method's pair files into predictions, metrics, timing and instances files;
-    returns the evaluator's summary and the count of each failure cause."""
+    returns the evaluator's summary and its loss counts
+    (:func:`~rio3d.benchmark.diagnostics.loss_counts`)."""
     preds: list[Prediction] = []
     diags: dict[tuple[str, int], dict] = {}
     seconds = defaultdict(float)
@@ -347,9 +348,7 @@ def summarize_method(cfg: BenchmarkConfig, method: str, ds: Dataset,
         "pairs": len(pairs), "seconds_per_pair": per_pair,
         "keypoints_per_second": keypoints / desc_s if desc_s > 0 else 0.0,
         "keypoints_read_from_cache": cached})
-    counts = dg.cause_counts([r["cause"] for r in records])
-    counts[dg.SCORED_RIGHT] = dg.scored_right_count(records)
-    return ev.summary, counts
+    return ev.summary, dg.loss_counts(records)
 
 
 def run_benchmark(cfg: BenchmarkConfig, progress: bool = True) -> dict[str, dict]:
