@@ -164,6 +164,10 @@ VARIANTS: dict[str, tuple[str, dict]] = {
         **{"changes.mode": "mask", "verify.turns": 4, "ransac.local_refits": m,
            "ransac.min_iterations": 1000 * n})
        for m, n in ((20, 0), (100, 0), (100, 20))},
+    "mask-top3-turn4-keep-coarse": _v(
+        "the default stage (masks, 3 best refined at 4 turns), the 3 hypotheses before "
+        "refinement competing too", refine_top=3,
+        **{"changes.mode": "mask", "verify.turns": 4, "verify.keep_coarse": True}),
     "mask-top3-turn4-soft-lo100": _v(
         "the soft kernel, and RANSAC's 100 best hypotheses of each batch fitted again to "
         "their inliers before ranking", refine_top=3,

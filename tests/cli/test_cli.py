@@ -101,6 +101,8 @@ def test_pipeline_option_defaults_are_the_pipelines():
                               "--verify-support", "0.2"])
     assert (_reloc_config(args).verify.kernel, _reloc_config(args).verify.support_weight) == \
         ("soft", 0.2)
+    args = parser.parse_args(["benchmark", "root", "--out", "o", "--verify-keep-coarse"])
+    assert _reloc_config(args).verify.keep_coarse
     args = parser.parse_args(["benchmark", "root", "--out", "o", "--ransac-refits", "50",
                               "--ransac-min-hypotheses", "20000"])
     assert (_reloc_config(args).ransac.local_refits,

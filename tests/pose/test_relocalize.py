@@ -335,3 +335,30 @@ def test_an_objects_features_are_described_once_per_scan():
     ref.restrict_volumes(obj)  # another region: other volumes, described anew
     reloc.correspondences(ref, obj, idx)
     assert reloc.timer.counts["descriptors"] == described + 2 * len(kp)
+
+
+@pytest.mark.parametrize("keep", [False, True])
+def test_keep_coarse_lets_a_hypothesis_beat_its_refinement(monkeypatch, keep):
+    """Where ICP slides every refined pose off the object (simulated: refinement moves each
+    pose 0.3 m), the hypotheses before refinement score higher; with
+    ``VerifyConfig.keep_coarse`` the right one as RANSAC fitted it wins, without it a slid
+    pose does."""
+    import rio3d.pose.relocalize as R
+
+    obj, ref, res, T = _chair_in_a_room()
+
+    def slide(points, target, normals, inits, distance, iterations=30, tree=None):
+        return [(make_transform(translation=[0.3, 0, 0]) @ T0, 0.5) for T0 in inits]
+
+    monkeypatch.setattr(R, "icp_refine_many", slide)
+    src = obj[::7]
+    cfg = RelocalizerConfig(verify=VerifyConfig("free-space", refine_top=3, turns=4,
+                                                keep_coarse=keep))
+    pose = Relocalizer(make_descriptor("fpfh"), cfg).estimate_pose(
+        ref, obj, [(src, apply_transform(T, src))], res, instance=1)
+    c = obj.mean(axis=0, keepdims=True)
+    off = float(np.linalg.norm(apply_transform(pose.transform, c) - apply_transform(T, c)))
+    assert (off < 0.02) if keep else (off > 0.25)
+    # the poses scored: 3 hypotheses (or fewer) at 4 turns, refined, and with keep_coarse
+    # the hypotheses themselves
+    assert pose.scored is not None and len(pose.scored) % (5 if keep else 4) == 0

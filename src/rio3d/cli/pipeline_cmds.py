@@ -39,6 +39,7 @@ def _reloc_config(args: argparse.Namespace):
     cfg.verify.tie_margin = args.verify_tie
     cfg.verify.kernel = args.verify_kernel
     cfg.verify.support_weight = args.verify_support
+    cfg.verify.keep_coarse = args.verify_keep_coarse
     cfg.match_color.angle = args.match_color or None
     cfg.match_color.neighbours = args.match_color_neighbours
     cfg.match_color.radius = args.match_color_radius
@@ -55,6 +56,7 @@ def _reloc_config(args: argparse.Namespace):
         cfg.match_color.angle = cfg.verify.color_angle = None
         cfg.learned_turns, cfg.verify.tie_margin = 1, 0.0
         cfg.verify.kernel, cfg.verify.support_weight = "hard", 0.0
+        cfg.verify.keep_coarse = False
         cfg.ransac.min_iterations = cfg.ransac.local_refits = 0
     cfg.validate()
     return cfg
@@ -303,6 +305,10 @@ def _add_pipeline_options(p: argparse.ArgumentParser) -> None:
                    help="add W times the share of the object's keypoints with a match that "
                         "the refined pose agrees with (within the RANSAC threshold) to its "
                         f"score (default {_DEFAULT.verify_support:g}: geometry only)")
+    p.add_argument("--verify-keep-coarse", action="store_true",
+                   help="the hypotheses before ICP compete in the choice too, with their "
+                        "scores before refinement (ICP sometimes slides a right hypothesis "
+                        "off); off by default")
     p.add_argument("--changes", choices=("mask", "off"), default=_DEFAULT.changes,
                    help="mask: align the pair's scans (FPFH and RANSAC on the whole rooms, "
                         "no ground truth) and keep each object off rescan surface that another "
@@ -312,8 +318,8 @@ def _add_pipeline_options(p: argparse.ArgumentParser) -> None:
                    help="the paper's pose stage: 6-DoF RANSAC's own choice, no ICP (overrides "
                         "--hypotheses, --candidates, --verify-refine, --verify-turns, --changes, "
                         "--match-color, --verify-color, --verify-tie, --verify-kernel, "
-                        "--verify-support, --ransac-min-hypotheses, --ransac-refits, "
-                        "--learned-turns and --refine)")
+                        "--verify-support, --verify-keep-coarse, --ransac-min-hypotheses, "
+                        "--ransac-refits, --learned-turns and --refine)")
     p.add_argument("--learned-evaluation", choices=("auto", "patch", "dense"),
                    default=_DEFAULT.learned_evaluation,
                    help="patch: one TSDF patch per keypoint, at the keypoint; dense: the RIO "

@@ -604,6 +604,11 @@ class Relocalizer:
                     with self.timer("ransac"):
                         again = again + vc.support_weight * match_support(
                             np.stack([T for T, _ in fits]), *votes, cfg.ransac.threshold)
+        if vc.keep_coarse and icp and first is not None and again is not None:
+            # the hypotheses as RANSAC fitted them, with their scores before refinement
+            tried = tried + [(i, cands[i][0]) for i in top]
+            fits = fits + [(cands[i][0], 0.0) for i in top]
+            again = np.concatenate([again, first[top]])
         b = 0
         if again is not None and len(fits) > 1:
             b = least_turned(again, np.stack([T for T, _ in fits]), still, vc.tie_margin)

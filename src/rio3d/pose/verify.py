@@ -77,6 +77,8 @@ class VerifyConfig:
             putative match within the RANSAC threshold of where the refined pose puts them
             (the descriptors' own vote, which the quarter turns the verifier tries lack); 0
             (the default): geometry only.
+        keep_coarse: the hypotheses before refinement compete in the choice too, with their
+            scores before refinement; ICP sometimes slides a right hypothesis off.
         tie_margin: refined hypotheses that score within this of the best, and lie over 20
             degrees from it in rotation, are a tie, which goes to the one that turns the
             object least against the room (the rotation of the pose relative to the pair's
@@ -100,6 +102,7 @@ class VerifyConfig:
     tie_margin: float = 0.0
     kernel: Literal["hard", "soft"] = "hard"
     support_weight: float = 0.0
+    keep_coarse: bool = False
 
     def __post_init__(self) -> None:
         self.validate()
