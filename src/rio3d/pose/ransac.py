@@ -180,8 +180,8 @@ def _local_refits(P: np.ndarray, Q: np.ndarray, Ts: np.ndarray, inl: np.ndarray,
     the others as they were."""
     top = np.argsort(-counts, kind="stable")[:cfg.local_refits]
     T, mask, c = Ts[top], inl[top], counts[top]
+    k = 3 if cfg.dof == 6 else 2
     for _ in range(max(cfg.refine_iterations, 1)):
-        k = 3 if cfg.dof == 6 else 2
         ok = c >= k
         if not ok.any():
             break

@@ -238,8 +238,9 @@ class ObjectPose:
     """The putative matches RANSAC saw: ``(object keypoints, rescan keypoints)``, each
     ``(matches, 3)``, row for row; for diagnostics (see :mod:`rio3d.benchmark.diagnostics`)."""
     scored: np.ndarray | None = field(default=None, repr=False)
-    """The refined poses the verifier chose among, ``(K, 4, 4)``; for diagnostics (whether a
-    right pose was among them); None where none was refined."""
+    """The poses the verifier chose among, ``(K, 4, 4)``: refined by ICP (and, with
+    ``VerifyConfig.keep_coarse``, the hypotheses before it); for diagnostics (whether a right
+    pose was among them); None without hypotheses."""
 
     @property
     def score(self) -> float:
