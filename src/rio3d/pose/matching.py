@@ -1,9 +1,14 @@
-"""Nearest-neighbour matching in descriptor space."""
+"""Nearest-neighbour matching in descriptor space, and the colour gate's settings."""
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 import torch
+
+from rio3d.errors import UsageError
+from rio3d.pose.verify import check_color_rule
 
 
 def pairwise_sq_distances(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -69,3 +74,38 @@ def first_per_source(source_index: np.ndarray, target_index: np.ndarray, k: int
     rank = np.arange(len(si)) - np.repeat(starts, np.diff(np.r_[starts, len(si)]))
     keep = rank < k
     return si[keep], ti[keep]
+
+
+@dataclass
+class MatchColorConfig:
+    """Colour-gated matching: each object keypoint keeps its ``k`` nearest rescan keypoints
+    in descriptor space among the ``neighbours`` nearest whose colour agrees with its own
+    (:func:`~rio3d.pose.verify.colors_agree`, each keypoint's colour the mean of the scan's
+    vertices within ``radius``). Shape descriptors match a keypoint to any surface of the
+    same shape; the colour removes the partners on other furniture before RANSAC sees
+    them. Where either scan has no colours, matching is as without it.
+
+    The colours compared are each scan's white-balanced ones
+    (:meth:`~rio3d.volumes.scene.SceneGeometry.balanced_colors`). The defaults were chosen
+    on the development sets (docs/benchmarks.md, "Colour-gated matching").
+
+    Attributes:
+        angle: the largest angle (degrees) between the two RGB vectors (5); None: off.
+        ratio: the largest ratio of their brightnesses (either way).
+        neighbours: how many descriptor neighbours are looked at for the ``k`` kept (at
+            least ``k``; ``k`` itself only drops matches).
+        radius: the neighbourhood whose mean colour is a keypoint's (metres).
+    """
+
+    angle: float | None = 5.0
+    ratio: float = 2.0
+    neighbours: int = 20
+    radius: float = 0.03
+
+    def validate(self) -> None:
+        """Refuse values out of range (:class:`~rio3d.errors.UsageError`)."""
+        check_color_rule("MatchColorConfig.angle", self.angle, "MatchColorConfig.ratio",
+                         self.ratio)
+        if self.neighbours < 1 or not self.radius >= 0:
+            raise UsageError("MatchColorConfig.neighbours must be at least 1 and .radius not "
+                             "negative")

@@ -23,12 +23,11 @@ from rio3d.errors import UsageError
 from rio3d.geometry.icp import icp_refine_many
 from rio3d.geometry.transforms import apply_transform, turn_about
 from rio3d.pose.changes import UNEXPLAINED, ChangeConfig, SceneChanges
-from rio3d.pose.matching import first_per_source, match_features
+from rio3d.pose.matching import MatchColorConfig, first_per_source, match_features
 from rio3d.pose.ransac import RansacConfig, ransac_rigid
 from rio3d.pose.search import SearchConfig, search_field, search_hypotheses
 from rio3d.pose.verify import (
     VerifyConfig,
-    check_color_rule,
     colors_agree,
     hypothesis_scores,
     least_turned,
@@ -74,41 +73,6 @@ class KeypointConfig:
         for name in ("source_spacing", "target_spacing", "max_source", "max_target"):
             if not getattr(self, name) > 0:
                 raise UsageError(f"KeypointConfig.{name} must be above 0")
-
-
-@dataclass
-class MatchColorConfig:
-    """Colour-gated matching: each object keypoint keeps its ``k`` nearest rescan keypoints
-    in descriptor space among the ``neighbours`` nearest whose colour agrees with its own
-    (:func:`~rio3d.pose.verify.colors_agree`, each keypoint's colour the mean of the scan's
-    vertices within ``radius``). Shape descriptors match a keypoint to any surface of the
-    same shape; the colour removes the partners on other furniture before RANSAC sees
-    them. Where either scan has no colours, matching is as without it.
-
-    The colours compared are each scan's white-balanced ones
-    (:meth:`~rio3d.volumes.scene.SceneGeometry.balanced_colors`). The defaults were chosen
-    on the development sets (docs/benchmarks.md, "Colour-gated matching").
-
-    Attributes:
-        angle: the largest angle (degrees) between the two RGB vectors (5); None: off.
-        ratio: the largest ratio of their brightnesses (either way).
-        neighbours: how many descriptor neighbours are looked at for the ``k`` kept (at
-            least ``k``; ``k`` itself only drops matches).
-        radius: the neighbourhood whose mean colour is a keypoint's (metres).
-    """
-
-    angle: float | None = 5.0
-    ratio: float = 2.0
-    neighbours: int = 20
-    radius: float = 0.03
-
-    def validate(self) -> None:
-        """Refuse values out of range (:class:`~rio3d.errors.UsageError`)."""
-        check_color_rule("MatchColorConfig.angle", self.angle, "MatchColorConfig.ratio",
-                         self.ratio)
-        if self.neighbours < 1 or not self.radius >= 0:
-            raise UsageError("MatchColorConfig.neighbours must be at least 1 and .radius not "
-                             "negative")
 
 
 @dataclass
