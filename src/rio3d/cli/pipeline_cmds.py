@@ -198,6 +198,8 @@ class _DEFAULT:
     verify_tie = 0.0
     verify_kernel = "hard"
     verify_support = 0.0
+    ransac_min_hypotheses = 0
+    ransac_refits = 0
     match_color = 5.0
     match_color_neighbours = 20
     match_color_radius = 0.03
@@ -240,13 +242,16 @@ def _add_pipeline_options(p: argparse.ArgumentParser) -> None:
                    help="gravity: RANSAC fits a turn about the vertical from 2-point samples "
                         "(ICP then allows tilts); 6dof: any rotation from 3-point samples "
                         f"(default {_DEFAULT.hypotheses})")
-    p.add_argument("--ransac-min-hypotheses", type=non_negative_int, default=0, metavar="N",
+    p.add_argument("--ransac-min-hypotheses", type=non_negative_int,
+                   default=_DEFAULT.ransac_min_hypotheses, metavar="N",
                    help="RANSAC draws at least N hypotheses per set of matches, whatever its "
-                        "confidence says (default 0: it stops once confident)")
-    p.add_argument("--ransac-refits", type=non_negative_int, default=0, metavar="N",
+                        f"confidence says (default {_DEFAULT.ransac_min_hypotheses}: it stops "
+                        "once confident)")
+    p.add_argument("--ransac-refits", type=non_negative_int, default=_DEFAULT.ransac_refits,
+                   metavar="N",
                    help="RANSAC fits the N best hypotheses of each batch again to their "
-                        "inliers before ranking them (local optimisation; default 0: ranked "
-                        "as drawn)")
+                        "inliers before ranking them (local optimisation; default "
+                        f"{_DEFAULT.ransac_refits}: ranked as drawn)")
     p.add_argument("--candidates", type=positive_int, default=_DEFAULT.candidates,
                    help="RANSAC hypotheses kept for verification per descriptor "
                         f"(default {_DEFAULT.candidates}; 1 keeps RANSAC's own choice)")
