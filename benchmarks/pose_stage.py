@@ -53,6 +53,14 @@ def _v(description: str, dof: int = 4, candidates: int = 10, score: str = "free-
                          "verify.turns": 1, "changes.mode": "off", **more}
 
 
+def _stage(description: str, more: dict, **settings) -> tuple[str, dict]:
+    """A variant of the default stage (the change masks, the 3 best hypotheses refined at 4
+    quarter turns) with ``more`` dotted-key changes on top."""
+    return _v(f"the default stage (masks, 3 best refined at 4 turns), {description}",
+              **{"refine_top": 3, **settings},
+              **{"changes.mode": "mask", "verify.turns": 4, **more})
+
+
 # name -> (description, changes to the default RelocalizerConfig)
 VARIANTS: dict[str, tuple[str, dict]] = {
     "paper": _v("RANSAC's own choice, no refinement (the paper)", dof=6, candidates=1,
@@ -128,51 +136,33 @@ VARIANTS: dict[str, tuple[str, dict]] = {
         f"the default stage (masks, 3 best refined at 4 turns), a point on the surface within "
         f"{d} m (not 0.03)", distance=float(d), refine_top=3,
         **{"changes.mode": "mask", "verify.turns": 4}) for d in ("0.015", "0.02")},
-    **{f"mask-top3-turn4-soft{'' if d == '0.03' else '-d' + d}": _v(
-        f"the default stage (masks, 3 best refined at 4 turns), each point on the surface "
-        f"counted by the soft kernel 1 - (d / {d} m)^2", distance=float(d), refine_top=3,
-        **{"changes.mode": "mask", "verify.turns": 4, "verify.kernel": "soft"})
-       for d in ("0.03", "0.04")},
-    **{f"mask-top3-turn4-support{w}": _v(
-        f"the default stage (masks, 3 best refined at 4 turns), plus {w} times the share of "
-        f"object keypoints with a match the refined pose agrees with", refine_top=3,
-        **{"changes.mode": "mask", "verify.turns": 4, "verify.support_weight": float(w)})
-       for w in ("0.1", "0.2", "0.5")},
-    **{f"mask-top3-turn4-soft-support{w}": _v(
+    **{f"mask-top3-turn4-soft{'' if d == '0.03' else '-d' + d}": _stage(
+        f"each point on the surface counted by the soft kernel 1 - (d / {d} m)^2",
+        {"verify.kernel": "soft"}, distance=float(d)) for d in ("0.03", "0.04")},
+    **{f"mask-top3-turn4-support{w}": _stage(
+        f"plus {w} times the share of object keypoints with a match the refined pose agrees "
+        f"with", {"verify.support_weight": float(w)}) for w in ("0.1", "0.2", "0.5")},
+    **{f"mask-top3-turn4-soft-support{w}": _stage(
         f"the soft kernel, plus {w} times the share of object keypoints with a match the "
-        f"refined pose agrees with", refine_top=3,
-        **{"changes.mode": "mask", "verify.turns": 4, "verify.kernel": "soft",
-           "verify.support_weight": float(w)}) for w in ("0.1", "0.2")},
-    **{f"mask-top3-turn4-iter{n}k": _v(
-        f"the default stage (masks, 3 best refined at 4 turns), RANSAC drawing at least "
-        f"{n},000 hypotheses per set of matches", refine_top=3,
-        **{"changes.mode": "mask", "verify.turns": 4, "ransac.min_iterations": 1000 * n})
-       for n in (20, 50)},
-    **{f"mask-top3-turn4-iter{n}k-c{c}": _v(
-        f"RANSAC drawing at least {n},000 hypotheses, {c} candidates, the 3 best refined at "
-        f"4 turns", candidates=c, refine_top=3,
-        **{"changes.mode": "mask", "verify.turns": 4, "ransac.min_iterations": 1000 * n})
+        f"refined pose agrees with", {"verify.kernel": "soft", "verify.support_weight":
+                                      float(w)}) for w in ("0.1", "0.2")},
+    **{f"mask-top3-turn4-iter{n}k": _stage(
+        f"RANSAC drawing at least {n},000 hypotheses per set of matches",
+        {"ransac.min_iterations": 1000 * n}) for n in (20, 50, 100)},
+    **{f"mask-top3-turn4-iter{n}k-c{c}": _stage(
+        f"RANSAC drawing at least {n},000 hypotheses, {c} candidates",
+        {"ransac.min_iterations": 1000 * n}, candidates=c)
        for n, c in ((20, 20), (50, 20), (100, 20))},
-    "mask-top3-turn4-iter100k": _v(
-        "the default stage (masks, 3 best refined at 4 turns), RANSAC drawing at least "
-        "100,000 hypotheses per set of matches", refine_top=3,
-        **{"changes.mode": "mask", "verify.turns": 4, "ransac.min_iterations": 100000}),
-    **{f"mask-top3-turn4-lo{m}{'' if n == 0 else f'-iter{n}k'}": _v(
-        f"the default stage (masks, 3 best refined at 4 turns), RANSAC's {m} best hypotheses "
-        f"of each batch fitted again to their inliers before ranking"
-        + ("" if n == 0 else f", at least {n},000 hypotheses"), refine_top=3,
-        **{"changes.mode": "mask", "verify.turns": 4, "ransac.local_refits": m,
-           "ransac.min_iterations": 1000 * n})
+    **{f"mask-top3-turn4-lo{m}{'' if n == 0 else f'-iter{n}k'}": _stage(
+        f"RANSAC's {m} best hypotheses of each batch fitted again to their inliers before "
+        f"ranking" + ("" if n == 0 else f", at least {n},000 hypotheses"),
+        {"ransac.local_refits": m, "ransac.min_iterations": 1000 * n})
        for m, n in ((20, 0), (100, 0), (100, 20))},
-    "mask-top3-turn4-keep-coarse": _v(
-        "the default stage (masks, 3 best refined at 4 turns), the 3 hypotheses before "
-        "refinement competing too", refine_top=3,
-        **{"changes.mode": "mask", "verify.turns": 4, "verify.keep_coarse": True}),
-    "mask-top3-turn4-soft-lo100": _v(
+    "mask-top3-turn4-keep-coarse": _stage(
+        "the 3 hypotheses before refinement competing too", {"verify.keep_coarse": True}),
+    "mask-top3-turn4-soft-lo100": _stage(
         "the soft kernel, and RANSAC's 100 best hypotheses of each batch fitted again to "
-        "their inliers before ranking", refine_top=3,
-        **{"changes.mode": "mask", "verify.turns": 4, "verify.kernel": "soft",
-           "ransac.local_refits": 100}),
+        "their inliers before ranking", {"verify.kernel": "soft", "ransac.local_refits": 100}),
     "mask-search-only": _v("the correspondence-free search alone, its field and the verifier "
                            "with the change masks, 3 best refined at 4 turns (the search "
                            "method's default)", refine_top=3, search={}, matches=False,
