@@ -160,6 +160,9 @@ VARIANTS: dict[str, tuple[str, dict]] = {
        for m, n in ((20, 0), (100, 0), (100, 20))},
     "mask-top3-turn4-keep-coarse": _stage(
         "the 3 hypotheses before refinement competing too", {"verify.keep_coarse": True}),
+    "mask-top3-turn4-centroid": _stage(
+        "ICP's rotations taken about the object's centroid, damped",
+        {"icp_pivot": "centroid"}),
     "mask-top3-turn4-soft-lo100": _stage(
         "the soft kernel, and RANSAC's 100 best hypotheses of each batch fitted again to "
         "their inliers before ranking", {"verify.kernel": "soft", "ransac.local_refits": 100}),

@@ -104,3 +104,55 @@ def test_corner_sums_equal_the_add_at_loop():
     for k in range(3):
         np.add.at(want, faces[:, k], values)
     np.testing.assert_array_equal(corner_sums(faces, values, 31), want)
+
+
+def cylinder_points(centre, radius=0.1, height=0.3, n=40):
+    """A vase-like surface: the side of an upright cylinder (any turn about its axis fits
+    as well), with its outward normals."""
+    a, z = np.meshgrid(np.linspace(0, 2 * np.pi, n, endpoint=False), np.linspace(0, height, n))
+    a, z = a.ravel(), z.ravel()
+    nrm = np.c_[np.cos(a), np.sin(a), np.zeros_like(a)]
+    return np.asarray(centre) + np.c_[radius * nrm[:, :2], z], nrm
+
+
+def test_icp_about_the_centroid_keeps_a_free_turn_in_place():
+    """A cylinder metres from the origin, started 1 cm and 3 degrees off: about the
+    centroid, ICP keeps it on its axis (every pose it ends in puts the axis within 1 cm and
+    2 degrees of the truth); the result is a rigid transform."""
+    rng = np.random.default_rng(0)
+    pts, nrm = cylinder_points([4.0, 1.0, 0.8])
+    src = pts[rng.permutation(len(pts))[:300]] + rng.normal(0, 0.002, (300, 3))
+    centre = pts.mean(axis=0)
+    for axis in ([1.0, 0, 0], [0, 1.0, 0.5]):
+        turn = axis_angle_matrix(axis, np.radians(3.0))
+        off = make_transform(turn, centre - turn @ centre + [0.01, 0.0, 0.0])
+        T, fit = icp_refine(apply_transform(off, src), pts, nrm, np.eye(4), 0.05, 30,
+                            pivot="centroid")
+        both = T @ off
+        np.testing.assert_allclose(both[:3, :3] @ both[:3, :3].T, np.eye(3), atol=1e-9)
+        up = both[:3, :3] @ [0, 0, 1.0]
+        assert np.degrees(np.arccos(np.clip(up[2], -1, 1))) < 2.0
+        moved = apply_transform(both, centre[None])[0]
+        assert np.linalg.norm(moved[:2] - centre[:2]) < 0.01
+        assert fit > 0.95
+
+
+def test_icp_pivots_agree_where_every_motion_is_constrained():
+    """On the corner both pivots undo the same perturbation to the same pose; an unknown
+    pivot is refused."""
+    pts, nrm = corner_points()
+    src = pts[::3] + [3.0, -2.0, 1.0]
+    target = pts + [3.0, -2.0, 1.0]
+    turn, centre = axis_angle_matrix([1.0, 2.0, 3.0], np.radians(3.0)), src.mean(axis=0)
+    off = make_transform(turn, centre - turn @ centre + [0.02, -0.015, 0.01])
+    for pivot in ("origin", "centroid"):
+        T, fit = icp_refine(apply_transform(off, src), target, nrm, np.eye(4), 0.08,
+                            pivot=pivot)
+        np.testing.assert_allclose(T @ off, np.eye(4), atol=1e-5)
+        assert fit == 1.0
+    import pytest
+
+    from rio3d.errors import UsageError
+
+    with pytest.raises(UsageError, match="pivot"):
+        icp_refine(src, target, nrm, np.eye(4), pivot="middle")

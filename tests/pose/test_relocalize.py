@@ -6,6 +6,7 @@ import pytest
 from scipy.spatial import cKDTree
 
 from rio3d.descriptors import make_descriptor, make_descriptors
+from rio3d.errors import UsageError
 from rio3d.geometry.rotations import rotation_z
 from rio3d.geometry.transforms import apply_transform, make_transform
 from rio3d.pose.relocalize import Relocalizer, RelocalizerConfig
@@ -347,7 +348,7 @@ def test_keep_coarse_lets_a_hypothesis_beat_its_refinement(monkeypatch, keep):
 
     obj, ref, res, T = _chair_in_a_room()
 
-    def slide(points, target, normals, inits, distance, iterations=30, tree=None):
+    def slide(points, target, normals, inits, distance, iterations=30, tree=None, **kw):
         return [(make_transform(translation=[0.3, 0, 0]) @ T0, 0.5) for T0 in inits]
 
     monkeypatch.setattr(R, "icp_refine_many", slide)
@@ -362,3 +363,30 @@ def test_keep_coarse_lets_a_hypothesis_beat_its_refinement(monkeypatch, keep):
     # the poses scored: 3 hypotheses (or fewer) at 4 turns, refined, and with keep_coarse
     # the hypotheses themselves
     assert pose.scored is not None and len(pose.scored) % (5 if keep else 4) == 0
+
+
+@pytest.mark.parametrize("pivot", ["origin", "centroid"])
+def test_icp_pivot_reaches_the_refinement(monkeypatch, pivot):
+    """``RelocalizerConfig.icp_pivot`` is the pivot of every refinement of the pose stage;
+    an unknown one is refused."""
+    import rio3d.pose.relocalize as R
+
+    obj, ref, res, T = _chair_in_a_room()
+    seen = []
+    real = R.icp_refine_many
+
+    def spy(*args, **kw):
+        seen.append(kw.get("pivot"))
+        return real(*args, **kw)
+
+    monkeypatch.setattr(R, "icp_refine_many", spy)
+    src = obj[::7]
+    cfg = RelocalizerConfig(icp_pivot=pivot)
+    pose = Relocalizer(make_descriptor("fpfh"), cfg).estimate_pose(
+        ref, obj, [(src, apply_transform(T, src))], res, instance=1)
+    assert seen and set(seen) == {pivot}
+    c = obj.mean(axis=0, keepdims=True)
+    assert float(np.linalg.norm(apply_transform(pose.transform, c) - apply_transform(T, c))) \
+        < 0.02
+    with pytest.raises(UsageError, match="icp_pivot"):
+        RelocalizerConfig(icp_pivot="middle")

@@ -11,19 +11,28 @@ deterministic, so a benchmark gives byte-identical predictions for a seed.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Literal
 
 import numpy as np
 from scipy.spatial import cKDTree
 
 from rio3d.geometry.rotations import axis_angle_matrix
 from rio3d.geometry.transforms import apply_transform, make_transform
+from rio3d.utils.config import check_choice
 from rio3d.utils.threads import tree_query
+
+_DAMP = 1e-2
+"""With ``pivot="centroid"``, each step's normal matrix gains this share of the mean of its
+diagonal on the diagonal (Levenberg-Marquardt damping): a step along a nearly free motion
+stays small, and a fit's end point is unchanged (a step vanishes where the residuals'
+gradient does)."""
 
 
 def icp_refine(source_points: np.ndarray, target_points: np.ndarray,
                target_normals: np.ndarray, init: np.ndarray, max_distance: float = 0.05,
                iterations: int = 30, tree: cKDTree | None = None,
-               tolerance: float = 1e-6) -> tuple[np.ndarray, float]:
+               tolerance: float = 1e-6, pivot: Literal["origin", "centroid"] = "origin"
+               ) -> tuple[np.ndarray, float]:
     """Point-to-plane ICP from ``init``.
 
     Each iteration pairs every moved source point with its nearest target point within
@@ -31,22 +40,37 @@ def icp_refine(source_points: np.ndarray, target_points: np.ndarray,
     rotation and translation. It stops after ``iterations``, once a step moves less than
     ``tolerance``, or when fewer than 6 points are paired.
 
+    ``pivot`` is the point the small rotation is taken about: ``origin`` (the frame's
+    origin, the textbook form) or ``centroid`` (the paired source points' centroid). The
+    two agree to first order. They part where the fit leaves a rotation nearly free (a
+    vase, a bowl: any turn about its own axis fits as well). Taken about an origin metres
+    away, such a turn comes with the translation that undoes it to first order only, so a
+    step of a few tenths of a radian about the free axis throws the object tens of
+    centimetres off, and the next iterations carry it away (on the development sets, vases
+    ended metres from their start). About the centroid the free turn leaves the object
+    where it is, and the step is damped (:data:`_DAMP`) so that noise along the free turn
+    does not spin it either. ICP of objects in the re-localizer takes ``pivot`` from
+    ``RelocalizerConfig.icp_pivot``; the scans' alignment and the generator's fits keep the
+    origin.
+
     Returns:
         ``(transform, fitness)``: fitness is the share of source points with a target point
         within ``max_distance`` at the end.
     """
     return icp_refine_many(source_points, target_points, target_normals, [init],
-                           max_distance, iterations, tree, tolerance)[0]
+                           max_distance, iterations, tree, tolerance, pivot)[0]
 
 
 def icp_refine_many(source_points: np.ndarray, target_points: np.ndarray,
                     target_normals: np.ndarray, inits: Sequence[np.ndarray],
                     max_distance: float = 0.05, iterations: int = 30,
-                    tree: cKDTree | None = None, tolerance: float = 1e-6
+                    tree: cKDTree | None = None, tolerance: float = 1e-6,
+                    pivot: Literal["origin", "centroid"] = "origin"
                     ) -> list[tuple[np.ndarray, float]]:
     """:func:`icp_refine` of the same points from each of several starting poses, with the
     same results: the poses still iterating share one nearest-neighbour query per
     iteration, which costs less than one query each."""
+    check_choice("icp_refine", "pivot", pivot, ("origin", "centroid"))
     P = np.asarray(source_points, dtype=np.float64)
     Q = np.asarray(target_points, dtype=np.float64)
     N = np.asarray(target_normals, dtype=np.float64)
@@ -69,12 +93,15 @@ def icp_refine_many(source_points: np.ndarray, target_points: np.ndarray,
             jj = j[slot * n:(slot + 1) * n][ok]
             p, q, nn = moved[slot][ok], Q[jj], N[jj]
             r = np.einsum("ij,ij->i", p - q, nn)
-            J = np.concatenate([np.cross(p, nn), nn], axis=1)
-            A = J.T @ J + 1e-9 * np.eye(6)
+            c = p.mean(axis=0) if pivot == "centroid" else np.zeros(3)
+            J = np.concatenate([np.cross(p - c, nn), nn], axis=1)
+            A = J.T @ J
+            A = A + (1e-9 if pivot == "origin" else _DAMP * np.trace(A) / 6) * np.eye(6)
             x = -np.linalg.solve(A, J.T @ r)
             w, t = x[:3], x[3:]
             ang = float(np.linalg.norm(w))
-            dT = make_transform(axis_angle_matrix(w, ang) if ang > 0 else np.eye(3), t)
+            R = axis_angle_matrix(w, ang) if ang > 0 else np.eye(3)
+            dT = make_transform(R, t + c - R @ c)  # the turn about c, then the shift
             Ts[h] = dT @ Ts[h]
             if not (ang < tolerance and np.linalg.norm(t) < tolerance):
                 going.append(h)

@@ -102,6 +102,10 @@ class RelocalizerConfig:
         refine: ``icp`` refines the RANSAC pose by point-to-plane ICP of the object's points
             against the rescan; ``none`` keeps the paper's RANSAC + Kabsch pose.
         icp_distance: ICP correspondence distance (metres).
+        icp_pivot: the point ICP's small rotations are taken about: ``origin`` or
+            ``centroid`` (the object's points; damped: an object whose fit leaves a turn
+            free, a vase, stays where it is instead of being carried off;
+            :func:`~rio3d.geometry.icp.icp_refine`).
         combine: for a combination of descriptors, ``hypotheses`` (RANSAC on each
             descriptor's matches, the verification chooses among all their hypotheses) or
             ``matches`` (one RANSAC on the union of the matches).
@@ -148,6 +152,7 @@ class RelocalizerConfig:
         "free-space", refine_top=3, turns=4))
     refine: Literal["icp", "none"] = "icp"
     icp_distance: float = 0.05
+    icp_pivot: Literal["origin", "centroid"] = "origin"
     match_color: MatchColorConfig = field(default_factory=MatchColorConfig)
     combine: Literal["hypotheses", "matches"] = "hypotheses"
     learned_evaluation: Literal["auto", "patch", "dense"] = "auto"
@@ -164,6 +169,7 @@ class RelocalizerConfig:
         the wrong place (:class:`~rio3d.errors.UsageError`). Also run by the re-localizer,
         so that a config changed after it was made is checked too."""
         check_choice("RelocalizerConfig", "refine", self.refine, ("icp", "none"))
+        check_choice("RelocalizerConfig", "icp_pivot", self.icp_pivot, ("origin", "centroid"))
         check_choice("RelocalizerConfig", "combine", self.combine, ("hypotheses", "matches"))
         check_choice("RelocalizerConfig", "learned_evaluation", self.learned_evaluation,
                      ("auto", "patch", "dense"))
@@ -562,7 +568,7 @@ class Relocalizer:
         if icp:
             with self.timer("refine"):
                 fits = icp_refine_many(obj, pts, nrm, [T for T, _ in fits], cfg.icp_distance,
-                                       tree=tree)
+                                       tree=tree, pivot=cfg.icp_pivot)
             if len(fits) > 1 or self.search is not None:  # score the refined poses again
                 again = scores([T for T, _ in fits])
                 if votes is not None:
