@@ -50,7 +50,8 @@ def _v(description: str, dof: int = 4, candidates: int = 10, score: str = "free-
     defaults as they change)."""
     return description, {"ransac.dof": dof, "candidates": candidates, "verify.score": score,
                          "verify.distance": distance, "verify.refine_top": refine_top,
-                         "verify.turns": 1, "changes.mode": "off", **more}
+                         "verify.turns": 1, "changes.mode": "off", "icp_pivot": "origin",
+                         **more}
 
 
 def _stage(description: str, more: dict, **settings) -> tuple[str, dict]:

@@ -117,17 +117,17 @@ def _chair_in_a_room():
 
 
 @pytest.mark.parametrize("turns", [1, 4])
-def test_turned_hypotheses_undo_a_quarter_turn(turns):
-    """Every match agrees with the chair's pose turned a quarter about its own vertical (the
+def test_turned_hypotheses_undo_a_half_turn(turns):
+    """Every match agrees with the chair's pose turned half about its own vertical (the
     mistake of a descriptor that matched one face to another): only the turned hypotheses of
-    ``VerifyConfig.turns`` recover the pose; without them it stays wrong (ICP alone turns it
-    only part of the way)."""
+    ``VerifyConfig.turns`` recover the pose; without them it stays wrong (ICP alone cannot
+    turn it that far)."""
     from rio3d.geometry.rotations import rotation_angle_deg
     from rio3d.geometry.transforms import turn_about
 
     obj, ref, res, T = _chair_in_a_room()
     c = obj.mean(axis=0)
-    wrong = turn_about(apply_transform(T, c[None])[0], np.pi / 2) @ T
+    wrong = turn_about(apply_transform(T, c[None])[0], np.pi) @ T
     src = obj[::7]
     cfg = RelocalizerConfig(verify=VerifyConfig("free-space", turns=turns))
     pose = Relocalizer(make_descriptor("fpfh"), cfg).estimate_pose(
@@ -139,6 +139,26 @@ def test_turned_hypotheses_undo_a_quarter_turn(turns):
         assert err < 3
         moved = apply_transform(pose.transform, c[None]) - apply_transform(T, c[None])
         assert np.linalg.norm(moved) < 0.03
+
+
+@pytest.mark.parametrize("pivot", ["origin", "centroid"])
+def test_icp_about_the_centroid_undoes_a_quarter_turn(pivot):
+    """From the chair's pose turned a quarter about its own vertical, with no turned
+    hypotheses, ICP about the chair's centroid (the default) turns it back; about the
+    frame's origin, whose first-order steps misplace a turn of the chair away from it, it
+    stops part of the way."""
+    from rio3d.geometry.rotations import rotation_angle_deg
+    from rio3d.geometry.transforms import turn_about
+
+    obj, ref, res, T = _chair_in_a_room()
+    c = obj.mean(axis=0)
+    wrong = turn_about(apply_transform(T, c[None])[0], np.pi / 2) @ T
+    src = obj[::7]
+    cfg = RelocalizerConfig(verify=VerifyConfig("free-space", turns=1), icp_pivot=pivot)
+    pose = Relocalizer(make_descriptor("fpfh"), cfg).estimate_pose(
+        ref, obj, [(src, apply_transform(wrong, src))], res, instance=1)
+    err = float(rotation_angle_deg(pose.transform[:3, :3] @ T[:3, :3].T))
+    assert (err < 1) if pivot == "centroid" else (err > 20)
 
 
 def test_first_per_source_keeps_the_nearest_k_of_each():

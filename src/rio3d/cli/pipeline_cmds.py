@@ -199,7 +199,7 @@ class _DEFAULT:
     verify_tie = 0.0
     verify_kernel = "hard"
     verify_support = 0.0
-    icp_pivot = "origin"
+    icp_pivot = "centroid"
     ransac_min_hypotheses = 0
     ransac_refits = 0
     match_color = 5.0
@@ -241,10 +241,10 @@ def _add_pipeline_options(p: argparse.ArgumentParser) -> None:
                    help="icp: refine each RANSAC pose by point-to-plane ICP (default); none: "
                         "the paper's RANSAC and Kabsch pose")
     p.add_argument("--icp-pivot", choices=("origin", "centroid"), default=_DEFAULT.icp_pivot,
-                   help="the point ICP's small rotations are taken about: origin (the scan's "
-                        "frame) or centroid (the object's points, damped: an object whose fit "
-                        "leaves a turn free, a vase, is not carried off) (default "
-                        f"{_DEFAULT.icp_pivot})")
+                   help="the point ICP's small rotations are taken about: centroid (the "
+                        "object's points, damped steps: an object whose fit leaves a turn free, "
+                        "a vase, is not carried off) or origin (the scan's frame, as before) "
+                        f"(default {_DEFAULT.icp_pivot})")
     p.add_argument("--hypotheses", choices=("gravity", "6dof"), default=_DEFAULT.hypotheses,
                    help="gravity: RANSAC fits a turn about the vertical from 2-point samples "
                         "(ICP then allows tilts); 6dof: any rotation from 3-point samples "

@@ -102,10 +102,10 @@ class RelocalizerConfig:
         refine: ``icp`` refines the RANSAC pose by point-to-plane ICP of the object's points
             against the rescan; ``none`` keeps the paper's RANSAC + Kabsch pose.
         icp_distance: ICP correspondence distance (metres).
-        icp_pivot: the point ICP's small rotations are taken about: ``origin`` or
-            ``centroid`` (the object's points; damped: an object whose fit leaves a turn
-            free, a vase, stays where it is instead of being carried off;
-            :func:`~rio3d.geometry.icp.icp_refine`).
+        icp_pivot: the point ICP's small rotations are taken about: ``centroid`` (the
+            default: the object's points, with damped steps, so that an object whose fit
+            leaves a turn free, a vase, is not carried off) or ``origin`` (the scan's frame,
+            the first waves'; :func:`~rio3d.geometry.icp.icp_refine`).
         combine: for a combination of descriptors, ``hypotheses`` (RANSAC on each
             descriptor's matches, the verification chooses among all their hypotheses) or
             ``matches`` (one RANSAC on the union of the matches).
@@ -152,7 +152,7 @@ class RelocalizerConfig:
         "free-space", refine_top=3, turns=4))
     refine: Literal["icp", "none"] = "icp"
     icp_distance: float = 0.05
-    icp_pivot: Literal["origin", "centroid"] = "origin"
+    icp_pivot: Literal["origin", "centroid"] = "centroid"
     match_color: MatchColorConfig = field(default_factory=MatchColorConfig)
     combine: Literal["hypotheses", "matches"] = "hypotheses"
     learned_evaluation: Literal["auto", "patch", "dense"] = "auto"
