@@ -2,6 +2,9 @@
 
     python benchmarks/compare_runs.py RUN [RUN ...] [--methods fpfh,shot,rio] [--seed 0]
 
+A RUN written ``A+B`` pools the runs ``A`` and ``B`` into one (their instances joined per
+method; two data sets scored alike), named ``A+B`` in the tables.
+
 For every run folder (the ``--out`` of ``rio3d benchmark``) and method: recall at 10 cm /
 10 deg and 20 cm / 20 deg with a 95% bootstrap interval over instances, and the count of
 each failure cause. Then the margin between each pair of methods of one run, and between
@@ -24,10 +27,20 @@ B = 4000
 
 
 def load(run: Path, method: str) -> dict[tuple[str, int], dict] | None:
-    p = run / method / "instances.json"
-    if not p.is_file():
-        return None
-    return {(r["rescan"], r["instance"]): r for r in json.loads(p.read_text())}
+    """One method's instances of a run folder, or of runs pooled with ``+``, keyed by
+    (rescan, instance); None where no folder of the run has that method."""
+    out: dict[tuple[str, int], dict] = {}
+    found = False
+    for part in str(run).split("+"):
+        p = Path(part) / method / "instances.json"
+        if p.is_file():
+            found = True
+            out.update({(r["rescan"], r["instance"]): r for r in json.loads(p.read_text())})
+    return out if found else None
+
+
+def name(run: Path) -> str:
+    return "+".join(Path(part).name for part in str(run).split("+"))
 
 
 def interval(x: np.ndarray, seed: int) -> tuple[float, float, float]:
@@ -44,7 +57,7 @@ def fmt(t: tuple[float, float, float]) -> str:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("runs", type=Path, nargs="+", help="benchmark output folders")
+    ap.add_argument("runs", type=Path, nargs="+", help="benchmark output folders; A+B pools two")
     ap.add_argument("--methods", default="fpfh,shot,rio", help="methods to report")
     ap.add_argument("--seed", type=int, default=0, help="bootstrap seed")
     args = ap.parse_args()
@@ -59,7 +72,7 @@ def main() -> None:
         c10 = np.array([x["correct_10"] for x in r], float)
         c20 = np.array([x["correct_20"] for x in r], float)
         causes = [sum(x["cause"] == c for x in r) for c in CAUSES]
-        print(f"| {run.name} | {m} | {len(r)} | {fmt(interval(c10, args.seed))} | "
+        print(f"| {name(run)} | {m} | {len(r)} | {fmt(interval(c10, args.seed))} | "
               f"{fmt(interval(c20, args.seed))} | " + " | ".join(map(str, causes)) + " |")
     print("\nMargins at 20 cm, 20 deg (paired bootstrap over shared instances):\n")
     print("| A | B | shared instances | A - B (95% CI) |")
@@ -71,7 +84,7 @@ def main() -> None:
         if not keys:
             continue
         diff = np.array([float(a[k]["correct_20"]) - float(b[k]["correct_20"]) for k in keys])
-        print(f"| {ka[0].name}/{ka[1]} | {kb[0].name}/{kb[1]} | {len(keys)} | "
+        print(f"| {name(ka[0])}/{ka[1]} | {name(kb[0])}/{kb[1]} | {len(keys)} | "
               f"{fmt(interval(diff, args.seed))} |")
 
 
