@@ -164,6 +164,13 @@ VARIANTS: dict[str, tuple[str, dict]] = {
     "mask-top3-turn4-centroid": _stage(
         "ICP's rotations taken about the object's centroid, damped",
         {"icp_pivot": "centroid"}),
+    **{f"mask-top3-turn4-centroid-hold{w}": _stage(
+        f"ICP about the centroid, each refined pose held to its hypothesis along the motions "
+        f"the fit leaves free (weight {w}) instead of damped steps",
+        {"icp_pivot": "centroid", "icp_hold": float(w)}) for w in ("0.001", "0.003", "0.01")},
+    "mask-top3-turn4-centroid-keep-coarse": _stage(
+        "ICP about the centroid, and the 3 hypotheses before refinement competing too",
+        {"icp_pivot": "centroid", "verify.keep_coarse": True}),
     "mask-top3-turn4-soft-lo100": _stage(
         "the soft kernel, and RANSAC's 100 best hypotheses of each batch fitted again to "
         "their inliers before ranking", {"verify.kernel": "soft", "ransac.local_refits": 100}),

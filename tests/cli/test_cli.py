@@ -106,12 +106,14 @@ def test_pipeline_option_defaults_are_the_pipelines():
     for pivot in ("origin", "centroid"):
         args = parser.parse_args(["benchmark", "root", "--out", "o", "--icp-pivot", pivot])
         assert _reloc_config(args).icp_pivot == pivot
+    args = parser.parse_args(["benchmark", "root", "--out", "o", "--icp-hold", "0.003"])
+    assert _reloc_config(args).icp_hold == 0.003
     args = parser.parse_args(["benchmark", "root", "--out", "o", "--ransac-refits", "50",
                               "--ransac-min-hypotheses", "20000"])
     assert (_reloc_config(args).ransac.local_refits,
             _reloc_config(args).ransac.min_iterations) == (50, 20000)
     for bad in (["--verify-kernel", "gauss"], ["--verify-support", "-1"],
-                ["--icp-pivot", "middle"],
+                ["--icp-pivot", "middle"], ["--icp-hold", "-1"],
                 ["--ransac-refits", "-1"]):
         with pytest.raises(SystemExit):
             parser.parse_args(["benchmark", "root", "--out", "o", *bad])

@@ -156,3 +156,40 @@ def test_icp_pivots_agree_where_every_motion_is_constrained():
 
     with pytest.raises(UsageError, match="pivot"):
         icp_refine(src, target, nrm, np.eye(4), pivot="middle")
+
+
+def test_icp_hold_keeps_the_free_turn_of_its_start():
+    """With ``hold``, a cylinder started turned 20 degrees about its own axis (which fits
+    as well) and 1 cm off keeps that turn within 0.15 degree (damped steps alone let it
+    drift 0.3, about the origin 2.5), and comes back onto its axis; on the corner, where
+    every motion is constrained, the hold costs under 0.1 degree and 1 mm; a hold without
+    the centroid pivot, or below 0, is refused."""
+    import pytest
+
+    from rio3d.errors import UsageError
+
+    rng = np.random.default_rng(1)
+    pts, nrm = cylinder_points([4.0, 1.0, 0.8])
+    src = pts[rng.permutation(len(pts))[:300]] + rng.normal(0, 0.002, (300, 3))
+    centre = pts.mean(axis=0)
+    spin = axis_angle_matrix([0, 0, 1.0], np.radians(20.0))
+    start = make_transform(spin, centre - spin @ centre + [0.01, 0.0, 0.0])
+    T, fit = icp_refine(src, pts, nrm, start, 0.05, 30, pivot="centroid", hold=3e-3)
+    turn = np.degrees(np.arctan2(T[1, 0], T[0, 0]))
+    assert abs(turn - 20.0) < 0.15
+    moved = apply_transform(T, centre[None])[0]
+    assert np.linalg.norm(moved[:2] - centre[:2]) < 0.002 and fit > 0.95
+
+    pts, nrm = corner_points()
+    src = pts[::3] + [3.0, -2.0, 1.0]
+    target = pts + [3.0, -2.0, 1.0]
+    turn3, c = axis_angle_matrix([1.0, 2.0, 3.0], np.radians(3.0)), src.mean(axis=0)
+    off = make_transform(turn3, c - turn3 @ c + [0.02, -0.015, 0.01])
+    T, _ = icp_refine(apply_transform(off, src), target, nrm, np.eye(4), 0.08,
+                      pivot="centroid", hold=3e-3)
+    both = T @ off
+    angle = np.degrees(np.arccos(np.clip((np.trace(both[:3, :3]) - 1) / 2, -1, 1)))
+    assert angle < 0.1 and np.linalg.norm(apply_transform(both, c[None])[0] - c) < 0.001
+    for pivot, hold in (("origin", 1e-3), ("centroid", -1.0)):
+        with pytest.raises(UsageError, match="hold"):
+            icp_refine(src, target, nrm, np.eye(4), pivot=pivot, hold=hold)

@@ -410,3 +410,29 @@ def test_icp_pivot_reaches_the_refinement(monkeypatch, pivot):
         < 0.02
     with pytest.raises(UsageError, match="icp_pivot"):
         RelocalizerConfig(icp_pivot="middle")
+
+
+def test_icp_hold_reaches_the_refinement(monkeypatch):
+    """``RelocalizerConfig.icp_hold`` is the hold of every refinement of the pose stage;
+    one below 0, or one with the origin pivot, is refused."""
+    import rio3d.pose.relocalize as R
+
+    obj, ref, res, T = _chair_in_a_room()
+    seen = []
+    real = R.icp_refine_many
+
+    def spy(*args, **kw):
+        seen.append(kw.get("hold"))
+        return real(*args, **kw)
+
+    monkeypatch.setattr(R, "icp_refine_many", spy)
+    src = obj[::7]
+    pose = Relocalizer(make_descriptor("fpfh"), RelocalizerConfig(icp_hold=3e-3)).estimate_pose(
+        ref, obj, [(src, apply_transform(T, src))], res, instance=1)
+    assert seen and set(seen) == {3e-3}
+    c = obj.mean(axis=0, keepdims=True)
+    assert float(np.linalg.norm(apply_transform(pose.transform, c) - apply_transform(T, c))) \
+        < 0.02
+    for bad in ({"icp_hold": -1.0}, {"icp_hold": 1e-3, "icp_pivot": "origin"}):
+        with pytest.raises(UsageError, match="icp_hold"):
+            RelocalizerConfig(**bad)

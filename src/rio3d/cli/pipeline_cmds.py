@@ -25,6 +25,7 @@ def _reloc_config(args: argparse.Namespace):
     cfg.keypoints.target_spacing = args.rescan_spacing
     cfg.refine = args.refine
     cfg.icp_pivot = args.icp_pivot
+    cfg.icp_hold = args.icp_hold
     cfg.ransac.seed = args.seed
     cfg.k = args.k
     cfg.mutual = args.mutual
@@ -200,6 +201,7 @@ class _DEFAULT:
     verify_kernel = "hard"
     verify_support = 0.0
     icp_pivot = "centroid"
+    icp_hold = 0.0
     ransac_min_hypotheses = 0
     ransac_refits = 0
     match_color = 5.0
@@ -245,6 +247,11 @@ def _add_pipeline_options(p: argparse.ArgumentParser) -> None:
                         "object's points, damped steps: an object whose fit leaves a turn free, "
                         "a vase, is not carried off) or origin (the scan's frame, as before) "
                         f"(default {_DEFAULT.icp_pivot})")
+    p.add_argument("--icp-hold", type=non_negative_float, default=_DEFAULT.icp_hold,
+                   metavar="W", help="with --icp-pivot centroid, hold each refined pose to its "
+                   "hypothesis along the motions the fit leaves free, with this weight per "
+                   "paired point, instead of damping the steps (0: off; default "
+                   f"{_DEFAULT.icp_hold:g})")
     p.add_argument("--hypotheses", choices=("gravity", "6dof"), default=_DEFAULT.hypotheses,
                    help="gravity: RANSAC fits a turn about the vertical from 2-point samples "
                         "(ICP then allows tilts); 6dof: any rotation from 3-point samples "

@@ -15,7 +15,9 @@ from typing import Literal
 
 import numpy as np
 from scipy.spatial import cKDTree
+from scipy.spatial.transform import Rotation
 
+from rio3d.errors import UsageError
 from rio3d.geometry.rotations import axis_angle_matrix
 from rio3d.geometry.transforms import apply_transform, make_transform
 from rio3d.utils.config import check_choice
@@ -31,8 +33,8 @@ gradient does)."""
 def icp_refine(source_points: np.ndarray, target_points: np.ndarray,
                target_normals: np.ndarray, init: np.ndarray, max_distance: float = 0.05,
                iterations: int = 30, tree: cKDTree | None = None,
-               tolerance: float = 1e-6, pivot: Literal["origin", "centroid"] = "origin"
-               ) -> tuple[np.ndarray, float]:
+               tolerance: float = 1e-6, pivot: Literal["origin", "centroid"] = "origin",
+               hold: float = 0.0) -> tuple[np.ndarray, float]:
     """Point-to-plane ICP from ``init``.
 
     Each iteration pairs every moved source point with its nearest target point within
@@ -53,29 +55,42 @@ def icp_refine(source_points: np.ndarray, target_points: np.ndarray,
     ``RelocalizerConfig.icp_pivot``; the scans' alignment and the generator's fits keep the
     origin.
 
+    ``hold`` (with ``pivot="centroid"`` only; 0 is off) holds the pose to ``init`` along the
+    motions the fit leaves free, in place of the step damping: each step minimises the
+    point-to-plane residuals plus ``hold`` times the number of paired points times the
+    squared motion from ``init`` (the turn, weighted by the paired points' mean squared
+    distance from their centroid, and the centroid's shift). Along a constrained motion the
+    fit's pull dominates and the pose ends within about ``hold`` of the fit's share of its
+    motion from ``init``; along a free one (a vase's turn about its axis) the pose stays
+    where ``init`` put it, where damping only slows its drift.
+
     Returns:
         ``(transform, fitness)``: fitness is the share of source points with a target point
         within ``max_distance`` at the end.
     """
     return icp_refine_many(source_points, target_points, target_normals, [init],
-                           max_distance, iterations, tree, tolerance, pivot)[0]
+                           max_distance, iterations, tree, tolerance, pivot, hold)[0]
 
 
 def icp_refine_many(source_points: np.ndarray, target_points: np.ndarray,
                     target_normals: np.ndarray, inits: Sequence[np.ndarray],
                     max_distance: float = 0.05, iterations: int = 30,
                     tree: cKDTree | None = None, tolerance: float = 1e-6,
-                    pivot: Literal["origin", "centroid"] = "origin"
+                    pivot: Literal["origin", "centroid"] = "origin", hold: float = 0.0
                     ) -> list[tuple[np.ndarray, float]]:
     """:func:`icp_refine` of the same points from each of several starting poses, with the
     same results: the poses still iterating share one nearest-neighbour query per
     iteration, which costs less than one query each."""
     check_choice("icp_refine", "pivot", pivot, ("origin", "centroid"))
+    if hold < 0 or (hold > 0 and pivot != "centroid"):
+        raise UsageError(f"icp_refine: hold must be >= 0, and needs pivot='centroid' "
+                         f"(got hold={hold}, pivot={pivot!r})")
     P = np.asarray(source_points, dtype=np.float64)
     Q = np.asarray(target_points, dtype=np.float64)
     N = np.asarray(target_normals, dtype=np.float64)
     tree = tree or cKDTree(Q)
     Ts = [np.asarray(T, dtype=np.float64).copy() for T in inits]
+    starts = [T.copy() for T in Ts]
     n = len(P)
     if n == 0 or not Ts:
         return [(T, 0.0) for T in Ts]
@@ -95,9 +110,15 @@ def icp_refine_many(source_points: np.ndarray, target_points: np.ndarray,
             r = np.einsum("ij,ij->i", p - q, nn)
             c = p.mean(axis=0) if pivot == "centroid" else np.zeros(3)
             J = np.concatenate([np.cross(p - c, nn), nn], axis=1)
-            A = J.T @ J
-            A = A + (1e-9 if pivot == "origin" else _DAMP * np.trace(A) / 6) * np.eye(6)
-            x = -np.linalg.solve(A, J.T @ r)
+            A, b = J.T @ J, J.T @ r
+            if hold > 0:
+                S = hold * len(p) * np.r_[np.full(3, ((p - c) ** 2).sum(axis=1).mean()),
+                                          np.ones(3)]
+                A = A + np.diag(S) + 1e-9 * np.eye(6)
+                b = b + S * _motion_from(starts[h], Ts[h], P[ok].mean(axis=0))
+            else:
+                A = A + (1e-9 if pivot == "origin" else _DAMP * np.trace(A) / 6) * np.eye(6)
+            x = -np.linalg.solve(A, b)
             w, t = x[:3], x[3:]
             ang = float(np.linalg.norm(w))
             R = axis_angle_matrix(w, ang) if ang > 0 else np.eye(3)
@@ -110,6 +131,13 @@ def icp_refine_many(source_points: np.ndarray, target_points: np.ndarray,
                       distance_upper_bound=max_distance)
     found = np.isfinite(d).reshape(len(Ts), n)
     return [(T, float(found[h].mean())) for h, T in enumerate(Ts)]
+
+
+def _motion_from(start: np.ndarray, T: np.ndarray, point: np.ndarray) -> np.ndarray:
+    """The motion from pose ``start`` to pose ``T`` as ICP's step vector: the rotation
+    vector of the turn, and the shift of ``point`` (source coordinates)."""
+    turn = Rotation.from_matrix(T[:3, :3] @ start[:3, :3].T).as_rotvec()
+    return np.r_[turn, T[:3, :3] @ point + T[:3, 3] - (start[:3, :3] @ point + start[:3, 3])]
 
 
 def vertex_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:

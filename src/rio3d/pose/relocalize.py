@@ -106,6 +106,9 @@ class RelocalizerConfig:
             default: the object's points, with damped steps, so that an object whose fit
             leaves a turn free, a vase, is not carried off) or ``origin`` (the scan's frame,
             the first waves'; :func:`~rio3d.geometry.icp.icp_refine`).
+        icp_hold: with ``icp_pivot="centroid"``, > 0 holds each refined pose to its
+            hypothesis along the motions the fit leaves free (this weight per paired point,
+            in place of the step damping; :func:`~rio3d.geometry.icp.icp_refine`); 0: off.
         combine: for a combination of descriptors, ``hypotheses`` (RANSAC on each
             descriptor's matches, the verification chooses among all their hypotheses) or
             ``matches`` (one RANSAC on the union of the matches).
@@ -153,6 +156,7 @@ class RelocalizerConfig:
     refine: Literal["icp", "none"] = "icp"
     icp_distance: float = 0.05
     icp_pivot: Literal["origin", "centroid"] = "centroid"
+    icp_hold: float = 0.0
     match_color: MatchColorConfig = field(default_factory=MatchColorConfig)
     combine: Literal["hypotheses", "matches"] = "hypotheses"
     learned_evaluation: Literal["auto", "patch", "dense"] = "auto"
@@ -170,6 +174,9 @@ class RelocalizerConfig:
         so that a config changed after it was made is checked too."""
         check_choice("RelocalizerConfig", "refine", self.refine, ("icp", "none"))
         check_choice("RelocalizerConfig", "icp_pivot", self.icp_pivot, ("origin", "centroid"))
+        if self.icp_hold < 0 or (self.icp_hold > 0 and self.icp_pivot != "centroid"):
+            raise UsageError("RelocalizerConfig.icp_hold must be >= 0, and needs icp_pivot "
+                             f"'centroid' (got {self.icp_hold}, {self.icp_pivot!r})")
         check_choice("RelocalizerConfig", "combine", self.combine, ("hypotheses", "matches"))
         check_choice("RelocalizerConfig", "learned_evaluation", self.learned_evaluation,
                      ("auto", "patch", "dense"))
@@ -568,7 +575,7 @@ class Relocalizer:
         if icp:
             with self.timer("refine"):
                 fits = icp_refine_many(obj, pts, nrm, [T for T, _ in fits], cfg.icp_distance,
-                                       tree=tree, pivot=cfg.icp_pivot)
+                                       tree=tree, pivot=cfg.icp_pivot, hold=cfg.icp_hold)
             if len(fits) > 1 or self.search is not None:  # score the refined poses again
                 again = scores([T for T, _ in fits])
                 if votes is not None:
