@@ -385,10 +385,12 @@ def test_keep_coarse_lets_a_hypothesis_beat_its_refinement(monkeypatch, keep):
     assert pose.scored is not None and len(pose.scored) % (5 if keep else 4) == 0
 
 
-@pytest.mark.parametrize("pivot", ["origin", "centroid"])
-def test_icp_pivot_reaches_the_refinement(monkeypatch, pivot):
-    """``RelocalizerConfig.icp_pivot`` is the pivot of every refinement of the pose stage;
-    an unknown one is refused."""
+@pytest.mark.parametrize("settings", [{"icp_pivot": "origin"}, {"icp_pivot": "centroid"},
+                                      {"icp_pivot": "centroid", "icp_hold": 3e-3}])
+def test_icp_settings_reach_the_refinement(monkeypatch, settings):
+    """``RelocalizerConfig.icp_pivot`` and ``icp_hold`` are the pivot and the hold of every
+    refinement of the pose stage; an unknown pivot, a hold below 0 and a hold with the
+    origin pivot are refused."""
     import rio3d.pose.relocalize as R
 
     obj, ref, res, T = _chair_in_a_room()
@@ -396,43 +398,19 @@ def test_icp_pivot_reaches_the_refinement(monkeypatch, pivot):
     real = R.icp_refine_many
 
     def spy(*args, **kw):
-        seen.append(kw.get("pivot"))
+        seen.append((kw.get("pivot"), kw.get("hold")))
         return real(*args, **kw)
 
     monkeypatch.setattr(R, "icp_refine_many", spy)
     src = obj[::7]
-    cfg = RelocalizerConfig(icp_pivot=pivot)
+    cfg = RelocalizerConfig(**settings)
     pose = Relocalizer(make_descriptor("fpfh"), cfg).estimate_pose(
         ref, obj, [(src, apply_transform(T, src))], res, instance=1)
-    assert seen and set(seen) == {pivot}
+    assert seen and set(seen) == {(settings["icp_pivot"], settings.get("icp_hold", 0.0))}
     c = obj.mean(axis=0, keepdims=True)
     assert float(np.linalg.norm(apply_transform(pose.transform, c) - apply_transform(T, c))) \
         < 0.02
-    with pytest.raises(UsageError, match="icp_pivot"):
-        RelocalizerConfig(icp_pivot="middle")
-
-
-def test_icp_hold_reaches_the_refinement(monkeypatch):
-    """``RelocalizerConfig.icp_hold`` is the hold of every refinement of the pose stage;
-    one below 0, or one with the origin pivot, is refused."""
-    import rio3d.pose.relocalize as R
-
-    obj, ref, res, T = _chair_in_a_room()
-    seen = []
-    real = R.icp_refine_many
-
-    def spy(*args, **kw):
-        seen.append(kw.get("hold"))
-        return real(*args, **kw)
-
-    monkeypatch.setattr(R, "icp_refine_many", spy)
-    src = obj[::7]
-    pose = Relocalizer(make_descriptor("fpfh"), RelocalizerConfig(icp_hold=3e-3)).estimate_pose(
-        ref, obj, [(src, apply_transform(T, src))], res, instance=1)
-    assert seen and set(seen) == {3e-3}
-    c = obj.mean(axis=0, keepdims=True)
-    assert float(np.linalg.norm(apply_transform(pose.transform, c) - apply_transform(T, c))) \
-        < 0.02
-    for bad in ({"icp_hold": -1.0}, {"icp_hold": 1e-3, "icp_pivot": "origin"}):
-        with pytest.raises(UsageError, match="icp_hold"):
+    for bad, name in (({"icp_pivot": "middle"}, "icp_pivot"), ({"icp_hold": -1.0}, "icp_hold"),
+                      ({"icp_hold": 1e-3, "icp_pivot": "origin"}, "icp_hold")):
+        with pytest.raises(UsageError, match=name):
             RelocalizerConfig(**bad)
