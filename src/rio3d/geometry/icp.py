@@ -59,10 +59,11 @@ def icp_refine(source_points: np.ndarray, target_points: np.ndarray,
     motions the fit leaves free, in place of the step damping: each step minimises the
     point-to-plane residuals plus ``hold`` times the number of paired points times the
     squared motion from ``init`` (the turn, weighted by the paired points' mean squared
-    distance from their centroid, and the centroid's shift). Along a constrained motion the
-    fit's pull dominates and the pose ends within about ``hold`` of the fit's share of its
-    motion from ``init``; along a free one (a vase's turn about its axis) the pose stays
-    where ``init`` put it, where damping only slows its drift.
+    distance from their centroid, and the centroid's shift). Along a motion the fit
+    constrains, its pull dominates: the pose stops short of the fit's own end by a few times
+    ``hold`` of its motion from ``init`` (about 1% at 0.003, for points spread evenly about
+    their centroid). Along a free one (a vase's turn about its axis) the pose stays where
+    ``init`` put it, where damping only slows its drift.
 
     Returns:
         ``(transform, fitness)``: fitness is the share of source points with a target point
