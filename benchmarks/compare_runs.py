@@ -40,6 +40,7 @@ def load(run: Path, method: str) -> dict[tuple[str, int], dict] | None:
 
 
 def name(run: Path) -> str:
+    """A run's name in the tables: its folder's, or the pooled folders' joined by ``+``."""
     return "+".join(Path(part).name for part in str(run).split("+"))
 
 

@@ -167,7 +167,7 @@ VARIANTS: dict[str, tuple[str, dict]] = {
     **{f"mask-top3-turn4-centroid-hold{w}": _stage(
         f"ICP about the centroid, each refined pose held to its hypothesis along the motions "
         f"the fit leaves free (weight {w}) instead of damped steps",
-        {"icp_pivot": "centroid", "icp_hold": float(w)}) for w in ("0.001", "0.003", "0.01")},
+        {"icp_pivot": "centroid", "icp_hold": float(w)}) for w in ("0.003",)},
     "mask-top3-turn4-centroid-keep-coarse": _stage(
         "ICP about the centroid, and the 3 hypotheses before refinement competing too",
         {"icp_pivot": "centroid", "verify.keep_coarse": True}),

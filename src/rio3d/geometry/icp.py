@@ -82,10 +82,7 @@ def icp_refine_many(source_points: np.ndarray, target_points: np.ndarray,
     """:func:`icp_refine` of the same points from each of several starting poses, with the
     same results: the poses still iterating share one nearest-neighbour query per
     iteration, which costs less than one query each."""
-    check_choice("icp_refine", "pivot", pivot, ("origin", "centroid"))
-    if hold < 0 or (hold > 0 and pivot != "centroid"):
-        raise UsageError(f"icp_refine: hold must be >= 0, and needs pivot='centroid' "
-                         f"(got hold={hold}, pivot={pivot!r})")
+    check_icp_settings("icp_refine", pivot, hold)
     P = np.asarray(source_points, dtype=np.float64)
     Q = np.asarray(target_points, dtype=np.float64)
     N = np.asarray(target_normals, dtype=np.float64)
@@ -110,11 +107,11 @@ def icp_refine_many(source_points: np.ndarray, target_points: np.ndarray,
             p, q, nn = moved[slot][ok], Q[jj], N[jj]
             r = np.einsum("ij,ij->i", p - q, nn)
             c = p.mean(axis=0) if pivot == "centroid" else np.zeros(3)
-            J = np.concatenate([np.cross(p - c, nn), nn], axis=1)
+            arm = p - c
+            J = np.concatenate([np.cross(arm, nn), nn], axis=1)
             A, b = J.T @ J, J.T @ r
             if hold > 0:
-                S = hold * len(p) * np.r_[np.full(3, ((p - c) ** 2).sum(axis=1).mean()),
-                                          np.ones(3)]
+                S = hold * len(p) * np.r_[np.full(3, (arm ** 2).sum(axis=1).mean()), np.ones(3)]
                 A = A + np.diag(S) + 1e-9 * np.eye(6)
                 b = b + S * _motion_from(starts[h], Ts[h], P[ok].mean(axis=0))
             else:
@@ -132,6 +129,16 @@ def icp_refine_many(source_points: np.ndarray, target_points: np.ndarray,
                       distance_upper_bound=max_distance)
     found = np.isfinite(d).reshape(len(Ts), n)
     return [(T, float(found[h].mean())) for h, T in enumerate(Ts)]
+
+
+def check_icp_settings(owner: str, pivot: str, hold: float, names: tuple[str, str] =
+                       ("pivot", "hold")) -> None:
+    """Refuse an unknown pivot, a hold below 0, and a hold without the centroid pivot
+    (:class:`~rio3d.errors.UsageError`, naming ``owner`` and the settings' ``names``)."""
+    check_choice(owner, names[0], pivot, ("origin", "centroid"))
+    if hold < 0 or (hold > 0 and pivot != "centroid"):
+        raise UsageError(f"{owner}.{names[1]} must be >= 0, and needs {names[0]} 'centroid' "
+                         f"(got {hold}, {pivot!r})")
 
 
 def _motion_from(start: np.ndarray, T: np.ndarray, point: np.ndarray) -> np.ndarray:

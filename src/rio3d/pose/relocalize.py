@@ -20,7 +20,7 @@ import numpy as np
 from rio3d.descriptors.base import Descriptor
 from rio3d.descriptors.store import FeatureStore, feature_key
 from rio3d.errors import UsageError
-from rio3d.geometry.icp import icp_refine_many
+from rio3d.geometry.icp import check_icp_settings, icp_refine_many
 from rio3d.geometry.transforms import apply_transform, turn_about
 from rio3d.pose.changes import UNEXPLAINED, ChangeConfig, SceneChanges
 from rio3d.pose.matching import MatchColorConfig, first_per_source, match_features
@@ -173,10 +173,8 @@ class RelocalizerConfig:
         the wrong place (:class:`~rio3d.errors.UsageError`). Also run by the re-localizer,
         so that a config changed after it was made is checked too."""
         check_choice("RelocalizerConfig", "refine", self.refine, ("icp", "none"))
-        check_choice("RelocalizerConfig", "icp_pivot", self.icp_pivot, ("origin", "centroid"))
-        if self.icp_hold < 0 or (self.icp_hold > 0 and self.icp_pivot != "centroid"):
-            raise UsageError("RelocalizerConfig.icp_hold must be >= 0, and needs icp_pivot "
-                             f"'centroid' (got {self.icp_hold}, {self.icp_pivot!r})")
+        check_icp_settings("RelocalizerConfig", self.icp_pivot, self.icp_hold,
+                           ("icp_pivot", "icp_hold"))
         check_choice("RelocalizerConfig", "combine", self.combine, ("hypotheses", "matches"))
         check_choice("RelocalizerConfig", "learned_evaluation", self.learned_evaluation,
                      ("auto", "patch", "dense"))
