@@ -168,6 +168,10 @@ VARIANTS: dict[str, tuple[str, dict]] = {
         f"ICP about the centroid, each refined pose held to its hypothesis along the motions "
         f"the fit leaves free (weight {w}) instead of damped steps",
         {"icp_pivot": "centroid", "icp_hold": float(w)}) for w in ("0.003",)},
+    **{f"mask-top3-turn4-centroid-stay{d}": _stage(
+        f"ICP about the centroid, and the pair's alignment (the object where it was) and "
+        f"that pose refined by ICP within {d} m among the hypotheses",
+        {"icp_pivot": "centroid", "verify.stay": float(d)}) for d in ("0.05", "0.15")},
     "mask-top3-turn4-centroid-keep-coarse": _stage(
         "ICP about the centroid, and the 3 hypotheses before refinement competing too",
         {"icp_pivot": "centroid", "verify.keep_coarse": True}),
@@ -233,7 +237,7 @@ def _stamp(root: Path, method: str, reference: str, rescan: str, cfg: Relocalize
 
 def cached_matches(ds: Dataset, method: str, reference: str, rescan: str, cache: Path,
                    geoms: dict, masked: bool = False, matching: str = "plain",
-                   features: Path | None = None) -> dict:
+                   features: Path | None = None, rescan_spacing: float | None = None) -> dict:
     """Each instance's object points and matches for one pair, computed once (a cache file
     whose stamp differs is computed again). ``matching``: ``plain`` matches without the
     colour gate (``RelocalizerConfig.match_color``) and describes the object once, as when
@@ -242,13 +246,16 @@ def cached_matches(ds: Dataset, method: str, reference: str, rescan: str, cache:
     ``RelocalizerConfig.learned_turns``). ``masked``: with the change masks
     (``RelocalizerConfig.changes``), kept in the record as ``changes``. Features are kept in
     ``features`` (default ``cache/features``; :mod:`rio3d.descriptors.store`), so the
-    masked matches reuse the unmasked ones' features."""
+    masked matches reuse the unmasked ones' features. ``rescan_spacing``: the rescan's
+    keypoint cell (``KeypointConfig.target_spacing``; default the pipeline's)."""
     from rio3d.descriptors import make_descriptor
     from rio3d.descriptors.store import FeatureStore
     from rio3d.pose.pipeline import index_rescan
 
     cfg = RelocalizerConfig()
     cfg.changes.mode = "mask" if masked else "off"
+    if rescan_spacing is not None:
+        cfg.keypoints.target_spacing = rescan_spacing
     if matching == "plain":  # the matches as the earlier variants were chosen on
         cfg.match_color.angle = None
         cfg.learned_turns = 1
@@ -345,6 +352,10 @@ def main(argv: list[str] | None = None) -> int:
                          "descriptors) (default plain)")
     ap.add_argument("--feature-cache", type=Path, default=None,
                     help="where features are kept (default CACHE/features)")
+    ap.add_argument("--rescan-spacing", type=float, default=None, metavar="M",
+                    help="the rescan's keypoint cell for the cached matches (metres; default "
+                         "the pipeline's). The matches' stamp includes it, so give each "
+                         "spacing its own --cache")
     ap.add_argument("--seeds", nargs="+", type=int, default=[0],
                     help="RANSAC seeds: each variant runs with each, and with several its mean "
                          "right count is printed, which tells a setting's gain from the pose "
@@ -368,7 +379,8 @@ def main(argv: list[str] | None = None) -> int:
         kinds = sorted({_masked(VARIANTS[n][1]) for n in args.variants})
         records = {masked: [[cached_matches(ds, m, ref, rid, args.cache,
                                             _scene_geometries(geoms, ref), masked,
-                                            args.matching, args.feature_cache)
+                                            args.matching, args.feature_cache,
+                                            args.rescan_spacing)
                              for m in method.split("+")]
                             for ref, rid in tqdm(pairs, desc=f"{method} matches"
                                                  f"{' (masked)' if masked else ''}",

@@ -103,6 +103,8 @@ def test_pipeline_option_defaults_are_the_pipelines():
         ("soft", 0.2)
     args = parser.parse_args(["benchmark", "root", "--out", "o", "--verify-keep-coarse"])
     assert _reloc_config(args).verify.keep_coarse
+    args = parser.parse_args(["benchmark", "root", "--out", "o", "--verify-stay", "0.15"])
+    assert _reloc_config(args).verify.stay == 0.15
     for pivot in ("origin", "centroid"):
         args = parser.parse_args(["benchmark", "root", "--out", "o", "--icp-pivot", pivot])
         assert _reloc_config(args).icp_pivot == pivot
@@ -113,7 +115,7 @@ def test_pipeline_option_defaults_are_the_pipelines():
     assert (_reloc_config(args).ransac.local_refits,
             _reloc_config(args).ransac.min_iterations) == (50, 20000)
     for bad in (["--verify-kernel", "gauss"], ["--verify-support", "-1"],
-                ["--icp-pivot", "middle"], ["--icp-hold", "-1"],
+                ["--icp-pivot", "middle"], ["--icp-hold", "-1"], ["--verify-stay", "-0.1"],
                 ["--ransac-refits", "-1"]):
         with pytest.raises(SystemExit):
             parser.parse_args(["benchmark", "root", "--out", "o", *bad])
@@ -125,7 +127,8 @@ def test_pipeline_option_defaults_are_the_pipelines():
     cfg = _reloc_config(parser.parse_args(["benchmark", "root", "--out", "o",
                                            "--paper-pose"]))
     assert (cfg.ransac.dof, cfg.candidates, cfg.refine, cfg.verify.refine_top,
-            cfg.learned_turns, cfg.verify.tie_margin) == (6, 1, "none", 0, 1, 0)
+            cfg.learned_turns, cfg.verify.tie_margin, cfg.verify.stay) == \
+        (6, 1, "none", 0, 1, 0, 0)
 
 
 def test_combined_methods_are_checked_part_by_part():

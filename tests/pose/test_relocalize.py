@@ -414,3 +414,29 @@ def test_icp_settings_reach_the_refinement(monkeypatch, settings):
                       ({"icp_hold": 1e-3, "icp_pivot": "origin"}, "icp_hold")):
         with pytest.raises(UsageError, match=name):
             RelocalizerConfig(**bad)
+
+
+def test_stay_finds_a_nudged_object_that_the_matches_miss():
+    """The chair nudged 4 cm from the wall and turned 2 degrees about its corner (the
+    motions its planes pin down), and every match pointing 1.2 m away along the wall (a
+    look-alike): RANSAC's pose is wrong; with ``VerifyConfig.stay`` the pose where the chair
+    was, refined by ICP, joins the hypotheses and wins."""
+    from rio3d.pose.changes import SceneChanges
+
+    obj, ref, _, _ = _chair_in_a_room()
+    room = ref.vertices[len(obj):]
+    T = make_transform(rotation_z(np.radians(2)), [0.04, 0.0, 0.0])
+    res = SceneGeometry(np.concatenate([apply_transform(T, obj), room]))
+    wrong = make_transform(translation=[0.0, 1.2, 0.0])
+    src = obj[::7]
+    changes = SceneChanges(np.eye(4), 1.0, np.zeros(0, int), np.full(len(res.cloud()[0]), -1))
+    errs = []
+    for stay in (0.0, 0.1):
+        cfg = RelocalizerConfig(verify=VerifyConfig("free-space", refine_top=3, turns=4,
+                                                    stay=stay))
+        pose = Relocalizer(make_descriptor("fpfh"), cfg).estimate_pose(
+            ref, obj, [(src, apply_transform(wrong, src))], res, instance=1, changes=changes)
+        c = obj.mean(axis=0, keepdims=True)
+        errs.append(float(np.linalg.norm(apply_transform(pose.transform, c)
+                                         - apply_transform(T, c))))
+    assert errs[0] > 0.5 and errs[1] < 0.01

@@ -84,7 +84,7 @@ def test_free_space_picks_the_right_hypothesis_where_the_share_ties():
 @pytest.mark.parametrize("kwargs", [{"score": "volume"}, {"normal_cos": 2.0},
                                     {"free_weight": -1.0}, {"refine_top": -1},
                                     {"turns": 0}, {"tie_margin": -0.1}, {"kernel": "gauss"},
-                                    {"support_weight": -0.5}])
+                                    {"support_weight": -0.5}, {"stay": -0.1}])
 def test_modes_are_validated(kwargs):
     with pytest.raises(UsageError, match="VerifyConfig"):
         VerifyConfig(**kwargs)
@@ -205,3 +205,26 @@ def test_match_support_counts_each_object_keypoint_once():
     Ts = np.stack([make_transform(translation=shift), np.eye(4)])
     np.testing.assert_allclose(match_support(Ts, src, tgt, 0.05), [2 / 3, 0])
     assert match_support(Ts, np.zeros((0, 3)), np.zeros((0, 3)), 0.05).tolist() == [0, 0]
+
+
+def test_stay_hypotheses_are_the_still_pose_and_its_nudge():
+    """A corner (floor and two walls) nudged 4 cm and turned 3 degrees in the rescan, whose
+    frame the alignment maps the reference to: the first hypothesis is the alignment itself,
+    the second finds the nudge by ICP; each carries the mask of the matches it agrees with."""
+    from rio3d.pose.verify import stay_hypotheses
+
+    corner = np.concatenate([grid((0, 0, 0), (0.4, 0.4, 0)), grid((0, 0, 0), (0, 0.4, 0.4)),
+                             grid((0, 0, 0), (0.4, 0, 0.4))])
+    align = make_transform(rotation_z(0.5), [1.0, -2.0, 0.0])
+    nudge = make_transform(rotation_z(np.radians(3)), [0.04, -0.02, 0.0])
+    truth = align @ nudge
+    rescan = apply_transform(truth, corner)
+    normals = np.zeros_like(corner)
+    normals[:441, 2], normals[441:882, 0], normals[882:, 1] = 1, 1, 1
+    src = corner[:3]
+    tgt = np.concatenate([apply_transform(truth, src[:2]), apply_transform(align, src[2:])])
+    (still, m0), (found, m1) = stay_hypotheses(corner, align, rescan, normals @ truth[:3, :3].T,
+                                               0.1, src, tgt, 0.02)
+    np.testing.assert_array_equal(still, align)
+    np.testing.assert_allclose(found, truth, atol=2e-3)
+    assert m0.tolist() == [False, False, True] and m1.tolist() == [True, True, False]

@@ -42,6 +42,7 @@ def _reloc_config(args: argparse.Namespace):
     cfg.verify.kernel = args.verify_kernel
     cfg.verify.support_weight = args.verify_support
     cfg.verify.keep_coarse = args.verify_keep_coarse
+    cfg.verify.stay = args.verify_stay
     cfg.match_color.angle = args.match_color or None
     cfg.match_color.neighbours = args.match_color_neighbours
     cfg.match_color.radius = args.match_color_radius
@@ -58,7 +59,7 @@ def _reloc_config(args: argparse.Namespace):
         cfg.match_color.angle = cfg.verify.color_angle = None
         cfg.learned_turns, cfg.verify.tie_margin = 1, 0.0
         cfg.verify.kernel, cfg.verify.support_weight = "hard", 0.0
-        cfg.verify.keep_coarse = False
+        cfg.verify.keep_coarse, cfg.verify.stay = False, 0.0
         cfg.ransac.min_iterations = cfg.ransac.local_refits = 0
     cfg.validate()
     return cfg
@@ -200,6 +201,7 @@ class _DEFAULT:
     verify_tie = 0.0
     verify_kernel = "hard"
     verify_support = 0.0
+    verify_stay = 0.0
     icp_pivot = "centroid"
     icp_hold = 0.0
     ransac_min_hypotheses = 0
@@ -328,6 +330,12 @@ def _add_pipeline_options(p: argparse.ArgumentParser) -> None:
                    help="the hypotheses before ICP compete in the choice too, with their "
                         "scores before refinement (ICP sometimes slides a right hypothesis "
                         "off); off by default")
+    p.add_argument("--verify-stay", type=non_negative_float, default=_DEFAULT.verify_stay,
+                   metavar="M",
+                   help="add two hypotheses that need no matches: the object where it was "
+                        "(the pair's alignment) and that pose refined by ICP within M metres "
+                        f"(an object nudged in place) (default {_DEFAULT.verify_stay:g}: off; "
+                        "needs --changes mask)")
     p.add_argument("--changes", choices=("mask", "off"), default=_DEFAULT.changes,
                    help="mask: align the pair's scans (FPFH and RANSAC on the whole rooms, "
                         "no ground truth) and keep each object off rescan surface that another "
@@ -337,7 +345,8 @@ def _add_pipeline_options(p: argparse.ArgumentParser) -> None:
                    help="the paper's pose stage: 6-DoF RANSAC's own choice, no ICP (overrides "
                         "--hypotheses, --candidates, --verify-refine, --verify-turns, --changes, "
                         "--match-color, --verify-color, --verify-tie, --verify-kernel, "
-                        "--verify-support, --verify-keep-coarse, --ransac-min-hypotheses, "
+                        "--verify-support, --verify-keep-coarse, --verify-stay, "
+                        "--ransac-min-hypotheses, "
                         "--ransac-refits, --learned-turns and --refine)")
     p.add_argument("--learned-evaluation", choices=("auto", "patch", "dense"),
                    default=_DEFAULT.learned_evaluation,

@@ -32,6 +32,7 @@ from rio3d.pose.verify import (
     hypothesis_scores,
     least_turned,
     match_support,
+    stay_hypotheses,
 )
 from rio3d.utils.config import check_choice
 from rio3d.utils.device import DEVICES, PRECISIONS
@@ -494,6 +495,11 @@ class Relocalizer:
                           len(src), keypoints, 0.0, first_T.copy(), (src, tgt))
         cands = [c for r in results if r.success for c in r.candidates]
         obj = uniform_keypoints(object_points, cfg.geometry.cloud_voxel)
+        if cfg.verify.stay > 0 and changes is not None:  # where it was, or nudged
+            with self.timer("refine"):
+                cands += stay_hypotheses(obj, changes.alignment, *geometry.cloud(),
+                                         cfg.verify.stay, src, tgt, cfg.ransac.threshold,
+                                         geometry.cloud_tree(), cfg.icp_pivot)
         obj_n = source.normals_at(obj) if cfg.verify.score == "free-space" else None
         allowed = None if changes is None else changes.allowed_cloud(int(instance))
         searched = []

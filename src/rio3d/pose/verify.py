@@ -88,6 +88,10 @@ class VerifyConfig:
             and its half turn, which a nearly symmetric object fits alike, the smaller turn
             is the likelier. 0 (the default), or no alignment: the best score wins. It did
             not gain on the reporting sets (docs/benchmarks.md, "Near ties").
+        stay: > 0 adds two hypotheses from the change masks' alignment: the pose of an
+            object that did not move, and that pose refined by ICP within ``stay`` metres
+            (an object nudged in place; :func:`stay_hypotheses`). They then compete like
+            RANSAC's. 0 (the default): off. Needs the change masks.
     """
 
     score: Literal["surface", "free-space"] = "surface"
@@ -103,6 +107,7 @@ class VerifyConfig:
     kernel: Literal["hard", "soft"] = "hard"
     support_weight: float = 0.0
     keep_coarse: bool = False
+    stay: float = 0.0
 
     def __post_init__(self) -> None:
         self.validate()
@@ -114,9 +119,9 @@ class VerifyConfig:
         if not -1 <= self.normal_cos <= 1:
             raise UsageError("VerifyConfig.normal_cos must lie in [-1, 1]")
         if min(self.free_range, self.free_weight, self.refine_top, self.tie_margin,
-               self.support_weight) < 0:
+               self.support_weight, self.stay) < 0:
             raise UsageError("VerifyConfig.free_range, .free_weight, .refine_top, "
-                             ".tie_margin and .support_weight must not be negative")
+                             ".tie_margin, .support_weight and .stay must not be negative")
         if self.turns < 1:
             raise UsageError("VerifyConfig.turns must be at least 1")
         if self.distance is not None and not self.distance > 0:
@@ -252,6 +257,29 @@ def hypothesis_scores(transforms: np.ndarray, points: np.ndarray, normals: np.nd
         on = near & agree & same_color(jj)
         out.append(float(np.mean(weight(d, on))) - cfg.free_weight * float(np.mean(free)))
     return np.array(out)
+
+
+def stay_hypotheses(points: np.ndarray, alignment: np.ndarray, target_points: np.ndarray,
+                    target_normals: np.ndarray, distance: float, source: np.ndarray,
+                    target: np.ndarray, threshold: float, tree: cKDTree | None = None,
+                    pivot: str = "centroid") -> list[tuple[np.ndarray, np.ndarray]]:
+    """Two hypotheses that need no matches: ``alignment`` (the reference-to-rescan pose of
+    an object that did not move, :mod:`rio3d.pose.changes`) and the same pose refined by
+    point-to-plane ICP of the object's ``points`` within ``distance`` (15 iterations, about
+    ``pivot``), where an object nudged by a few centimetres lies. Real objects often move
+    little (3RScan's change figures: a quarter of the moved objects turn by under 5
+    degrees), and RANSAC needs matches that such an object, next to what it was moved
+    against, may not get. Each comes as ``(transform, mask of the putative matches
+    source[i] -> target[i] within threshold of where it puts them)``, as RANSAC's do."""
+    from rio3d.geometry.icp import icp_refine
+
+    src = np.asarray(source, np.float64).reshape(-1, 3)
+    tgt = np.asarray(target, np.float64).reshape(-1, 3)
+    still = np.asarray(alignment, np.float64)
+    nudged, _ = icp_refine(points, target_points, target_normals, still, distance, 15,
+                           tree=tree, pivot=pivot)
+    return [(T, np.linalg.norm(apply_transform(T, src) - tgt, axis=1) <= threshold)
+            for T in (still, nudged)]
 
 
 def match_support(transforms: np.ndarray, source: np.ndarray, target: np.ndarray,
