@@ -37,6 +37,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from rio3d.errors import UsageError
+from rio3d.geometry.icp import icp_refine
 from rio3d.geometry.rotations import rotation_angle_deg
 from rio3d.geometry.transforms import apply_transform
 from rio3d.utils.config import check_choice
@@ -271,8 +272,6 @@ def stay_hypotheses(points: np.ndarray, alignment: np.ndarray, target_points: np
     degrees), and RANSAC needs matches that such an object, next to what it was moved
     against, may not get. Each comes as ``(transform, mask of the putative matches
     source[i] -> target[i] within threshold of where it puts them)``, as RANSAC's do."""
-    from rio3d.geometry.icp import icp_refine
-
     src = np.asarray(source, np.float64).reshape(-1, 3)
     tgt = np.asarray(target, np.float64).reshape(-1, 3)
     still = np.asarray(alignment, np.float64)
