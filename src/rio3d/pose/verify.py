@@ -272,13 +272,19 @@ def stay_hypotheses(points: np.ndarray, alignment: np.ndarray, target_points: np
     degrees), and RANSAC needs matches that such an object, next to what it was moved
     against, may not get. Each comes as ``(transform, mask of the putative matches
     source[i] -> target[i] within threshold of where it puts them)``, as RANSAC's do."""
-    src = np.asarray(source, np.float64).reshape(-1, 3)
-    tgt = np.asarray(target, np.float64).reshape(-1, 3)
     still = np.asarray(alignment, np.float64)
     nudged, _ = icp_refine(points, target_points, target_normals, still, distance, 15,
                            tree=tree, pivot=pivot)
-    return [(T, np.linalg.norm(apply_transform(T, src) - tgt, axis=1) <= threshold)
-            for T in (still, nudged)]
+    return [(T, agreeing_matches(T, source, target, threshold)) for T in (still, nudged)]
+
+
+def agreeing_matches(transform: np.ndarray, source: np.ndarray, target: np.ndarray,
+                     threshold: float) -> np.ndarray:
+    """Per putative match ``source[i] -> target[i]``, whether ``transform`` puts the source
+    point within ``threshold`` of its target (strictly, as RANSAC counts its inliers)."""
+    src = np.asarray(source, np.float64).reshape(-1, 3)
+    tgt = np.asarray(target, np.float64).reshape(-1, 3)
+    return np.linalg.norm(apply_transform(transform, src) - tgt, axis=1) < threshold
 
 
 def match_support(transforms: np.ndarray, source: np.ndarray, target: np.ndarray,
@@ -297,6 +303,6 @@ def match_support(transforms: np.ndarray, source: np.ndarray, target: np.ndarray
     n = int(which.max()) + 1
     out = np.empty(len(Ts))
     for h, T in enumerate(Ts):
-        close = np.linalg.norm(apply_transform(T, src) - tgt, axis=1) < threshold
+        close = agreeing_matches(T, src, tgt, threshold)
         out[h] = np.count_nonzero(np.bincount(which[close], minlength=n)) / n
     return out
