@@ -93,7 +93,7 @@ def test_pair_settings_are_validated_and_match_the_pipelines_keypoints():
 
     from rio3d.errors import UsageError
     from rio3d.models.mining import PairConfig
-    from rio3d.pose.relocalize import KeypointConfig
+    from rio3d.pose.config import KeypointConfig
 
     kc = KeypointConfig()
     assert PairConfig().uniform_spacing == (kc.source_spacing, kc.target_spacing)

@@ -76,8 +76,8 @@ def test_modes_are_validated_with_the_setting_named():
     import pytest
 
     from rio3d.errors import UsageError
+    from rio3d.pose.config import KeypointConfig, RelocalizerConfig
     from rio3d.pose.ransac import RansacConfig
-    from rio3d.pose.relocalize import KeypointConfig, RelocalizerConfig
     from rio3d.volumes.scene import GeometryConfig
 
     with pytest.raises(UsageError, match=r"KeypointConfig\.method"):
@@ -194,7 +194,7 @@ def test_colour_gated_matching_keeps_partners_of_the_objects_colour(colored):
     """The two cubes have the same FPFH: without colour gating (or without colours) the red
     cube's keypoints also match the grey one; with it, every match lands on the red cube, and
     each keypoint keeps at most k of them."""
-    from rio3d.pose.relocalize import MatchColorConfig
+    from rio3d.pose.matching import MatchColorConfig
 
     cube, ref, res, T = _two_cubes(colored)
     plain = Relocalizer(make_descriptor("fpfh"),
@@ -220,7 +220,7 @@ def test_colour_gated_matching_keeps_partners_of_the_objects_colour(colored):
 
 def test_match_colour_settings_are_validated():
     from rio3d.errors import UsageError
-    from rio3d.pose.relocalize import MatchColorConfig
+    from rio3d.pose.matching import MatchColorConfig
 
     for bad in ({"angle": 0}, {"ratio": 0.9}, {"neighbours": 0}, {"radius": -1}):
         with pytest.raises(UsageError, match="MatchColorConfig"):

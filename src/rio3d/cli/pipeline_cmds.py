@@ -187,7 +187,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
 class _DEFAULT:
     """The pose-stage defaults as the command line names them: those of
-    :class:`~rio3d.pose.relocalize.RelocalizerConfig` (written out so that ``--help`` does
+    :class:`~rio3d.pose.config.RelocalizerConfig` (written out so that ``--help`` does
     not import the pipeline; a test checks that they agree)."""
 
     hypotheses = "gravity"

@@ -105,7 +105,7 @@ class PairConfig:
             on a grid of ``uniform_spacing[0]``, each paired with the rescan keypoint, on a
             grid of ``uniform_spacing[1]``, nearest where the ground truth carries it).
         uniform_spacing: the grids of ``uniform`` pairs (metres; the defaults of
-            re-localization's keypoints, ``rio3d.pose.relocalize.KeypointConfig``).
+            re-localization's keypoints, ``rio3d.pose.config.KeypointConfig``).
         room_per_scan: the dynamic stage's room pool: patches at this many of each rescan's
             keypoints (:func:`room_patches`; 0, the default, for none; ``rio3d train
             --room-share`` asks for :data:`ROOM_PER_SCAN`), drawn from a stream of their own

@@ -1,14 +1,10 @@
 """Pose estimation: descriptor matching, RANSAC, refinement and per-object re-localization."""
 
+from rio3d.pose.config import KeypointConfig, RelocalizerConfig
 from rio3d.pose.matching import match_features
 from rio3d.pose.pipeline import PairResult, relocalize_pair
 from rio3d.pose.ransac import RansacConfig, RansacResult, ransac_rigid
-from rio3d.pose.relocalize import (
-    KeypointConfig,
-    ObjectPose,
-    Relocalizer,
-    RelocalizerConfig,
-)
+from rio3d.pose.relocalize import ObjectPose, Relocalizer
 from rio3d.utils.timing import Timer
 
 __all__ = [

@@ -13,29 +13,26 @@ from __future__ import annotations
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Literal
 
 import numpy as np
 
 from rio3d.descriptors.base import Descriptor
 from rio3d.descriptors.store import FeatureStore, feature_key
 from rio3d.errors import UsageError
-from rio3d.geometry.icp import check_icp_settings, icp_refine_many
+from rio3d.geometry.icp import icp_refine_many
 from rio3d.geometry.transforms import apply_transform, turn_about
-from rio3d.pose.changes import UNEXPLAINED, ChangeConfig, SceneChanges
-from rio3d.pose.matching import MatchColorConfig, first_per_source, match_features
+from rio3d.pose.changes import UNEXPLAINED, SceneChanges
+from rio3d.pose.config import RelocalizerConfig
+from rio3d.pose.matching import first_per_source, match_features
 from rio3d.pose.ransac import RansacConfig, ransac_rigid
 from rio3d.pose.search import SearchConfig, search_field, search_hypotheses
 from rio3d.pose.verify import (
-    VerifyConfig,
     colors_agree,
     hypothesis_scores,
     least_turned,
     match_support,
     stay_hypotheses,
 )
-from rio3d.utils.config import check_choice
-from rio3d.utils.device import DEVICES, PRECISIONS
 from rio3d.utils.timing import Timer
 from rio3d.volumes.keypoints import (
     capped_rows,
@@ -43,158 +40,7 @@ from rio3d.volumes.keypoints import (
     object_keypoints,
     uniform_keypoints,
 )
-from rio3d.volumes.scene import GeometryConfig, SceneGeometry
-
-
-@dataclass
-class KeypointConfig:
-    """Where descriptors are computed.
-
-    Attributes:
-        method: ``uniform`` (one point per cell of a grid over the surface; repeatable by
-            construction) or ``harris`` (Harris 3D maxima on the TSDF, as in the paper).
-        source_spacing, target_spacing: grid spacing of ``uniform`` (metres).
-        max_source, max_target: caps per object and on the rescan keypoints described (with
-            the change masks, among those where some object may lie; without them, on the
-            rescan's keypoints).
-    """
-
-    method: Literal["uniform", "harris"] = "uniform"
-    source_spacing: float = 0.04
-    target_spacing: float = 0.05
-    max_source: int = 400
-    max_target: int = 20000
-
-    def __post_init__(self) -> None:
-        self.validate()
-
-    def validate(self) -> None:
-        """Refuse unknown modes and counts out of range (:class:`~rio3d.errors.UsageError`)."""
-        check_choice("KeypointConfig", "method", self.method, ("uniform", "harris"))
-        for name in ("source_spacing", "target_spacing", "max_source", "max_target"):
-            if not getattr(self, name) > 0:
-                raise UsageError(f"KeypointConfig.{name} must be above 0")
-
-
-@dataclass
-class RelocalizerConfig:
-    """Settings of the re-localization pipeline.
-
-    Attributes:
-        geometry: volumes, clouds and the Harris detector.
-        keypoints: keypoint selection.
-        k: target neighbours per source keypoint in descriptor space (5; the first waves
-            used 3, and 5 finds more of the objects' true partners on the development
-            sets for every descriptor: docs/benchmarks.md).
-        mutual: keep only mutual nearest neighbours.
-        ransac: RANSAC settings (its seed is combined with the instance id; its number of
-            candidates is ``candidates``). By default gravity-aware: ``dof=4`` fits a turn
-            about the vertical from 2-point samples, and ICP then allows the small tilts of
-            real objects (6-DoF RANSAC, ``dof=6``, is the paper's).
-        candidates: RANSAC returns this many of its best distinct hypotheses and the one that
-            ``verify`` scores best wins (by default the one that puts the most of the
-            object's points onto the rescan's surface, as in Open3D's registration); 1 keeps
-            RANSAC's own choice (the most correspondence inliers).
-        verify: how the hypotheses are scored (see :mod:`rio3d.pose.verify`); by default
-            the free-space score; the 3 best hypotheses, each also at its three other
-            quarter turns about the vertical, refined by ICP and scored again before the
-            choice (the best score wins; ``tie_margin`` can give near ties to the pose
-            that turns the object least against the pair's alignment instead).
-        refine: ``icp`` refines the RANSAC pose by point-to-plane ICP of the object's points
-            against the rescan; ``none`` keeps the paper's RANSAC + Kabsch pose.
-        icp_distance: ICP correspondence distance (metres).
-        icp_pivot: the point ICP's small rotations are taken about: ``centroid`` (the
-            default: the object's points, with damped steps, so that an object whose fit
-            leaves a turn free, a vase, is not carried off) or ``origin`` (the scan's frame,
-            the first waves'; :func:`~rio3d.geometry.icp.icp_refine`).
-        icp_hold: with ``icp_pivot="centroid"``, > 0 holds each refined pose to its
-            hypothesis along the motions the fit leaves free (this weight per paired point,
-            in place of the step damping; :func:`~rio3d.geometry.icp.icp_refine`); 0: off.
-        combine: for a combination of descriptors, ``hypotheses`` (RANSAC on each
-            descriptor's matches, the verification chooses among all their hypotheses) or
-            ``matches`` (one RANSAC on the union of the matches).
-        learned_evaluation: how the learned descriptors are computed: ``patch`` (one patch
-            per keypoint, at the keypoint), ``dense`` (the RIO networks' early layers once
-            over each scan, keypoints moved to a 3.75 cm lattice: several times faster for
-            keypoints dense in the volume, :mod:`rio3d.descriptors.dense`) or ``auto`` (the
-            default: ``dense`` for weights trained on lattice-centred patches, ``patch`` for
-            others;
-            :func:`rio3d.descriptors.learned.evaluation_for`).
-        device: where the learned descriptors' networks run: ``cpu`` (the default; the
-            only one with byte-identical results for any thread count), ``cuda`` or
-            ``auto`` (:mod:`rio3d.utils.device`). The rest of the pipeline runs on the CPU.
-        learned_precision: the number format of the learned networks: ``fp32`` (the
-            default) or ``bf16`` (bfloat16: faster on CPUs with AMX or AVX512-BF16, refused
-            on others; features that agree with fp32's closely, not to the bit;
-            :class:`~rio3d.descriptors.learned.LearnedDescriptor`).
-        match_color: colour-gated matching (:class:`MatchColorConfig`): by default an object
-            keypoint is matched only to rescan keypoints of its colour.
-        changes: the change masks (:mod:`rio3d.pose.changes`): with ``mode="mask"`` (the
-            default) the pair's scans are aligned, each object is matched only to rescan
-            keypoints that no other reference instance explains, and the verifier counts
-            only such surface.
-        learned_turns: with 2 or 4 (the default), each object's keypoints are also
-            described by the learned descriptors with their patches turned about the
-            vertical by every multiple of 360/N degrees (exact quarter turns of the patch
-            grid), each turn is matched on its own, RANSAC runs on each turn's matches, and
-            the verifier chooses among all their hypotheses, as for a combination of
-            descriptors. The networks are not invariant to turns (FPFH and SHOT are, by
-            construction); on the development sets the gain came mostly where the object
-            had turned little, so it acts as several views of each patch more than as
-            invariance (docs/benchmarks.md, "Learned descriptors on turned patches"). 1:
-            described once, unturned (the paper; less time per pair). Descriptors without
-            turned features (FPFH, SHOT) are described once whatever it says.
-    """
-
-    geometry: GeometryConfig = field(default_factory=GeometryConfig)
-    keypoints: KeypointConfig = field(default_factory=KeypointConfig)
-    k: int = 5
-    mutual: bool = False
-    ransac: RansacConfig = field(default_factory=lambda: RansacConfig(dof=4))
-    candidates: int = 10
-    verify: VerifyConfig = field(default_factory=lambda: VerifyConfig(
-        "free-space", refine_top=3, turns=4))
-    refine: Literal["icp", "none"] = "icp"
-    icp_distance: float = 0.05
-    icp_pivot: Literal["origin", "centroid"] = "centroid"
-    icp_hold: float = 0.0
-    match_color: MatchColorConfig = field(default_factory=MatchColorConfig)
-    combine: Literal["hypotheses", "matches"] = "hypotheses"
-    learned_evaluation: Literal["auto", "patch", "dense"] = "auto"
-    device: Literal["cpu", "cuda", "auto"] = "cpu"
-    learned_precision: Literal["fp32", "bf16"] = "fp32"
-    changes: ChangeConfig = field(default_factory=ChangeConfig)
-    learned_turns: int = 4
-
-    def __post_init__(self) -> None:
-        self.validate()
-
-    def validate(self) -> None:
-        """Refuse unknown modes, counts out of range, and a RANSAC candidate count set in
-        the wrong place (:class:`~rio3d.errors.UsageError`). Also run by the re-localizer,
-        so that a config changed after it was made is checked too."""
-        check_choice("RelocalizerConfig", "refine", self.refine, ("icp", "none"))
-        check_icp_settings("RelocalizerConfig", self.icp_pivot, self.icp_hold,
-                           ("icp_pivot", "icp_hold"))
-        check_choice("RelocalizerConfig", "combine", self.combine, ("hypotheses", "matches"))
-        check_choice("RelocalizerConfig", "learned_evaluation", self.learned_evaluation,
-                     ("auto", "patch", "dense"))
-        check_choice("RelocalizerConfig", "device", self.device, DEVICES)
-        check_choice("RelocalizerConfig", "learned_precision", self.learned_precision,
-                     PRECISIONS)
-        check_choice("RelocalizerConfig", "learned_turns", self.learned_turns, (1, 2, 4))
-        if self.k < 1 or self.candidates < 1:
-            raise UsageError("RelocalizerConfig.k and .candidates must be at least 1")
-        if self.ransac.candidates not in (1, self.candidates):
-            raise UsageError("set the number of RANSAC hypotheses as RelocalizerConfig."
-                             f"candidates ({self.candidates}), not RansacConfig.candidates "
-                             f"({self.ransac.candidates})")
-        self.keypoints.validate()
-        self.geometry.validate()
-        self.ransac.validate()
-        self.verify.validate()
-        self.changes.validate()
-        self.match_color.validate()
+from rio3d.volumes.scene import SceneGeometry
 
 
 @dataclass
