@@ -3,7 +3,8 @@
     python benchmarks/bench_pipeline.py ROOT [--split all] [--limit 10] [--repeats 5]
 
 Both use the same keypoints (rio3d's uniform keypoints), the same down-sampled clouds and
-normals, the same FPFH radius, matching on 3 nearest neighbours, a 6 cm RANSAC inlier
+normals (FPFH on the cloud of ``RelocalizerConfig.fpfh_voxel``, ICP on the scan's cloud), the
+same FPFH radius, matching on 3 nearest neighbours, a 6 cm RANSAC inlier
 threshold and point-to-plane ICP at 5 cm. The reference calls Open3D's
 ``compute_fpfh_feature``, ``registration_ransac_based_on_feature_matching`` and
 ``registration_icp``. Prints seconds per pair by stage (rio3d's change masks included; the
@@ -24,6 +25,7 @@ from rio3d.benchmark.evaluate import evaluate
 from rio3d.dataset.predictions import Prediction
 from rio3d.dataset.root import Dataset
 from rio3d.descriptors import FPFH
+from rio3d.descriptors.base import descriptor_cloud
 from rio3d.pose.pipeline import relocalize_pair
 from rio3d.pose.relocalize import RelocalizerConfig
 from rio3d.utils.timing import Timer
@@ -44,10 +46,10 @@ def o3d_pair(ds, scene, rescan, cfg: RelocalizerConfig, geoms, seconds) -> list[
         geoms[sid].cloud()
     G0, G1 = geoms[scene.reference], geoms[rescan.scan_id]
     seconds["geometry"] += time.perf_counter() - t
-    fp = FPFH()
+    fp = FPFH(voxel=cfg.fpfh_voxel)
 
-    def features(G, pts):
-        cpts, cn = G.cloud()
+    def features(G, pts):  # on the cloud rio3d's FPFH uses (cfg.fpfh_voxel)
+        cpts, cn, tree = descriptor_cloud(G, fp.voxel)
         if "o3d-fpfh" not in G.cache:  # once per scan, as rio3d does
             pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(cpts))
             pc.normals = o3d.utility.Vector3dVector(cn)
@@ -55,7 +57,7 @@ def o3d_pair(ds, scene, rescan, cfg: RelocalizerConfig, geoms, seconds) -> list[
                 pc, o3d.geometry.KDTreeSearchParamHybrid(radius=fp.radius,
                                                          max_nn=fp.max_nn)).data)
         f = G.cache["o3d-fpfh"]
-        _, idx = G.cloud_tree().query(pts)
+        _, idx = tree.query(pts)
         feat = reg.Feature()
         feat.data = np.ascontiguousarray(f[:, idx])
         return feat
@@ -117,7 +119,8 @@ def main(argv=None) -> int:
     t_ours, t_ref = Timer(), defaultdict(float)
     g_ours, g_ref = {}, {}
     for scene, rescan in pairs:
-        ours += relocalize_pair(ds, scene.reference, rescan.scan_id, FPFH(), cfg,
+        ours += relocalize_pair(ds, scene.reference, rescan.scan_id,
+                                FPFH(voxel=cfg.fpfh_voxel), cfg,
                                 geometries=g_ours, timer=t_ours).predictions()
         ref += o3d_pair(ds, scene, rescan, cfg, g_ref, t_ref)
     rescans = [r.scan_id for _, r in pairs]

@@ -217,7 +217,8 @@ def variant_config(changes: dict) -> RelocalizerConfig:
 
 
 def _stamp(root: Path, method: str, reference: str, rescan: str, cfg: RelocalizerConfig,
-           masked: bool = False, matching: str = "plain") -> str:
+           masked: bool = False, matching: str = "plain", fpfh_voxel: float | None = None,
+           shot_voxel: float | None = None) -> str:
     from rio3d import __version__
     from rio3d.benchmark.runner import weights_digest
     from rio3d.dataset.scan import LABELS_FILE, MESH_FILE
@@ -232,12 +233,17 @@ def _stamp(root: Path, method: str, reference: str, rescan: str, cfg: Relocalize
         key += [config_to_dict(cfg.changes), "described-after-masks"]
     if matching != "plain":  # the default matching: colour gate and turned patches
         key += [matching, cfg.learned_turns]
+    if fpfh_voxel is not None and method == "fpfh":
+        key += [["fpfh-voxel", fpfh_voxel]]
+    if shot_voxel is not None and method == "shot":
+        key += [["shot-voxel", shot_voxel]]
     return hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()[:20]
 
 
 def cached_matches(ds: Dataset, method: str, reference: str, rescan: str, cache: Path,
                    geoms: dict, masked: bool = False, matching: str = "plain",
-                   features: Path | None = None, rescan_spacing: float | None = None) -> dict:
+                   features: Path | None = None, rescan_spacing: float | None = None,
+                   fpfh_voxel: float | None = None, shot_voxel: float | None = None) -> dict:
     """Each instance's object points and matches for one pair, computed once (a cache file
     whose stamp differs is computed again). ``matching``: ``plain`` matches without the
     colour gate (``RelocalizerConfig.match_color``) and describes the object once, as when
@@ -247,7 +253,10 @@ def cached_matches(ds: Dataset, method: str, reference: str, rescan: str, cache:
     (``RelocalizerConfig.changes``), kept in the record as ``changes``. Features are kept in
     ``features`` (default ``cache/features``; :mod:`rio3d.descriptors.store`), so the
     masked matches reuse the unmasked ones' features. ``rescan_spacing``: the rescan's
-    keypoint cell (``KeypointConfig.target_spacing``; default the pipeline's)."""
+    keypoint cell (``KeypointConfig.target_spacing``; default the pipeline's).
+    ``fpfh_voxel``, ``shot_voxel``: the descriptor's own cloud (``FPFH.voxel``,
+    ``SHOT.voxel``; default the pipeline's, ``RelocalizerConfig.fpfh_voxel``, and the scan's
+    cloud for SHOT)."""
     from rio3d.descriptors import make_descriptor
     from rio3d.descriptors.store import FeatureStore
     from rio3d.pose.pipeline import index_rescan
@@ -256,17 +265,22 @@ def cached_matches(ds: Dataset, method: str, reference: str, rescan: str, cache:
     cfg.changes.mode = "mask" if masked else "off"
     if rescan_spacing is not None:
         cfg.keypoints.target_spacing = rescan_spacing
+    fpfh_voxel = cfg.fpfh_voxel if fpfh_voxel is None else (fpfh_voxel or None)
+    shot_voxel = shot_voxel or None
     if matching == "plain":  # the matches as the earlier variants were chosen on
         cfg.match_color.angle = None
         cfg.learned_turns = 1
-    stamp = _stamp(ds.root, method, reference, rescan, cfg, masked, matching)
+    stamp = _stamp(ds.root, method, reference, rescan, cfg, masked, matching, fpfh_voxel,
+                   shot_voxel)
     prefix = ("masked-" if masked else "") + ("" if matching == "plain" else f"{matching}-")
     path = cache / method / f"{prefix}{rescan}.pkl"
     if path.exists():
         rec = pickle.loads(path.read_bytes())
         if rec.get("stamp") == stamp:
             return rec
-    reloc = Relocalizer(make_descriptor(method), cfg,
+    voxel = {"fpfh": fpfh_voxel, "shot": shot_voxel}.get(method)
+    options = {} if voxel is None else {"voxel": voxel}
+    reloc = Relocalizer(make_descriptor(method, **options), cfg,
                         store=FeatureStore(features or cache / "features"))
     G_res = _geometry(ds, rescan, geoms, cfg)
     G_ref = _geometry(ds, reference, geoms, cfg)
@@ -356,6 +370,12 @@ def main(argv: list[str] | None = None) -> int:
                     help="the rescan's keypoint cell for the cached matches (metres; default "
                          "the pipeline's). The matches' stamp includes it, so give each "
                          "spacing its own --cache")
+    ap.add_argument("--fpfh-voxel", type=float, default=None, metavar="M",
+                    help="FPFH's own cloud voxel for the cached matches (metres; default the "
+                         "pipeline's, RelocalizerConfig.fpfh_voxel; 0: the scan's cloud); in "
+                         "the matches' stamp")
+    ap.add_argument("--shot-voxel", type=float, default=None, metavar="M",
+                    help="the same for SHOT (default and 0: the scan's cloud)")
     ap.add_argument("--seeds", nargs="+", type=int, default=[0],
                     help="RANSAC seeds: each variant runs with each, and with several its mean "
                          "right count is printed, which tells a setting's gain from the pose "
@@ -380,7 +400,8 @@ def main(argv: list[str] | None = None) -> int:
         records = {masked: [[cached_matches(ds, m, ref, rid, args.cache,
                                             _scene_geometries(geoms, ref), masked,
                                             args.matching, args.feature_cache,
-                                            args.rescan_spacing)
+                                            args.rescan_spacing, args.fpfh_voxel,
+                                            args.shot_voxel)
                              for m in method.split("+")]
                             for ref, rid in tqdm(pairs, desc=f"{method} matches"
                                                  f"{' (masked)' if masked else ''}",

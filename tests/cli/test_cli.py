@@ -105,6 +105,14 @@ def test_pipeline_option_defaults_are_the_pipelines():
     assert _reloc_config(args).verify.keep_coarse
     args = parser.parse_args(["benchmark", "root", "--out", "o", "--verify-stay", "0.15"])
     assert _reloc_config(args).verify.stay == 0.15
+    args = parser.parse_args(["benchmark", "root", "--out", "o", "--fpfh-voxel", "0.05"])
+    assert _reloc_config(args).fpfh_voxel == 0.05
+    from rio3d.pose.methods import method_components
+
+    descs, _ = method_components("fpfh+shot", fpfh_voxel=0.05)
+    assert [getattr(d, "voxel", None) for d in descs] == [0.05, None]
+    with pytest.raises(SystemExit):
+        parser.parse_args(["benchmark", "root", "--out", "o", "--fpfh-voxel", "-0.1"])
     for pivot in ("origin", "centroid"):
         args = parser.parse_args(["benchmark", "root", "--out", "o", "--icp-pivot", pivot])
         assert _reloc_config(args).icp_pivot == pivot

@@ -70,6 +70,36 @@ def test_corresponding_points_match(pair, name):
     assert hit.mean() > 0.3  # the true partner among the 5 nearest for many keypoints
 
 
+@pytest.mark.parametrize("cls", [FPFH, SHOT])
+def test_a_descriptor_on_a_cloud_of_its_own(pair, cls):
+    """With ``voxel``, the features are those of the scan's vertices down-sampled at it (a
+    keypoint's FPFH is its nearest point's there), not those of the scan's cloud, and their
+    cache key says so; a voxel of 0 is refused."""
+    from scipy.spatial import cKDTree
+
+    from rio3d.descriptors.fpfh import fpfh_features
+    from rio3d.errors import UsageError
+    from rio3d.volumes.scene import voxel_down
+
+    a, _, _ = pair
+    kp = a.cloud()[0][::50]
+    own = cls(voxel=0.04)
+    pts, nrm = voxel_down(a.vertices, a.vertex_normals(), 0.04)
+    assert len(pts) < 0.6 * len(a.cloud()[0])
+    got = own.compute(a, kp)
+    if cls is FPFH:
+        want = fpfh_features(pts, nrm, own.radius, own.max_nn)[cKDTree(pts).query(kp)[1]]
+    else:
+        want = SHOT().describe(pts, nrm, kp)
+    assert got.shape == (len(kp), own.dim) and np.abs(want).max() > 0
+    np.testing.assert_allclose(got, want, atol=1e-4)
+    np.testing.assert_array_equal(own.compute(a, kp), got)  # the cloud kept on the scene
+    assert np.abs(got - cls().compute(a, kp)).max() > 0.1
+    assert own.identity() != cls().identity() == cls(voxel=None).identity()
+    with pytest.raises(UsageError, match="voxel"):
+        cls(voxel=0.0)
+
+
 def test_unknown_descriptor():
     with pytest.raises(ValueError):
         make_descriptor("sift")
@@ -84,7 +114,7 @@ def test_fpfh_on_the_support_equals_the_whole_cloud():
     pts = cpts[np.linalg.norm(cpts[:, :2], axis=1) < 0.4][::7]
     fp = FPFH()
     part = fp.compute(scene, pts)
-    assert ("fpfh", fp.radius, fp.max_nn) not in scene.cache  # the whole cloud was not needed
+    assert fp._cache_key not in scene.cache  # the whole cloud was not needed
     nearest = scene.cloud_tree().query(pts)[1]
     whole = fp.cloud_features(scene)[1][nearest]  # now cached: later calls use it
     assert np.abs(whole).max() > 1

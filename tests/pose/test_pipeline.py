@@ -256,6 +256,11 @@ def test_the_weights_used_are_recorded_and_other_weights_recompute(tiny_dataset,
     shutil.copyfile(shipped_weights("rio-static"), installed)
     assert stamp() != shipped and stamp(method="fpfh+rio") != stamp({"rio": copy}, "fpfh+rio")
     assert stamp({"rio": copy}) == shipped and stamp(method="fpfh") == fpfh
+    # FPFH on another cloud stamps anew (it is a setting of the re-localizer)
+    for voxel in (None, 0.06):
+        other = BenchmarkConfig(root=root, out=out)
+        other.reloc.fpfh_voxel = voxel
+        assert pair_stamp(other, "fpfh", ref, rid) != fpfh
     # another FPFH implementation (which every method's change masks use) stamps anew
     monkeypatch.setattr("rio3d.descriptors.fpfh.FPFH_IMPLEMENTATION", "another")
     assert stamp({"rio": copy}) != shipped and stamp(method="fpfh") != fpfh

@@ -248,7 +248,7 @@ def run_scene(cfg: BenchmarkConfig, reference: str, rescans: list[str]) -> list[
             if method not in descriptors:
                 descriptors[method] = method_components(
                     method, cfg.weights, cfg.reloc.learned_evaluation, cfg.reloc.device,
-                    cfg.reloc.learned_precision)
+                    cfg.reloc.learned_precision, cfg.reloc.fpfh_voxel)
             timer = Timer()
             descs, search = descriptors[method]
             res = relocalize_pair(ds, reference, rid, descs, cfg.reloc, geometries=geoms,

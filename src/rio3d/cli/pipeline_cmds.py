@@ -51,6 +51,7 @@ def _reloc_config(args: argparse.Namespace):
     cfg.learned_turns = args.learned_turns
     cfg.device = args.device
     cfg.learned_precision = args.learned_precision
+    cfg.fpfh_voxel = args.fpfh_voxel or None
     # refuse cuda without a GPU, or bf16 without its arithmetic, before any work
     check_precision(cfg.learned_precision, resolve_device(cfg.device))
     if args.paper_pose:
@@ -103,7 +104,7 @@ def cmd_relocalize(args: argparse.Namespace) -> int:
     weights = parse_weights_options(args.weights)
     cfg = _reloc_config(args)
     descriptors, search = method_components(method, weights, cfg.learned_evaluation,
-                                            cfg.device, cfg.learned_precision)
+                                            cfg.device, cfg.learned_precision, cfg.fpfh_voxel)
     store = None
     if args.feature_cache is not None:
         from rio3d.descriptors.store import FeatureStore
@@ -213,6 +214,7 @@ class _DEFAULT:
     learned_evaluation = "auto"
     learned_precision = "fp32"
     learned_turns = 4
+    fpfh_voxel = 0.05
 
 
 def add_weights_option(p: argparse.ArgumentParser) -> None:
@@ -241,6 +243,12 @@ def _add_pipeline_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--rescan-spacing", type=positive_float, default=0.05, metavar="M",
                    help="with --keypoints uniform, the cell of the rescan's keypoints "
                         "(metres, default 0.05): a coarser cell describes fewer of them")
+    p.add_argument("--fpfh-voxel", type=non_negative_float, default=_DEFAULT.fpfh_voxel,
+                   metavar="M",
+                   help="compute FPFH on the scan's vertices down-sampled at this voxel "
+                        "(metres; fewer points with fewer neighbours each, so less time than "
+                        "on the scan's 2.5 cm cloud that the pose stage fits to) "
+                        f"(default {_DEFAULT.fpfh_voxel}; 0: that 2.5 cm cloud)")
     p.add_argument("--refine", choices=("icp", "none"), default="icp",
                    help="icp: refine each RANSAC pose by point-to-plane ICP (default); none: "
                         "the paper's RANSAC and Kabsch pose")

@@ -5,8 +5,10 @@ from __future__ import annotations
 from typing import Protocol, runtime_checkable
 
 import numpy as np
+from scipy.spatial import cKDTree
 
-from rio3d.volumes.scene import SceneGeometry
+from rio3d.errors import UsageError
+from rio3d.volumes.scene import SceneGeometry, voxel_down
 
 
 @runtime_checkable
@@ -24,6 +26,29 @@ class Descriptor(Protocol):
     def compute(self, scene: SceneGeometry, points: np.ndarray) -> np.ndarray:
         """``(N, dim)`` float32 features of ``points (N, 3)`` in the scan ``scene``."""
         ...
+
+
+def descriptor_cloud(scene: SceneGeometry, voxel: float | None
+                     ) -> tuple[np.ndarray, np.ndarray, cKDTree]:
+    """The cloud a hand-crafted descriptor is computed on: ``(points, normals, KD-tree)``.
+
+    ``voxel`` None gives the scan's down-sampled cloud (``GeometryConfig.cloud_voxel``, the
+    one the pose stage fits to, and its shared tree); a voxel gives the scan's vertices
+    down-sampled at it, built once per scan and voxel and kept on the scene."""
+    if voxel is None:
+        return (*scene.cloud(), scene.cloud_tree())
+    key = ("descriptor-cloud", float(voxel))
+    if key not in scene.cache:
+        pts, nrm = voxel_down(scene.vertices, scene.vertex_normals(), voxel)
+        scene.cache[key] = (pts, nrm, cKDTree(pts))
+    return scene.cache[key]
+
+
+def check_voxel(owner: str, voxel: float | None) -> None:
+    """Refuse a descriptor cloud voxel that is not above 0 (None is the scan's cloud)."""
+    if voxel is not None and not voxel > 0:
+        raise UsageError(f"{owner}.voxel must be above 0 (or None: the scan's cloud), "
+                         f"not {voxel}")
 
 
 def check_points(points: np.ndarray) -> np.ndarray:

@@ -8,7 +8,7 @@ import numpy as np
 import open3d as o3d
 from scipy.spatial import cKDTree
 
-from rio3d.descriptors.base import check_points
+from rio3d.descriptors.base import check_points, check_voxel, descriptor_cloud
 from rio3d.utils.threads import tree_query
 from rio3d.volumes.scene import SceneGeometry
 
@@ -21,37 +21,46 @@ another one are never read back)."""
 class FPFH:
     """Fast point feature histograms (33 values) from Open3D.
 
-    Computed on the scan's down-sampled cloud; a keypoint takes the feature of its nearest
-    cloud point. Open3D computes FPFH for whole clouds; when the keypoints do not cover the
-    scan (the changed objects of a reference scan, or the rescan keypoints that the change
-    masks leave to match), only the cloud within twice the radius of them is given to it
-    (when that is under nine tenths of the cloud; else the whole cloud's features are
-    computed once and kept). This gives the same features, since a point's FPFH depends
-    only on the neighbours of its neighbours, all within that distance, and costs a
-    fraction of the whole room.
+    Computed on the scan's down-sampled cloud (or on a cloud of its own, ``voxel``); a
+    keypoint takes the feature of its nearest cloud point. Open3D computes FPFH for whole
+    clouds; when the keypoints do not cover the scan (the changed objects of a reference
+    scan, or the rescan keypoints that the change masks leave to match), only the cloud
+    within twice the radius of them is given to it (when that is under nine tenths of the
+    cloud; else the whole cloud's features are computed once and kept). This gives the same
+    features, since a point's FPFH depends only on the neighbours of its neighbours, all
+    within that distance, and costs a fraction of the whole room.
 
     Attributes:
         radius: the feature's support radius in metres.
         max_nn: neighbours considered at most.
+        voxel: the voxel of the cloud the features are computed on (metres); None: the
+            scan's down-sampled cloud (``GeometryConfig.cloud_voxel``, which the pose stage
+            also fits to). A coarser cloud has fewer points, each with fewer neighbours
+            within the radius, so its features cost less.
     """
 
     radius: float = 0.15
     max_nn: int = 100
+    voxel: float | None = None
     name: str = "fpfh"
     dim: int = 33
 
+    def __post_init__(self) -> None:
+        check_voxel("FPFH", self.voxel)
+
     def identity(self) -> list:
         """What the features depend on, beside the scan and the points (a cache key)."""
-        return ["fpfh", self.radius, self.max_nn, self.dim, FPFH_IMPLEMENTATION]
+        ident = ["fpfh", self.radius, self.max_nn, self.dim, FPFH_IMPLEMENTATION]
+        return ident if self.voxel is None else [*ident, ["voxel", self.voxel]]
 
     @property
     def _cache_key(self) -> tuple:
-        return ("fpfh", self.radius, self.max_nn)
+        return ("fpfh", self.radius, self.max_nn, self.voxel)
 
     def cloud_features(self, scene: SceneGeometry) -> tuple[np.ndarray, np.ndarray]:
-        """FPFH of every point of the down-sampled cloud (cached on the scene)."""
+        """FPFH of every point of its cloud (cached on the scene)."""
         if self._cache_key not in scene.cache:
-            pts, nrm = scene.cloud()
+            pts, nrm, _ = descriptor_cloud(scene, self.voxel)
             scene.cache[self._cache_key] = (pts, self._fpfh(pts, nrm))
         return scene.cache[self._cache_key]
 
@@ -60,8 +69,8 @@ class FPFH:
 
     def compute(self, scene: SceneGeometry, points: np.ndarray) -> np.ndarray:
         p = check_points(points)
-        cpts, cnrm = scene.cloud()
-        _, idx = tree_query(scene.cloud_tree(), p)
+        cpts, cnrm, tree = descriptor_cloud(scene, self.voxel)
+        _, idx = tree_query(tree, p)
         if self._cache_key not in scene.cache and len(idx):
             support = support_of(cpts, idx, 2 * self.radius)
             if len(support) < 0.9 * len(cpts):

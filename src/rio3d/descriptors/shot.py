@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
-from rio3d.descriptors.base import check_points
+from rio3d.descriptors.base import check_points, check_voxel, descriptor_cloud
 from rio3d.volumes.scene import SceneGeometry
 
 N_AZ, N_EL, N_RAD, N_COS = 8, 2, 2, 11
@@ -60,20 +60,28 @@ class SHOT:
     Attributes:
         radius: support radius in metres.
         min_neighbours: keypoints with fewer neighbours get a zero descriptor.
+        voxel: the voxel of the cloud the histograms are taken over (metres); None: the
+            scan's down-sampled cloud (``GeometryConfig.cloud_voxel``). A coarser cloud has
+            fewer neighbours in the support, so it costs less.
     """
 
     radius: float = 0.2
     min_neighbours: int = 5
+    voxel: float | None = None
     name: str = "shot"
     dim: int = 352
 
+    def __post_init__(self) -> None:
+        check_voxel("SHOT", self.voxel)
+
     def identity(self) -> list:
         """What the features depend on, beside the scan and the points (a cache key)."""
-        return ["shot", self.radius, self.min_neighbours, self.dim]
+        ident = ["shot", self.radius, self.min_neighbours, self.dim]
+        return ident if self.voxel is None else [*ident, ["voxel", self.voxel]]
 
     def compute(self, scene: SceneGeometry, points: np.ndarray) -> np.ndarray:
-        pts, nrm = scene.cloud()
-        return self.describe(pts, nrm, check_points(points), scene.cloud_tree())
+        pts, nrm, tree = descriptor_cloud(scene, self.voxel)
+        return self.describe(pts, nrm, check_points(points), tree)
 
     def describe(self, cloud: np.ndarray, normals: np.ndarray, centres: np.ndarray,
                  tree: cKDTree | None = None) -> np.ndarray:

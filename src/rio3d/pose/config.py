@@ -7,6 +7,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Literal
 
+from rio3d.descriptors.base import check_voxel
 from rio3d.errors import UsageError
 from rio3d.geometry.icp import check_icp_settings
 from rio3d.pose.changes import ChangeConfig
@@ -105,6 +106,11 @@ class RelocalizerConfig:
             default) the pair's scans are aligned, each object is matched only to rescan
             keypoints that no other reference instance explains, and the verifier counts
             only such surface.
+        fpfh_voxel: the voxel of the cloud FPFH is computed on (metres, ``FPFH.voxel``):
+            5 cm by default, where FPFH costs about a tenth of its time on the scan's 2.5 cm
+            cloud, with the same recall on the development sets within the RANSAC seeds'
+            spread (docs/benchmarks.md, "FPFH on a cloud of its own"); None: the scan's
+            down-sampled cloud (``geometry.cloud_voxel``, the one the pose stage fits to).
         learned_turns: with 2 or 4 (the default), each object's keypoints are also
             described by the learned descriptors with their patches turned about the
             vertical by every multiple of 360/N degrees (exact quarter turns of the patch
@@ -137,6 +143,7 @@ class RelocalizerConfig:
     learned_precision: Literal["fp32", "bf16"] = "fp32"
     changes: ChangeConfig = field(default_factory=ChangeConfig)
     learned_turns: int = 4
+    fpfh_voxel: float | None = 0.05
 
     def __post_init__(self) -> None:
         self.validate()
@@ -155,6 +162,7 @@ class RelocalizerConfig:
         check_choice("RelocalizerConfig", "learned_precision", self.learned_precision,
                      PRECISIONS)
         check_choice("RelocalizerConfig", "learned_turns", self.learned_turns, (1, 2, 4))
+        check_voxel("RelocalizerConfig.fpfh", self.fpfh_voxel)
         if self.k < 1 or self.candidates < 1:
             raise UsageError("RelocalizerConfig.k and .candidates must be at least 1")
         if self.ransac.candidates not in (1, self.candidates):

@@ -21,18 +21,20 @@ SEARCH = "search"
 
 def method_components(name: str, weights: Mapping[str, str | Path] | None = None,
                       learned_evaluation: str = "auto", device: str = "cpu",
-                      precision: str = "fp32"
+                      precision: str = "fp32", fpfh_voxel: float | None = None
                       ) -> tuple[list[Descriptor], SearchConfig | None]:
     """The descriptors of a method (the learned ones with ``weights`` over their installed
     or shipped ones, evaluated per ``patch`` or ``dense``, see
-    :class:`~rio3d.descriptors.learned.LearnedDescriptor`, on ``device``, in ``precision``)
-    and the search's settings, or None where it has no search.
+    :class:`~rio3d.descriptors.learned.LearnedDescriptor`, on ``device``, in ``precision``;
+    FPFH on its cloud of ``fpfh_voxel``, see :class:`~rio3d.descriptors.fpfh.FPFH`) and
+    the search's settings, or None where it has no search.
 
     Raises:
         UsageError: an unknown name, or a malformed combination.
     """
     parts = method_parts(name)
     descriptors = [make_descriptor(p, weights, learned_evaluation, device=device,
-                                   precision=precision)
+                                   precision=precision,
+                                   **({"voxel": fpfh_voxel} if p == "fpfh" else {}))
                    for p in parts if p != SEARCH]
     return descriptors, (SearchConfig() if SEARCH in parts else None)
