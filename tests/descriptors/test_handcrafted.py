@@ -96,7 +96,7 @@ def test_a_descriptor_on_a_cloud_of_its_own(pair, cls):
     np.testing.assert_array_equal(own.compute(a, kp), got)  # the cloud kept on the scene
     assert np.abs(got - cls().compute(a, kp)).max() > 0.1
     assert own.identity() != cls().identity() == cls(voxel=None).identity()
-    with pytest.raises(UsageError, match="voxel"):
+    with pytest.raises(UsageError, match=rf"{cls.__name__}\.voxel"):
         cls(voxel=0.0)
 
 

@@ -90,6 +90,8 @@ def test_modes_are_validated_with_the_setting_named():
         RansacConfig(dof=5)
     with pytest.raises(UsageError, match=r"RelocalizerConfig\.combine"):
         RelocalizerConfig(combine="votes")
+    with pytest.raises(UsageError, match=r"RelocalizerConfig\.fpfh_voxel"):
+        RelocalizerConfig(fpfh_voxel=-0.05)
     with pytest.raises(UsageError, match="distinct"):
         make_descriptors("fpfh+fpfh")
     with pytest.raises(UsageError, match="at least one"):

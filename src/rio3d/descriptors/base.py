@@ -44,10 +44,11 @@ def descriptor_cloud(scene: SceneGeometry, voxel: float | None
     return scene.cache[key]
 
 
-def check_voxel(owner: str, voxel: float | None) -> None:
-    """Refuse a descriptor cloud voxel that is not above 0 (None is the scan's cloud)."""
+def check_voxel(setting: str, voxel: float | None) -> None:
+    """Refuse a descriptor cloud voxel that is not above 0 (None is the scan's cloud),
+    naming the ``setting`` (``FPFH.voxel``)."""
     if voxel is not None and not voxel > 0:
-        raise UsageError(f"{owner}.voxel must be above 0 (or None: the scan's cloud), "
+        raise UsageError(f"{setting} must be above 0 (or None: the scan's cloud), "
                          f"not {voxel}")
 
 

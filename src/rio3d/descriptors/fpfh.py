@@ -46,7 +46,7 @@ class FPFH:
     dim: int = 33
 
     def __post_init__(self) -> None:
-        check_voxel("FPFH", self.voxel)
+        check_voxel("FPFH.voxel", self.voxel)
 
     def identity(self) -> list:
         """What the features depend on, beside the scan and the points (a cache key)."""

@@ -72,7 +72,7 @@ class SHOT:
     dim: int = 352
 
     def __post_init__(self) -> None:
-        check_voxel("SHOT", self.voxel)
+        check_voxel("SHOT.voxel", self.voxel)
 
     def identity(self) -> list:
         """What the features depend on, beside the scan and the points (a cache key)."""

@@ -162,7 +162,7 @@ class RelocalizerConfig:
         check_choice("RelocalizerConfig", "learned_precision", self.learned_precision,
                      PRECISIONS)
         check_choice("RelocalizerConfig", "learned_turns", self.learned_turns, (1, 2, 4))
-        check_voxel("RelocalizerConfig.fpfh", self.fpfh_voxel)
+        check_voxel("RelocalizerConfig.fpfh_voxel", self.fpfh_voxel)
         if self.k < 1 or self.candidates < 1:
             raise UsageError("RelocalizerConfig.k and .candidates must be at least 1")
         if self.ransac.candidates not in (1, self.candidates):
