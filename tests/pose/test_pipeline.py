@@ -264,3 +264,36 @@ def test_the_weights_used_are_recorded_and_other_weights_recompute(tiny_dataset,
     # another FPFH implementation (which every method's change masks use) stamps anew
     monkeypatch.setattr("rio3d.descriptors.fpfh.FPFH_IMPLEMENTATION", "another")
     assert stamp({"rio": copy}) != shipped and stamp(method="fpfh") != fpfh
+
+
+def test_a_references_coarse_features_are_computed_once_for_its_rescans(tiny_dataset,
+                                                                         monkeypatch):
+    """The change masks' alignment computes the reference's coarse FPFH once and keeps it on
+    the reference's geometry: a second rescan (here the same one again) computes only its
+    own, and the masks equal those computed from nothing, to the bit."""
+    import rio3d.pose.changes as changes
+    from rio3d.pose.changes import ChangeConfig, detect_changes
+    from rio3d.pose.pipeline import change_inputs, scene_changes
+    from rio3d.volumes.scene import SceneGeometry
+
+    ds = Dataset(tiny_dataset)
+    scene = ds.scenes[0]
+    ref_scan = ds.scan(scene.reference)
+    G_ref = SceneGeometry.from_scan(ref_scan)
+    G_res = SceneGeometry.from_scan(ds.scan(scene.scans[0].scan_id))
+    keypoints = G_res.cloud()[0][::20]
+    cfg = ChangeConfig()
+    calls = []
+    real = changes.fpfh_features
+    monkeypatch.setattr(changes, "fpfh_features",
+                        lambda p, n, r: calls.append(len(p)) or real(p, n, r))
+    first, _ = scene_changes(ref_scan, G_ref, G_res, keypoints, cfg)
+    second, _ = scene_changes(ref_scan, G_ref, G_res, keypoints, cfg)
+    assert len(calls) == 3  # the reference's once, the rescan's twice
+    plain = detect_changes(*change_inputs(ref_scan, G_ref, G_res, keypoints), cfg,
+                           G_res.cloud_tree())
+    assert first is not None and plain is not None
+    for got in (first, second):
+        assert np.array_equal(got.alignment, plain.alignment) and got.fitness == plain.fitness
+        assert np.array_equal(got.cloud_labels, plain.cloud_labels)
+        assert np.array_equal(got.keypoint_labels, plain.keypoint_labels)

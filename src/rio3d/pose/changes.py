@@ -150,18 +150,29 @@ def allowed(labels: np.ndarray, instance: int) -> np.ndarray:
     return (labels == UNEXPLAINED) | (labels == instance)
 
 
+def coarse_features(points: np.ndarray, normals: np.ndarray, cfg: ChangeConfig | None = None
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A scan's cloud at the alignment's voxel and its FPFH there: ``(points, normals,
+    features)``, what :func:`align_scans` matches (a reference's serve all its rescans)."""
+    cfg = cfg or ChangeConfig()
+    a, an = voxel_down(points, normals, cfg.voxel)
+    return a, an, fpfh_features(a, an, cfg.feature_radius)
+
+
 def align_scans(ref_points: np.ndarray, ref_normals: np.ndarray, res_points: np.ndarray,
                 res_normals: np.ndarray, cfg: ChangeConfig | None = None,
-                res_tree: cKDTree | None = None) -> tuple[np.ndarray, float]:
+                res_tree: cKDTree | None = None,
+                ref_coarse: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+                ) -> tuple[np.ndarray, float]:
     """The reference-to-rescan transform of a pair of scans of one room, and its fitness
-    (the share of the reference points within ``cfg.distance`` of a rescan point)."""
+    (the share of the reference points within ``cfg.distance`` of a rescan point).
+    ``ref_coarse``: the reference's :func:`coarse_features` with the same ``cfg``, when
+    already computed (the same result, less time)."""
     cfg = cfg or ChangeConfig()
-    a, an = voxel_down(ref_points, ref_normals, cfg.voxel)
-    b, bn = voxel_down(res_points, res_normals, cfg.voxel)
+    a, _, fa = ref_coarse or coarse_features(ref_points, ref_normals, cfg)
+    b, bn, fb = coarse_features(res_points, res_normals, cfg)
     if len(a) < 3 or len(b) < 3:
         return np.eye(4), 0.0
-    fa = fpfh_features(a, an, cfg.feature_radius)
-    fb = fpfh_features(b, bn, cfg.feature_radius)
     # one match per point one way, so choosing points is choosing matches; mutual matches
     # are chosen after matching, since they depend on every point
     rows = capped_rows(len(a), cfg.max_matches or None, cfg.seed)
@@ -211,7 +222,9 @@ def explaining_instance(points: np.ndarray, normals: np.ndarray, alignment: np.n
 def detect_changes(ref_points: np.ndarray, ref_normals: np.ndarray, ref_instances: np.ndarray,
                    res_points: np.ndarray, res_normals: np.ndarray, keypoints: np.ndarray,
                    keypoint_normals: np.ndarray, cfg: ChangeConfig | None = None,
-                   res_tree: cKDTree | None = None) -> SceneChanges | None:
+                   res_tree: cKDTree | None = None,
+                   ref_coarse: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+                   ) -> SceneChanges | None:
     """Align the scans and label the rescan's cloud points and keypoints by the reference
     instance that explains them; None where the alignment explains less than
     ``cfg.min_fitness`` of the reference.
@@ -221,9 +234,11 @@ def detect_changes(ref_points: np.ndarray, ref_normals: np.ndarray, ref_instance
             instance of each of its points (0 for none).
         res_points, res_normals: the rescan's down-sampled cloud.
         keypoints, keypoint_normals: the rescan keypoints that objects are matched to.
+        ref_coarse: the reference's :func:`coarse_features`, when already computed.
     """
     cfg = cfg or ChangeConfig()
-    T, fit = align_scans(ref_points, ref_normals, res_points, res_normals, cfg, res_tree)
+    T, fit = align_scans(ref_points, ref_normals, res_points, res_normals, cfg, res_tree,
+                         ref_coarse)
     if fit < cfg.min_fitness:
         return None
     # both point sets in one query of one tree of the aligned reference

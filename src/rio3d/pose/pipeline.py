@@ -14,7 +14,7 @@ from rio3d.descriptors.base import Descriptor
 from rio3d.descriptors.fpfh import FPFH_IMPLEMENTATION
 from rio3d.descriptors.store import FeatureStore
 from rio3d.errors import DatasetError
-from rio3d.pose.changes import ChangeConfig, SceneChanges, detect_changes
+from rio3d.pose.changes import ChangeConfig, SceneChanges, coarse_features, detect_changes
 from rio3d.pose.relocalize import ObjectPose, Relocalizer, RelocalizerConfig, TargetIndex
 from rio3d.pose.search import SearchConfig
 from rio3d.utils.threads import tree_query
@@ -70,11 +70,18 @@ def scene_changes(ref_scan, G_ref: SceneGeometry, G_res: SceneGeometry, keypoint
 
     inputs = change_inputs(ref_scan, G_ref, G_res, keypoints)
 
+    def detect() -> SceneChanges | None:
+        # the reference's coarse cloud and features, once for all its rescans
+        key = ("changes-coarse", cfg.voxel, cfg.feature_radius)
+        if key not in G_ref.cache:
+            G_ref.cache[key] = coarse_features(inputs[0], inputs[1], cfg)
+        return detect_changes(*inputs, cfg, G_res.cloud_tree(), G_ref.cache[key])
+
     if store is None:
-        return detect_changes(*inputs, cfg, G_res.cloud_tree()), False
+        return detect(), False
 
     def compute() -> dict[str, np.ndarray]:
-        found = detect_changes(*inputs, cfg, G_res.cloud_tree())
+        found = detect()
         return {"found": np.array(found is not None),
                 **({} if found is None else found.to_arrays())}
 
