@@ -217,8 +217,8 @@ def variant_config(changes: dict) -> RelocalizerConfig:
 
 
 def _stamp(root: Path, method: str, reference: str, rescan: str, cfg: RelocalizerConfig,
-           masked: bool = False, matching: str = "plain", fpfh_voxel: float | None = None,
-           shot_voxel: float | None = None) -> str:
+           masked: bool = False, matching: str = "plain", identity: list | None = None
+           ) -> str:
     from rio3d import __version__
     from rio3d.benchmark.runner import weights_digest
     from rio3d.dataset.scan import LABELS_FILE, MESH_FILE
@@ -233,10 +233,8 @@ def _stamp(root: Path, method: str, reference: str, rescan: str, cfg: Relocalize
         key += [config_to_dict(cfg.changes), "described-after-masks"]
     if matching != "plain":  # the default matching: colour gate and turned patches
         key += [matching, cfg.learned_turns]
-    if fpfh_voxel is not None and method == "fpfh":
-        key += [["fpfh-voxel", fpfh_voxel]]
-    if shot_voxel is not None and method == "shot":
-        key += [["shot-voxel", shot_voxel]]
+    if identity is not None:  # a hand-crafted descriptor's settings (its cloud's voxel)
+        key += [identity]
     return hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()[:20]
 
 
@@ -270,17 +268,18 @@ def cached_matches(ds: Dataset, method: str, reference: str, rescan: str, cache:
     if matching == "plain":  # the matches as the earlier variants were chosen on
         cfg.match_color.angle = None
         cfg.learned_turns = 1
-    stamp = _stamp(ds.root, method, reference, rescan, cfg, masked, matching, fpfh_voxel,
-                   shot_voxel)
+    voxel = {"fpfh": fpfh_voxel, "shot": shot_voxel}.get(method)
+    descriptor = make_descriptor(method, **({} if voxel is None else {"voxel": voxel})) \
+        if method in ("fpfh", "shot") else None  # a learned one is loaded only when needed
+    stamp = _stamp(ds.root, method, reference, rescan, cfg, masked, matching,
+                   None if descriptor is None else descriptor.identity())
     prefix = ("masked-" if masked else "") + ("" if matching == "plain" else f"{matching}-")
     path = cache / method / f"{prefix}{rescan}.pkl"
     if path.exists():
         rec = pickle.loads(path.read_bytes())
         if rec.get("stamp") == stamp:
             return rec
-    voxel = {"fpfh": fpfh_voxel, "shot": shot_voxel}.get(method)
-    options = {} if voxel is None else {"voxel": voxel}
-    reloc = Relocalizer(make_descriptor(method, **options), cfg,
+    reloc = Relocalizer(descriptor or make_descriptor(method), cfg,
                         store=FeatureStore(features or cache / "features"))
     G_res = _geometry(ds, rescan, geoms, cfg)
     G_ref = _geometry(ds, reference, geoms, cfg)
