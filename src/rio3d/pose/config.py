@@ -107,7 +107,7 @@ class RelocalizerConfig:
             keypoints that no other reference instance explains, and the verifier counts
             only such surface.
         fpfh_voxel: the voxel of the cloud FPFH is computed on (metres, ``FPFH.voxel``):
-            5 cm by default, where FPFH costs about a tenth of its time on the scan's 2.5 cm
+            5 cm by default, where FPFH costs about a seventh of its time on the scan's 2.5 cm
             cloud, with the same recall on the development sets within the RANSAC seeds'
             spread (docs/benchmarks.md, "FPFH on a cloud of its own"); None: the scan's
             down-sampled cloud (``geometry.cloud_voxel``, the one the pose stage fits to).
