@@ -13,6 +13,7 @@ checkouts can be compared pose for pose (``--compare OTHER.npz``)::
 from __future__ import annotations
 
 import argparse
+import inspect
 import sys
 import time
 from pathlib import Path
@@ -37,10 +38,15 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     ds = Dataset(args.root)
     pairs = [(sc.reference, r.scan_id) for sc in ds.scenes_in("all") for r in sc.scans]
-    # fp32 passes no precision, so that checkouts from before the option run it too
-    # (PYTHONPATH=OLD/src, for the before-and-after comparisons of docs/benchmarks.md)
-    descriptors, search = method_components(args.method) if args.learned_precision == "fp32" \
-        else method_components(args.method, precision=args.learned_precision)
+    # fp32 passes no precision, and FPFH's cloud is passed only where the pipeline has one,
+    # so that checkouts from before the options run it too (PYTHONPATH=OLD/src, for the
+    # before-and-after comparisons of docs/benchmarks.md)
+    more = {} if args.learned_precision == "fp32" else {"precision": args.learned_precision}
+    if "fpfh_voxel" in inspect.signature(method_components).parameters:
+        from rio3d.pose.config import RelocalizerConfig
+
+        more["fpfh_voxel"] = RelocalizerConfig().fpfh_voxel  # the pipeline's default
+    descriptors, search = method_components(args.method, **more)
     poses: dict[str, np.ndarray] = {}
     stages: dict[str, float] = {}
     described = 0
