@@ -193,3 +193,63 @@ def test_icp_hold_keeps_the_free_turn_of_its_start():
     for pivot, hold in (("origin", 1e-3), ("centroid", -1.0)):
         with pytest.raises(UsageError, match="hold"):
             icp_refine(src, target, nrm, np.eye(4), pivot=pivot, hold=hold)
+
+
+class _CountingTree(cKDTree):
+    """A KD-tree that counts the points it is queried with."""
+
+    queried = 0
+
+    def query(self, x, *args, **kwargs):
+        type(self).queried += len(x)
+        return super().query(x, *args, **kwargs)
+
+
+def test_icp_merge_stops_poses_that_reach_a_better_ones_end():
+    """Four starts in one basin of the corner, and one far off (too few pairs): with
+    ``merge`` the near ones end where the first ends (within ``merge`` of their own ends
+    without it), with its fitness, for fewer queried points; the far one is left alone;
+    ``merge=0`` is the plain result; a merge below 0, or with a hold, is refused."""
+    import pytest
+
+    from rio3d.errors import UsageError
+
+    pts, nrm = corner_points()
+    src = pts[::4]
+    turn = axis_angle_matrix([0, 0, 1.0], np.radians(2.0))
+    inits = [make_transform(np.eye(3), [0.02, 0.01, -0.01]),
+             make_transform(turn, [0.03, 0, 0]),
+             make_transform(np.eye(3), [5.0, 5.0, 5.0]),
+             make_transform(turn.T, [-0.01, 0.02, 0.0]),
+             make_transform(np.eye(3), [0.0, 0.0, 0.03])]
+    plain_tree, merged_tree = _CountingTree(pts), _CountingTree(pts)
+    plain = icp_refine_many(src, pts, nrm, inits, 0.08, 30, tree=plain_tree)
+    plain_queried = _CountingTree.queried
+    _CountingTree.queried = 0
+    merged = icp_refine_many(src, pts, nrm, inits, 0.08, 30, tree=merged_tree, merge=1e-3)
+    assert _CountingTree.queried < plain_queried
+    for h in (0, 1, 3, 4):
+        np.testing.assert_array_equal(merged[h][0], merged[0][0])
+        assert merged[h][1] == merged[0][1] == 1.0
+        moved = apply_transform(merged[h][0], src) - apply_transform(plain[h][0], src)
+        assert np.linalg.norm(moved, axis=1).max() < 1e-3
+    np.testing.assert_array_equal(merged[2][0], inits[2])
+    assert merged[2][1] == 0.0
+    for (T, fit), (want_T, want_fit) in zip(
+            icp_refine_many(src, pts, nrm, inits, 0.08, 30, merge=0.0), plain, strict=True):
+        np.testing.assert_array_equal(T, want_T)
+        assert fit == want_fit
+    for merge, more in ((-1e-3, {}), (1e-3, {"pivot": "centroid", "hold": 1e-3})):
+        with pytest.raises(UsageError, match="merge"):
+            icp_refine_many(src, pts, nrm, inits, merge=merge, **more)
+
+
+def test_icp_merge_follows_a_chain_to_its_end():
+    """A pose merged into one that is itself merged later takes the end of the last."""
+    from rio3d.geometry.icp import _unmerged
+
+    P = np.random.default_rng(0).normal(size=(50, 3))
+    Ts = [make_transform(np.eye(3), [0.0, 0.0, z]) for z in (0.0, 0.8e-3, 1.6e-3)]
+    follows: dict[int, int] = {}
+    assert _unmerged([1, 2], Ts, P, 1e-3, follows) == [1] and follows == {2: 1}
+    assert _unmerged([0, 1], Ts, P, 1e-3, follows) == [0] and follows == {2: 1, 1: 0}

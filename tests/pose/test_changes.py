@@ -91,6 +91,21 @@ def test_the_alignment_needs_few_matches(max_matches, mutual, monkeypatch):
     assert np.array_equal(again[0], found)  # the choice is seeded
 
 
+def test_merged_candidates_and_a_looser_tolerance_keep_the_alignment():
+    """The defaults (candidates merged at 5 mm, the fine rounds stopping at 1e-5) give the
+    alignment of candidates each refined to its own end at 1e-6, within 0.05 mm and 0.01
+    degrees, with the same fitness to 1e-4."""
+    pts, nrm, _ = cloud(room())
+    T = make_transform(rotation_z(0.3), [-0.2, 0.5, 0.01])
+    args = (pts, nrm, apply_transform(T, pts), nrm @ T[:3, :3].T)
+    full, full_fit = align_scans(*args, ChangeConfig(merge=0.0, icp_tolerance=1e-6))
+    found, fit = align_scans(*args)
+    assert rotation_angle_deg(found[:3, :3] @ full[:3, :3].T) < 0.01
+    moved = apply_transform(found, pts) - apply_transform(full, pts)
+    assert np.linalg.norm(moved, axis=1).max() < 5e-5
+    assert abs(fit - full_fit) < 1e-4
+
+
 def test_each_rescan_point_is_labelled_by_what_explains_it():
     """Box 5 moved: its new faces are unexplained, box 6 is explained by itself (but for
     its bottom, where the floor's points are nearer and face the other way); turned inside
@@ -174,7 +189,8 @@ def _ids_of(points, ref_pts, ref_ids):
 
 @pytest.mark.parametrize("kwargs", [{"mode": "on"}, {"voxel": 0}, {"min_fitness": 2},
                                     {"normal_cos": -2}, {"max_matches": -1},
-                                    {"coarse_spacing": 0}])
+                                    {"coarse_spacing": 0}, {"merge": -0.001},
+                                    {"icp_tolerance": 0}])
 def test_settings_are_validated(kwargs):
     with pytest.raises(UsageError, match="ChangeConfig"):
         ChangeConfig(**kwargs)

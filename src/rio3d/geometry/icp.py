@@ -77,12 +77,22 @@ def icp_refine_many(source_points: np.ndarray, target_points: np.ndarray,
                     target_normals: np.ndarray, inits: Sequence[np.ndarray],
                     max_distance: float = 0.05, iterations: int = 30,
                     tree: cKDTree | None = None, tolerance: float = 1e-6,
-                    pivot: Literal["origin", "centroid"] = "origin", hold: float = 0.0
-                    ) -> list[tuple[np.ndarray, float]]:
+                    pivot: Literal["origin", "centroid"] = "origin", hold: float = 0.0,
+                    merge: float = 0.0) -> list[tuple[np.ndarray, float]]:
     """:func:`icp_refine` of the same points from each of several starting poses, with the
     same results: the poses still iterating share one nearest-neighbour query per
-    iteration, which costs less than one query each."""
+    iteration, which costs less than one query each.
+
+    ``merge`` (metres; 0 is off): after each iteration, a pose that puts every source
+    point within ``merge`` of where an earlier pose still iterating puts it stops, and ends
+    where that one ends (with its fitness). Starts in one basin of the fit reach its end
+    point together, so from there on they only repeat each other's work; the merged ones'
+    results then differ from their own end points by about ``merge`` or less. Not with
+    ``hold``, whose pull depends on each pose's own start.
+    """
     check_icp_settings("icp_refine", pivot, hold)
+    if merge < 0 or (merge > 0 and hold > 0):
+        raise UsageError(f"icp_refine.merge must be >= 0, and 0 with a hold (got {merge})")
     P = np.asarray(source_points, dtype=np.float64)
     Q = np.asarray(target_points, dtype=np.float64)
     N = np.asarray(target_normals, dtype=np.float64)
@@ -93,6 +103,7 @@ def icp_refine_many(source_points: np.ndarray, target_points: np.ndarray,
     if n == 0 or not Ts:
         return [(T, 0.0) for T in Ts]
     active = list(range(len(Ts)))
+    follows: dict[int, int] = {}  # a merged pose -> the pose it ends with
     for _ in range(iterations):
         if not active:
             break
@@ -124,11 +135,41 @@ def icp_refine_many(source_points: np.ndarray, target_points: np.ndarray,
             Ts[h] = dT @ Ts[h]
             if not (ang < tolerance and np.linalg.norm(t) < tolerance):
                 going.append(h)
-        active = going
-    d, _ = tree_query(tree, np.concatenate([apply_transform(T, P) for T in Ts]),
+        active = _unmerged(going, Ts, P, merge, follows) if merge > 0 else going
+    root = list(range(len(Ts)))
+    for h in sorted(follows):  # a pose follows an earlier one, which may follow another
+        root[h] = root[follows[h]]
+        Ts[h] = Ts[root[h]].copy()
+    lead = [h for h in range(len(Ts)) if root[h] == h]
+    d, _ = tree_query(tree, np.concatenate([apply_transform(Ts[h], P) for h in lead]),
                       distance_upper_bound=max_distance)
-    found = np.isfinite(d).reshape(len(Ts), n)
-    return [(T, float(found[h].mean())) for h, T in enumerate(Ts)]
+    found = np.isfinite(d).reshape(len(lead), n).mean(axis=1)
+    fitness = dict(zip(lead, found.tolist(), strict=True))
+    return [(T, float(fitness[root[h]])) for h, T in enumerate(Ts)]
+
+
+def _unmerged(going: list[int], Ts: list[np.ndarray], P: np.ndarray, merge: float,
+              follows: dict[int, int]) -> list[int]:
+    """The poses of ``going`` that still iterate: each that moves no source point ``P`` by
+    more than ``merge`` from an earlier one of them is recorded in ``follows`` (and so stops).
+    The bound on the points' displacement is the centroid's shift plus the relative turn's
+    angle times the points' largest distance from the centroid."""
+    if len(going) < 2:
+        return going
+    c = P.mean(axis=0)
+    reach = float(np.sqrt(((P - c) ** 2).sum(axis=1).max()))  # a few ms for 50,000 points
+    kept: list[int] = []
+    for h in going:
+        for g in kept:
+            shift = np.linalg.norm((Ts[h][:3, :3] - Ts[g][:3, :3]) @ c + Ts[h][:3, 3]
+                                   - Ts[g][:3, 3])
+            cos = (np.trace(Ts[h][:3, :3] @ Ts[g][:3, :3].T) - 1) / 2
+            if shift + reach * np.arccos(np.clip(cos, -1.0, 1.0)) <= merge:
+                follows[h] = g
+                break
+        else:
+            kept.append(h)
+    return kept
 
 
 def check_icp_settings(owner: str, pivot: str, hold: float, names: tuple[str, str] =

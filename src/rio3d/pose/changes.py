@@ -69,6 +69,13 @@ class ChangeConfig:
         coarse_spacing: the first fine ICP round (at three times ``distance``) fits the
             reference's points on this grid (metres); the last one, at ``distance``, fits
             them on the 5 cm grid.
+        merge: RANSAC's candidates are refined on the coarse clouds together, and one that
+            comes within this distance (metres, at every point) of a better-ranked one
+            stops there and shares its end (``merge`` of
+            :func:`~rio3d.geometry.icp.icp_refine_many`; 0: each refined to its own end).
+            In a room that mostly stayed they all reach one pose.
+        icp_tolerance: the fine ICP rounds stop once a step moves less than this (metres,
+            and radians).
         seed: the alignment's RANSAC seed (and that of the choice of points).
     """
 
@@ -82,6 +89,8 @@ class ChangeConfig:
     mutual: bool = False
     max_matches: int = 2000
     coarse_spacing: float = 0.1
+    merge: float = 0.005
+    icp_tolerance: float = 1e-5
     seed: int = 0
 
     def __post_init__(self) -> None:
@@ -91,11 +100,13 @@ class ChangeConfig:
         """Refuse unknown modes and values out of range (:class:`~rio3d.errors.UsageError`)."""
         check_choice("ChangeConfig", "mode", self.mode, ("off", "mask"))
         for name in ("voxel", "feature_radius", "ransac_threshold", "distance",
-                     "coarse_spacing"):
+                     "coarse_spacing", "icp_tolerance"):
             if not getattr(self, name) > 0:
                 raise UsageError(f"ChangeConfig.{name} must be above 0")
         if self.max_matches < 0:
             raise UsageError("ChangeConfig.max_matches must not be negative (0: all)")
+        if self.merge < 0:
+            raise UsageError("ChangeConfig.merge must not be negative (0: off)")
         if not 0 <= self.min_fitness <= 1 or not -1 <= self.normal_cos <= 1:
             raise UsageError("ChangeConfig.min_fitness must lie in [0, 1] and .normal_cos in "
                              "[-1, 1]")
@@ -191,15 +202,17 @@ def align_scans(ref_points: np.ndarray, ref_normals: np.ndarray, res_points: np.
     coarse_tree = cKDTree(b)
     best, best_fit = np.eye(4), -1.0
     for T, fit in icp_refine_many(a, b, bn, [T for T, _ in r.candidates], 1.5 * cfg.voxel, 15,
-                                  tree=coarse_tree):
+                                  tree=coarse_tree, merge=cfg.merge):
         if fit > best_fit:
             best, best_fit = T, fit
     tree = res_tree if res_tree is not None else cKDTree(res_points)
     coarse = uniform_keypoints(ref_points, cfg.coarse_spacing)
-    T, _ = icp_refine(coarse, res_points, res_normals, best, 3 * cfg.distance, 15, tree=tree)
+    T, _ = icp_refine(coarse, res_points, res_normals, best, 3 * cfg.distance, 15, tree=tree,
+                      tolerance=cfg.icp_tolerance)
     src = uniform_keypoints(ref_points, 0.05)
     # its fitness: the share of those points within the distance of the rescan
-    return icp_refine(src, res_points, res_normals, T, cfg.distance, 15, tree=tree)
+    return icp_refine(src, res_points, res_normals, T, cfg.distance, 15, tree=tree,
+                      tolerance=cfg.icp_tolerance)
 
 
 def explaining_instance(points: np.ndarray, normals: np.ndarray, alignment: np.ndarray,
