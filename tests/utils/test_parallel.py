@@ -9,6 +9,12 @@ def square_and_pid(x: int) -> tuple[int, int]:
     return x * x, os.getpid()
 
 
+def thread_settings(_: int) -> tuple[str | None, int]:
+    import torch
+
+    return os.environ.get("OMP_NUM_THREADS"), torch.get_num_threads()
+
+
 def test_serial_keeps_order_and_runs_here():
     out = list(parallel_map(square_and_pid, [3, 1, 2], workers=1))
     assert [r for r, _ in out] == [9, 1, 4]
@@ -58,3 +64,23 @@ def test_tree_query_is_the_trees_query():
     for got, want in zip(tree_query(tree, q, k=2, distance_upper_bound=0.05),
                          tree.query(q, k=2, distance_upper_bound=0.05), strict=True):
         np.testing.assert_array_equal(got, want)
+
+
+def test_workers_share_the_cores_out(monkeypatch):
+    """Each of 2 spawned workers starts with the cores halved (at least 1) in PyTorch and in
+    the environment, unless a count was chosen, which it inherits; this process's own
+    environment is left as it was."""
+    from rio3d.utils import threads
+
+    monkeypatch.delenv("OMP_NUM_THREADS", raising=False)
+    monkeypatch.setattr(threads, "_cores", lambda: 4)
+    assert threads.worker_threads(2) == 2 and threads.worker_threads(8) == 1
+    monkeypatch.undo()
+    monkeypatch.delenv("OMP_NUM_THREADS", raising=False)
+    want = max(1, threads._cores() // 2)
+    out = list(parallel_map(thread_settings, [0, 1], workers=2))
+    assert out == [(str(want), want)] * 2
+    assert "OMP_NUM_THREADS" not in os.environ
+    monkeypatch.setenv("OMP_NUM_THREADS", "1")
+    assert threads.worker_threads(2) is None
+    assert list(parallel_map(thread_settings, [0, 1], workers=2)) == [("1", 1)] * 2

@@ -395,7 +395,8 @@ def _add_pipeline_options(p: argparse.ArgumentParser) -> None:
                         "Default: none, computed every run")
     p.add_argument("--threads", type=positive_int, default=None,
                    help="threads for PyTorch, Open3D and BLAS, in each worker (default: the "
-                        "libraries' own choice); the results do not depend on it")
+                        "libraries' own choice, or with several --workers the cores shared "
+                        "among them); the results do not depend on it")
 
 
 def register(sub: argparse._SubParsersAction) -> None:

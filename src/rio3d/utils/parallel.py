@@ -25,13 +25,25 @@ def _init_worker() -> None:
 
 
 def process_pool(workers: int) -> Executor:
-    """An executor over ``workers`` spawned processes (results in order of completion)."""
+    """An executor over ``workers`` spawned processes (results in order of completion).
+
+    The workers share the cores out: each is started with the thread count of
+    :func:`~rio3d.utils.threads.worker_threads` in its environment (PyTorch, Open3D and BLAS
+    read it as they start). Two workers of two threads each on two cores make every
+    parallel section wait for a thread the other worker holds (a per-patch learned
+    descriptor of the demo took 101 s a pair that way, 69 s with one thread each). A thread
+    count chosen by the caller (``--threads``, or ``OMP_NUM_THREADS`` already set) is
+    inherited as it is."""
 
     def run(fn: Callable[[Any], Any], jobs: Sequence[Any]) -> Iterator[Any]:
         import multiprocessing as mp
 
-        with mp.get_context("spawn").Pool(min(workers, len(jobs)),
-                                          initializer=_init_worker) as pool:
+        from rio3d.utils.threads import worker_environment
+
+        n = min(workers, len(jobs))
+        with worker_environment(n):  # the workers are spawned here, with this environment
+            pool = mp.get_context("spawn").Pool(n, initializer=_init_worker)
+        with pool:
             yield from pool.imap_unordered(fn, jobs)
 
     return run

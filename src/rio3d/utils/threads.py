@@ -3,13 +3,16 @@
 PyTorch is told directly; Open3D and the BLAS behind numpy read ``OMP_NUM_THREADS`` (and
 their own variables) when their runtime starts, so the variables are set too, and the
 processes a command spawns inherit them. Call :func:`set_threads` before the work starts:
-the command line does so before it imports Open3D. The pipeline's results do not depend on
+the command line does so before it imports Open3D. Worker processes share the cores out
+(:func:`worker_threads`) unless a count was chosen. The pipeline's results do not depend on
 the thread count (seeded streams, deterministic reductions), which a test checks.
 """
 
 from __future__ import annotations
 
+import contextlib
 import os
+from collections.abc import Iterator
 
 _VARIABLES = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS")
 
@@ -29,6 +32,41 @@ def set_threads(n: int | None) -> None:
     except ImportError:  # pragma: no cover - torch is a dependency
         return
     torch.set_num_threads(n)
+
+
+def worker_threads(workers: int) -> int | None:
+    """Threads for each of ``workers`` processes that share this machine: its cores divided
+    among them (at least 1), or None where the thread count was chosen already
+    (``OMP_NUM_THREADS`` set, as :func:`set_threads` does), which the workers inherit."""
+    if os.environ.get("OMP_NUM_THREADS"):
+        return None
+    return max(1, _cores() // max(1, workers))
+
+
+@contextlib.contextmanager
+def worker_environment(workers: int) -> Iterator[None]:
+    """The environment of :func:`set_threads` with :func:`worker_threads` threads while the
+    block runs (processes spawned inside it inherit it), and the previous one after."""
+    n = worker_threads(workers)
+    saved = {var: os.environ.get(var) for var in _VARIABLES}
+    if n is not None:
+        os.environ.update(dict.fromkeys(_VARIABLES, str(n)))
+    try:
+        yield
+    finally:
+        for var, value in saved.items():
+            if value is None:
+                os.environ.pop(var, None)
+            else:
+                os.environ[var] = value
+
+
+def _cores() -> int:
+    """The cores this process may run on."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not on Linux
+        return os.cpu_count() or 1
 
 
 def query_workers(points: int, least: int = 4096) -> int:
