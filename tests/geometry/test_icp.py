@@ -253,3 +253,12 @@ def test_icp_merge_follows_a_chain_to_its_end():
     follows: dict[int, int] = {}
     assert _unmerged([1, 2], Ts, P, 1e-3, follows) == [1] and follows == {2: 1}
     assert _unmerged([0, 1], Ts, P, 1e-3, follows) == [0] and follows == {2: 1, 1: 0}
+
+
+def test_the_jacobian_rows_are_numpys_cross_products():
+    from rio3d.geometry.icp import _jacobian
+
+    rng = np.random.default_rng(3)
+    arm, nrm = rng.normal(size=(500, 3)), rng.normal(size=(500, 3))
+    np.testing.assert_array_equal(_jacobian(arm, nrm),
+                                  np.concatenate([np.cross(arm, nrm), nrm], axis=1))

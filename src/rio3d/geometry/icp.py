@@ -119,7 +119,7 @@ def icp_refine_many(source_points: np.ndarray, target_points: np.ndarray,
             r = np.einsum("ij,ij->i", p - q, nn)
             c = p.mean(axis=0) if pivot == "centroid" else np.zeros(3)
             arm = p - c
-            J = np.concatenate([np.cross(arm, nn), nn], axis=1)
+            J = _jacobian(arm, nn)
             A, b = J.T @ J, J.T @ r
             if hold > 0:
                 S = hold * len(p) * np.r_[np.full(3, (arm ** 2).sum(axis=1).mean()), np.ones(3)]
@@ -146,6 +146,19 @@ def icp_refine_many(source_points: np.ndarray, target_points: np.ndarray,
     found = np.isfinite(d).reshape(len(lead), n).mean(axis=1)
     fitness = dict(zip(lead, found.tolist(), strict=True))
     return [(T, float(fitness[root[h]])) for h, T in enumerate(Ts)]
+
+
+def _jacobian(arm: np.ndarray, normals: np.ndarray) -> np.ndarray:
+    """The point-to-plane rows ``[arm x n, n]`` (``(M, 6)``), each cross product term
+    computed as ``np.cross`` does (so the same values), without its per-call overhead."""
+    J = np.empty((len(arm), 6))
+    a0, a1, a2 = arm[:, 0], arm[:, 1], arm[:, 2]
+    n0, n1, n2 = normals[:, 0], normals[:, 1], normals[:, 2]
+    J[:, 0] = a1 * n2 - a2 * n1
+    J[:, 1] = a2 * n0 - a0 * n2
+    J[:, 2] = a0 * n1 - a1 * n0
+    J[:, 3:] = normals
+    return J
 
 
 def _unmerged(going: list[int], Ts: list[np.ndarray], P: np.ndarray, merge: float,
