@@ -248,11 +248,11 @@ def test_icp_merge_follows_a_chain_to_its_end():
     """A pose merged into one that is itself merged later takes the end of the last."""
     from rio3d.geometry.icp import _unmerged
 
-    P = np.random.default_rng(0).normal(size=(50, 3))
     Ts = [make_transform(np.eye(3), [0.0, 0.0, z]) for z in (0.0, 0.8e-3, 1.6e-3)]
+    c = np.zeros(3)
     follows: dict[int, int] = {}
-    assert _unmerged([1, 2], Ts, P, 1e-3, follows) == [1] and follows == {2: 1}
-    assert _unmerged([0, 1], Ts, P, 1e-3, follows) == [0] and follows == {2: 1, 1: 0}
+    assert _unmerged([1, 2], Ts, c, 1.0, 1e-3, follows) == [1] and follows == {2: 1}
+    assert _unmerged([0, 1], Ts, c, 1.0, 1e-3, follows) == [0] and follows == {2: 1, 1: 0}
 
 
 def test_the_jacobian_rows_are_numpys_cross_products():

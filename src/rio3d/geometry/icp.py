@@ -104,6 +104,9 @@ def icp_refine_many(source_points: np.ndarray, target_points: np.ndarray,
         return [(T, 0.0) for T in Ts]
     active = list(range(len(Ts)))
     follows: dict[int, int] = {}  # a merged pose -> the pose it ends with
+    if merge > 0:  # the source points' centroid and radius, for the merge's bound
+        centre = P.mean(axis=0)
+        reach = float(np.sqrt(((P - centre) ** 2).sum(axis=1).max()))
     for _ in range(iterations):
         if not active:
             break
@@ -135,7 +138,7 @@ def icp_refine_many(source_points: np.ndarray, target_points: np.ndarray,
             Ts[h] = dT @ Ts[h]
             if not (ang < tolerance and np.linalg.norm(t) < tolerance):
                 going.append(h)
-        active = _unmerged(going, Ts, P, merge, follows) if merge > 0 else going
+        active = _unmerged(going, Ts, centre, reach, merge, follows) if merge > 0 else going
     root = list(range(len(Ts)))
     for h in sorted(follows):  # a pose follows an earlier one, which may follow another
         root[h] = root[follows[h]]
@@ -161,16 +164,14 @@ def _jacobian(arm: np.ndarray, normals: np.ndarray) -> np.ndarray:
     return J
 
 
-def _unmerged(going: list[int], Ts: list[np.ndarray], P: np.ndarray, merge: float,
-              follows: dict[int, int]) -> list[int]:
-    """The poses of ``going`` that still iterate: each that moves no source point ``P`` by
-    more than ``merge`` from an earlier one of them is recorded in ``follows`` (and so stops).
-    The bound on the points' displacement is the centroid's shift plus the relative turn's
-    angle times the points' largest distance from the centroid."""
+def _unmerged(going: list[int], Ts: list[np.ndarray], c: np.ndarray, reach: float,
+              merge: float, follows: dict[int, int]) -> list[int]:
+    """The poses of ``going`` that still iterate: each that moves no source point by more
+    than ``merge`` from an earlier one of them is recorded in ``follows`` (and so stops).
+    The bound on the points' displacement is the shift of their centroid ``c`` plus the
+    relative turn's angle times ``reach``, their largest distance from it."""
     if len(going) < 2:
         return going
-    c = P.mean(axis=0)
-    reach = float(np.sqrt(((P - c) ** 2).sum(axis=1).max()))  # a few ms for 50,000 points
     kept: list[int] = []
     for h in going:
         for g in kept:

@@ -80,7 +80,7 @@ def query_workers(points: int, least: int = 4096) -> int:
         n = int(os.environ.get("OMP_NUM_THREADS", "0"))
     except ValueError:
         n = 0
-    return n if n > 0 else (os.cpu_count() or 1)
+    return n if n > 0 else _cores()
 
 
 def tree_query(tree, points, **kwargs):
