@@ -1,13 +1,16 @@
-"""Seconds to build a reference scan's TSDF volumes: over the whole scan, and only around
-the objects that its rescans changed (what the benchmark builds).
+"""Seconds to build a reference scan's TSDF volumes: over the whole scan, over the box of
+the objects that its rescans changed, and only near those objects (what the benchmark
+builds).
 
     python benchmarks/bench_volumes.py ROOT [--pairs 4]
 
 For the references of the first ``--pairs`` pairs of ROOT: both grids (1.875 and 3.75 cm)
 over the whole scan, then restricted to the rigid entries' points with
-``SceneGeometry.restrict_volumes`` (widened by its margin), each from a fresh
-``SceneGeometry``; the restricted volume's share of the whole one's voxels. Also checks that
-the restricted volume equals the whole one away from its faces.
+``SceneGeometry.restrict_volumes``, over their box alone (``near=False``, widened by its
+margin) and near them (the default: only the voxels within each grid's patch reach), each
+from a fresh ``SceneGeometry``, mesh loading included; the voxels computed (observed) as a
+share of the whole volumes'. Also checks that each restricted volume equals the whole one:
+the box away from its faces, and near the points at every voxel it computed.
 """
 
 from __future__ import annotations
@@ -17,6 +20,12 @@ import sys
 import time
 
 import numpy as np
+
+
+def _offset(a, b) -> tuple[slice, ...]:
+    """The slices of the whole volume ``a`` that a restricted volume ``b`` covers."""
+    o = np.rint((b.origin - a.origin) / a.voxel_size).astype(int)
+    return tuple(slice(o[k], o[k] + b.shape[k]) for k in range(3))
 
 
 def main(argv=None) -> int:
@@ -32,33 +41,35 @@ def main(argv=None) -> int:
 
     torch.set_num_threads(2)
     ds = Dataset(args.root)
-    print("| reference | objects | whole (s) | restricted (s) | voxels kept | equal inside |")
-    print("|---|---|---|---|---|---|")
-    tw = tr = 0.0
+    print("| reference | objects | whole (s) | box (s) | near (s) | voxels computed, box | "
+          "near | equal |")
+    print("|---|---|---|---|---|---|---|---|")
+    total = np.zeros(3)
     for scene, rescan in ds.pairs()[:args.pairs]:
         ref = ds.scan(scene.reference)
         insts = default_instances(ds, rescan.scan_id)
         pts = np.concatenate([ref.instance_points(i) for i in insts])
-        t = time.perf_counter()
-        whole = SceneGeometry.from_scan(ref)
-        W = [whole.volume(v) for v in (0.01875, 0.0375)]
-        dw = time.perf_counter() - t
-        t = time.perf_counter()
-        part = SceneGeometry.from_scan(ref)
-        part.restrict_volumes(pts)
-        P = [part.volume(v) for v in (0.01875, 0.0375)]
-        dr = time.perf_counter() - t
+        vols, secs = [], []
+        for how in ("whole", "box", "near"):
+            t = time.perf_counter()
+            g = SceneGeometry.from_scan(ref)
+            if how != "whole":
+                g.restrict_volumes(pts, near=how == "near")
+            vols.append([g.volume(v) for v in (0.01875, 0.0375)])
+            secs.append(time.perf_counter() - t)
         equal = True
-        for a, b in zip(W, P, strict=True):
-            o = np.rint((b.origin - a.origin) / a.voxel_size).astype(int)
-            sub = a.tsdf[o[0]:o[0] + b.shape[0], o[1]:o[1] + b.shape[1], o[2]:o[2] + b.shape[2]]
+        for a, b, c in zip(*vols, strict=True):
             core = (slice(6, -6),) * 3
-            equal &= bool(np.array_equal(sub[core], b.tsdf[core]))
-        kept = sum(b.tsdf.size for b in P) / sum(a.tsdf.size for a in W)
-        tw, tr = tw + dw, tr + dr
-        print(f"| {scene.reference[:8]} | {len(insts)} | {dw:.2f} | {dr:.2f} | {kept:.0%} | "
+            equal &= bool(np.array_equal(a.tsdf[_offset(a, b)][core], b.tsdf[core]))
+            seen = c.weight > 0
+            equal &= bool(np.array_equal(a.tsdf[_offset(a, c)][seen], c.tsdf[seen]))
+        whole = sum(int((v.weight > 0).sum()) for v in vols[0])
+        share = [sum(int((v.weight > 0).sum()) for v in vs) / whole for vs in vols[1:]]
+        total += secs
+        print(f"| {scene.reference[:8]} | {len(insts)} | {secs[0]:.2f} | {secs[1]:.2f} | "
+              f"{secs[2]:.2f} | {share[0]:.0%} | {share[1]:.0%} | "
               f"{'yes' if equal else 'NO'} |")
-    print(f"| total | | {tw:.2f} | {tr:.2f} | | |")
+    print(f"| total | | {total[0]:.2f} | {total[1]:.2f} | {total[2]:.2f} | | | |")
     return 0
 
 

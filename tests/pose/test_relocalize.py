@@ -242,6 +242,33 @@ def test_keypoint_colours_of_the_described_rows_only():
     assert np.isnan(np.delete(part, rows, axis=0)).all()
 
 
+def test_described_rows_of_a_learned_rescan_restrict_its_volumes_only():
+    """With some rows described, a learned descriptor builds the rescan's volumes only
+    around them and gives the features of the whole rescan's volumes; FPFH leaves them."""
+    import torch
+
+    from rio3d.descriptors.learned import LearnedDescriptor
+    from rio3d.models.networks import NetConfig, build_network
+
+    ncfg = NetConfig.for_method("rio")
+    torch.manual_seed(0)
+    learned = LearnedDescriptor(build_network(ncfg).eval(), ncfg, "rio", ncfg.feature_dim,
+                                evaluation="dense")
+    floor = grid_cloud((-1.5, -0.3, 0.0), (1.5, 0.3, 0.0), 0.03)
+    kp = floor[::11]
+    rows = np.flatnonzero(kp[:, 0] > 0.9)
+    whole, part = SceneGeometry(floor), SceneGeometry(floor)
+    reloc = Relocalizer(learned, RelocalizerConfig())
+    full = reloc.index_target(whole, kp)
+    held = reloc.index_target(part, kp, rows)
+    np.testing.assert_array_equal(held.features, full.features[held.described])
+    assert (part.volume(0.01875).weight > 0).sum() < 0.6 * (whole.volume(0.01875).weight
+                                                            > 0).sum()
+    plain = SceneGeometry(floor)
+    Relocalizer(make_descriptor("fpfh"), RelocalizerConfig()).index_target(plain, kp, rows)
+    assert plain.content_digest() == SceneGeometry(floor).content_digest()  # whole
+
+
 def test_learned_turns_match_each_turn_on_its_own(tmp_path):
     """With learned_turns=4 a learned descriptor's object keypoints are matched four times,
     once per quarter turn, each set on its own; FPFH, invariant to turns, is matched once;

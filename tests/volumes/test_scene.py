@@ -5,7 +5,7 @@ import numpy as np
 from rio3d.descriptors.learned import LearnedDescriptor
 from rio3d.models.networks import NetConfig, build_network
 from rio3d.synth.primitives import box
-from rio3d.volumes.scene import VOLUME_MARGIN, SceneGeometry
+from rio3d.volumes.scene import PATCH_VOXELS, VOLUME_MARGIN, SceneGeometry, patch_reach
 
 
 def room():
@@ -35,6 +35,65 @@ def test_restricted_volumes_give_the_same_features():
         np.testing.assert_array_equal(d.compute(part, pts), d.compute(whole, pts))
         assert part.volume(0.01875).tsdf.size < 0.8 * whole.volume(0.01875).tsdf.size
     assert VOLUME_MARGIN >= 0.6 + 0.06  # half the largest patch, and the lattice snap
+
+
+def test_volumes_near_the_points_give_the_same_features_for_less():
+    """Restricted to the points' surroundings (the default), the volumes compute fewer
+    voxels than over the points' box alone, and every learned network's features (dense,
+    per patch, turned) at the points are those of the whole scan's volumes."""
+    import torch
+
+    from rio3d.descriptors.weights import LEARNED_METHODS
+    from rio3d.models.networks import VOXEL_OF_SCALE
+
+    whole = room()
+    a = whole.vertices[whole.vertices[:, 0] < -1.2]
+    b = whole.vertices[whole.vertices[:, 0] > 1.2]
+    pts = np.concatenate([a[::5], b[::5]])
+    for method in LEARNED_METHODS:
+        cfg = NetConfig.for_method(method)
+        for s in cfg.scales:  # every patch fits the reach of the grid it samples
+            assert s <= PATCH_VOXELS * VOXEL_OF_SCALE[s] + 1e-9
+            assert patch_reach(VOXEL_OF_SCALE[s]) >= s / 2 + 0.06
+        torch.manual_seed(0)
+        d = LearnedDescriptor(build_network(cfg).eval(), cfg, method)
+        part = room()
+        part.restrict_volumes(pts)
+        np.testing.assert_array_equal(d.compute(part, pts), d.compute(whole, pts))
+        for x, y in zip(d.compute_turned(part, pts[:9], [1, 2]),
+                        d.compute_turned(whole, pts[:9], [1, 2]), strict=True):
+            np.testing.assert_array_equal(x, y)
+    boxed = room()
+    boxed.restrict_volumes(pts, near=False)
+    near = room()
+    near.restrict_volumes(pts)
+    for v in (0.01875, 0.0375):
+        assert near.volume(v).shape == boxed.volume(v).shape
+        assert (near.volume(v).weight > 0).sum() < 0.8 * (boxed.volume(v).weight > 0).sum()
+    assert near.content_digest() != boxed.content_digest()
+
+
+def test_near_points_add_up():
+    """Points given again are covered; new points in the same box widen the surroundings
+    and drop what was built; after a box-only call the volumes stay box-wide."""
+    g = room()
+    a = g.vertices[g.vertices[:, 0] < -1.2]
+    b = g.vertices[g.vertices[:, 0] > 1.2]
+    both = np.concatenate([a, b])
+    g.restrict_volumes(both[::2])
+    vol = g.volume(0.0375)
+    g.restrict_volumes(both[::4])  # among the points given: kept
+    assert g.volume(0.0375) is vol
+    g.restrict_volumes(both[1::2])  # in the box, not among the points: built again
+    wider = g.volume(0.0375)
+    assert wider is not vol and wider.shape == vol.shape
+    assert (wider.weight > 0).sum() >= (vol.weight > 0).sum()
+    h = room()
+    h.restrict_volumes(both, near=False)
+    h.restrict_volumes(a)  # inside the box already built: nothing to do
+    box_vol = h.volume(0.0375)
+    h.restrict_volumes(a)
+    assert h.volume(0.0375) is box_vol
 
 
 def test_restricting_again_widens_and_drops_what_was_built():

@@ -97,6 +97,48 @@ def test_region_of_the_grid_equals_the_whole_grid(voxel):
     np.testing.assert_array_equal(part.tsdf[core], sub[core])
 
 
+def test_near_blocks_hold_every_voxel_within_reach():
+    """Every voxel centre within the reach of a point along every axis lies in a kept
+    block, and a block far from all points is not kept."""
+    from rio3d.volumes.tsdf import near_blocks
+
+    rng = np.random.default_rng(3)
+    origin, voxel, shape = np.array([-0.3, 0.1, 0.0]), 0.05, (37, 20, 29)
+    pts = origin + rng.random((4, 3)) * np.array(shape) * voxel
+    keep = near_blocks(pts, 0.2, origin, shape, voxel, block=8)
+    assert keep.shape == (5, 3, 4)
+    ijk = np.indices(shape).reshape(3, -1).T
+    centres = origin + ijk * voxel
+    cheb = np.abs(centres[:, None] - pts[None]).max(axis=2).min(axis=1)
+    b = ijk // 8
+    assert keep[b[:, 0], b[:, 1], b[:, 2]][cheb <= 0.2].all()
+    assert not keep[b[:, 0], b[:, 1], b[:, 2]][cheb > 0.2 + 8 * voxel * np.sqrt(3)].any()
+    assert not near_blocks(np.zeros((0, 3)), 0.2, origin, shape, voxel).any()
+
+
+@pytest.mark.parametrize("voxel", [0.01875, 0.0375])
+def test_near_points_compute_the_whole_grids_values_there(voxel):
+    """With ``near``, the voxels within the reach of the points have the values of the
+    grid without it, fewer voxels are computed, and the others stay unobserved."""
+    from rio3d.volumes.tsdf import QUERY_TILE
+
+    v, f = _two_boxes()
+    bounds = (v.min(axis=0), v.max(axis=0))
+    whole = tsdf_from_mesh(v, f, voxel, 3 * voxel, bounds)
+    near = np.array([[1.5, 0.4, 0.3]])  # the small box only
+    part = tsdf_from_mesh(v, f, voxel, 3 * voxel, bounds, near=(near, 0.3))
+    assert part.shape == whole.shape
+    seen = part.weight > 0
+    assert 0 < seen.sum() < 0.5 * (whole.weight > 0).sum()
+    np.testing.assert_array_equal(part.tsdf[seen], whole.tsdf[seen])
+    assert (part.tsdf[~seen] == 1).all()
+    ijk = np.argwhere(whole.weight > 0)
+    cheb = np.abs(whole.origin + ijk * voxel - near).max(axis=1)
+    assert seen[tuple(ijk[cheb <= 0.3].T)].all()  # every voxel within reach is computed
+    far = ijk[cheb > 0.3 + QUERY_TILE * voxel * np.sqrt(3)]
+    assert len(far) and not seen[tuple(far.T)].any()
+
+
 def test_tile_order_equals_a_stable_sort_by_tile():
     """The tile-major indices are those of ``np.argwhere`` sorted stably by tile, for a
     shape that is not a multiple of the tile."""

@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import ClassVar
 
 import numpy as np
 import torch
@@ -48,6 +49,10 @@ class LearnedDescriptor:
     Small batches are the fastest on a CPU: 64 patches keep the activations of the small 3D
     convolutions in cache (about twice the throughput of 256 on 2 cores, see
     ``benchmarks/bench_descriptors.py``)."""
+
+    reads_volumes: ClassVar[bool] = True
+    """Its patches are cut from the scan's TSDF volumes (so a caller may restrict them to
+    the described points, :meth:`SceneGeometry.restrict_volumes`)."""
 
     net: torch.nn.Module
     config: NetConfig

@@ -172,7 +172,9 @@ class Relocalizer:
             rows: describe only these rows of the keypoints (the ones the objects may be
                 matched to, :meth:`~rio3d.pose.changes.SceneChanges.allowed_rows`), at most
                 ``max_target`` of them (a seeded random choice beyond); objects are matched
-                only to described keypoints. Default: every keypoint.
+                only to described keypoints. A descriptor that reads the volumes then
+                builds them only around those rows (the same features). Default: every
+                keypoint.
         """
         kp = self.target_keypoints(target) if keypoints is None else np.asarray(keypoints)
         if not self.descriptors:
@@ -182,6 +184,9 @@ class Relocalizer:
             held = np.unique(np.asarray(rows, np.int64))
             held = held[capped_rows(len(held), self.cfg.keypoints.max_target)]
         pts = kp if held is None else kp[held]
+        if held is not None and any(getattr(d, "reads_volumes", False)
+                                    for d in self.descriptors):
+            target.restrict_volumes(pts)  # the volumes only where these patches read them
         feats = [self._describe(d, target, pts) for d in self.descriptors]
         return TargetIndex(kp, feats[0], target, tuple(feats[1:]), described=held)
 

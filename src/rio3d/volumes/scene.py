@@ -59,6 +59,25 @@ VOLUME_MARGIN = 0.9
 largest patch (0.6 m), the lattice snap and one voxel of interpolation (0.06 m), and the
 reach of the TSDF's nearest-sample search (1.5 truncations of the 3.75 cm grid, 0.17 m)."""
 
+PATCH_VOXELS = 32
+"""The most voxels of its grid that a patch spans along an axis: the paper's patches are
+32 samples one voxel apart (0.6 m on the 1.875 cm grid, 1.2 m on the 3.75 cm one), and
+3DMatch's 0.3 m span 16 voxels of the 1.875 cm grid."""
+
+PATCH_SLACK = 0.15
+"""What a restricted volume computes beyond half a patch of its grid (metres): the lattice
+snap (up to 1.875 cm per axis), one voxel of interpolation, and two voxels of the 3.75 cm
+grid for keypoints that lie off the points given (Harris maxima near an object's
+vertices), with room to spare."""
+
+
+def patch_reach(voxel_size: float) -> float:
+    """How far from the described points, along each axis, a restricted volume of this
+    grid is computed (metres): half the largest patch that samples it, and
+    :data:`PATCH_SLACK`. The box of :data:`VOLUME_MARGIN` holds the samples those voxels
+    are computed from."""
+    return 0.5 * PATCH_VOXELS * float(voxel_size) + PATCH_SLACK
+
 class SceneGeometry:
     """One scan's geometry: vertices, faces (none for a point cloud), derived data cached."""
 
@@ -76,6 +95,7 @@ class SceneGeometry:
         self.name = name
         self._volumes: dict[float, TSDFVolume] = {}
         self._region: tuple[np.ndarray, np.ndarray] | None = None
+        self._near: np.ndarray | None = None
         self._response: np.ndarray | None = None
         self._cloud: tuple[np.ndarray, np.ndarray] | None = None
         self.cache: dict = {}
@@ -98,12 +118,18 @@ class SceneGeometry:
 
     def content_digest(self) -> str | None:
         """The SHA-256 of what derived data depends on: the vertices, faces and given normals,
-        the geometry settings and the region the volumes cover (computed once per region).
+        the geometry settings and the region the volumes cover (its box and near points;
+        computed once per region).
         None where the volumes are fused from an RGB-D sequence, whose files it does not
         read (a cache keyed on it must then compute afresh)."""
         if self.sequence is not None:
             return None
         region = None if self._region is None else np.concatenate(self._region)
+        if region is not None and self._near is not None:
+            from rio3d.utils.digest import array_digest
+
+            near = np.frombuffer(bytes.fromhex(array_digest(self._near)), np.uint8)
+            region = np.concatenate([region, near.astype(np.float64)])
         key = ("digest", None if region is None else region.tobytes())
         if key not in self.cache:
             import json
@@ -230,27 +256,39 @@ class SceneGeometry:
         return self.cache["cloud-colors"]
 
     # volumes --------------------------------------------------------------------------------
-    def restrict_volumes(self, points: np.ndarray, margin: float = VOLUME_MARGIN) -> None:
-        """Build the volumes only over the box of ``points`` (widened by ``margin``), the
-        part of the scan that the patches around keypoints at those points read: for a
-        reference scan, whose few changed objects are all the pipeline describes, this
-        saves most of the volumes' cost. With the default margin, every patch around a
-        keypoint at one of the points is the same as in the whole scan's volume.
+    def restrict_volumes(self, points: np.ndarray, margin: float = VOLUME_MARGIN,
+                         near: bool = True) -> None:
+        """Build the volumes only where the patches around keypoints at ``points`` read
+        them: over the box of the points (widened by ``margin``), and in it, unless not
+        ``near``, only the blocks of voxels within :func:`patch_reach` of a point (the rest
+        stays unobserved). For a reference scan, whose few changed objects are all the
+        pipeline describes, or a rescan of which the change masks leave a few regions, this
+        saves most of the volumes' cost. With the defaults, every patch around a keypoint at
+        one of the points is the same as in the whole scan's volume.
 
-        Calls add up: a box not covered by the volumes built so far widens the region and
-        drops them (and whatever was derived from them), to be built again on demand.
-        Without a call the volumes cover the whole scan."""
+        Calls add up: points not covered by the volumes built so far (outside the box, or,
+        with ``near``, not among the points given before) widen the region and drop them
+        (and whatever was derived from them), to be built again on demand. Without a call
+        the volumes cover the whole scan, and a call after they were built so keeps them."""
         p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
         if len(p) == 0:
             return
         want = (p.min(axis=0) - margin, p.max(axis=0) + margin)  # the grid clips it
         region = self._region
         built = bool(self._volumes) or self._response is not None
-        if built and (region is None or (np.all(region[0] <= want[0])
-                                         and np.all(region[1] >= want[1]))):
+        if built and region is None:
+            return  # the whole scan is built
+        boxed = region is not None and (np.all(region[0] <= want[0])
+                                        and np.all(region[1] >= want[1]))
+        if built and boxed and (self._near is None or (near and _among(p, self._near))):
             return  # what is built covers it
         if region is not None:
             want = (np.minimum(region[0], want[0]), np.maximum(region[1], want[1]))
+        if not near or (region is not None and self._near is None):
+            self._near = None  # the whole box (also where it was so before)
+        else:
+            self._near = p if self._near is None else np.unique(
+                np.concatenate([self._near, p]), axis=0)
         self._region = want
         if built:
             self._volumes.clear()
@@ -265,7 +303,8 @@ class SceneGeometry:
             trunc = self.cfg.truncation_voxels * voxel_size
             lo, hi = self.bounds
             region = self._region
-            if self.sequence is not None:
+            near = None if self._near is None else (self._near, patch_reach(voxel_size))
+            if self.sequence is not None:  # (fused over the box)
                 from rio3d.volumes.fusion import fuse_sequence
 
                 with self.sequence.sequence() as seq:
@@ -273,13 +312,13 @@ class SceneGeometry:
                         seq, voxel_size, trunc, (lo, hi) if region is None else region)
             elif self.faces is not None:
                 self._volumes[key] = tsdf_from_mesh(self.vertices, self.faces, voxel_size,
-                                                    trunc, (lo, hi), region)
+                                                    trunc, (lo, hi), region, near)
             else:
                 spacing = mean_spacing(self.vertices)
                 self._volumes[key] = tsdf_from_points(self.vertices, self.vertex_normals(),
                                                       voxel_size, trunc, (lo, hi),
                                                       spacing=min(spacing, voxel_size),
-                                                      region=region)
+                                                      region=region, near=near)
         return self._volumes[key]
 
     def response(self) -> np.ndarray:
@@ -291,6 +330,14 @@ class SceneGeometry:
 
     def keypoint_volume(self) -> TSDFVolume:
         return self.volume(self.cfg.keypoint_voxel)
+
+
+def _among(points: np.ndarray, known: np.ndarray) -> bool:
+    """Whether every one of ``points`` is one of ``known`` (exactly)."""
+    from scipy.spatial import cKDTree
+
+    d, _ = cKDTree(known).query(points, k=1)
+    return bool(np.all(d == 0))
 
 
 def voxel_down(points: np.ndarray, normals: np.ndarray, voxel: float

@@ -162,7 +162,8 @@ consecutive queries walk the same branches of the tree."""
 
 
 def band_voxels(occupied: np.ndarray, shape: tuple[int, int, int], radius: float,
-                slab: int = SLAB, tile: int = QUERY_TILE) -> Iterator[np.ndarray]:
+                slab: int = SLAB, tile: int = QUERY_TILE,
+                slabs: np.ndarray | None = None) -> Iterator[np.ndarray]:
     """The voxels of a grid within ``radius`` voxels (centre to centre) of an occupied one,
     slab by slab along the first axis: for each slab of ``slab`` voxels, its voxels of the
     ball dilation of the occupancy, as indices ``(N, 3)`` in the order of
@@ -179,6 +180,8 @@ def band_voxels(occupied: np.ndarray, shape: tuple[int, int, int], radius: float
         radius: the ball's radius in voxels.
         slab: the slab's thickness (voxels), a multiple of ``tile``.
         tile: the tiles of the order.
+        slabs: per group of ``tile`` voxels along the first axis, whether its slab is
+            wanted (a slab none of whose groups is wanted is skipped); None: all.
     """
     if slab % tile:
         raise ValueError(f"the slab ({slab}) must be a multiple of the tile ({tile})")
@@ -188,6 +191,8 @@ def band_voxels(occupied: np.ndarray, shape: tuple[int, int, int], radius: float
     order = np.argsort(occupied[:, 0], kind="stable")
     xs = occupied[order, 0]
     for x0 in range(0, X, slab):
+        if slabs is not None and not slabs[x0 // tile:(x0 + slab) // tile].any():
+            continue
         lo, hi = max(x0 - r, 0), min(x0 + slab + r, X)
         a, b = np.searchsorted(xs, [lo, hi])
         if a == b:
@@ -202,16 +207,38 @@ def band_voxels(occupied: np.ndarray, shape: tuple[int, int, int], radius: float
             yield ijk
 
 
+def near_blocks(near: np.ndarray, reach: float, origin: np.ndarray, shape: tuple[int, ...],
+                voxel_size: float, block: int = QUERY_TILE) -> np.ndarray:
+    """Which blocks of ``block``^3 voxels of a grid (voxel ``(i, j, k)`` centred at
+    ``origin + (i, j, k) * voxel_size``) hold a voxel centre within ``reach`` of one of the
+    points ``near (M, 3)`` along every axis (the Chebyshev distance: a patch is a cube).
+    Conservative: a block is kept where the box of its voxel centres comes within ``reach``
+    of a point, so every such voxel lies in a kept block. Returns ``(ceil(shape / block))``
+    booleans."""
+    nb = -(-np.asarray(shape, np.int64) // block)
+    pts = np.asarray(near, np.float64).reshape(-1, 3)
+    if len(pts) == 0:
+        return np.zeros(tuple(nb), bool)
+    half = 0.5 * (block - 1) * voxel_size
+    centres = origin + (np.indices(tuple(nb)).reshape(3, -1).T * block
+                        + 0.5 * (block - 1)) * voxel_size
+    d, _ = cKDTree(pts).query(centres, p=np.inf, distance_upper_bound=reach + half + 1e-9)
+    return np.isfinite(d).reshape(tuple(nb))
+
+
 def tsdf_from_points(points: np.ndarray, normals: np.ndarray | None, voxel_size: float,
                      truncation: float, bounds: tuple[np.ndarray, np.ndarray] | None = None,
                      spacing: float | None = None,
-                     region: tuple[np.ndarray, np.ndarray] | None = None) -> TSDFVolume:
+                     region: tuple[np.ndarray, np.ndarray] | None = None,
+                     near: tuple[np.ndarray, float] | None = None) -> TSDFVolume:
     """The TSDF of a surface given as dense points (with normals for the sign).
 
     The grid covers ``bounds`` (default: the points' box) with a margin; ``region`` (a box)
     keeps only the part of that grid over it, computed with the same arithmetic, so that
     its voxels farther than the truncation band from the region's faces equal those of the
-    whole grid.
+    whole grid. ``near = (points, reach)`` computes, of that grid, only the blocks of
+    voxels within ``reach`` of the points (:func:`near_blocks`); their values are the same
+    as without it, and the other voxels stay unobserved (1, weight 0).
 
     For every voxel within the truncation band of a point, the distance is taken to the
     tangent plane of the nearest point (its normal), plus whatever lateral offset exceeds the
@@ -236,14 +263,23 @@ def tsdf_from_points(points: np.ndarray, normals: np.ndarray | None, voxel_size:
                      + 2, i0 + 1, i1)
     shape = tuple(int(x) for x in i1 - i0)
     band = int(np.ceil(truncation / voxel_size))
-    base = np.rint((pts - origin) / voxel_size).astype(np.int64) - i0
-    base = base[np.all((base >= 0) & (base < np.array(shape)), axis=1)]
-    tree = cKDTree(pts)
     nrm = None if normals is None else np.asarray(normals, dtype=np.float64)
+    keep = None if near is None else near_blocks(near[0], near[1], origin + i0 * voxel_size,
+                                                 shape, voxel_size)
+    cell = np.rint((pts - origin) / voxel_size).astype(np.int64) - i0
+    base = cell[np.all((cell >= 0) & (cell < np.array(shape)), axis=1)]
+    tree = cKDTree(pts)
     s = spacing if spacing is not None else 0.0
     tsdf = np.ones(shape, np.float32)
     weight = np.zeros(shape, np.float32)
-    for ijk in band_voxels(base, shape, band + 0.5):
+    slabs = None if keep is None else \
+        keep.reshape(keep.shape[0], -1).any(axis=1)
+    for ijk in band_voxels(base, shape, band + 0.5, slabs=slabs):
+        if keep is not None:
+            b = ijk // QUERY_TILE
+            ijk = ijk[keep[b[:, 0], b[:, 1], b[:, 2]]]
+            if len(ijk) == 0:
+                continue
         centres = origin + (ijk + i0) * voxel_size  # as the whole grid computes them
         dist, nn = tree.query(centres, k=1, distance_upper_bound=truncation * 1.5,
                               workers=-1)
@@ -297,10 +333,11 @@ def sample_mesh_surface(vertices: np.ndarray, faces: np.ndarray, spacing: float,
 
 def tsdf_from_mesh(vertices: np.ndarray, faces: np.ndarray, voxel_size: float,
                    truncation: float, bounds: tuple[np.ndarray, np.ndarray] | None = None,
-                   region: tuple[np.ndarray, np.ndarray] | None = None) -> TSDFVolume:
-    """The TSDF of a triangle mesh (signed by its face orientation); ``bounds`` and
-    ``region`` as in :func:`tsdf_from_points`."""
+                   region: tuple[np.ndarray, np.ndarray] | None = None,
+                   near: tuple[np.ndarray, float] | None = None) -> TSDFVolume:
+    """The TSDF of a triangle mesh (signed by its face orientation); ``bounds``, ``region``
+    and ``near`` as in :func:`tsdf_from_points`."""
     spacing = voxel_size / 2
     pts, nrm = sample_mesh_surface(vertices, faces, spacing)
     return tsdf_from_points(pts, nrm, voxel_size, truncation, bounds, spacing=spacing,
-                            region=region)
+                            region=region, near=near)
