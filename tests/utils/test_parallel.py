@@ -52,7 +52,8 @@ def test_query_workers_follow_the_thread_setting(monkeypatch):
     assert query_workers(100_000) >= 1
 
 
-def test_tree_query_is_the_trees_query():
+def test_tree_query_is_the_trees_query(monkeypatch):
+    """Split over the threads or not, the query gives the tree's own result."""
     import numpy as np
     from scipy.spatial import cKDTree
 
@@ -60,10 +61,17 @@ def test_tree_query_is_the_trees_query():
 
     rng = np.random.default_rng(0)
     tree = cKDTree(rng.random((500, 3)))
-    q = rng.random((5000, 3))
-    for got, want in zip(tree_query(tree, q, k=2, distance_upper_bound=0.05),
-                         tree.query(q, k=2, distance_upper_bound=0.05), strict=True):
-        np.testing.assert_array_equal(got, want)
+    for n in (5000, 4099, 10):  # split over 3 threads (unevenly), and on one
+        q = rng.random((n, 3))
+        for kw in ({"k": 2, "distance_upper_bound": 0.05}, {}):
+            with monkeypatch.context() as m:
+                m.setenv("OMP_NUM_THREADS", "3")
+                got = tree_query(tree, q, **kw)
+            want = tree.query(q, **kw)
+            assert len(got) == len(want) == 2
+            for g, w in zip(got, want, strict=True):
+                assert g.shape == w.shape
+                np.testing.assert_array_equal(g, w)
 
 
 def test_workers_share_the_cores_out(monkeypatch):

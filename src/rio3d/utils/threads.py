@@ -83,10 +83,31 @@ def query_workers(points: int, least: int = 4096) -> int:
     return n if n > 0 else _cores()
 
 
+_POOLS: dict = {}
+
+
+def _pool(n: int):
+    """A pool of ``n`` threads kept for the process (made on first use)."""
+    if n not in _POOLS:
+        from concurrent.futures import ThreadPoolExecutor
+
+        _POOLS[n] = ThreadPoolExecutor(n, thread_name_prefix="rio3d-query")
+    return _POOLS[n]
+
+
 def tree_query(tree, points, **kwargs):
     """``tree.query(points, **kwargs)`` of a scipy ``cKDTree`` on the threads of
-    :func:`query_workers` (the same result on any number)."""
+    :func:`query_workers` (the same result on any number). The points are split into one
+    contiguous part per thread, each queried on one thread of a pool kept for the process:
+    scipy's own ``workers`` starts new threads on every call, which costs as much as a
+    small query (the pose stage makes thousands of them)."""
     import numpy as np
 
     p = np.asarray(points, dtype=np.float64)
-    return tree.query(p, workers=query_workers(len(p)), **kwargs)
+    n = query_workers(len(p))
+    if n == 1:
+        return tree.query(p, workers=1, **kwargs)
+    step = -(-len(p) // n)
+    parts = list(_pool(n).map(lambda a: tree.query(p[a:a + step], workers=1, **kwargs),
+                              range(0, len(p), step)))
+    return tuple(np.concatenate([part[i] for part in parts]) for i in range(len(parts[0])))

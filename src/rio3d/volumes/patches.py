@@ -156,7 +156,10 @@ class PatchSampler:
                 if h:
                     a = v.narrow(axis, 0, v.shape[axis] - 1)
                     b = v.narrow(axis, 1, v.shape[axis] - 1)
-                    v = 0.5 * (a + b)
+                    # 0.5 * (a + b), into one new array instead of two: a room's volume
+                    # is hundreds of MB, and each new array's pages cost time to fault in
+                    out = torch.empty(a.shape, dtype=v.dtype)
+                    v = torch.add(a, b, out=out).mul_(0.5)
             self._variants[halves] = v.contiguous()
         return self._variants[halves]
 

@@ -16,6 +16,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from rio3d.geometry.icp import corner_sums
+from rio3d.utils.threads import tree_query
 
 
 @dataclass
@@ -281,8 +282,7 @@ def tsdf_from_points(points: np.ndarray, normals: np.ndarray | None, voxel_size:
             if len(ijk) == 0:
                 continue
         centres = origin + (ijk + i0) * voxel_size  # as the whole grid computes them
-        dist, nn = tree.query(centres, k=1, distance_upper_bound=truncation * 1.5,
-                              workers=-1)
+        dist, nn = tree_query(tree, centres, distance_upper_bound=truncation * 1.5)
         ok = np.isfinite(dist)
         d = dist[ok]
         if nrm is not None:
