@@ -313,8 +313,9 @@ def sample_mesh_surface(vertices: np.ndarray, faces: np.ndarray, spacing: float,
     """Points covering a triangle mesh at about ``spacing`` apart, with face normals."""
     v = np.asarray(vertices, dtype=np.float64)
     f = np.asarray(faces, dtype=np.int64)
-    e1 = v[f[:, 1]] - v[f[:, 0]]
-    e2 = v[f[:, 2]] - v[f[:, 0]]
+    corners = [v[f[:, k]] for k in range(3)]  # per face, then gathered once per sample
+    e1 = corners[1] - corners[0]
+    e2 = corners[2] - corners[0]
     cr = np.cross(e1, e2)
     area = 0.5 * np.linalg.norm(cr, axis=1)
     nrm = cr / np.maximum(2 * area[:, None], 1e-12)
@@ -324,14 +325,29 @@ def sample_mesh_surface(vertices: np.ndarray, faces: np.ndarray, spacing: float,
     rng = np.random.default_rng(seed)
     r1 = np.sqrt(rng.random(len(tri)))
     r2 = rng.random(len(tri))
-    p = (v[f[tri, 0]] * (1 - r1)[:, None] + v[f[tri, 1]] * (r1 * (1 - r2))[:, None]
-         + v[f[tri, 2]] * (r1 * r2)[:, None])
     # the vertices themselves too, so small triangles are never missed
     vn = corner_sums(f, cr, len(v))
     vn /= np.maximum(np.linalg.norm(vn, axis=1, keepdims=True), 1e-12)
     used = np.zeros(len(v), bool)
     used[f.ravel()] = True
-    return np.concatenate([p, v[used]]), np.concatenate([nrm[tri], vn[used]])
+    m = len(tri)
+    points = np.empty((m + int(used.sum()), 3))
+    normals = np.empty_like(points)
+    # v0 * w0 + v1 * w1 + v2 * w2, summed in that order, in place (a room has millions
+    # of samples: each temporary array is tens of MB)
+    p = points[:m]
+    np.take(corners[0], tri, axis=0, out=p)
+    p *= (1 - r1)[:, None]
+    part = np.take(corners[1], tri, axis=0)
+    part *= (r1 * (1 - r2))[:, None]
+    p += part
+    np.take(corners[2], tri, axis=0, out=part)
+    part *= (r1 * r2)[:, None]
+    p += part
+    points[m:] = v[used]
+    np.take(nrm, tri, axis=0, out=normals[:m])
+    normals[m:] = vn[used]
+    return points, normals
 
 
 def tsdf_from_mesh(vertices: np.ndarray, faces: np.ndarray, voxel_size: float,
