@@ -9,8 +9,9 @@ over the whole scan, then restricted to the rigid entries' points with
 ``SceneGeometry.restrict_volumes``, over their box alone (``near=False``, widened by its
 margin) and near them (the default: only the voxels within each grid's patch reach), each
 from a fresh ``SceneGeometry`` (the first of them, the whole scan's, also reads the mesh);
-the voxels computed (observed) as a share of the whole volumes'. Also checks that each restricted volume equals the whole one:
-the box away from its faces, and near the points at every voxel it computed.
+the voxels computed (observed) as a share of the whole volumes'. Also checks that each
+restricted volume equals the whole one: the box away from its faces, and near the points
+at every voxel it computed.
 """
 
 from __future__ import annotations

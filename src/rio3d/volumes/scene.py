@@ -78,6 +78,7 @@ def patch_reach(voxel_size: float) -> float:
     are computed from."""
     return 0.5 * PATCH_VOXELS * float(voxel_size) + PATCH_SLACK
 
+
 class SceneGeometry:
     """One scan's geometry: vertices, faces (none for a point cloud), derived data cached."""
 
