@@ -173,6 +173,13 @@ def test_band_voxels_slab_by_slab_equal_the_whole_grid_dilation(slab):
     want = tile_order_nonzero(binary_dilation(occ, structure=ball), 8)
     got = np.concatenate(list(band_voxels(occupied, shape, radius, slab=slab, tile=8)))
     np.testing.assert_array_equal(got, want)
+    # kept tiles only: the same voxels in the same order, the others left out
+    keep = rng.random((5, 3, 4)) < 0.3
+    keep[:2] = False  # whole slabs without a kept tile
+    t = want // 8
+    kept = np.concatenate(list(band_voxels(occupied, shape, radius, slab=slab, tile=8,
+                                           keep=keep)))
+    np.testing.assert_array_equal(kept, want[keep[t[:, 0], t[:, 1], t[:, 2]]])
     assert list(band_voxels(np.zeros((0, 3), np.int64), shape, radius)) == []
     with pytest.raises(ValueError, match="multiple of the tile"):
         list(band_voxels(occupied, shape, radius, slab=12, tile=8))

@@ -86,21 +86,23 @@ def query_workers(points: int, least: int = 4096) -> int:
 _POOLS: dict = {}
 
 
-def _pool(n: int):
-    """A pool of ``n`` threads kept for the process (made on first use)."""
+def thread_pool(n: int):
+    """A ``concurrent.futures.ThreadPoolExecutor`` of ``n`` threads kept for the process
+    (made on first use), for work that releases the GIL (numpy copies, KD-tree queries):
+    starting threads for each call costs as much as a small piece of work. Work run on it
+    must not wait on the pool itself (a pool of busy threads would never free one)."""
     if n not in _POOLS:
         from concurrent.futures import ThreadPoolExecutor
 
-        _POOLS[n] = ThreadPoolExecutor(n, thread_name_prefix="rio3d-query")
+        _POOLS[n] = ThreadPoolExecutor(n, thread_name_prefix="rio3d")
     return _POOLS[n]
 
 
 def tree_query(tree, points, **kwargs):
     """``tree.query(points, **kwargs)`` of a scipy ``cKDTree`` on the threads of
     :func:`query_workers` (the same result on any number). The points are split into one
-    contiguous part per thread, each queried on one thread of a pool kept for the process:
-    scipy's own ``workers`` starts new threads on every call, which costs as much as a
-    small query (the pose stage makes thousands of them)."""
+    contiguous part per thread, each queried on one thread of :func:`thread_pool`: scipy's
+    own ``workers`` starts new threads on every call (the pose stage makes thousands)."""
     import numpy as np
 
     p = np.asarray(points, dtype=np.float64)
@@ -108,6 +110,6 @@ def tree_query(tree, points, **kwargs):
     if n == 1:
         return tree.query(p, workers=1, **kwargs)
     step = -(-len(p) // n)
-    parts = list(_pool(n).map(lambda a: tree.query(p[a:a + step], workers=1, **kwargs),
+    parts = list(thread_pool(n).map(lambda a: tree.query(p[a:a + step], workers=1, **kwargs),
                               range(0, len(p), step)))
     return tuple(np.concatenate([part[i] for part in parts]) for i in range(len(parts[0])))

@@ -10,12 +10,11 @@ sub-voxel offset; rotated or rescaled patches (training augmentation) go through
 
 from __future__ import annotations
 
-from concurrent.futures import ThreadPoolExecutor
-
 import numpy as np
 import torch
 import torch.nn.functional as F
 
+from rio3d.utils.threads import thread_pool
 from rio3d.volumes.tsdf import TSDFVolume
 
 LATTICE = 0.0375
@@ -29,15 +28,6 @@ def lattice_points(points: np.ndarray) -> np.ndarray:
     """The lattice point nearest each point (``(N, 3)``, metres)."""
     p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
     return (np.floor(p / LATTICE) + 0.5) * LATTICE
-
-
-_POOLS: dict[int, ThreadPoolExecutor] = {}
-
-
-def _pool(n: int) -> ThreadPoolExecutor:
-    if n not in _POOLS:
-        _POOLS[n] = ThreadPoolExecutor(n, thread_name_prefix="rio3d-patches")
-    return _POOLS[n]
 
 
 def locality_order(k: np.ndarray, tile: int = 16) -> np.ndarray:
@@ -58,7 +48,7 @@ def split_over_threads(work, n: int) -> None:
         work(range(n))
         return
     step = -(-n // threads)
-    list(_pool(threads).map(work, [range(s, min(s + step, n)) for s in range(0, n, step)]))
+    list(thread_pool(threads).map(work, [range(s, min(s + step, n)) for s in range(0, n, step)]))
 
 
 class PatchSampler:

@@ -97,6 +97,7 @@ class SceneGeometry:
         self._volumes: dict[float, TSDFVolume] = {}
         self._region: tuple[np.ndarray, np.ndarray] | None = None
         self._near: np.ndarray | None = None
+        self._near_digest: str | None = None
         self._response: np.ndarray | None = None
         self._cloud: tuple[np.ndarray, np.ndarray] | None = None
         self.cache: dict = {}
@@ -126,12 +127,7 @@ class SceneGeometry:
         if self.sequence is not None:
             return None
         region = None if self._region is None else np.concatenate(self._region)
-        if region is not None and self._near is not None:
-            from rio3d.utils.digest import array_digest
-
-            near = np.frombuffer(bytes.fromhex(array_digest(self._near)), np.uint8)
-            region = np.concatenate([region, near.astype(np.float64)])
-        key = ("digest", None if region is None else region.tobytes())
+        key = ("digest", None if region is None else region.tobytes(), self._near_digest)
         if key not in self.cache:
             import json
 
@@ -139,8 +135,11 @@ class SceneGeometry:
             from rio3d.utils.digest import array_digest
 
             head = json.dumps(config_to_dict(self.cfg), sort_keys=True).encode()
+            near = None if self._near_digest is None else \
+                np.frombuffer(self._near_digest.encode(), np.uint8)
             self.cache[key] = array_digest(np.frombuffer(head, np.uint8), self.vertices,
-                                           self.faces, self._given_normals, region)
+                                           self.faces, self._given_normals, region,
+                                           *([] if near is None else [near]))
         return self.cache[key]
 
     @property
@@ -286,10 +285,13 @@ class SceneGeometry:
         if region is not None:
             want = (np.minimum(region[0], want[0]), np.maximum(region[1], want[1]))
         if not near or (region is not None and self._near is None):
-            self._near = None  # the whole box (also where it was so before)
+            self._near = self._near_digest = None  # the whole box (also where it was so)
         else:
+            from rio3d.utils.digest import array_digest
+
             self._near = p if self._near is None else np.unique(
                 np.concatenate([self._near, p]), axis=0)
+            self._near_digest = array_digest(self._near)  # (for content_digest)
         self._region = want
         if built:
             self._volumes.clear()

@@ -164,7 +164,7 @@ consecutive queries walk the same branches of the tree."""
 
 def band_voxels(occupied: np.ndarray, shape: tuple[int, int, int], radius: float,
                 slab: int = SLAB, tile: int = QUERY_TILE,
-                slabs: np.ndarray | None = None) -> Iterator[np.ndarray]:
+                keep: np.ndarray | None = None) -> Iterator[np.ndarray]:
     """The voxels of a grid within ``radius`` voxels (centre to centre) of an occupied one,
     slab by slab along the first axis: for each slab of ``slab`` voxels, its voxels of the
     ball dilation of the occupancy, as indices ``(N, 3)`` in the order of
@@ -181,8 +181,9 @@ def band_voxels(occupied: np.ndarray, shape: tuple[int, int, int], radius: float
         radius: the ball's radius in voxels.
         slab: the slab's thickness (voxels), a multiple of ``tile``.
         tile: the tiles of the order.
-        slabs: per group of ``tile`` voxels along the first axis, whether its slab is
-            wanted (a slab none of whose groups is wanted is skipped); None: all.
+        keep: which tiles to give the voxels of (``ceil(shape / tile)`` booleans, as
+            :func:`near_blocks` makes them), the others left out and slabs without a kept
+            tile skipped; None: all.
     """
     if slab % tile:
         raise ValueError(f"the slab ({slab}) must be a multiple of the tile ({tile})")
@@ -192,7 +193,7 @@ def band_voxels(occupied: np.ndarray, shape: tuple[int, int, int], radius: float
     order = np.argsort(occupied[:, 0], kind="stable")
     xs = occupied[order, 0]
     for x0 in range(0, X, slab):
-        if slabs is not None and not slabs[x0 // tile:(x0 + slab) // tile].any():
+        if keep is not None and not keep[x0 // tile:(x0 + slab) // tile].any():
             continue
         lo, hi = max(x0 - r, 0), min(x0 + slab + r, X)
         a, b = np.searchsorted(xs, [lo, hi])
@@ -205,6 +206,10 @@ def band_voxels(occupied: np.ndarray, shape: tuple[int, int, int], radius: float
         ijk = tile_order_nonzero(core, tile)
         if len(ijk):
             ijk[:, 0] += x0
+            if keep is not None:
+                t = ijk // tile
+                ijk = ijk[keep[t[:, 0], t[:, 1], t[:, 2]]]
+        if len(ijk):
             yield ijk
 
 
@@ -264,26 +269,19 @@ def tsdf_from_points(points: np.ndarray, normals: np.ndarray | None, voxel_size:
                      + 2, i0 + 1, i1)
     shape = tuple(int(x) for x in i1 - i0)
     band = int(np.ceil(truncation / voxel_size))
-    nrm = None if normals is None else np.asarray(normals, dtype=np.float64)
-    keep = None if near is None else near_blocks(near[0], near[1], origin + i0 * voxel_size,
-                                                 shape, voxel_size)
-    cell = np.rint((pts - origin) / voxel_size).astype(np.int64) - i0
-    base = cell[np.all((cell >= 0) & (cell < np.array(shape)), axis=1)]
+    base = np.rint((pts - origin) / voxel_size).astype(np.int64) - i0
+    base = base[np.all((base >= 0) & (base < np.array(shape)), axis=1)]
     # the sliding-midpoint tree (not scipy's default median split): built in half the
     # time and queried in about three quarters for these dense surface samples; only an
     # exact tie between two samples can go the other way
     tree = cKDTree(pts, balanced_tree=False, compact_nodes=False)
+    nrm = None if normals is None else np.asarray(normals, dtype=np.float64)
     s = spacing if spacing is not None else 0.0
     tsdf = np.ones(shape, np.float32)
     weight = np.zeros(shape, np.float32)
-    slabs = None if keep is None else \
-        keep.reshape(keep.shape[0], -1).any(axis=1)
-    for ijk in band_voxels(base, shape, band + 0.5, slabs=slabs):
-        if keep is not None:
-            b = ijk // QUERY_TILE
-            ijk = ijk[keep[b[:, 0], b[:, 1], b[:, 2]]]
-            if len(ijk) == 0:
-                continue
+    keep = None if near is None else near_blocks(near[0], near[1], origin + i0 * voxel_size,
+                                                 shape, voxel_size, QUERY_TILE)
+    for ijk in band_voxels(base, shape, band + 0.5, keep=keep):
         centres = origin + (ijk + i0) * voxel_size  # as the whole grid computes them
         dist, nn = tree_query(tree, centres, distance_upper_bound=truncation * 1.5)
         ok = np.isfinite(dist)
