@@ -101,6 +101,14 @@ def test_pipeline_option_defaults_are_the_pipelines():
                               "--verify-support", "0.2"])
     assert (_reloc_config(args).verify.kernel, _reloc_config(args).verify.support_weight) == \
         ("soft", 0.2)
+    args = parser.parse_args(["benchmark", "root", "--out", "o", "--verify-features", "0.5",
+                              "--verify-feature-share", "0.2", "--verify-feature-radius",
+                              "0.03"])
+    v = _reloc_config(args).verify
+    assert (v.feature_weight, v.feature_share, v.feature_radius) == (0.5, 0.2, 0.03)
+    args = parser.parse_args(["benchmark", "root", "--out", "o", "--verify-feature-share", "2"])
+    with pytest.raises(UsageError, match="feature_share"):
+        _reloc_config(args)
     args = parser.parse_args(["benchmark", "root", "--out", "o", "--verify-keep-coarse"])
     assert _reloc_config(args).verify.keep_coarse
     args = parser.parse_args(["benchmark", "root", "--out", "o", "--verify-stay", "0.15"])
@@ -123,6 +131,7 @@ def test_pipeline_option_defaults_are_the_pipelines():
     assert (_reloc_config(args).ransac.local_refits,
             _reloc_config(args).ransac.min_iterations) == (50, 20000)
     for bad in (["--verify-kernel", "gauss"], ["--verify-support", "-1"],
+                ["--verify-features", "-1"], ["--verify-feature-radius", "0"],
                 ["--icp-pivot", "middle"], ["--icp-hold", "-1"], ["--verify-stay", "-0.1"],
                 ["--ransac-refits", "-1"]):
         with pytest.raises(SystemExit):
@@ -135,8 +144,8 @@ def test_pipeline_option_defaults_are_the_pipelines():
     cfg = _reloc_config(parser.parse_args(["benchmark", "root", "--out", "o",
                                            "--paper-pose"]))
     assert (cfg.ransac.dof, cfg.candidates, cfg.refine, cfg.verify.refine_top,
-            cfg.learned_turns, cfg.verify.tie_margin, cfg.verify.stay) == \
-        (6, 1, "none", 0, 1, 0, 0)
+            cfg.learned_turns, cfg.verify.tie_margin, cfg.verify.stay,
+            cfg.verify.feature_weight) == (6, 1, "none", 0, 1, 0, 0, 0)
 
 
 def test_combined_methods_are_checked_part_by_part():

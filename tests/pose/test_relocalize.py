@@ -361,6 +361,63 @@ def test_a_near_tie_with_the_half_turn_goes_to_the_smaller_turn():
     assert errs[0] > 170 and errs[1] < 3
 
 
+@pytest.mark.parametrize("weight", [0.0, 1.0])
+def test_feature_agreement_tells_a_box_from_its_half_turn(weight):
+    """A box symmetric under a half turn, every match agreeing with the half-turned pose,
+    which the geometry scores as the right one. The keypoints' features tell the two ends
+    apart (each its own, as a descriptor that sees the box's surroundings would): with the
+    feature agreement the right pose wins, without it the matches' half turn stays."""
+    from rio3d.geometry.rotations import rotation_angle_deg
+    from rio3d.geometry.transforms import turn_about
+    from rio3d.pose.relocalize import FeatureEvidence
+
+    box = grid_cloud((0, 0, 0), (0.4, 0.3, 0.2), 0.02)
+    box = box[np.isclose(box, 0).any(1) | np.isclose(box, [0.4, 0.3, 0.2]).any(1)]
+    floor = grid_cloud((-1, -1, -0.02), (1.5, 1.5, -0.02), 0.03)
+    T = make_transform(rotation_z(np.radians(20)), [0.3, 0.1, 0.0])
+    ref = SceneGeometry(np.concatenate([box, floor]))
+    res = SceneGeometry(np.concatenate([apply_transform(T, box), floor]))
+    flipped = turn_about(apply_transform(T, box.mean(0, keepdims=True))[0], np.pi) @ T
+    src = box[::5]
+    kp = box[::3]
+    feats = np.random.default_rng(0).normal(size=(len(kp), 8))
+    evidence = FeatureEvidence(kp, (feats,), apply_transform(T, kp), (feats,))
+    cfg = RelocalizerConfig(verify=VerifyConfig("free-space", refine_top=3, turns=4,
+                                                feature_weight=weight))
+    pose = Relocalizer(make_descriptor("fpfh"), cfg).estimate_pose(
+        ref, box, [(src, apply_transform(flipped, src))], res, instance=1, evidence=evidence)
+    err = float(rotation_angle_deg(pose.transform[:3, :3] @ T[:3, :3].T))
+    assert (err < 3) if weight else (err > 170)
+
+
+def test_localize_hands_the_features_to_the_verifier_only_when_weighted():
+    """The object's unturned features and the rescan rows it may be matched to reach the
+    verifier with a feature weight, and nothing is gathered without one."""
+    obj = grid_cloud((0, 0, 0), (0.3, 0.3, 0.3), 0.03)
+    obj = obj[(obj == 0).any(1) | (np.isclose(obj, 0.3)).any(1)]
+    ref = SceneGeometry(np.concatenate([obj, grid_cloud((-1, -1, -0.05), (1.5, 1.5, -0.03),
+                                                        0.03)]))
+    T1 = make_transform(rotation_z(0.4), [0.2, 0.1, 0.0])
+    res = SceneGeometry(apply_transform(T1, ref.vertices))
+    for weight in (0.0, 1.0):
+        cfg = RelocalizerConfig(verify=VerifyConfig("free-space", refine_top=3, turns=4,
+                                                    feature_weight=weight))
+        reloc = Relocalizer(make_descriptor("fpfh"), cfg)
+        idx = reloc.index_target(res)
+        kp, _, evidence = reloc.matches_and_evidence(ref, obj, idx, 1)
+        if not weight:
+            assert evidence is None
+            continue
+        np.testing.assert_array_equal(evidence.keypoints, kp)
+        np.testing.assert_array_equal(evidence.target_keypoints, idx.keypoints)
+        np.testing.assert_array_equal(evidence.target_features[0], idx.features)
+        assert evidence.features[0].shape == (len(kp), idx.features.shape[1])
+        pose = reloc.localize(ref, obj, idx, instance=1)
+        c = obj.mean(0, keepdims=True)
+        assert np.linalg.norm(apply_transform(pose.transform, c) - apply_transform(T1, c)) \
+            < 0.05
+
+
 def test_an_objects_features_are_described_once_per_scan():
     """The same object of the same reference, localized again (in its next rescan), is not
     described again: its features come from the reference's memory, the same bytes, counted

@@ -84,7 +84,9 @@ def test_free_space_picks_the_right_hypothesis_where_the_share_ties():
 @pytest.mark.parametrize("kwargs", [{"score": "volume"}, {"normal_cos": 2.0},
                                     {"free_weight": -1.0}, {"refine_top": -1},
                                     {"turns": 0}, {"tie_margin": -0.1}, {"kernel": "gauss"},
-                                    {"support_weight": -0.5}, {"stay": -0.1}])
+                                    {"support_weight": -0.5}, {"stay": -0.1},
+                                    {"feature_weight": -1.0}, {"feature_share": 0.0},
+                                    {"feature_share": 1.5}, {"feature_radius": 0.0}])
 def test_modes_are_validated(kwargs):
     with pytest.raises(UsageError, match="VerifyConfig"):
         VerifyConfig(**kwargs)
@@ -228,3 +230,28 @@ def test_stay_hypotheses_are_the_still_pose_and_its_nudge():
     np.testing.assert_array_equal(still, align)
     np.testing.assert_allclose(found, truth, atol=2e-3)
     assert m0.tolist() == [False, False, True] and m1.tolist() == [True, True, False]
+
+
+def test_feature_agreement_counts_the_keypoints_whose_features_agree_where_they_land():
+    """Each object keypoint agrees where the pose puts it on a rescan keypoint of its own
+    feature; off by more than the radius, or on keypoints of other features, it does not."""
+    from rio3d.geometry.rotations import rotation_z
+    from rio3d.geometry.transforms import make_transform
+    from rio3d.pose.verify import feature_agreement
+
+    rng = np.random.default_rng(3)
+    kp = rng.uniform(0, 0.5, (60, 3))
+    feats = rng.normal(size=(60, 16))
+    T = make_transform(rotation_z(0.7), [1.0, 0.2, 0.0])
+    tk = apply_transform(T, kp)
+    away = make_transform(translation=[0.2, 0, 0]) @ T  # lands on no rescan keypoint
+    swapped = feats.copy()
+    swapped[:30] = rng.normal(size=(30, 16))  # half the rescan keypoints look different
+    s = feature_agreement(np.stack([T, away]), kp, feats, tk, feats, share=0.1, radius=0.02)
+    np.testing.assert_allclose(s, [1.0, 0.0])
+    half = feature_agreement(T[None], kp, feats, tk, swapped, share=0.1, radius=0.02)[0]
+    assert 0.5 <= half < 0.6  # the other 30 agree only by chance (a tenth at most)
+    # the scale of the features does not matter: the rule is a quantile of each keypoint's
+    np.testing.assert_allclose(
+        feature_agreement(T[None], kp, 100 * feats, tk, 100 * swapped, 0.1, 0.02), [half])
+    assert feature_agreement(T[None], kp, feats, tk[:0], feats[:0]).tolist() == [0.0]

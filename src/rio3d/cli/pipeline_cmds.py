@@ -41,6 +41,9 @@ def _reloc_config(args: argparse.Namespace):
     cfg.verify.tie_margin = args.verify_tie
     cfg.verify.kernel = args.verify_kernel
     cfg.verify.support_weight = args.verify_support
+    cfg.verify.feature_weight = args.verify_features
+    cfg.verify.feature_share = args.verify_feature_share
+    cfg.verify.feature_radius = args.verify_feature_radius
     cfg.verify.keep_coarse = args.verify_keep_coarse
     cfg.verify.stay = args.verify_stay
     cfg.match_color.angle = args.match_color or None
@@ -60,6 +63,7 @@ def _reloc_config(args: argparse.Namespace):
         cfg.match_color.angle = cfg.verify.color_angle = None
         cfg.learned_turns, cfg.verify.tie_margin = 1, 0.0
         cfg.verify.kernel, cfg.verify.support_weight = "hard", 0.0
+        cfg.verify.feature_weight = 0.0
         cfg.verify.keep_coarse, cfg.verify.stay = False, 0.0
         cfg.ransac.min_iterations = cfg.ransac.local_refits = 0
     cfg.validate()
@@ -202,6 +206,9 @@ class _DEFAULT:
     verify_tie = 0.0
     verify_kernel = "hard"
     verify_support = 0.0
+    verify_features = 0.0
+    verify_feature_share = 0.1
+    verify_feature_radius = 0.04
     verify_stay = 0.0
     icp_pivot = "centroid"
     icp_hold = 0.0
@@ -334,6 +341,24 @@ def _add_pipeline_options(p: argparse.ArgumentParser) -> None:
                    help="add W times the share of the object's keypoints with a match that "
                         "the refined pose agrees with (within the RANSAC threshold) to its "
                         f"score (default {_DEFAULT.verify_support:g}: geometry only)")
+    p.add_argument("--verify-features", type=non_negative_float,
+                   default=_DEFAULT.verify_features, metavar="W",
+                   help="add W times the refined pose's feature agreement to its score: the "
+                        "share of the object's keypoints whose descriptor agrees with the "
+                        "rescan keypoint the pose puts them on (among the "
+                        "--verify-feature-share of the rescan's keypoints nearest to it in "
+                        f"feature space) (default {_DEFAULT.verify_features:g}; 0: geometry "
+                        "only)")
+    p.add_argument("--verify-feature-share", type=positive_float,
+                   default=_DEFAULT.verify_feature_share, metavar="S",
+                   help="with --verify-features, the share of the rescan's keypoints, nearest "
+                        "in feature space, that a keypoint's partner must be among (in (0, 1]; "
+                        f"default {_DEFAULT.verify_feature_share:g})")
+    p.add_argument("--verify-feature-radius", type=positive_float,
+                   default=_DEFAULT.verify_feature_radius, metavar="M",
+                   help="with --verify-features, how far from where the pose puts an object "
+                        "keypoint its rescan partner may lie (metres; default "
+                        f"{_DEFAULT.verify_feature_radius:g})")
     p.add_argument("--verify-keep-coarse", action="store_true",
                    help="the hypotheses before ICP compete in the choice too, with their "
                         "scores before refinement (ICP sometimes slides a right hypothesis "
@@ -353,7 +378,7 @@ def _add_pipeline_options(p: argparse.ArgumentParser) -> None:
                    help="the paper's pose stage: 6-DoF RANSAC's own choice, no ICP (overrides "
                         "--hypotheses, --candidates, --verify-refine, --verify-turns, --changes, "
                         "--match-color, --verify-color, --verify-tie, --verify-kernel, "
-                        "--verify-support, --verify-keep-coarse, --verify-stay, "
+                        "--verify-support, --verify-features, --verify-keep-coarse, --verify-stay, "
                         "--ransac-min-hypotheses, "
                         "--ransac-refits, --learned-turns and --refine)")
     p.add_argument("--learned-evaluation", choices=("auto", "patch", "dense"),

@@ -15,6 +15,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from rio3d.descriptors.base import Descriptor
 from rio3d.descriptors.store import FeatureStore, feature_key
@@ -28,6 +29,7 @@ from rio3d.pose.ransac import RansacConfig, ransac_rigid
 from rio3d.pose.search import SearchConfig, search_field, search_hypotheses
 from rio3d.pose.verify import (
     colors_agree,
+    feature_agreement,
     hypothesis_scores,
     least_turned,
     match_support,
@@ -68,6 +70,30 @@ class ObjectPose:
     def score(self) -> float:
         """Confidence: the number of RANSAC inliers (plus the ICP fitness, in [0, 1])."""
         return float(self.inliers) + self.fitness
+
+
+@dataclass
+class FeatureEvidence:
+    """What the verifier's feature agreement reads of one object
+    (``VerifyConfig.feature_weight``): the object's keypoints and their (unturned) features,
+    and the rescan keypoints it may be matched to with theirs, one array per descriptor."""
+
+    keypoints: np.ndarray
+    features: tuple[np.ndarray, ...]
+    target_keypoints: np.ndarray
+    target_features: tuple[np.ndarray, ...]
+
+    def agreement(self, transforms: np.ndarray, share: float, radius: float) -> np.ndarray:
+        """Per pose, :func:`~rio3d.pose.verify.feature_agreement`, averaged over the
+        descriptors of a combination."""
+        Ts = np.asarray(transforms, np.float64).reshape(-1, 4, 4)
+        if len(self.target_keypoints) == 0 or not self.features:
+            return np.zeros(len(Ts))
+        tree = cKDTree(self.target_keypoints)
+        return np.mean([feature_agreement(Ts, self.keypoints, f, self.target_keypoints, g,
+                                          share, radius, tree)
+                        for f, g in zip(self.features, self.target_features, strict=True)],
+                       axis=0)
 
 
 @dataclass
@@ -274,9 +300,11 @@ class Relocalizer:
     def localize(self, source: SceneGeometry, object_points: np.ndarray, target: TargetIndex,
                  instance: int = 0) -> ObjectPose:
         """The pose of one object of ``source`` (given by its points) in the indexed target."""
-        kp, matches = self.correspondences(source, object_points, target, instance)
+        kp, matches, evidence = self.matches_and_evidence(source, object_points, target,
+                                                          instance)
         return self.estimate_pose(source, object_points, matches, target.geometry, instance,
-                                  keypoints=len(kp), changes=target.changes)
+                                  keypoints=len(kp), changes=target.changes,
+                                  evidence=evidence)
 
     def correspondences(self, source: SceneGeometry, object_points: np.ndarray,
                         target: TargetIndex, instance: int = 0
@@ -286,8 +314,17 @@ class Relocalizer:
         target's change masks, only rescan keypoints where ``instance`` may lie are
         matched; with ``cfg.match_color`` (and colours in both scans), only those whose
         colour agrees with the object keypoint's (:class:`MatchColorConfig`)."""
+        kp, out, _ = self.matches_and_evidence(source, object_points, target, instance)
+        return kp, out
+
+    def matches_and_evidence(self, source: SceneGeometry, object_points: np.ndarray,
+                             target: TargetIndex, instance: int = 0
+                             ) -> tuple[np.ndarray, list[tuple[np.ndarray, np.ndarray]],
+                                        FeatureEvidence | None]:
+        """:meth:`correspondences`, and the features the verifier's feature agreement reads
+        (:class:`FeatureEvidence`; None unless ``cfg.verify.feature_weight`` is above 0)."""
         if not self.descriptors:
-            return np.zeros((0, 3)), []
+            return np.zeros((0, 3)), [], None
         kp = self.object_keypoints(source, object_points)
         rows = self._target_rows(target, instance)
         mc = self.cfg.match_color
@@ -300,8 +337,11 @@ class Relocalizer:
         k = max(self.cfg.k, mc.neighbours) if gated else self.cfg.k
         out = []
         turns = self.cfg.learned_turns
-        for d, tf in zip(self.descriptors, self._target_features(target, rows), strict=True):
+        target_features = self._target_features(target, rows)
+        unturned = []
+        for d, tf in zip(self.descriptors, target_features, strict=True):
             views = [self._describe(d, source, kp)]
+            unturned.append(views[0])
             if turns > 1 and hasattr(d, "compute_turned"):
                 views += self._describe_turned(d, source, kp,
                                                [4 * q // turns for q in range(1, turns)])
@@ -315,17 +355,24 @@ class Relocalizer:
                         si, ti = si[keep], ti[keep]
                         si, ti = first_per_source(si, ti, self.cfg.k)
                 out.append((kp[si], target.keypoints[ti]))
-        return kp, out
+        evidence = None
+        if self.cfg.verify.feature_weight > 0:
+            evidence = FeatureEvidence(kp, tuple(unturned), target.keypoints if rows is None
+                                       else target.keypoints[rows], target_features)
+        return kp, out, evidence
 
     def estimate_pose(self, source: SceneGeometry, object_points: np.ndarray,
                       matches: Sequence[tuple[np.ndarray, np.ndarray]],
                       geometry: SceneGeometry, instance: int = 0,
-                      keypoints: int = 0, changes: SceneChanges | None = None) -> ObjectPose:
+                      keypoints: int = 0, changes: SceneChanges | None = None,
+                      evidence: FeatureEvidence | None = None) -> ObjectPose:
         """The pose stage, shared by every descriptor: RANSAC on each set of matches
         ``src[i] -> tgt[i]`` (one set per descriptor, or per descriptor and turn with
         ``cfg.learned_turns``), the choice among the hypotheses (``cfg.verify``) and the
         refinement against the rescan ``geometry``; with ``changes``, the verifier counts
-        only rescan surface where the object may lie."""
+        only rescan surface where the object may lie; with ``evidence`` (and
+        ``cfg.verify.feature_weight``), the refined poses' feature agreement adds to their
+        scores."""
         cfg = self.cfg
         sets = [(np.asarray(a, np.float64).reshape(-1, 3), np.asarray(b, np.float64)
                  .reshape(-1, 3)) for a, b in matches]
@@ -366,10 +413,12 @@ class Relocalizer:
         obj_c = source.colors_at(obj) if cfg.verify.color_angle is not None else None
         still = None if changes is None else changes.alignment
         votes = (src, tgt) if cfg.verify.support_weight > 0 and len(src) else None
-        chosen = self._choose(cands, obj, obj_n, geometry, allowed, obj_c, still, votes)
+        chosen = self._choose(cands, obj, obj_n, geometry, allowed, obj_c, still, votes,
+                              evidence)
         found = None
         if searched:
-            found = self._choose(searched, obj, obj_n, geometry, allowed, obj_c, still, votes)
+            found = self._choose(searched, obj, obj_n, geometry, allowed, obj_c, still, votes,
+                                 evidence)
             # the search's pose replaces the descriptors' only when clearly better
             if chosen is None or found[3] > chosen[3] + self.search.margin:
                 chosen, found = found, chosen
@@ -385,7 +434,8 @@ class Relocalizer:
                 obj_n: np.ndarray | None, geometry: SceneGeometry,
                 allowed: np.ndarray | None = None, source_colors: np.ndarray | None = None,
                 still: np.ndarray | None = None,
-                votes: tuple[np.ndarray, np.ndarray] | None = None
+                votes: tuple[np.ndarray, np.ndarray] | None = None,
+                evidence: FeatureEvidence | None = None
                 ) -> tuple[np.ndarray, int, tuple[np.ndarray, float], float, np.ndarray] | None:
         """The verifier's choice among hypotheses ``(transform, inlier mask)`` and its
         refinement: ``(coarse transform, inliers, (refined transform, ICP fitness), score
@@ -395,7 +445,8 @@ class Relocalizer:
         alignment, which near ties are broken against (``cfg.verify.tie_margin``);
         ``votes``: the putative matches ``(object points, rescan points)`` whose support
         adds to the refined poses' scores (``cfg.verify.support_weight``, :func:`~rio3d.pose.
-        verify.match_support`)."""
+        verify.match_support`); ``evidence``: the features whose agreement adds to them
+        (``cfg.verify.feature_weight``, :class:`FeatureEvidence`)."""
         if not cands:
             return None
         cfg = self.cfg
@@ -437,6 +488,11 @@ class Relocalizer:
                     with self.timer("ransac"):
                         again = again + vc.support_weight * match_support(
                             np.stack([T for T, _ in fits]), *votes, cfg.ransac.threshold)
+                if evidence is not None and vc.feature_weight > 0:
+                    with self.timer("ransac"):
+                        again = again + vc.feature_weight * evidence.agreement(
+                            np.stack([T for T, _ in fits]), vc.feature_share,
+                            vc.feature_radius)
         if vc.keep_coarse and icp and first is not None and again is not None:
             # the hypotheses as RANSAC fitted them, with their scores before refinement
             tried = tried + [(i, cands[i][0]) for i in top]

@@ -93,6 +93,16 @@ class VerifyConfig:
             object that did not move, and that pose refined by ICP within ``stay`` metres
             (an object nudged in place; :func:`stay_hypotheses`). They then compete like
             RANSAC's. 0 (the default): off. Needs the change masks.
+        feature_weight: add this many times each refined pose's feature agreement
+            (:func:`feature_agreement`: the share of the object's keypoints whose descriptor
+            agrees with the rescan's where the pose puts them) to its score; 0: geometry
+            only. Unlike ``support_weight`` it looks at every object keypoint, not only at
+            its few matches.
+        feature_share: in the feature agreement, a keypoint agrees where the rescan keypoint
+            it lands on is among this share of the rescan's keypoints nearest to its
+            feature.
+        feature_radius: in the feature agreement, how far from the moved keypoint the
+            rescan keypoint it lands on may lie (metres).
     """
 
     score: Literal["surface", "free-space"] = "surface"
@@ -109,6 +119,9 @@ class VerifyConfig:
     support_weight: float = 0.0
     keep_coarse: bool = False
     stay: float = 0.0
+    feature_weight: float = 0.0
+    feature_share: float = 0.1
+    feature_radius: float = 0.04
 
     def __post_init__(self) -> None:
         self.validate()
@@ -127,6 +140,12 @@ class VerifyConfig:
             raise UsageError("VerifyConfig.turns must be at least 1")
         if self.distance is not None and not self.distance > 0:
             raise UsageError("VerifyConfig.distance must be above 0 (or None)")
+        if not self.feature_weight >= 0:
+            raise UsageError("VerifyConfig.feature_weight must not be negative")
+        if not 0 < self.feature_share <= 1:
+            raise UsageError("VerifyConfig.feature_share must lie in (0, 1]")
+        if not self.feature_radius > 0:
+            raise UsageError("VerifyConfig.feature_radius must be above 0")
         check_color_rule("VerifyConfig.color_angle", self.color_angle,
                          "VerifyConfig.color_ratio", self.color_ratio)
 
@@ -305,4 +324,58 @@ def match_support(transforms: np.ndarray, source: np.ndarray, target: np.ndarray
     for h, T in enumerate(Ts):
         close = agreeing_matches(T, src, tgt, threshold)
         out[h] = np.count_nonzero(np.bincount(which[close], minlength=n)) / n
+    return out
+
+
+FEATURE_SAMPLE = 2048
+"""At most this many rescan keypoints, evenly spaced in their order, give each object
+keypoint's feature-distance quantile in :func:`feature_agreement`."""
+
+
+def feature_agreement(transforms: np.ndarray, keypoints: np.ndarray, features: np.ndarray,
+                      target_keypoints: np.ndarray, target_features: np.ndarray,
+                      share: float = 0.1, radius: float = 0.04,
+                      tree: cKDTree | None = None) -> np.ndarray:
+    """Per pose, the share of the object's keypoints whose descriptor agrees with the
+    rescan's where the pose puts them.
+
+    Each object keypoint is moved by the pose; the nearest rescan keypoint within ``radius``
+    of it is where it lands. It agrees where the Euclidean distance between the two features
+    is at most the ``share`` quantile of its distances to the rescan's features (taken over
+    at most :data:`FEATURE_SAMPLE` rescan keypoints, evenly spaced), so that the rule means
+    the same for every descriptor whatever the scale of its features. A keypoint that lands
+    on no rescan keypoint does not agree. A pose and its half turn, which the geometry of a
+    nearly symmetric object scores alike, differ here wherever the descriptors see more than
+    a few centimetres.
+
+    Args:
+        transforms: ``(H, 4, 4)`` object-to-rescan poses.
+        keypoints, features: the object's keypoints ``(N, 3)`` and their features ``(N, D)``.
+        target_keypoints, target_features: the rescan keypoints the object may land on
+            ``(M, 3)`` and their features ``(M, D)`` (the same descriptor's).
+        share: the quantile, in (0, 1].
+        radius: metres.
+        tree: a KD-tree of ``target_keypoints`` (built when not given).
+    """
+    Ts = np.asarray(transforms, np.float64).reshape(-1, 4, 4)
+    P = np.asarray(keypoints, np.float64).reshape(-1, 3)
+    Q = np.asarray(target_keypoints, np.float64).reshape(-1, 3)
+    if len(P) == 0 or len(Q) == 0:
+        return np.zeros(len(Ts))
+    F = np.asarray(features, np.float64).reshape(len(P), -1)
+    G = np.asarray(target_features).reshape(len(Q), -1)  # rows cast to float64 as needed
+    sample = G[np.unique(np.linspace(0, len(Q) - 1, min(len(Q), FEATURE_SAMPLE))
+                         .astype(np.int64))].astype(np.float64)
+    k = max(1, int(np.ceil(share * len(sample))))
+    # squared distances by one matrix product (a learned feature has 512 values)
+    squared = np.einsum("ij,ij->i", F, F)[:, None] + np.einsum("ij,ij->i", sample, sample) \
+        - 2.0 * (F @ sample.T)
+    quantile = np.partition(squared, k - 1, axis=1)[:, k - 1]
+    tree = tree or cKDTree(Q)
+    out = np.empty(len(Ts))
+    for h, T in enumerate(Ts):
+        d, j = tree.query(apply_transform(T, P), distance_upper_bound=radius)
+        found = np.isfinite(d)
+        diff = F - G[np.where(found, j, 0)].astype(np.float64)
+        out[h] = float(np.mean(found & (np.einsum("ij,ij->i", diff, diff) <= quantile)))
     return out
