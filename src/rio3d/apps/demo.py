@@ -73,49 +73,60 @@ def demo_dataset(cfg: DemoConfig, progress: bool = True) -> Path:
 
 def write_pictures(root: Path, bench_out: Path, methods: tuple[str, ...], out: Path,
                    max_pairs: int = 6) -> list[Path]:
-    """One picture per (method, pair): predicted poses next to the ground truth."""
+    """One picture per (method, pair): predicted poses next to the ground truth, in method
+    order. Each pair's scans are read, and its rescan and ground truth drawn, once for all
+    the methods (:class:`~rio3d.render.results.PairRenderer`)."""
     from rio3d.benchmark.evaluate import evaluate
     from rio3d.dataset.conventions import instance_pose_in_rescan
     from rio3d.dataset.predictions import read_predictions
     from rio3d.dataset.root import Dataset
     from rio3d.render.raycast import save_png
-    from rio3d.render.results import relocalization_picture
+    from rio3d.render.results import PairRenderer, relocalization_picture
 
     ds = Dataset(root)
-    written = []
-    for m in methods:
+    poses: dict[str, dict[str, dict[int, object]]] = {}  # method -> rescan -> poses
+    results: dict[str, list] = {}
+    causes: dict[str, dict] = {}
+    for m in methods:  # the evaluations first: they read the references' labels only
         preds = read_predictions(bench_out / m / "predictions.json")
-        ev = evaluate(ds, preds)
+        results[m] = evaluate(ds, preds).results
         inst_file = bench_out / m / "instances.json"
-        causes = ({(r["rescan"], r["instance"]): r["cause"]
-                   for r in json.loads(inst_file.read_text())} if inst_file.is_file() else {})
+        causes[m] = ({(r["rescan"], r["instance"]): r["cause"]
+                      for r in json.loads(inst_file.read_text())} if inst_file.is_file() else {})
         by_pair: dict[str, dict[int, object]] = {}
         for p in preds:
             by_pair.setdefault(p.rescan, {})[p.instance] = p.transform
-        for rid in list(by_pair)[:max_pairs]:
-            scene = ds.scene_of(rid)
-            rescan = ds.rescan(rid)
-            truth = {i: instance_pose_in_rescan(rescan, i) for i in by_pair[rid]}
+        poses[m] = {rid: by_pair[rid] for rid in list(by_pair)[:max_pairs]}
+    pairs = list(dict.fromkeys(rid for m in methods for rid in poses[m]))
+    written: dict[tuple[str, str], Path] = {}
+    for rid in pairs:  # then pair by pair, every method's picture of it
+        scene = ds.scene_of(rid)
+        rescan = ds.rescan(rid)
+        renderer = PairRenderer(ds.scan(scene.reference).labels, ds.scan(rid).labels)
+        for m in methods:
+            if rid not in poses[m]:
+                continue
+            truth = {i: instance_pose_in_rescan(rescan, i) for i in poses[m][rid]}
             truth = {i: T for i, T in truth.items() if T is not None}
             caps, right = {}, {}
-            for r in ev.results:
+            for r in results[m]:
                 if r.rescan == rid:
                     ok = r.error is not None and r.error.correct((0.2, 20.0))
                     right[r.instance] = ok
-                    why = causes.get((r.rescan, r.instance))
+                    why = causes[m].get((r.rescan, r.instance))
                     caps[r.instance] = (f"{r.instance} {r.label}: "
                                         + ("correct" if ok else
                                            f"wrong, {why}" if why else "wrong")
                                         + ("" if r.error is None else
                                            f" ({r.error.rotation_deg:.0f} deg, "
                                            f"{100 * r.error.translation_m:.0f} cm)"))
-            img = relocalization_picture(ds.scan(scene.reference).labels, ds.scan(rid).labels,
-                                         by_pair[rid], truth, caps, title=f"({m})",
-                                         correct=right)
+            img = relocalization_picture(renderer.reference_labels, renderer.rescan_labels,
+                                         poses[m][rid], truth, caps, title=f"({m})",
+                                         correct=right, renderer=renderer)
             path = out / f"{m}-{rid[:8]}.png"
             save_png(path, img)
-            written.append(path)
-    return written
+            written[m, rid] = path
+    return [written[m, rid] for m in methods for rid in poses[m] if (m, rid) in written]
 
 
 def run_demo(cfg: DemoConfig, progress: bool = True) -> dict[str, dict]:

@@ -22,21 +22,30 @@ def instance_mesh(labels, instance: int) -> tuple[np.ndarray, np.ndarray]:
     return labels.vertices[v_idx].astype(np.float64), remap[f] if len(f) else f
 
 
-def overlay_image(rescan_labels, objects: list[tuple[np.ndarray, np.ndarray, tuple]],
-                  camera: Camera) -> np.ndarray:
-    """The rescan in grey with objects (vertices, faces, colour) drawn over it: an object
-    pixel wins where the object is no more than 15 cm behind the rescan's surface (so that an
-    object drawn where the rescan has it is seen, not hidden by its own reconstruction)."""
+def rescan_render(rescan_labels, camera: Camera
+                  ) -> tuple[np.ndarray, np.ndarray, float, tuple[np.ndarray, np.ndarray]]:
+    """The rescan alone in grey, as :func:`overlay_image` draws objects over it: ``(image,
+    depths, floor height, framed box)``."""
     base = (rescan_labels.vertices, rescan_labels.faces,
             np.full((len(rescan_labels.vertices), 3), 205, np.uint8))
-    lo = rescan_labels.vertices.min(axis=0)
-    hi = rescan_labels.vertices.max(axis=0)
+    bounds = (rescan_labels.vertices.min(axis=0), rescan_labels.vertices.max(axis=0))
     floor = float(np.percentile(rescan_labels.vertices[:, 2], 2))
-    img, depth = render_layers([base], camera, floor_z=floor, bounds=(lo, hi),
+    img, depth = render_layers([base], camera, floor_z=floor, bounds=bounds,
                                return_depth=True)
+    return img, depth, floor, bounds
+
+
+def overlay_image(rescan_labels, objects: list[tuple[np.ndarray, np.ndarray, tuple]],
+                  camera: Camera, base: tuple | None = None) -> np.ndarray:
+    """The rescan in grey with objects (vertices, faces, colour) drawn over it: an object
+    pixel wins where the object is no more than 15 cm behind the rescan's surface (so that an
+    object drawn where the rescan has it is seen, not hidden by its own reconstruction).
+    ``base``: the rescan's :func:`rescan_render` with this camera, when already made."""
+    img, depth, floor, bounds = base if base is not None else \
+        rescan_render(rescan_labels, camera)
     if objects:
         layers = [(v, f, np.tile(np.asarray(c, np.uint8), (len(v), 1))) for v, f, c in objects]
-        oimg, odepth = render_layers(layers, camera, floor_z=floor, bounds=(lo, hi),
+        oimg, odepth = render_layers(layers, camera, floor_z=floor, bounds=bounds,
                                      return_depth=True)
         win = np.isfinite(odepth) & (odepth < depth + 0.15)
         img = img.copy()
@@ -44,10 +53,47 @@ def overlay_image(rescan_labels, objects: list[tuple[np.ndarray, np.ndarray, tup
     return img
 
 
+class PairRenderer:
+    """What the pictures of one (reference, rescan) pair share, made once for all of them
+    (one picture per method): the rescan's own render, each instance's mesh, and the
+    overlay of each set of poses (the ground truth's is the same for every method)."""
+
+    def __init__(self, reference_labels, rescan_labels, size: tuple[int, int] = (560, 420)
+                 ) -> None:
+        self.reference_labels = reference_labels
+        self.rescan_labels = rescan_labels
+        self.size = size
+        self.camera = Camera("top", *size)
+        self._base: tuple | None = None
+        self._meshes: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self._overlays: dict[tuple, np.ndarray] = {}
+
+    def mesh(self, instance: int) -> tuple[np.ndarray, np.ndarray]:
+        """The instance's vertices and faces in the reference (:func:`instance_mesh`)."""
+        if instance not in self._meshes:
+            self._meshes[instance] = instance_mesh(self.reference_labels, instance)
+        return self._meshes[instance]
+
+    def overlay(self, poses: dict[int, np.ndarray]) -> np.ndarray:
+        """The rescan with each instance drawn at its pose (instance id -> reference-to-rescan
+        transform) in its instance colour (:func:`overlay_image`)."""
+        items = sorted((int(i), np.asarray(T, np.float64)) for i, T in poses.items())
+        key = tuple((i, T.tobytes()) for i, T in items)
+        if key not in self._overlays:
+            if self._base is None:
+                self._base = rescan_render(self.rescan_labels, self.camera)
+            objects = [(apply_transform(T, self.mesh(i)[0]), self.mesh(i)[1],
+                        instance_color(i)) for i, T in items if len(self.mesh(i)[0])]
+            self._overlays[key] = overlay_image(self.rescan_labels, objects, self.camera,
+                                                self._base)
+        return self._overlays[key]
+
+
 def relocalization_picture(reference_labels, rescan_labels, predicted: dict[int, np.ndarray],
                            truth: dict[int, np.ndarray], captions: dict[int, str] | None = None,
                            size: tuple[int, int] = (560, 420), title: str = "",
-                           correct: dict[int, bool] | None = None) -> np.ndarray:
+                           correct: dict[int, bool] | None = None,
+                           renderer: PairRenderer | None = None) -> np.ndarray:
     """Prediction (left) and ground truth (right) side by side, each object in its instance
     colour in both, so that the two can be compared object by object.
 
@@ -56,16 +102,15 @@ def relocalization_picture(reference_labels, rescan_labels, predicted: dict[int,
         captions: instance id -> text for the legend (e.g. label and whether it is correct).
         correct: instance id -> whether its prediction is right: the legend marks it green
             (right) or red (wrong) before its colour.
+        renderer: the pair's :class:`PairRenderer` (of these labels and ``size``), to share
+            its renders between the pictures of several methods; default: a new one.
     """
-    cam = Camera("top", *size)
-    meshes = {i: instance_mesh(reference_labels, i) for i in set(predicted) | set(truth)}
-
-    def objs(poses):
-        return [(apply_transform(T, meshes[i][0]), meshes[i][1], instance_color(i))
-                for i, T in sorted(poses.items()) if len(meshes[i][0])]
-
-    left = overlay_image(rescan_labels, objs(predicted), cam)
-    right = overlay_image(rescan_labels, objs(truth), cam)
+    renderer = renderer or PairRenderer(reference_labels, rescan_labels, size)
+    if renderer.size != tuple(size):
+        raise ValueError(f"the renderer draws {renderer.size}, not {tuple(size)}")
+    meshes = {i: renderer.mesh(i) for i in set(predicted) | set(truth)}
+    left = renderer.overlay(predicted)
+    right = renderer.overlay(truth)
     legend_h = 18 * (1 + len(meshes)) + 10
     W = 2 * size[0] + 10
     canvas = Image.new("RGB", (W, size[1] + 24 + legend_h), (255, 255, 255))
