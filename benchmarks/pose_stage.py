@@ -330,6 +330,9 @@ def run_variant(ds: Dataset, records: list[list[dict]], cfg: RelocalizerConfig, 
     from rio3d.descriptors import make_descriptor
     from rio3d.pose.search import SearchConfig
 
+    if cfg.verify.feature_weight > 0:  # the cached records hold matches, not features
+        raise SystemExit("pose_stage.py cannot replay the feature agreement "
+                         "(verify.feature_weight): run rio3d benchmark --verify-features W")
     timer = Timer()
     reloc = Relocalizer(make_descriptor("fpfh"), cfg, timer,  # the descriptor is not used
                         search=None if search is None else SearchConfig(**search))
