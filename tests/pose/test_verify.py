@@ -237,7 +237,7 @@ def test_feature_agreement_counts_the_keypoints_whose_features_agree_where_they_
     feature; off by more than the radius, or on keypoints of other features, it does not."""
     from rio3d.geometry.rotations import rotation_z
     from rio3d.geometry.transforms import make_transform
-    from rio3d.pose.verify import feature_agreement
+    from rio3d.pose.verify import feature_agreement, feature_quantiles
 
     rng = np.random.default_rng(3)
     kp = rng.uniform(0, 0.5, (60, 3))
@@ -255,3 +255,7 @@ def test_feature_agreement_counts_the_keypoints_whose_features_agree_where_they_
     np.testing.assert_allclose(
         feature_agreement(T[None], kp, 100 * feats, tk, 100 * swapped, 0.1, 0.02), [half])
     assert feature_agreement(T[None], kp, feats, tk[:0], feats[:0]).tolist() == [0.0]
+    # the quantiles, computed once per object, give the same counts when handed in
+    q = feature_quantiles(feats, swapped, 0.1)
+    np.testing.assert_array_equal(
+        feature_agreement(T[None], kp, feats, tk, swapped, 0.1, 0.02, quantiles=q), [half])

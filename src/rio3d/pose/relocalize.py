@@ -30,6 +30,7 @@ from rio3d.pose.search import SearchConfig, search_field, search_hypotheses
 from rio3d.pose.verify import (
     colors_agree,
     feature_agreement,
+    feature_quantiles,
     hypothesis_scores,
     least_turned,
     match_support,
@@ -76,24 +77,33 @@ class ObjectPose:
 class FeatureEvidence:
     """What the verifier's feature agreement reads of one object
     (``VerifyConfig.feature_weight``): the object's keypoints and their (unturned) features,
-    and the rescan keypoints it may be matched to with theirs, one array per descriptor."""
+    and the rescan keypoints it may be matched to with theirs, one array per descriptor. The
+    rescan keypoints' tree and each descriptor's quantiles are made once, for every set of
+    poses scored."""
 
     keypoints: np.ndarray
     features: tuple[np.ndarray, ...]
     target_keypoints: np.ndarray
     target_features: tuple[np.ndarray, ...]
+    _tree: cKDTree | None = field(default=None, init=False, repr=False)
+    _quantiles: dict = field(default_factory=dict, init=False, repr=False)
 
     def agreement(self, transforms: np.ndarray, share: float, radius: float) -> np.ndarray:
         """Per pose, :func:`~rio3d.pose.verify.feature_agreement`, averaged over the
         descriptors of a combination."""
         Ts = np.asarray(transforms, np.float64).reshape(-1, 4, 4)
-        if len(self.target_keypoints) == 0 or not self.features:
+        if len(self.target_keypoints) == 0 or len(self.keypoints) == 0 or not self.features:
             return np.zeros(len(Ts))
-        tree = cKDTree(self.target_keypoints)
-        return np.mean([feature_agreement(Ts, self.keypoints, f, self.target_keypoints, g,
-                                          share, radius, tree)
-                        for f, g in zip(self.features, self.target_features, strict=True)],
-                       axis=0)
+        if self._tree is None:
+            self._tree = cKDTree(self.target_keypoints)
+        out = []
+        for d, (f, g) in enumerate(zip(self.features, self.target_features, strict=True)):
+            if (d, share) not in self._quantiles:
+                self._quantiles[d, share] = feature_quantiles(f, g, share)
+            out.append(feature_agreement(Ts, self.keypoints, f, self.target_keypoints, g,
+                                         share, radius, self._tree,
+                                         self._quantiles[d, share]))
+        return np.mean(out, axis=0)
 
 
 @dataclass

@@ -133,15 +133,14 @@ class VerifyConfig:
         if not -1 <= self.normal_cos <= 1:
             raise UsageError("VerifyConfig.normal_cos must lie in [-1, 1]")
         if min(self.free_range, self.free_weight, self.refine_top, self.tie_margin,
-               self.support_weight, self.stay) < 0:
+               self.support_weight, self.stay, self.feature_weight) < 0:
             raise UsageError("VerifyConfig.free_range, .free_weight, .refine_top, "
-                             ".tie_margin, .support_weight and .stay must not be negative")
+                             ".tie_margin, .support_weight, .stay and .feature_weight must "
+                             "not be negative")
         if self.turns < 1:
             raise UsageError("VerifyConfig.turns must be at least 1")
         if self.distance is not None and not self.distance > 0:
             raise UsageError("VerifyConfig.distance must be above 0 (or None)")
-        if not self.feature_weight >= 0:
-            raise UsageError("VerifyConfig.feature_weight must not be negative")
         if not 0 < self.feature_share <= 1:
             raise UsageError("VerifyConfig.feature_share must lie in (0, 1]")
         if not self.feature_radius > 0:
@@ -332,21 +331,39 @@ FEATURE_SAMPLE = 2048
 keypoint's feature-distance quantile in :func:`feature_agreement`."""
 
 
+def feature_quantiles(features: np.ndarray, target_features: np.ndarray, share: float = 0.1
+                      ) -> np.ndarray:
+    """Per object keypoint, the squared feature distance below which a rescan keypoint is
+    among the ``share`` nearest to it in feature space (:func:`feature_agreement`'s rule),
+    taken over at most :data:`FEATURE_SAMPLE` rescan keypoints, evenly spaced. It does not
+    depend on the pose, so it is computed once per object."""
+    F = np.asarray(features, np.float64).reshape(len(features), -1)
+    G = np.asarray(target_features)
+    sample = G[np.unique(np.linspace(0, len(G) - 1, min(len(G), FEATURE_SAMPLE))
+                         .astype(np.int64))].astype(np.float64).reshape(-1, F.shape[1])
+    k = max(1, int(np.ceil(share * len(sample))))
+    # squared distances by one matrix product (a learned feature has 512 values)
+    squared = np.einsum("ij,ij->i", F, F)[:, None] + np.einsum("ij,ij->i", sample, sample) \
+        - 2.0 * (F @ sample.T)
+    return np.partition(squared, k - 1, axis=1)[:, k - 1]
+
+
 def feature_agreement(transforms: np.ndarray, keypoints: np.ndarray, features: np.ndarray,
                       target_keypoints: np.ndarray, target_features: np.ndarray,
                       share: float = 0.1, radius: float = 0.04,
-                      tree: cKDTree | None = None) -> np.ndarray:
+                      tree: cKDTree | None = None,
+                      quantiles: np.ndarray | None = None) -> np.ndarray:
     """Per pose, the share of the object's keypoints whose descriptor agrees with the
     rescan's where the pose puts them.
 
     Each object keypoint is moved by the pose; the nearest rescan keypoint within ``radius``
     of it is where it lands. It agrees where the Euclidean distance between the two features
     is at most the ``share`` quantile of its distances to the rescan's features (taken over
-    at most :data:`FEATURE_SAMPLE` rescan keypoints, evenly spaced), so that the rule means
-    the same for every descriptor whatever the scale of its features. A keypoint that lands
-    on no rescan keypoint does not agree. A pose and its half turn, which the geometry of a
-    nearly symmetric object scores alike, differ here wherever the descriptors see more than
-    a few centimetres.
+    at most :data:`FEATURE_SAMPLE` rescan keypoints, evenly spaced: :func:`feature_quantiles`),
+    so that the rule means the same for every descriptor whatever the scale of its features.
+    A keypoint that lands on no rescan keypoint does not agree. A pose and its half turn,
+    which the geometry of a nearly symmetric object scores alike, differ here wherever the
+    descriptors see more than a few centimetres.
 
     Args:
         transforms: ``(H, 4, 4)`` object-to-rescan poses.
@@ -356,6 +373,8 @@ def feature_agreement(transforms: np.ndarray, keypoints: np.ndarray, features: n
         share: the quantile, in (0, 1].
         radius: metres.
         tree: a KD-tree of ``target_keypoints`` (built when not given).
+        quantiles: :func:`feature_quantiles` of these features and ``share``, when already
+            computed.
     """
     Ts = np.asarray(transforms, np.float64).reshape(-1, 4, 4)
     P = np.asarray(keypoints, np.float64).reshape(-1, 3)
@@ -364,18 +383,13 @@ def feature_agreement(transforms: np.ndarray, keypoints: np.ndarray, features: n
         return np.zeros(len(Ts))
     F = np.asarray(features, np.float64).reshape(len(P), -1)
     G = np.asarray(target_features).reshape(len(Q), -1)  # rows cast to float64 as needed
-    sample = G[np.unique(np.linspace(0, len(Q) - 1, min(len(Q), FEATURE_SAMPLE))
-                         .astype(np.int64))].astype(np.float64)
-    k = max(1, int(np.ceil(share * len(sample))))
-    # squared distances by one matrix product (a learned feature has 512 values)
-    squared = np.einsum("ij,ij->i", F, F)[:, None] + np.einsum("ij,ij->i", sample, sample) \
-        - 2.0 * (F @ sample.T)
-    quantile = np.partition(squared, k - 1, axis=1)[:, k - 1]
+    if quantiles is None:
+        quantiles = feature_quantiles(F, G, share)
     tree = tree or cKDTree(Q)
     out = np.empty(len(Ts))
     for h, T in enumerate(Ts):
         d, j = tree.query(apply_transform(T, P), distance_upper_bound=radius)
         found = np.isfinite(d)
         diff = F - G[np.where(found, j, 0)].astype(np.float64)
-        out[h] = float(np.mean(found & (np.einsum("ij,ij->i", diff, diff) <= quantile)))
+        out[h] = float(np.mean(found & (np.einsum("ij,ij->i", diff, diff) <= quantiles)))
     return out
