@@ -111,6 +111,16 @@ def test_pipeline_option_defaults_are_the_pipelines():
         _reloc_config(args)
     args = parser.parse_args(["benchmark", "root", "--out", "o", "--verify-keep-coarse"])
     assert _reloc_config(args).verify.keep_coarse
+    args = parser.parse_args(["benchmark", "root", "--out", "o", "--verify-ranker", "shipped",
+                              "--verify-record"])
+    assert (_reloc_config(args).verify.ranker, _reloc_config(args).verify.record) == \
+        ("shipped", True)
+    args = parser.parse_args(["benchmark", "root", "--out", "o", "--verify-ranker", "nope.json"])
+    with pytest.raises(UsageError, match=r"nope\.json: cannot read the verifier ranker"):
+        _reloc_config(args)
+    args = parser.parse_args(["benchmark", "root", "--out", "o", "--verify-ranker", "shipped",
+                              "--paper-pose"])
+    assert _reloc_config(args).verify.ranker == "off"
     args = parser.parse_args(["benchmark", "root", "--out", "o", "--verify-stay", "0.15"])
     assert _reloc_config(args).verify.stay == 0.15
     args = parser.parse_args(["benchmark", "root", "--out", "o", "--fpfh-voxel", "0.05"])

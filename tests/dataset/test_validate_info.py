@@ -49,3 +49,25 @@ def test_validate_missing_files(toy):
     problems = validate_dataset(toy.root)
     assert any("labels.instances.annotated.v2.ply: file missing" in str(p) for p in problems)
     assert validate_dataset(toy.root / "nothing")[0].message.startswith("dataset root not found")
+
+
+def test_an_instance_both_rigid_and_nonrigid_is_named(toy):
+    """A rigid change with a transform that the rescan also lists as non-rigid has no
+    ground-truth pose: the validator names it, and the evaluator refuses it in one line."""
+    import numpy as np
+    import pytest
+
+    from rio3d.benchmark.evaluate import evaluate
+    from rio3d.dataset.predictions import Prediction
+    from rio3d.errors import DatasetError
+
+    meta = json.loads((toy.root / "3RScan.json").read_text())
+    inst = meta[0]["scans"][0]["rigid"][0]["instance_reference"]
+    meta[0]["scans"][0]["nonrigid"] = [inst]
+    (toy.root / "3RScan.json").write_text(json.dumps(meta))
+    text = "\n".join(map(str, validate_dataset(toy.root)))
+    assert f"3RScan.json: rescan {toy.rescan}: instances [{inst}] are rigid changes and " \
+        "also non-rigid or removed" in text
+    with pytest.raises(DatasetError, match=f"instance {inst} has a rigid transform but is "
+                                           "also listed as non-rigid"):
+        evaluate(Dataset(toy.root), [Prediction(toy.ref, toy.rescan, inst, np.eye(4))])

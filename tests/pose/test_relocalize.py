@@ -368,24 +368,12 @@ def test_feature_agreement_tells_a_box_from_its_half_turn(weight):
     apart (each its own, as a descriptor that sees the box's surroundings would): with the
     feature agreement the right pose wins, without it the matches' half turn stays."""
     from rio3d.geometry.rotations import rotation_angle_deg
-    from rio3d.geometry.transforms import turn_about
-    from rio3d.pose.relocalize import FeatureEvidence
 
-    box = grid_cloud((0, 0, 0), (0.4, 0.3, 0.2), 0.02)
-    box = box[np.isclose(box, 0).any(1) | np.isclose(box, [0.4, 0.3, 0.2]).any(1)]
-    floor = grid_cloud((-1, -1, -0.02), (1.5, 1.5, -0.02), 0.03)
-    T = make_transform(rotation_z(np.radians(20)), [0.3, 0.1, 0.0])
-    ref = SceneGeometry(np.concatenate([box, floor]))
-    res = SceneGeometry(np.concatenate([apply_transform(T, box), floor]))
-    flipped = turn_about(apply_transform(T, box.mean(0, keepdims=True))[0], np.pi) @ T
-    src = box[::5]
-    kp = box[::3]
-    feats = np.random.default_rng(0).normal(size=(len(kp), 8))
-    evidence = FeatureEvidence(kp, (feats,), apply_transform(T, kp), (feats,))
+    box, ref, res, T, matches, evidence = _box_and_its_half_turn()
     cfg = RelocalizerConfig(verify=VerifyConfig("free-space", refine_top=3, turns=4,
                                                 feature_weight=weight))
     pose = Relocalizer(make_descriptor("fpfh"), cfg).estimate_pose(
-        ref, box, [(src, apply_transform(flipped, src))], res, instance=1, evidence=evidence)
+        ref, box, matches, res, instance=1, evidence=evidence)
     err = float(rotation_angle_deg(pose.transform[:3, :3] @ T[:3, :3].T))
     assert (err < 3) if weight else (err > 170)
 
@@ -526,3 +514,64 @@ def test_stay_finds_a_nudged_object_that_the_matches_miss():
         errs.append(float(np.linalg.norm(apply_transform(pose.transform, c)
                                          - apply_transform(T, c))))
     assert errs[0] > 0.5 and errs[1] < 0.01
+
+
+def _box_and_its_half_turn():
+    """A box symmetric under a half turn, every match agreeing with the half-turned pose;
+    its keypoints' features tell the two ends apart (as in the feature agreement's test)."""
+    from rio3d.geometry.transforms import turn_about
+    from rio3d.pose.relocalize import FeatureEvidence
+
+    box = grid_cloud((0, 0, 0), (0.4, 0.3, 0.2), 0.02)
+    box = box[np.isclose(box, 0).any(1) | np.isclose(box, [0.4, 0.3, 0.2]).any(1)]
+    floor = grid_cloud((-1, -1, -0.02), (1.5, 1.5, -0.02), 0.03)
+    T = make_transform(rotation_z(np.radians(20)), [0.3, 0.1, 0.0])
+    ref = SceneGeometry(np.concatenate([box, floor]))
+    res = SceneGeometry(np.concatenate([apply_transform(T, box), floor]))
+    flipped = turn_about(apply_transform(T, box.mean(0, keepdims=True))[0], np.pi) @ T
+    src = box[::5]
+    kp = box[::3]
+    feats = np.random.default_rng(0).normal(size=(len(kp), 8))
+    evidence = FeatureEvidence(kp, (feats,), apply_transform(T, kp), (feats,))
+    return box, ref, res, T, [(src, apply_transform(flipped, src))], evidence
+
+
+def test_recording_the_rankers_inputs_leaves_the_pose_as_it_was():
+    from rio3d.pose.ranker import FEATURES
+
+    box, ref, res, _, matches, evidence = _box_and_its_half_turn()
+    poses = []
+    for record in (False, True):
+        cfg = RelocalizerConfig(verify=VerifyConfig("free-space", refine_top=3, turns=4,
+                                                    record=record))
+        poses.append(Relocalizer(make_descriptor("fpfh"), cfg).estimate_pose(
+            ref, box, matches, res, instance=1, evidence=evidence))
+    plain, kept = poses
+    np.testing.assert_array_equal(plain.transform, kept.transform)
+    assert plain.scored_features is None
+    assert kept.scored_features.shape == (len(kept.scored), len(FEATURES))
+    np.testing.assert_array_equal(kept.scored[kept.chosen], kept.transform)
+    assert plain.chosen == kept.chosen
+
+
+def test_a_ranker_that_reads_the_features_agreement_picks_the_right_end(tmp_path):
+    """The geometry's choice is the half turn; a ranker that weighs only the features'
+    agreement (a file like rio3d train-verifier's) chooses the right pose."""
+    import json
+
+    from rio3d.geometry.rotations import rotation_angle_deg
+    from rio3d.pose.ranker import FEATURES, INPUTS, Ranker
+
+    box, ref, res, T, matches, evidence = _box_and_its_half_turn()
+    w = np.zeros(len(INPUTS))
+    w[FEATURES.index("features")] = 1.0
+    path = tmp_path / "ranker.json"
+    path.write_text(json.dumps(Ranker(w, np.zeros(len(w)), np.ones(len(w))).to_json()))
+    errs = []
+    for ranker in ("off", str(path)):
+        cfg = RelocalizerConfig(verify=VerifyConfig("free-space", refine_top=3, turns=4,
+                                                    ranker=ranker))
+        pose = Relocalizer(make_descriptor("fpfh"), cfg).estimate_pose(
+            ref, box, matches, res, instance=1, evidence=evidence)
+        errs.append(float(rotation_angle_deg(pose.transform[:3, :3] @ T[:3, :3].T)))
+    assert errs[0] > 170 and errs[1] < 3

@@ -122,6 +122,10 @@ def evaluate(ds: Dataset, predictions: list[Prediction],
                 continue
             inst = entry.instance_reference
             gts = valid_ground_truth_poses(scene, rescan, inst)
+            if not gts:  # a rigid entry that the rescan also lists as non-rigid or removed
+                raise DatasetError(meta, f"rescan {rid}: instance {inst} has a rigid "
+                                         "transform but is also listed as non-rigid or "
+                                         "removed (rio3d validate lists every such entry)")
             label = ds.instance_label(scene.reference, inst)
             rio7 = table.rio7(label) if label else None
             pred = chosen.get((rid, inst))

@@ -33,6 +33,7 @@ from rio3d.dataset.root import SPLIT_NAMES, Dataset
 from rio3d.descriptors.store import FeatureStore
 from rio3d.errors import DatasetError, UsageError
 from rio3d.geometry.symmetry import Symmetry
+from rio3d.pose.ranker import ranker_digest
 from rio3d.pose.relocalize import RelocalizerConfig
 from rio3d.utils.config import check_choice, config_to_dict
 from rio3d.utils.io import (
@@ -150,7 +151,8 @@ def pair_stamp(cfg: BenchmarkConfig, method: str, reference: str, rescan: str) -
     for sid in (reference, rescan):
         files += [file_signature(root / sid / f) for f in (MESH_FILE, LABELS_FILE, SEMSEG_FILE)]
     key = [PAIR_FORMAT, __version__, method, weights_digest(method, cfg.weights),
-           config_to_dict(cfg.reloc), files, FPFH_IMPLEMENTATION]
+           config_to_dict(cfg.reloc), files, FPFH_IMPLEMENTATION,
+           ranker_digest(cfg.reloc.verify.ranker)]
     return hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()[:20]
 
 
@@ -187,8 +189,9 @@ class _TruthOfPair:
                 [g.transform for g in gts], e.symmetry, centre)
             self.visible[inst] = dg.visible_share(pts, gts[0].transform, tree)
 
-    def diagnose(self, pose, threshold: float) -> dict:
-        """The record of one estimated pose (see :func:`_instance_record`)."""
+    def diagnose(self, pose, threshold: float, record: bool = False) -> dict:
+        """The record of one estimated pose (see :func:`_instance_record`); with ``record``
+        (``--verify-record``), also its refined poses' ranker inputs and the index chosen."""
         inst = pose.instance
         rec = {"instance": int(inst), "keypoints": int(pose.keypoints),
                "matches": int(pose.matches), "inliers": int(pose.inliers),
@@ -198,6 +201,9 @@ class _TruthOfPair:
                "oracle_transform": None,
                "scored_transforms": None if pose.scored is None
                else [matrix_to_json(T) for T in pose.scored]}
+        if record and pose.scored_features is not None:  # VerifyConfig.record
+            rec["scored_features"] = np.round(pose.scored_features, 6).tolist()
+            rec["scored_chosen"] = pose.chosen
         H = self.hypotheses.get(inst)
         if H is not None and pose.correspondences is not None:
             src, tgt = pose.correspondences
@@ -265,7 +271,8 @@ def run_scene(cfg: BenchmarkConfig, reference: str, rescans: list[str]) -> list[
                 "format": PAIR_FORMAT, "stamp": stamp,
                 "reference": reference, "rescan": rid, "method": method,
                 "predictions": [p.to_json() for p in res.predictions()],
-                "instances": [truth.diagnose(p, cfg.reloc.ransac.threshold) for p in res.poses],
+                "instances": [truth.diagnose(p, cfg.reloc.ransac.threshold,
+                                             cfg.reloc.verify.record) for p in res.poses],
                 "seconds": {s: timer.seconds.get(s, 0.0) for s in STAGES},
                 "described_keypoints": timer.counts.get("descriptors", 0),
                 "cached_keypoints": timer.counts.get("feature_cache", 0),
@@ -296,8 +303,14 @@ def _instance_record(r: InstanceResult, diag: dict | None) -> dict:
     coarse_ok = correct_20("coarse_transform")
     oracle_ok = correct_20("oracle_transform")
     scored = diag.get("scored_transforms")
-    scored_ok = None if scored is None or e is None else any(
-        r.error_of(matrix_from_json(T)).correct(THRESHOLDS[1]) for T in scored)
+    each = None if scored is None or e is None else [
+        r.error_of(matrix_from_json(T)).correct(THRESHOLDS[1]) for T in scored]
+    scored_ok = None if each is None else any(each)
+    recorded = {}
+    if diag.get("scored_features") is not None and each is not None:
+        # what a verifier ranker is fitted on (rio3d.pose.ranker, rio3d train-verifier)
+        recorded = {"scored_correct_20": each, "scored_features": diag["scored_features"],
+                    "scored_chosen": diag.get("scored_chosen")}
     return {
         "reference": r.reference, "rescan": r.rescan, "instance": int(r.instance),
         "label": r.label, "rio7": r.rio7, "symmetry": Symmetry.parse(int(r.symmetry)).short_name,
@@ -310,6 +323,7 @@ def _instance_record(r: InstanceResult, diag: dict | None) -> dict:
         "coarse_correct_20": coarse_ok, "oracle_correct_20": oracle_ok,
         "scored_right_20": scored_ok,
         "cause": dg.classify(ok[1], visible, true_count, coarse_ok, oracle_ok),
+        **recorded,
     }
 
 
@@ -397,6 +411,13 @@ def _weights_line(cfg: BenchmarkConfig) -> str:
     return " Weights: " + "; ".join(parts) + "."
 
 
+def _ranker_words(name: str) -> str:
+    """What chooses among the refined poses, in words."""
+    if name == "off":
+        return "the best score"
+    return "the shipped ranker" if name == "shipped" else f"the ranker `{name}`"
+
+
 def tables_markdown(summaries: dict[str, dict], cfg: BenchmarkConfig,
                     causes: dict[str, dict[str, int]] | None = None) -> str:
     """The tables file: this run's Tables 3 and 4 and failure causes, then the paper's
@@ -406,7 +427,8 @@ def tables_markdown(summaries: dict[str, dict], cfg: BenchmarkConfig,
             f"`{cfg.reloc.keypoints.method}`, hypotheses "
             f"`{'gravity' if cfg.reloc.ransac.dof == 4 else '6dof'}`, {cfg.reloc.candidates} "
             f"candidates scored by `{cfg.reloc.verify.score}` ({cfg.reloc.verify.refine_top} "
-            f"refined before the choice, {cfg.reloc.verify.turns} turns each), change masks "
+            f"refined before the choice, {cfg.reloc.verify.turns} turns each; chosen by "
+            f"{_ranker_words(cfg.reloc.verify.ranker)}), change masks "
             f"`{cfg.reloc.changes.mode}`, refinement `{cfg.reloc.refine}`."
             f"{_weights_line(cfg)}\n\n"
             "## Table 3: recall and median errors of the correct predictions\n\n"

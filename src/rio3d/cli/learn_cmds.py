@@ -1,4 +1,5 @@
-"""Commands of the learned descriptors: ``train`` and ``match-eval``."""
+"""Commands of what is learned: ``train`` and ``match-eval`` (the descriptors),
+``train-verifier`` (the verifier's ranker)."""
 
 from __future__ import annotations
 
@@ -58,6 +59,21 @@ def cmd_match_eval(args: argparse.Namespace) -> int:
                          device=args.device, learned_evaluation=args.learned_evaluation)
     print(table2(res))
     print(f"\nwrote {args.out / 'match_metrics.json'} and {args.out / 'precision_recall.png'}")
+    return 0
+
+
+def cmd_train_verifier(args: argparse.Namespace) -> int:
+    from rio3d.benchmark.verifier_fit import TrainVerifierConfig, counts_table, train_verifier
+    from rio3d.cli.pipeline_cmds import _methods
+
+    cfg = TrainVerifierConfig(runs=args.runs, methods=_methods(args.methods), out=args.out,
+                              l2=args.l2, validate=args.validate or [])
+    ranker, report = train_verifier(cfg)
+    print(counts_table(report))
+    print("\nweights (standardised features):")
+    for name, w in zip(ranker.features, ranker.weights, strict=True):
+        print(f"  {name:>14} {w:+.3f}")
+    print(f"\nwrote {args.out} (use it with --verify-ranker {args.out})")
     return 0
 
 
@@ -161,3 +177,24 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_weights_option(p)
     add_device_option(p)
     p.set_defaults(func=cmd_match_eval)
+
+    p = sub.add_parser("train-verifier",
+                       help="fit the verifier's ranker on benchmark runs (--verify-record)",
+                       description="Fit a learned choice among the verifier's refined poses "
+                                   "(a conditional logit over their scores; "
+                                   "rio3d.pose.ranker) on benchmark runs made with "
+                                   "--verify-record, and count on other runs how many objects "
+                                   "the run's own choice, the ranker's and an oracle get "
+                                   "right. Fit on development runs only, never on a set you "
+                                   "report.")
+    p.add_argument("runs", type=Path, nargs="+", help="benchmark output folders to fit on")
+    p.add_argument("--methods", default="fpfh,rio",
+                   help="comma-separated methods whose recorded choices are read "
+                        "(default fpfh,rio)")
+    p.add_argument("--out", type=Path, required=True, help="the ranker file to write (JSON)")
+    p.add_argument("--l2", type=positive_float, default=0.03,
+                   help="weight of the penalty on the standardised weights (default 0.03, "
+                        "chosen on the development sets)")
+    p.add_argument("--validate", type=Path, nargs="+", metavar="RUN",
+                   help="benchmark output folders only counted, never fitted on")
+    p.set_defaults(func=cmd_train_verifier)

@@ -46,6 +46,8 @@ def _reloc_config(args: argparse.Namespace):
     cfg.verify.feature_radius = args.verify_feature_radius
     cfg.verify.keep_coarse = args.verify_keep_coarse
     cfg.verify.stay = args.verify_stay
+    cfg.verify.ranker = args.verify_ranker
+    cfg.verify.record = args.verify_record
     cfg.match_color.angle = args.match_color or None
     cfg.match_color.neighbours = args.match_color_neighbours
     cfg.match_color.radius = args.match_color_radius
@@ -63,10 +65,13 @@ def _reloc_config(args: argparse.Namespace):
         cfg.match_color.angle = cfg.verify.color_angle = None
         cfg.learned_turns, cfg.verify.tie_margin = 1, 0.0
         cfg.verify.kernel, cfg.verify.support_weight = "hard", 0.0
-        cfg.verify.feature_weight = 0.0
+        cfg.verify.feature_weight, cfg.verify.ranker = 0.0, "off"
         cfg.verify.keep_coarse, cfg.verify.stay = False, 0.0
         cfg.ransac.min_iterations = cfg.ransac.local_refits = 0
     cfg.validate()
+    from rio3d.pose.ranker import load_ranker
+
+    load_ranker(cfg.verify.ranker)  # a missing or bad ranker file, before any work
     return cfg
 
 
@@ -210,6 +215,7 @@ class _DEFAULT:
     verify_feature_share = 0.1
     verify_feature_radius = 0.04
     verify_stay = 0.0
+    verify_ranker = "shipped"
     icp_pivot = "centroid"
     icp_hold = 0.0
     ransac_min_hypotheses = 0
@@ -359,6 +365,17 @@ def _add_pipeline_options(p: argparse.ArgumentParser) -> None:
                    help="with --verify-features, how far from where the pose puts an object "
                         "keypoint its rescan partner may lie (metres; default "
                         f"{_DEFAULT.verify_feature_radius:g})")
+    p.add_argument("--verify-ranker", default=_DEFAULT.verify_ranker, metavar="R",
+                   help="choose among the refined poses by a learned score over their terms "
+                        "(surface, free space, ICP, the matches' vote, the features' "
+                        "agreement, the turn against the room): 'shipped' (the package's, "
+                        "fitted on generated development scenes), a ranker file written by "
+                        "rio3d train-verifier, or 'off' (the best verifier score wins) "
+                        f"(default {_DEFAULT.verify_ranker})")
+    p.add_argument("--verify-record", action="store_true",
+                   help="keep each refined pose's ranker inputs and verdict in the "
+                        "benchmark's instances.json (what rio3d train-verifier fits on); the "
+                        "poses are the same")
     p.add_argument("--verify-keep-coarse", action="store_true",
                    help="the hypotheses before ICP compete in the choice too, with their "
                         "scores before refinement (ICP sometimes slides a right hypothesis "
@@ -378,7 +395,8 @@ def _add_pipeline_options(p: argparse.ArgumentParser) -> None:
                    help="the paper's pose stage: 6-DoF RANSAC's own choice, no ICP (overrides "
                         "--hypotheses, --candidates, --verify-refine, --verify-turns, --changes, "
                         "--match-color, --verify-color, --verify-tie, --verify-kernel, "
-                        "--verify-support, --verify-features, --verify-keep-coarse, --verify-stay, "
+                        "--verify-support, --verify-features, --verify-ranker, "
+                        "--verify-keep-coarse, --verify-stay, "
                         "--ransac-min-hypotheses, "
                         "--ransac-refits, --learned-turns and --refine)")
     p.add_argument("--learned-evaluation", choices=("auto", "patch", "dense"),

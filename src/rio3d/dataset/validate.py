@@ -38,6 +38,11 @@ def _check_meta(ds: Dataset) -> list[Problem]:
                 if e.transform is not None and not is_rigid(e.transform):
                     out.append(Problem(meta, f"rescan {r.scan_id}: rigid transform of instance "
                                              f"{e.instance_reference} is not rigid"))
+            both = sorted({e.instance_reference for e in r.rigid} &
+                          (set(r.nonrigid) | set(r.removed)))
+            if both:
+                out.append(Problem(meta, f"rescan {r.scan_id}: instances {both} are rigid "
+                                         "changes and also non-rigid or removed"))
     try:
         files = ds.split_files
     except DatasetError as exc:

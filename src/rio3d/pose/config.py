@@ -70,9 +70,10 @@ class RelocalizerConfig:
             RANSAC's own choice (the most correspondence inliers).
         verify: how the hypotheses are scored (see :mod:`rio3d.pose.verify`); by default
             the free-space score; the 3 best hypotheses, each also at its three other
-            quarter turns about the vertical, refined by ICP and scored again before the
-            choice (the best score wins; ``tie_margin`` can give near ties to the pose
-            that turns the object least against the pair's alignment instead).
+            quarter turns about the vertical, refined by ICP and scored again; the shipped
+            ranker (:mod:`rio3d.pose.ranker`) then chooses among those 12 refined poses
+            (``ranker="off"``: the best score wins, and ``tie_margin`` can give near ties
+            to the pose that turns the object least against the pair's alignment).
         refine: ``icp`` refines the RANSAC pose by point-to-plane ICP of the object's points
             against the rescan; ``none`` keeps the paper's RANSAC + Kabsch pose.
         icp_distance: ICP correspondence distance (metres).
@@ -131,7 +132,7 @@ class RelocalizerConfig:
     ransac: RansacConfig = field(default_factory=lambda: RansacConfig(dof=4))
     candidates: int = 10
     verify: VerifyConfig = field(default_factory=lambda: VerifyConfig(
-        "free-space", refine_top=3, turns=4))
+        "free-space", refine_top=3, turns=4, ranker="shipped"))
     refine: Literal["icp", "none"] = "icp"
     icp_distance: float = 0.05
     icp_pivot: Literal["origin", "centroid"] = "centroid"

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -25,13 +25,19 @@ from rio3d.geometry.transforms import apply_transform, turn_about
 from rio3d.pose.changes import UNEXPLAINED, SceneChanges
 from rio3d.pose.config import RelocalizerConfig
 from rio3d.pose.matching import first_per_source, match_features
+from rio3d.pose.ranker import (
+    RANKER_COLOR_ANGLE,
+    RANKER_COLOR_RATIO,
+    load_ranker,
+    pose_features,
+)
 from rio3d.pose.ransac import RansacConfig, ransac_rigid
 from rio3d.pose.search import SearchConfig, search_field, search_hypotheses
 from rio3d.pose.verify import (
     colors_agree,
     feature_agreement,
     feature_quantiles,
-    hypothesis_scores,
+    hypothesis_terms,
     least_turned,
     match_support,
     stay_hypotheses,
@@ -66,6 +72,11 @@ class ObjectPose:
     """The poses the verifier chose among, ``(K, 4, 4)``: refined by ICP (and, with
     ``VerifyConfig.keep_coarse``, the hypotheses before it); for diagnostics (whether a right
     pose was among them); None without hypotheses."""
+    scored_features: np.ndarray | None = field(default=None, repr=False)
+    """With ``VerifyConfig.record`` or a ranker, the ranker's inputs for each of ``scored``
+    ``(K, len(rio3d.pose.ranker.FEATURES))``; None otherwise (and with the search)."""
+    chosen: int | None = None
+    """The index in ``scored`` of the pose chosen; None without hypotheses."""
 
     @property
     def score(self) -> float:
@@ -183,6 +194,9 @@ class Relocalizer:
         self.store = store
         """Where features are kept between runs (:mod:`rio3d.descriptors.store`); None:
         always computed."""
+        self.ranker = load_ranker(self.cfg.verify.ranker)
+        """The learned choice among the refined poses (:mod:`rio3d.pose.ranker`); None:
+        the best score wins."""
 
     def target_keypoints(self, target: SceneGeometry, capped: bool = True) -> np.ndarray:
         """The keypoints of a whole rescan (none for the search alone, which describes
@@ -366,10 +380,14 @@ class Relocalizer:
                         si, ti = first_per_source(si, ti, self.cfg.k)
                 out.append((kp[si], target.keypoints[ti]))
         evidence = None
-        if self.cfg.verify.feature_weight > 0:
+        if self._wants_pose_features() or self.cfg.verify.feature_weight > 0:
             evidence = FeatureEvidence(kp, tuple(unturned), target.keypoints if rows is None
                                        else target.keypoints[rows], target_features)
         return kp, out, evidence
+
+    def _wants_pose_features(self) -> bool:
+        """Whether the verifier computes the ranker's inputs (for the ranker, or kept)."""
+        return self.ranker is not None or self.cfg.verify.record
 
     def estimate_pose(self, source: SceneGeometry, object_points: np.ndarray,
                       matches: Sequence[tuple[np.ndarray, np.ndarray]],
@@ -420,22 +438,25 @@ class Relocalizer:
                                      changes.cloud_labels == UNEXPLAINED)
                 searched = [(T, np.zeros(0, bool)) for T in
                             search_hypotheses(obj, field, pts, nrm, self.search, tree)]
-        obj_c = source.colors_at(obj) if cfg.verify.color_angle is not None else None
+        obj_c = source.colors_at(obj) if cfg.verify.color_angle is not None or \
+            self._wants_pose_features() else None
         still = None if changes is None else changes.alignment
         votes = (src, tgt) if cfg.verify.support_weight > 0 and len(src) else None
         chosen = self._choose(cands, obj, obj_n, geometry, allowed, obj_c, still, votes,
-                              evidence)
+                              evidence, (src, tgt))
         found = None
         if searched:
             found = self._choose(searched, obj, obj_n, geometry, allowed, obj_c, still, votes,
-                                 evidence)
+                                 evidence, (src, tgt))
             # the search's pose replaces the descriptors' only when clearly better
             if chosen is None or found[3] > chosen[3] + self.search.margin:
                 chosen, found = found, chosen
         if chosen is None:
             return pose
         pose.scored = np.concatenate([c[4] for c in (chosen, found) if c is not None])
-        coarse, inliers, (pose.transform, pose.fitness), _, _ = chosen
+        pose.chosen = chosen[6]
+        pose.scored_features = chosen[5] if found is None else None
+        coarse, inliers, (pose.transform, pose.fitness) = chosen[:3]
         pose.coarse_transform = coarse.copy()
         pose.inliers = inliers
         return pose
@@ -445,18 +466,23 @@ class Relocalizer:
                 allowed: np.ndarray | None = None, source_colors: np.ndarray | None = None,
                 still: np.ndarray | None = None,
                 votes: tuple[np.ndarray, np.ndarray] | None = None,
-                evidence: FeatureEvidence | None = None
-                ) -> tuple[np.ndarray, int, tuple[np.ndarray, float], float, np.ndarray] | None:
+                evidence: FeatureEvidence | None = None,
+                matches: tuple[np.ndarray, np.ndarray] | None = None
+                ) -> tuple | None:
         """The verifier's choice among hypotheses ``(transform, inlier mask)`` and its
         refinement: ``(coarse transform, inliers, (refined transform, ICP fitness), score
-        of the refined pose, every refined pose it chose among (K, 4, 4))``, or None without
+        of the refined pose, every refined pose it chose among (K, 4, 4), their ranker
+        inputs (K, F) or None, the index chosen)``, or None without
         hypotheses. ``source_colors``: the colours
         of ``obj``'s points, for the verifier's colour check; ``still``: the pair's
         alignment, which near ties are broken against (``cfg.verify.tie_margin``);
         ``votes``: the putative matches ``(object points, rescan points)`` whose support
         adds to the refined poses' scores (``cfg.verify.support_weight``, :func:`~rio3d.pose.
         verify.match_support`); ``evidence``: the features whose agreement adds to them
-        (``cfg.verify.feature_weight``, :class:`FeatureEvidence`)."""
+        (``cfg.verify.feature_weight``, :class:`FeatureEvidence`); ``matches``: all the
+        putative matches, which the ranker's ``support`` reads. With a ranker
+        (``cfg.verify.ranker``), the ranker's score chooses among the refined poses; the
+        returned score is still the verifier's."""
         if not cands:
             return None
         cfg = self.cfg
@@ -469,13 +495,19 @@ class Relocalizer:
         if vc.color_angle is not None:
             colors, target_colors = source_colors, geometry.cloud_colors()
 
-        def scores(Ts: list[np.ndarray]) -> np.ndarray:
+        def score_terms(Ts: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
             with self.timer("ransac"):
-                return hypothesis_scores(np.stack(Ts), obj, obj_n, pts, nrm, thr, vc, tree,
-                                         allowed, colors, target_colors)
+                return hypothesis_terms(np.stack(Ts), obj, obj_n, pts, nrm, thr, vc, tree,
+                                        allowed, colors, target_colors)
 
-        first = scores([T for T, _ in cands]) if len(cands) > 1 or self.search else None
+        def scores(Ts: list[np.ndarray]) -> np.ndarray:
+            on, free = score_terms(Ts)
+            return on - vc.free_weight * free
+
         icp = cfg.refine == "icp"
+        ranked = icp and self._wants_pose_features() and not vc.keep_coarse
+        first = scores([T for T, _ in cands]) if len(cands) > 1 or self.search or ranked \
+            else None
         # the hypotheses refined before the choice (by default only the best-scored one)
         many = icp and vc.refine_top > 0 and len(cands) > 1
         order = np.argsort(-first, kind="stable") if first is not None else np.zeros(1, int)
@@ -492,8 +524,9 @@ class Relocalizer:
             with self.timer("refine"):
                 fits = icp_refine_many(obj, pts, nrm, [T for T, _ in fits], cfg.icp_distance,
                                        tree=tree, pivot=cfg.icp_pivot, hold=cfg.icp_hold)
-            if len(fits) > 1 or self.search is not None:  # score the refined poses again
-                again = scores([T for T, _ in fits])
+            if len(fits) > 1 or self.search is not None or ranked:  # score them again
+                on, free = score_terms([T for T, _ in fits])
+                again = on - vc.free_weight * free
                 if votes is not None:
                     with self.timer("ransac"):
                         again = again + vc.support_weight * match_support(
@@ -503,14 +536,63 @@ class Relocalizer:
                         again = again + vc.feature_weight * evidence.agreement(
                             np.stack([T for T, _ in fits]), vc.feature_share,
                             vc.feature_radius)
+        features = None
+        if ranked:
+            features = self._pose_features(cands, top, tried, fits, obj, obj_n, geometry,
+                                           allowed, source_colors, on, free, first, still,
+                                           matches, evidence)
         if vc.keep_coarse and icp and first is not None and again is not None:
             # the hypotheses as RANSAC fitted them, with their scores before refinement
             tried = tried + [(i, cands[i][0]) for i in top]
             fits = fits + [(cands[i][0], 0.0) for i in top]
             again = np.concatenate([again, first[top]])
         b = 0
-        if again is not None and len(fits) > 1:
+        if self.ranker is not None and features is not None:
+            b = self.ranker.choose(features)
+        elif again is not None and len(fits) > 1:
             b = least_turned(again, np.stack([T for T, _ in fits]), still, vc.tie_margin)
         score = float(again[b]) if again is not None else 0.0
         i, coarse = tried[b]
-        return coarse, int(cands[i][1].sum()), fits[b], score, np.stack([T for T, _ in fits])
+        return (coarse, int(cands[i][1].sum()), fits[b], score, np.stack([T for T, _ in fits]),
+                features, b)
+
+    def _pose_features(self, cands: list[tuple[np.ndarray, np.ndarray]], top: list[int],
+                       tried: list[tuple[int, np.ndarray]],
+                       fits: list[tuple[np.ndarray, float]], obj: np.ndarray,
+                       obj_n: np.ndarray | None, geometry: SceneGeometry,
+                       allowed: np.ndarray | None, source_colors: np.ndarray | None,
+                       on: np.ndarray, free: np.ndarray, first: np.ndarray,
+                       still: np.ndarray | None,
+                       matches: tuple[np.ndarray, np.ndarray] | None,
+                       evidence: FeatureEvidence | None) -> np.ndarray:
+        """The ranker's inputs (:func:`~rio3d.pose.ranker.pose_features`) for the refined
+        poses ``fits`` of the hypotheses ``tried`` (indices into ``cands``, each at its
+        turns)."""
+        vc = self.cfg.verify
+        refined = np.stack([T for T, _ in fits])
+        with self.timer("ransac"):
+            colored = np.zeros(len(fits))
+            target_colors = geometry.cloud_colors()
+            if source_colors is not None and target_colors is not None:
+                pts, nrm = geometry.cloud()
+                colored, _ = hypothesis_terms(
+                    refined, obj, obj_n, pts, nrm, vc.distance or self.cfg.ransac.threshold,
+                    replace(vc, color_angle=RANKER_COLOR_ANGLE, color_ratio=RANKER_COLOR_RATIO),
+                    geometry.cloud_tree(), allowed, source_colors, target_colors)
+            support = np.zeros(len(fits))
+            if matches is not None and len(matches[0]):
+                support = match_support(refined, *matches, self.cfg.ransac.threshold)
+            agreement = np.zeros(len(fits))
+            if evidence is not None:
+                agreement = evidence.agreement(refined, vc.feature_share, vc.feature_radius)
+        which = [i for i, _ in tried]
+        turns = vc.turns if vc.turns > 1 else 1
+        k = np.arange(len(tried)) % turns
+        position = {i: r for r, i in enumerate(top)}
+        return pose_features(
+            refined, np.stack([T for _, T in tried]), obj.mean(axis=0), on, free, colored,
+            np.array([f for _, f in fits]), support, agreement,
+            np.array([first[i] for i in which]),
+            np.array([cands[i][1].sum() / max(len(cands[i][1]), 1) for i in which]),
+            np.array([position[i] / max(len(top), 1) for i in which]),
+            np.cos(2 * np.pi * k / turns), still)

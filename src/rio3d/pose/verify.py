@@ -103,6 +103,15 @@ class VerifyConfig:
             feature.
         feature_radius: in the feature agreement, how far from the moved keypoint the
             rescan keypoint it lands on may lie (metres).
+        ranker: ``off`` (the default: the best score wins, as above), ``shipped`` (the
+            package's fitted ranker) or the path of a ranker file: a learned score over
+            each refined pose's terms chooses among them instead (:mod:`rio3d.pose.ranker`;
+            ``rio3d train-verifier``). The scores above still rank the hypotheses before
+            refinement. It chooses only among poses refined by ICP, without
+            ``keep_coarse``; elsewhere the best score wins.
+        record: keep each refined pose's ranker inputs (:data:`rio3d.pose.ranker.FEATURES`)
+            and the index chosen, for diagnostics and for fitting a ranker (the benchmark
+            writes them into ``instances.json``); the poses are the same either way.
     """
 
     score: Literal["surface", "free-space"] = "surface"
@@ -122,6 +131,8 @@ class VerifyConfig:
     feature_weight: float = 0.0
     feature_share: float = 0.1
     feature_radius: float = 0.04
+    ranker: str = "off"
+    record: bool = False
 
     def __post_init__(self) -> None:
         self.validate()
@@ -145,6 +156,8 @@ class VerifyConfig:
             raise UsageError("VerifyConfig.feature_share must lie in (0, 1]")
         if not self.feature_radius > 0:
             raise UsageError("VerifyConfig.feature_radius must be above 0")
+        if not isinstance(self.ranker, str) or not self.ranker:
+            raise UsageError("VerifyConfig.ranker must be 'off', 'shipped' or a file's path")
         check_color_rule("VerifyConfig.color_angle", self.color_angle,
                          "VerifyConfig.color_ratio", self.color_ratio)
 
@@ -206,7 +219,26 @@ def hypothesis_scores(transforms: np.ndarray, points: np.ndarray, normals: np.nd
                       tree: cKDTree | None = None, allowed: np.ndarray | None = None,
                       colors: np.ndarray | None = None,
                       target_colors: np.ndarray | None = None) -> np.ndarray:
-    """The score of each hypothesis (higher is better).
+    """The score of each hypothesis (higher is better): :func:`hypothesis_terms`' share on
+    the surface less ``cfg.free_weight`` times its share in seen free space (the arguments
+    are the same)."""
+    cfg = cfg or VerifyConfig()
+    on, free = hypothesis_terms(transforms, points, normals, target_points, target_normals,
+                                threshold, cfg, tree, allowed, colors, target_colors)
+    return on - cfg.free_weight * free
+
+
+def hypothesis_terms(transforms: np.ndarray, points: np.ndarray, normals: np.ndarray | None,
+                     target_points: np.ndarray, target_normals: np.ndarray | None,
+                     threshold: float, cfg: VerifyConfig | None = None,
+                     tree: cKDTree | None = None, allowed: np.ndarray | None = None,
+                     colors: np.ndarray | None = None,
+                     target_colors: np.ndarray | None = None
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    """The two terms of each hypothesis' score: the share of the object's points on the
+    rescan's surface (by ``cfg.kernel``; for ``free-space`` only where the normals agree)
+    and, for ``free-space``, the share in space the rescan saw empty (zeros for
+    ``surface``).
 
     Args:
         transforms: ``(H, 4, 4)`` object-to-rescan poses.
@@ -227,7 +259,7 @@ def hypothesis_scores(transforms: np.ndarray, points: np.ndarray, normals: np.nd
     Ts = np.asarray(transforms, dtype=np.float64).reshape(-1, 4, 4)
     P = np.asarray(points, dtype=np.float64).reshape(-1, 3)
     if len(P) == 0:
-        return np.zeros(len(Ts))
+        return np.zeros(len(Ts)), np.zeros(len(Ts))
     tree = tree or cKDTree(target_points)
     use_color = cfg.color_angle is not None and colors is not None and \
         target_colors is not None
@@ -253,14 +285,14 @@ def hypothesis_scores(transforms: np.ndarray, points: np.ndarray, normals: np.nd
             if allowed is not None:
                 near &= np.asarray(allowed)[jj]
             out.append(float(np.mean(weight(d, near & same_color(jj)))))
-        return np.array(out)
+        return np.array(out), np.zeros(len(out))
     if normals is None or target_normals is None:
         raise UsageError("the free-space score needs the normals of the object and the rescan")
     Q = np.asarray(target_points, dtype=np.float64)
     QN = np.asarray(target_normals, dtype=np.float64)
     N = np.asarray(normals, dtype=np.float64).reshape(-1, 3)
     reach = max(cfg.free_range, threshold)
-    out = []
+    out, empty = [], []
     for T in Ts:
         moved = apply_transform(T, P)
         d, j = tree.query(moved, distance_upper_bound=reach)
@@ -274,8 +306,9 @@ def hypothesis_scores(transforms: np.ndarray, points: np.ndarray, normals: np.nd
         # in front of the surface (mostly along its normal, not past its edge)
         free = found & ~near & (signed > threshold) & (signed >= np.sqrt(0.5) * d)
         on = near & agree & same_color(jj)
-        out.append(float(np.mean(weight(d, on))) - cfg.free_weight * float(np.mean(free)))
-    return np.array(out)
+        out.append(float(np.mean(weight(d, on))))
+        empty.append(float(np.mean(free)))
+    return np.array(out), np.array(empty)
 
 
 def stay_hypotheses(points: np.ndarray, alignment: np.ndarray, target_points: np.ndarray,

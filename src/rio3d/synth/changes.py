@@ -164,7 +164,10 @@ class SceneChanger:
                 out.added.append(inst.id)
         # non-rigid changes -------------------------------------------------------------------
         n_nr = rs.sample_count(rng, rs.NONRIGID_PER_RESCAN)
-        soft_ones = [i for i in state.instances.values() if i.model.nonrigid]
+        # a soft object carried by a moved one (a cushion on a moved chair) moved rigidly:
+        # it is not also reshaped, which would make it a rigid and a non-rigid change at once
+        soft_ones = [i for i in state.instances.values() if i.model.nonrigid
+                     and i.id not in moved]
         rng.shuffle(soft_ones)
         for inst in soft_ones[:n_nr]:
             inst.model = self._reshape(inst)
