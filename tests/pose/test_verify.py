@@ -259,3 +259,31 @@ def test_feature_agreement_counts_the_keypoints_whose_features_agree_where_they_
     q = feature_quantiles(feats, swapped, 0.1)
     np.testing.assert_array_equal(
         feature_agreement(T[None], kp, feats, tk, swapped, 0.1, 0.02, quantiles=q), [half])
+
+
+@pytest.mark.parametrize("score", ["surface", "free-space"])
+def test_the_colour_term_from_the_same_queries_equals_its_own_pass(floor, score):
+    """``also_color``'s share is the on-surface share with that colour rule in place of the
+    verifier's own: half the floor is red, the object grey; the two first terms are those
+    without it, and without colours the third is 0."""
+    from dataclasses import replace
+
+    from rio3d.pose.verify import hypothesis_terms
+
+    pts, nrm, obj, on = floor
+    colors = np.where((pts[:, :1] > 0.15), [0.9, 0.1, 0.1], [0.5, 0.5, 0.5])
+    obj_c = np.full((len(obj), 3), 0.5)
+    cfg = VerifyConfig(score, color_angle=20.0)
+    a, b, c = hypothesis_terms(poses(), obj, on, pts, nrm, 0.03, cfg, colors=obj_c,
+                               target_colors=colors, also_color=(10.0, 2.0))
+    plain = hypothesis_terms(poses(), obj, on, pts, nrm, 0.03, cfg, colors=obj_c,
+                             target_colors=colors)
+    alone, _ = hypothesis_terms(poses(), obj, on, pts, nrm, 0.03,
+                                replace(cfg, color_angle=10.0), colors=obj_c,
+                                target_colors=colors)
+    np.testing.assert_array_equal(a, plain[0])
+    np.testing.assert_array_equal(b, plain[1])
+    np.testing.assert_array_equal(c, alone)
+    assert 0 < c[0] < 1  # part of the object lands on red floor
+    *_, none = hypothesis_terms(poses(), obj, on, pts, nrm, 0.03, cfg, also_color=(10.0, 2.0))
+    np.testing.assert_array_equal(none, 0.0)

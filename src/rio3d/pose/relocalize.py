@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -495,10 +495,17 @@ class Relocalizer:
         if vc.color_angle is not None:
             colors, target_colors = source_colors, geometry.cloud_colors()
 
-        def score_terms(Ts: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+        def score_terms(Ts: list[np.ndarray], also_color: bool = False
+                        ) -> tuple[np.ndarray, ...]:
+            """The score's two terms, and with ``also_color`` the ranker's colour term (the
+            same queries; the colours then come even without ``vc.color_angle``)."""
             with self.timer("ransac"):
+                if not also_color:
+                    return hypothesis_terms(np.stack(Ts), obj, obj_n, pts, nrm, thr, vc, tree,
+                                            allowed, colors, target_colors)
                 return hypothesis_terms(np.stack(Ts), obj, obj_n, pts, nrm, thr, vc, tree,
-                                        allowed, colors, target_colors)
+                                        allowed, source_colors, geometry.cloud_colors(),
+                                        (RANKER_COLOR_ANGLE, RANKER_COLOR_RATIO))
 
         def scores(Ts: list[np.ndarray]) -> np.ndarray:
             on, free = score_terms(Ts)
@@ -525,7 +532,7 @@ class Relocalizer:
                 fits = icp_refine_many(obj, pts, nrm, [T for T, _ in fits], cfg.icp_distance,
                                        tree=tree, pivot=cfg.icp_pivot, hold=cfg.icp_hold)
             if len(fits) > 1 or self.search is not None or ranked:  # score them again
-                on, free = score_terms([T for T, _ in fits])
+                on, free, *colored = score_terms([T for T, _ in fits], ranked)
                 again = on - vc.free_weight * free
                 if votes is not None:
                     with self.timer("ransac"):
@@ -538,9 +545,8 @@ class Relocalizer:
                             vc.feature_radius)
         features = None
         if ranked:
-            features = self._pose_features(cands, top, tried, fits, obj, obj_n, geometry,
-                                           allowed, source_colors, on, free, first, still,
-                                           matches, evidence)
+            features = self._pose_features(cands, top, tried, fits, obj, on, free,
+                                           colored[0], first, still, matches, evidence)
         if vc.keep_coarse and icp and first is not None and again is not None:
             # the hypotheses as RANSAC fitted them, with their scores before refinement
             tried = tried + [(i, cands[i][0]) for i in top]
@@ -559,9 +565,8 @@ class Relocalizer:
     def _pose_features(self, cands: list[tuple[np.ndarray, np.ndarray]], top: list[int],
                        tried: list[tuple[int, np.ndarray]],
                        fits: list[tuple[np.ndarray, float]], obj: np.ndarray,
-                       obj_n: np.ndarray | None, geometry: SceneGeometry,
-                       allowed: np.ndarray | None, source_colors: np.ndarray | None,
-                       on: np.ndarray, free: np.ndarray, first: np.ndarray,
+                       on: np.ndarray, free: np.ndarray, colored: np.ndarray,
+                       first: np.ndarray,
                        still: np.ndarray | None,
                        matches: tuple[np.ndarray, np.ndarray] | None,
                        evidence: FeatureEvidence | None) -> np.ndarray:
@@ -571,14 +576,6 @@ class Relocalizer:
         vc = self.cfg.verify
         refined = np.stack([T for T, _ in fits])
         with self.timer("ransac"):
-            colored = np.zeros(len(fits))
-            target_colors = geometry.cloud_colors()
-            if source_colors is not None and target_colors is not None:
-                pts, nrm = geometry.cloud()
-                colored, _ = hypothesis_terms(
-                    refined, obj, obj_n, pts, nrm, vc.distance or self.cfg.ransac.threshold,
-                    replace(vc, color_angle=RANKER_COLOR_ANGLE, color_ratio=RANKER_COLOR_RATIO),
-                    geometry.cloud_tree(), allowed, source_colors, target_colors)
             support = np.zeros(len(fits))
             if matches is not None and len(matches[0]):
                 support = match_support(refined, *matches, self.cfg.ransac.threshold)

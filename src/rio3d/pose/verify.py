@@ -233,12 +233,16 @@ def hypothesis_terms(transforms: np.ndarray, points: np.ndarray, normals: np.nda
                      threshold: float, cfg: VerifyConfig | None = None,
                      tree: cKDTree | None = None, allowed: np.ndarray | None = None,
                      colors: np.ndarray | None = None,
-                     target_colors: np.ndarray | None = None
-                     ) -> tuple[np.ndarray, np.ndarray]:
+                     target_colors: np.ndarray | None = None,
+                     also_color: tuple[float, float] | None = None
+                     ) -> tuple[np.ndarray, ...]:
     """The two terms of each hypothesis' score: the share of the object's points on the
     rescan's surface (by ``cfg.kernel``; for ``free-space`` only where the normals agree)
     and, for ``free-space``, the share in space the rescan saw empty (zeros for
-    ``surface``).
+    ``surface``). With ``also_color = (angle, ratio)``, a third: the share on the surface
+    by the same rule but with the colour rule :func:`colors_agree` ``(angle, ratio)`` in
+    place of ``cfg.color_angle``'s (zeros where either scan has no colours), from the same
+    nearest-neighbour queries.
 
     Args:
         transforms: ``(H, 4, 4)`` object-to-rescan poses.
@@ -258,17 +262,29 @@ def hypothesis_terms(transforms: np.ndarray, points: np.ndarray, normals: np.nda
     cfg = cfg or VerifyConfig()
     Ts = np.asarray(transforms, dtype=np.float64).reshape(-1, 4, 4)
     P = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    n_out = 2 if also_color is None else 3
     if len(P) == 0:
-        return np.zeros(len(Ts)), np.zeros(len(Ts))
+        return tuple(np.zeros(len(Ts)) for _ in range(n_out))
     tree = tree or cKDTree(target_points)
-    use_color = cfg.color_angle is not None and colors is not None and \
-        target_colors is not None
-    if use_color:
+    have_colors = colors is not None and target_colors is not None
+    use_color = cfg.color_angle is not None and have_colors
+    if have_colors:
         C = np.asarray(colors, np.float64).reshape(-1, 3)
         QC = np.asarray(target_colors, np.float64).reshape(-1, 3)
 
     def same_color(j: np.ndarray) -> np.ndarray | bool:
         return colors_agree(C, QC[j], cfg.color_angle, cfg.color_ratio) if use_color else True
+
+    tinted = []  # the shares by the colour rule of ``also_color``
+
+    def tint(d: np.ndarray, on: np.ndarray, j: np.ndarray) -> None:
+        if also_color is not None:
+            tinted.append(float(np.mean(weight(d, on & colors_agree(C, QC[j], *also_color))))
+                          if have_colors else 0.0)
+
+    def result(*terms: list[float]) -> tuple[np.ndarray, ...]:
+        return tuple(np.array(t, np.float64).reshape(len(Ts)) for t in terms) + \
+            (() if also_color is None else (np.array(tinted, np.float64).reshape(len(Ts)),))
 
     def weight(d: np.ndarray, on: np.ndarray) -> np.ndarray:
         """Each point's count: ``on`` as 1 or 0, or the soft kernel of its distance."""
@@ -285,7 +301,8 @@ def hypothesis_terms(transforms: np.ndarray, points: np.ndarray, normals: np.nda
             if allowed is not None:
                 near &= np.asarray(allowed)[jj]
             out.append(float(np.mean(weight(d, near & same_color(jj)))))
-        return np.array(out), np.zeros(len(out))
+            tint(d, near, jj)
+        return result(out, [0.0] * len(out))
     if normals is None or target_normals is None:
         raise UsageError("the free-space score needs the normals of the object and the rescan")
     Q = np.asarray(target_points, dtype=np.float64)
@@ -308,7 +325,8 @@ def hypothesis_terms(transforms: np.ndarray, points: np.ndarray, normals: np.nda
         on = near & agree & same_color(jj)
         out.append(float(np.mean(weight(d, on))))
         empty.append(float(np.mean(free)))
-    return np.array(out), np.array(empty)
+        tint(d, near & agree, jj)
+    return result(out, empty)
 
 
 def stay_hypotheses(points: np.ndarray, alignment: np.ndarray, target_points: np.ndarray,
