@@ -202,8 +202,11 @@ def _masked(changes: dict) -> bool:
 
 def variant_config(changes: dict) -> RelocalizerConfig:
     """The default config with dotted-key changes applied (``"verify.score": "surface"``);
-    ``search`` and ``matches`` are the variant's, not the config's."""
+    ``search`` and ``matches`` are the variant's, not the config's. The verifier's ranker is
+    off (the cached records hold no features, which it reads), so the variants choose by
+    the best score, as they were chosen."""
     cfg = RelocalizerConfig()
+    cfg.verify.ranker = "off"
     for key, value in changes.items():
         if key in ("search", "matches"):
             continue
@@ -330,9 +333,11 @@ def run_variant(ds: Dataset, records: list[list[dict]], cfg: RelocalizerConfig, 
     from rio3d.descriptors import make_descriptor
     from rio3d.pose.search import SearchConfig
 
-    if cfg.verify.feature_weight > 0:  # the cached records hold matches, not features
-        raise SystemExit("pose_stage.py cannot replay the feature agreement "
-                         "(verify.feature_weight): run rio3d benchmark --verify-features W")
+    if cfg.verify.feature_weight > 0 or cfg.verify.ranker != "off":
+        # the cached records hold matches, not the features these read
+        raise SystemExit("pose_stage.py cannot replay the feature agreement or the "
+                         "verifier's ranker (verify.feature_weight, verify.ranker): run rio3d "
+                         "benchmark --verify-features W or --verify-ranker R")
     timer = Timer()
     reloc = Relocalizer(make_descriptor("fpfh"), cfg, timer,  # the descriptor is not used
                         search=None if search is None else SearchConfig(**search))

@@ -44,6 +44,7 @@ def instance_rows(ds: Dataset, method: str, cache: Path) -> list[dict]:
 
     pairs = [(sc.reference, r.scan_id) for sc in ds.scenes_in("all") for r in sc.scans]
     cfg = RelocalizerConfig()
+    cfg.verify.ranker = "off"  # the cached matches hold no features, which the ranker reads
     geoms: dict = {}
     descriptor = Relocalizer(make_descriptor("fpfh"), cfg)  # its descriptor is not used
     search = Relocalizer([], cfg, search=SearchConfig())
