@@ -371,7 +371,9 @@ def _add_pipeline_options(p: argparse.ArgumentParser) -> None:
                         "agreement, the turn against the room): 'shipped' (the package's, "
                         "fitted on generated development scenes), a ranker file written by "
                         "rio3d train-verifier, or 'off' (the best verifier score wins) "
-                        f"(default {_DEFAULT.verify_ranker})")
+                        f"(default {_DEFAULT.verify_ranker}). With a ranker, --verify-tie, "
+                        "--verify-support and --verify-features no longer change the choice "
+                        "among the refined poses")
     p.add_argument("--verify-record", action="store_true",
                    help="keep each refined pose's ranker inputs and verdict in the "
                         "benchmark's instances.json (what rio3d train-verifier fits on); the "

@@ -108,7 +108,9 @@ class VerifyConfig:
             each refined pose's terms chooses among them instead (:mod:`rio3d.pose.ranker`;
             ``rio3d train-verifier``). The scores above still rank the hypotheses before
             refinement. It chooses only among poses refined by ICP, without
-            ``keep_coarse``; elsewhere the best score wins.
+            ``keep_coarse``; elsewhere the best score wins. Where it chooses,
+            ``tie_margin``, ``support_weight`` and ``feature_weight`` (which act on the
+            score) do not change the choice.
         record: keep each refined pose's ranker inputs (:data:`rio3d.pose.ranker.FEATURES`)
             and the index chosen, for diagnostics and for fitting a ranker (the benchmark
             writes them into ``instances.json``); the poses are the same either way.
