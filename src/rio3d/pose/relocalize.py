@@ -499,13 +499,13 @@ class Relocalizer:
                         ) -> tuple[np.ndarray, ...]:
             """The score's two terms, and with ``also_color`` the ranker's colour term (the
             same queries; the colours then come even without ``vc.color_angle``)."""
+            c, tc, rule = colors, target_colors, None
+            if also_color:  # the gate still reads them only with vc.color_angle
+                c, tc = source_colors, geometry.cloud_colors()
+                rule = (RANKER_COLOR_ANGLE, RANKER_COLOR_RATIO)
             with self.timer("ransac"):
-                if not also_color:
-                    return hypothesis_terms(np.stack(Ts), obj, obj_n, pts, nrm, thr, vc, tree,
-                                            allowed, colors, target_colors)
                 return hypothesis_terms(np.stack(Ts), obj, obj_n, pts, nrm, thr, vc, tree,
-                                        allowed, source_colors, geometry.cloud_colors(),
-                                        (RANKER_COLOR_ANGLE, RANKER_COLOR_RATIO))
+                                        allowed, c, tc, rule)
 
         def scores(Ts: list[np.ndarray]) -> np.ndarray:
             on, free = score_terms(Ts)
@@ -583,7 +583,7 @@ class Relocalizer:
             if evidence is not None:
                 agreement = evidence.agreement(refined, vc.feature_share, vc.feature_radius)
         which = [i for i, _ in tried]
-        turns = vc.turns if vc.turns > 1 else 1
+        turns = vc.turns  # tried holds each hypothesis at its turns, in order
         k = np.arange(len(tried)) % turns
         position = {i: r for r, i in enumerate(top)}
         return pose_features(
