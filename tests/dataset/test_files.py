@@ -144,6 +144,99 @@ def test_ply_fast_reader_matches_plyfile(tmp_path, faces, extra):
     assert (fast is not None) == (not faces[0].startswith("4"))
 
 
+def _outcome(read, path):
+    """What a reader makes of a file: its arrays, or the error it names."""
+    try:
+        got = read(path)
+    except DatasetError as exc:
+        return ("error", str(exc))
+    return {k: (None if v is None else np.asarray(v) if not isinstance(v, dict) else
+                {i: np.asarray(a) for i, a in v.items()})
+            for k, v in vars(got).items()}
+
+
+def _same(a, b):
+    if isinstance(a, tuple) or isinstance(b, tuple):
+        return a == b
+    assert a.keys() == b.keys()
+    for k in a:
+        x, y = a[k], b[k]
+        if isinstance(x, dict):
+            assert x.keys() == y.keys() and all(np.array_equal(x[i], y[i]) and
+                                                x[i].dtype == y[i].dtype for i in x), k
+        elif isinstance(x, np.ndarray):
+            assert np.array_equal(x, y) and x.dtype == y.dtype, k
+        else:
+            assert x == y, k
+    return True
+
+
+_BODIES = [
+    ["0 0 0 1", "1 0 0 1", "1 1 0 2", "0 1 0.125 65535"],  # the common layout
+    ["0\t0 0 1", "1 0  0 1", " 1 1 0 2", "0 1 0.125 0 "],  # other whitespace
+    ["0 0 0 1", "", "1 0 0 1", "1 1 0 2", "0 1 0.125 0"],  # a blank line
+    ["0 0 0 1.0", "1 0 0 1", "1 1 0 2", "0 1 0.125 0"],  # a float in an integer column
+    ["0 0 0 70000", "1 0 0 1", "1 1 0 2", "0 1 0.125 0"],  # beyond ushort
+    ["0 0 0 -1", "1 0 0 1", "1 1 0 2", "0 1 0.125 0"],  # below ushort
+    ["0 0 nan 1", "1 0 0 1", "1 1 0 2", "0 1 1e39 0"],  # not finite
+    ["0 0 0 1", "1 0 0 1", "1 1 0 2"],  # one line short
+]
+
+
+@pytest.mark.parametrize("body", _BODIES)
+@pytest.mark.parametrize("faces", [["3 0 1 2", "3 0 2 3"], [], ["3 0 1 2", "3 0 2 3", "3 1 2 3"],
+                                   ["3 0 1 2", "3 0 2"], ["3 0 1 2", "4 0 1 2 3"]])
+def test_ply_pandas_path_reads_what_loadtxt_reads(tmp_path, monkeypatch, body, faces):
+    """Where pandas' reader takes a labels PLY, the result is numpy.loadtxt's; where it
+    declines, loadtxt (or plyfile) reads or refuses the file as before."""
+    from rio3d.dataset import ply as ply_mod
+
+    path = tmp_path / "p.ply"  # the header says four vertices whatever the body holds
+    path.write_text(_ascii_ply(body, faces).replace(f"element vertex {len(body)}",
+                                                    "element vertex 4"))
+    fast = _outcome(read_labels_ply, path)
+    monkeypatch.setattr(ply_mod, "parse_rows", lambda *a, **k: None)
+    assert _same(fast, _outcome(read_labels_ply, path))
+
+
+def test_ply_pandas_path_on_a_written_scan(tmp_path, monkeypatch):
+    from rio3d.dataset import ply as ply_mod
+
+    n = 3000
+    rng = np.random.default_rng(3)
+    lm = LabelledMesh(rng.normal(0, 4, (n, 3)).astype(np.float32),
+                      rng.integers(0, 256, (n, 3)).astype(np.uint8),
+                      rng.integers(0, n, (2 * n, 3)), rng.integers(0, 65536, n),
+                      rng.integers(0, 65536, n), rng.integers(0, 41, n),
+                      rng.integers(0, 14, n), rng.integers(0, 28, n))
+    write_labels_ply(tmp_path / "l.ply", lm)
+    taken = []
+    real = ply_mod.parse_rows
+    monkeypatch.setattr(ply_mod, "parse_rows",
+                        lambda *a, **k: taken.append(real(*a, **k)) or taken[-1])
+    fast = _outcome(read_labels_ply, tmp_path / "l.ply")
+    assert len(taken) == 2 and all(t is not None for t in taken)  # pandas read it all
+    monkeypatch.setattr(ply_mod, "parse_rows", lambda *a, **k: None)
+    assert _same(fast, _outcome(read_labels_ply, tmp_path / "l.ply"))
+
+
+@pytest.mark.parametrize("text", [
+    "v 0 0 0 1 0 0\nv 1 0 0 0 1 0\nv 1 1 0 0 0 1\nf 1 2 3\nf -3 -2 -1\n",
+    "v 0 0 0\nv 1 0 0\nv 1 1 0\nf 1 2 3\n",
+    "v 0 0 0\nv 1  0 0\nv 1 1 0\nf 1 2 3\n", "v 0 0 0\nv 1 0 0\nv 1 1 0\nf 1 2 3 \n",
+    "v 0 0 0\nv 1 0 0\nv 1 1 0\nf 1.0 2 3\n", "v 0 0 0\nv 1 0 0\nv 1 1 nan\nf 1 2 3\n",
+    "v 0 0 0\nv 1 0 0\nv 1 1\nf 1 2 3\n", "v 0 0 0 0.5\nv 1 0 0 0.5\nv 1 1 0 1\n",
+])
+def test_obj_pandas_path_reads_what_loadtxt_reads(tmp_path, monkeypatch, text):
+    from rio3d.dataset import obj as obj_mod
+
+    path = tmp_path / "m.obj"
+    path.write_text(text)
+    fast = _outcome(read_obj, path)
+    monkeypatch.setattr(obj_mod, "parse_rows", lambda *a, **k: None)
+    assert _same(fast, _outcome(read_obj, path))
+
+
 def test_ply_bad_values_name_the_file(tmp_path):
     path = tmp_path / "b.ply"
     path.write_text(_ascii_ply(["0 0 0 1", "1 0 0 x"], []))

@@ -19,7 +19,7 @@ import numpy as np
 
 from rio3d.errors import DatasetError
 from rio3d.utils.io import atomic_open
-from rio3d.utils.text import format_rows
+from rio3d.utils.text import format_rows, parse_rows
 
 _AFTER_SLASH = re.compile(r"/\S*")
 
@@ -165,12 +165,8 @@ def _blocks(data: bytes) -> tuple[np.ndarray, np.ndarray, str | None, str | None
                                                                    b"\n")
         if kind == "f" and b"/" in block:
             return None
-        try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", UserWarning)
-                table = np.loadtxt(io.BytesIO(block), dtype=np.float64 if kind == "v"
-                                   else np.int64, comments=None, ndmin=2)
-        except (ValueError, OverflowError):
+        table = _table(block, kind)
+        if table is None:
             return None
         if len(table) != len(lines) or (kind == "f" and table.shape[1] != 3):
             return None
@@ -179,6 +175,25 @@ def _blocks(data: bytes) -> tuple[np.ndarray, np.ndarray, str | None, str | None
         return None
     faces = rows[1] if rows[1] is not None else np.zeros((0, 3), np.int64)
     return rows[0], faces, mtllib, usemtl
+
+
+def _table(block: bytes, kind: str) -> np.ndarray | None:
+    """The rows of a block of ``v`` lines (floats, as many columns as its first line) or
+    ``f`` lines (three integers), their keywords removed: by pandas' C reader
+    (:func:`~rio3d.utils.text.parse_rows`), else by ``numpy.loadtxt`` (the same values);
+    None where neither takes it."""
+    first = block[:block.find(b"\n")] if b"\n" in block else block
+    width = len(first.split()) if kind == "v" else 3
+    columns = parse_rows(block, ("f" if kind == "v" else "i") * width)
+    if columns is not None:
+        return np.stack(columns, axis=1)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)
+            return np.loadtxt(io.BytesIO(block), dtype=np.float64 if kind == "v"
+                              else np.int64, comments=None, ndmin=2)
+    except (ValueError, OverflowError):
+        return None
 
 
 def _vertex_columns(path: Path, v: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:

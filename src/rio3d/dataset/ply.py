@@ -21,7 +21,7 @@ from plyfile import PlyData, PlyParseError
 
 from rio3d.errors import DatasetError
 from rio3d.utils.io import atomic_open
-from rio3d.utils.text import format_rows
+from rio3d.utils.text import format_rows, parse_rows
 
 LABEL_PROPERTIES: tuple[tuple[str, str], ...] = (
     ("x", "f4"), ("y", "f4"), ("z", "f4"),
@@ -123,6 +123,9 @@ def _read_simple_ascii(path: Path) -> tuple[np.ndarray, np.ndarray | None] | Non
                  or rest[0][2][0][:1] != ("list",)):
         return None
     dtype = np.dtype([(name, _PLY_TYPES[t]) for t, name in vprops])
+    fast = _parse_body(body, dtype, nv, rest[0][1] if rest else 0)
+    if fast is not None:
+        return fast
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", UserWarning)  # "input contained no data"
@@ -140,6 +143,43 @@ def _read_simple_ascii(path: Path) -> tuple[np.ndarray, np.ndarray | None] | Non
         return None
     if len(vert) != nv:
         return None
+    return vert, faces
+
+
+def _parse_body(body: bytes, dtype: np.dtype, nv: int, nf: int
+                ) -> tuple[np.ndarray, np.ndarray | None] | None:
+    """The vertex records and triangles of an ASCII PLY's body by pandas' C reader
+    (:func:`~rio3d.utils.text.parse_rows`): the same values as ``numpy.loadtxt`` reads
+    into ``dtype``, or None where the body is not exactly ``nv`` vertex lines and ``nf``
+    triangle lines (blank lines, a value out of its type's range, anything else), for
+    ``numpy.loadtxt`` to read or refuse."""
+    if nv == 0:
+        return None
+    buf = np.frombuffer(body, np.uint8)
+    newline = np.flatnonzero(buf == 10)
+    if len(newline) < nv:
+        return None
+    split = int(newline[nv - 1]) + 1  # the first nv lines hold the vertices
+    kinds = "".join("f" if dtype[k].kind == "f" else "i" for k in range(len(dtype)))
+    columns = parse_rows(body[:split], kinds, rows=nv)
+    if columns is None:
+        return None
+    vert = np.empty(nv, dtype)
+    for name, col in zip(dtype.names, columns, strict=True):
+        want = dtype[name]
+        if want.kind in "iu":
+            info = np.iinfo(want)
+            if len(col) and (col.min() < info.min or col.max() > info.max):
+                return None
+        vert[name] = col
+    faces = None
+    if nf:
+        tri = parse_rows(body[split:], "iiii", rows=nf)
+        if tri is None or np.any(tri[0] != 3):
+            return None
+        faces = np.stack(tri[1:], axis=1)
+    elif body[split:].strip():
+        return None  # (loadtxt would not read past the vertices either: let it decide)
     return vert, faces
 
 
