@@ -73,7 +73,9 @@ def o3d_pair(ds, scene, rescan, cfg: RelocalizerConfig, geoms, seconds) -> list[
     cpts, cn = G1.cloud()
     dense = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(cpts))
     dense.normals = o3d.utility.Vector3dVector(cn)
-    labels = ds.scan(scene.reference).labels
+    t = time.perf_counter()
+    labels = ds.scan(scene.reference).labels  # (timed as rio3d's pipeline times it)
+    seconds["geometry"] += time.perf_counter() - t
     out = []
     for e in rescan.rigid:
         pts = labels.vertices[labels.object_id == e.instance_reference].astype(float)
@@ -113,6 +115,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     o3d.utility.set_verbosity_level(o3d.utility.VerbosityLevel.Error)
     ds = Dataset(args.root)
+    ds_ref = Dataset(args.root)  # its own scans: each pipeline reads (and is timed reading) them
     pairs = ds.pairs(args.split)[: args.limit]
     cfg = RelocalizerConfig()
     ours, ref = [], []
@@ -122,7 +125,7 @@ def main(argv=None) -> int:
         ours += relocalize_pair(ds, scene.reference, rescan.scan_id,
                                 FPFH(voxel=cfg.fpfh_voxel), cfg,
                                 geometries=g_ours, timer=t_ours).predictions()
-        ref += o3d_pair(ds, scene, rescan, cfg, g_ref, t_ref)
+        ref += o3d_pair(ds_ref, scene, rescan, cfg, g_ref, t_ref)
     rescans = [r.scan_id for _, r in pairs]
     rows = []
     for name, preds, sec in (("rio3d FPFH path", ours, t_ours.seconds),
@@ -135,7 +138,7 @@ def main(argv=None) -> int:
     for _ in range(args.repeats - 1):
         again = []
         for scene, rescan in pairs:
-            again += o3d_pair(ds, scene, rescan, cfg, g_ref, defaultdict(float))
+            again += o3d_pair(ds_ref, scene, rescan, cfg, g_ref, defaultdict(float))
         s = evaluate(ds, again, rescans=rescans).summary
         recalls.append((s["at_10cm_10deg"]["recall"], s["at_20cm_20deg"]["recall"]))
     print(f"{len(pairs)} pairs, {rows[0][1]['instances']} instances\n")

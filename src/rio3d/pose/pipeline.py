@@ -186,12 +186,12 @@ def relocalize_pair(ds: Dataset, reference: str, rescan: str,
             G.cloud()
             if cfg.keypoints.method == "harris":
                 G.response()
-    points = {}
-    for inst in instances:
-        points[inst] = ref_scan.instance_points(inst)
-        if len(points[inst]) == 0:
-            raise DatasetError(ref_scan.path / LABELS_FILE,
-                               f"instance {inst} has no labelled vertex")
+        points = {}  # (reading the reference's labels PLY, the first time)
+        for inst in instances:
+            points[inst] = ref_scan.instance_points(inst)
+            if len(points[inst]) == 0:
+                raise DatasetError(ref_scan.path / LABELS_FILE,
+                                   f"instance {inst} has no labelled vertex")
     if volume_points is None and points:
         volume_points = np.concatenate(list(points.values()))
     if volume_points is not None:
