@@ -575,3 +575,44 @@ def test_a_ranker_that_reads_the_features_agreement_picks_the_right_end(tmp_path
             ref, box, matches, res, instance=1, evidence=evidence)
         errs.append(float(rotation_angle_deg(pose.transform[:3, :3] @ T[:3, :3].T)))
     assert errs[0] > 170 and errs[1] < 3
+
+
+@pytest.mark.parametrize("each_set", [False, True])
+def test_each_sets_best_is_refined(monkeypatch, each_set):
+    """Two sets of matches (as two turns of a learned descriptor give): one agrees with the
+    chair's pose turned half about its vertical (its seat lies where the seat is), one with
+    its pose shifted 4 cm out and 3.5 cm up (no point within the verifier's 3 cm, so it
+    scores lower before ICP; ICP brings it home, and no turn can undo a half turn). With
+    ``refine_top=1`` only the best-scored hypothesis is refined, and the pose stays turned;
+    ``VerifyConfig.each_set`` also refines the other set's best, which wins. With one set
+    (the same matches joined) it refines nothing more."""
+    import rio3d.pose.relocalize as R
+    from rio3d.geometry.rotations import rotation_angle_deg
+    from rio3d.geometry.transforms import turn_about
+
+    obj, ref, res, T = _chair_in_a_room()
+    src = obj[::7]
+    wrong = turn_about(apply_transform(T, obj.mean(0, keepdims=True))[0], np.pi) @ T
+    near = make_transform(translation=[0.04, 0.0, 0.035]) @ T
+    sets = [(src, apply_transform(wrong, src)), (src, apply_transform(near, src))]
+    inits = []
+    real = R.icp_refine_many
+
+    def spy(points, target, normals, starts, *a, **kw):
+        inits.append(len(starts))
+        return real(points, target, normals, starts, *a, **kw)
+
+    monkeypatch.setattr(R, "icp_refine_many", spy)
+    cfg = RelocalizerConfig(verify=VerifyConfig("free-space", refine_top=1, turns=1,
+                                                each_set=each_set))
+    reloc = Relocalizer(make_descriptor("fpfh"), cfg)
+    pose = reloc.estimate_pose(ref, obj, sets, res, instance=1)
+    assert inits == [2 if each_set else 1]
+    err = float(rotation_angle_deg(pose.transform[:3, :3] @ T[:3, :3].T))
+    c = obj.mean(axis=0, keepdims=True)
+    off = float(np.linalg.norm(apply_transform(pose.transform, c) - apply_transform(T, c)))
+    assert (err < 2 and off < 0.02) if each_set else err > 170
+    inits.clear()
+    joined = (np.concatenate([a for a, _ in sets]), np.concatenate([b for _, b in sets]))
+    reloc.estimate_pose(ref, obj, [joined], res, instance=1)
+    assert inits == [1]

@@ -35,6 +35,7 @@ def _reloc_config(args: argparse.Namespace):
     cfg.candidates = args.candidates
     cfg.verify.score = args.verify
     cfg.verify.refine_top = args.verify_refine
+    cfg.verify.each_set = args.verify_each_set
     cfg.verify.distance = args.verify_distance
     cfg.verify.turns = args.verify_turns
     cfg.verify.color_angle = args.verify_color or None
@@ -67,6 +68,7 @@ def _reloc_config(args: argparse.Namespace):
         cfg.verify.kernel, cfg.verify.support_weight = "hard", 0.0
         cfg.verify.feature_weight, cfg.verify.ranker = 0.0, "off"
         cfg.verify.keep_coarse, cfg.verify.stay = False, 0.0
+        cfg.verify.each_set = False
         cfg.ransac.min_iterations = cfg.ransac.local_refits = 0
     cfg.validate()
     from rio3d.pose.ranker import load_ranker
@@ -300,6 +302,11 @@ def _add_pipeline_options(p: argparse.ArgumentParser) -> None:
                    help="refine this many of the best hypotheses by ICP and score them again "
                         f"before choosing (default {_DEFAULT.verify_refine}; 0: refine only the "
                         "chosen one)")
+    p.add_argument("--verify-each-set", action="store_true",
+                   help="also refine the best hypothesis of every set of matches RANSAC ran on "
+                        "(each turn of a learned descriptor, --learned-turns; each descriptor "
+                        "of a combination) that is not among the --verify-refine best; FPFH "
+                        "and SHOT have one set, which this does not change (default: off)")
     p.add_argument("--verify-distance", type=positive_float, default=_DEFAULT.verify_distance,
                    help="distance within which an object point is on the rescan's surface when "
                         f"scoring (metres, default {_DEFAULT.verify_distance}; the first wave "
@@ -398,7 +405,7 @@ def _add_pipeline_options(p: argparse.ArgumentParser) -> None:
                         "--hypotheses, --candidates, --verify-refine, --verify-turns, --changes, "
                         "--match-color, --verify-color, --verify-tie, --verify-kernel, "
                         "--verify-support, --verify-features, --verify-ranker, "
-                        "--verify-keep-coarse, --verify-stay, "
+                        "--verify-keep-coarse, --verify-stay, --verify-each-set, "
                         "--ransac-min-hypotheses, "
                         "--ransac-refits, --learned-turns and --refine)")
     p.add_argument("--learned-evaluation", choices=("auto", "patch", "dense"),

@@ -420,12 +420,14 @@ class Relocalizer:
         pose = ObjectPose(instance, first_T, results[0].num_inliers if results else 0,
                           len(src), keypoints, 0.0, first_T.copy(), (src, tgt))
         cands = [c for r in results if r.success for c in r.candidates]
+        sets = [j for j, r in enumerate(results) if r.success for _ in r.candidates]
         obj = uniform_keypoints(object_points, cfg.geometry.cloud_voxel)
         if cfg.verify.stay > 0 and changes is not None:  # where it was, or nudged
             with self.timer("refine"):
                 cands += stay_hypotheses(obj, changes.alignment, *geometry.cloud(),
                                          cfg.verify.stay, src, tgt, cfg.ransac.threshold,
                                          geometry.cloud_tree(), cfg.icp_pivot)
+        sets += [-1] * (len(cands) - len(sets))  # (the stay hypotheses: a set of their own)
         obj_n = source.normals_at(obj) if cfg.verify.score == "free-space" else None
         allowed = None if changes is None else changes.allowed_cloud(int(instance))
         searched = []
@@ -443,7 +445,7 @@ class Relocalizer:
         still = None if changes is None else changes.alignment
         votes = (src, tgt) if cfg.verify.support_weight > 0 and len(src) else None
         chosen = self._choose(cands, obj, obj_n, geometry, allowed, obj_c, still, votes,
-                              evidence, (src, tgt))
+                              evidence, (src, tgt), sets)
         found = None
         if searched:
             found = self._choose(searched, obj, obj_n, geometry, allowed, obj_c, still, votes,
@@ -467,8 +469,8 @@ class Relocalizer:
                 still: np.ndarray | None = None,
                 votes: tuple[np.ndarray, np.ndarray] | None = None,
                 evidence: FeatureEvidence | None = None,
-                matches: tuple[np.ndarray, np.ndarray] | None = None
-                ) -> tuple | None:
+                matches: tuple[np.ndarray, np.ndarray] | None = None,
+                sets: list[int] | None = None) -> tuple | None:
         """The verifier's choice among hypotheses ``(transform, inlier mask)`` and its
         refinement: ``(coarse transform, inliers, (refined transform, ICP fitness), score
         of the refined pose, every refined pose it chose among (K, 4, 4), their ranker
@@ -480,7 +482,8 @@ class Relocalizer:
         adds to the refined poses' scores (``cfg.verify.support_weight``, :func:`~rio3d.pose.
         verify.match_support`); ``evidence``: the features whose agreement adds to them
         (``cfg.verify.feature_weight``, :class:`FeatureEvidence`); ``matches``: all the
-        putative matches, which the ranker's ``support`` reads. With a ranker
+        putative matches, which the ranker's ``support`` reads; ``sets``: the set of matches
+        each hypothesis came from (``cfg.verify.each_set``). With a ranker
         (``cfg.verify.ranker``), the ranker's score chooses among the refined poses; the
         returned score is still the verifier's."""
         if not cands:
@@ -519,6 +522,11 @@ class Relocalizer:
         many = icp and vc.refine_top > 0 and len(cands) > 1
         order = np.argsort(-first, kind="stable") if first is not None else np.zeros(1, int)
         top = [int(i) for i in order[:vc.refine_top if many else 1]]
+        if many and vc.each_set and sets is not None:  # every set's best, by score
+            best_of: dict[int, int] = {}
+            for i in order:
+                best_of.setdefault(sets[int(i)], int(i))
+            top += [i for i in best_of.values() if i not in top]
         tried = [(i, cands[i][0]) for i in top]
         if icp and vc.turns > 1:  # each refined hypothesis also turned about the vertical
             centre = obj.mean(axis=0)[None]

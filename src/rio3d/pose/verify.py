@@ -58,6 +58,10 @@ class VerifyConfig:
         free_weight: the penalty per share of points in seen free space.
         refine_top: refine this many of the best-scored hypotheses by ICP and score them
             again before choosing (0: choose, then refine the chosen one).
+        each_set: with ``refine_top``, also refine the best-scored hypothesis of every set
+            of matches RANSAC ran on (each turn of a learned descriptor's patches, each
+            descriptor of a combination) that is not among the ``refine_top`` best, so that
+            no set goes unrefined; with one set (FPFH, SHOT) nothing changes.
         distance: the distance within which a point is on the rescan's surface (metres);
             None takes the RANSAC threshold (the first wave's choice, 6 cm).
         turns: each hypothesis that is refined is also tried turned about the vertical
@@ -121,6 +125,7 @@ class VerifyConfig:
     free_range: float = 0.5
     free_weight: float = 1.0
     refine_top: int = 0
+    each_set: bool = False
     distance: float | None = 0.03
     turns: int = 1
     color_angle: float | None = None
