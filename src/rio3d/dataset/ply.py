@@ -171,7 +171,8 @@ def _parse_body(body: bytes, dtype: np.dtype, nv: int, nf: int
             info = np.iinfo(want)
             if len(col) and (col.min() < info.min or col.max() > info.max):
                 return None
-        vert[name] = col
+        with np.errstate(over="ignore"):  # a float beyond float32 is inf, refused later
+            vert[name] = col
     faces = None
     if nf:
         tri = parse_rows(body[split:], "iiii", rows=nf)
