@@ -287,3 +287,14 @@ def test_the_colour_term_from_the_same_queries_equals_its_own_pass(floor, score)
     assert 0 < c[0] < 1  # part of the object lands on red floor
     *_, none = hypothesis_terms(poses(), obj, on, pts, nrm, 0.03, cfg, also_color=(10.0, 2.0))
     np.testing.assert_array_equal(none, 0.0)
+
+
+def test_refined_first_adds_each_sets_best_in_score_order():
+    from rio3d.pose.verify import refined_first
+
+    order = np.array([3, 1, 0, 4, 2])  # best first
+    sets = [0, 0, 1, 0, 2]  # hypothesis -> its set of matches
+    assert refined_first(order, 2) == [3, 1]
+    assert refined_first(order, 2, sets) == [3, 1, 4, 2]  # set 2's best (4), then set 1's
+    assert refined_first(order, 5, sets) == [3, 1, 0, 4, 2]
+    assert refined_first(order, 1, [0] * 5) == [3]  # one set: nothing more

@@ -40,6 +40,7 @@ from rio3d.pose.verify import (
     hypothesis_terms,
     least_turned,
     match_support,
+    refined_first,
     stay_hypotheses,
 )
 from rio3d.utils.timing import Timer
@@ -474,18 +475,17 @@ class Relocalizer:
         """The verifier's choice among hypotheses ``(transform, inlier mask)`` and its
         refinement: ``(coarse transform, inliers, (refined transform, ICP fitness), score
         of the refined pose, every refined pose it chose among (K, 4, 4), their ranker
-        inputs (K, F) or None, the index chosen)``, or None without
-        hypotheses. ``source_colors``: the colours
-        of ``obj``'s points, for the verifier's colour check; ``still``: the pair's
-        alignment, which near ties are broken against (``cfg.verify.tie_margin``);
-        ``votes``: the putative matches ``(object points, rescan points)`` whose support
-        adds to the refined poses' scores (``cfg.verify.support_weight``, :func:`~rio3d.pose.
-        verify.match_support`); ``evidence``: the features whose agreement adds to them
-        (``cfg.verify.feature_weight``, :class:`FeatureEvidence`); ``matches``: all the
-        putative matches, which the ranker's ``support`` reads; ``sets``: the set of matches
-        each hypothesis came from (``cfg.verify.each_set``). With a ranker
-        (``cfg.verify.ranker``), the ranker's score chooses among the refined poses; the
-        returned score is still the verifier's."""
+        inputs (K, F) or None, the index chosen)``, or None without hypotheses.
+        ``source_colors``: the colours of ``obj``'s points, for the verifier's colour check;
+        ``still``: the pair's alignment, which near ties are broken against
+        (``cfg.verify.tie_margin``); ``votes``: the putative matches ``(object points,
+        rescan points)`` whose support adds to the refined poses' scores
+        (``cfg.verify.support_weight``, :func:`~rio3d.pose.verify.match_support`);
+        ``evidence``: the features whose agreement adds to them (``cfg.verify.
+        feature_weight``, :class:`FeatureEvidence`); ``matches``: all the putative matches,
+        which the ranker's ``support`` reads; ``sets``: each hypothesis's set of matches
+        (``cfg.verify.each_set``). A ranker (``cfg.verify.ranker``) chooses among the
+        refined poses; the returned score is still the verifier's."""
         if not cands:
             return None
         cfg = self.cfg
@@ -521,12 +521,8 @@ class Relocalizer:
         # the hypotheses refined before the choice (by default only the best-scored one)
         many = icp and vc.refine_top > 0 and len(cands) > 1
         order = np.argsort(-first, kind="stable") if first is not None else np.zeros(1, int)
-        top = [int(i) for i in order[:vc.refine_top if many else 1]]
-        if many and vc.each_set and sets is not None:  # every set's best, by score
-            best_of: dict[int, int] = {}
-            for i in order:
-                best_of.setdefault(sets[int(i)], int(i))
-            top += [i for i in best_of.values() if i not in top]
+        top = refined_first(order, vc.refine_top if many else 1, sets if many and vc.each_set
+                            else None)
         tried = [(i, cands[i][0]) for i in top]
         if icp and vc.turns > 1:  # each refined hypothesis also turned about the vertical
             centre = obj.mean(axis=0)[None]

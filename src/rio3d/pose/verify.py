@@ -198,6 +198,20 @@ def colors_agree(a: np.ndarray, b: np.ndarray, max_angle_deg: float, max_ratio: 
         (np.abs(np.log(na / nb)) <= np.log(max_ratio))
 
 
+def refined_first(order: np.ndarray, refine: int, sets: list[int] | None = None
+                  ) -> list[int]:
+    """The hypotheses to refine: the ``refine`` first of ``order`` (best first) and, with
+    ``sets`` (the set of matches each hypothesis came from; ``VerifyConfig.each_set``), the
+    best of every set not among them, in the order of their scores."""
+    top = [int(i) for i in order[:refine]]
+    if sets is not None:
+        best_of: dict[int, int] = {}
+        for i in order:
+            best_of.setdefault(sets[int(i)], int(i))
+        top += [i for i in best_of.values() if i not in top]
+    return top
+
+
 def least_turned(scores: np.ndarray, transforms: np.ndarray, still: np.ndarray | None,
                  margin: float, distinct_deg: float = 20.0) -> int:
     """The index of the chosen hypothesis: the best scored, unless another within ``margin``
