@@ -420,15 +420,15 @@ class Relocalizer:
         first_T = results[0].transform if results else np.eye(4)
         pose = ObjectPose(instance, first_T, results[0].num_inliers if results else 0,
                           len(src), keypoints, 0.0, first_T.copy(), (src, tgt))
-        cands = [c for r in results if r.success for c in r.candidates]
-        sets = [j for j, r in enumerate(results) if r.success for _ in r.candidates]
+        found = [(j, c) for j, r in enumerate(results) if r.success for c in r.candidates]
+        cands, sets = [c for _, c in found], [j for j, _ in found]  # and each one's match set
         obj = uniform_keypoints(object_points, cfg.geometry.cloud_voxel)
         if cfg.verify.stay > 0 and changes is not None:  # where it was, or nudged
             with self.timer("refine"):
-                cands += stay_hypotheses(obj, changes.alignment, *geometry.cloud(),
-                                         cfg.verify.stay, src, tgt, cfg.ransac.threshold,
-                                         geometry.cloud_tree(), cfg.icp_pivot)
-        sets += [-1] * (len(cands) - len(sets))  # (the stay hypotheses: a set of their own)
+                stay = stay_hypotheses(obj, changes.alignment, *geometry.cloud(),
+                                       cfg.verify.stay, src, tgt, cfg.ransac.threshold,
+                                       geometry.cloud_tree(), cfg.icp_pivot)
+            cands, sets = cands + stay, sets + [-1] * len(stay)  # (a set of their own)
         obj_n = source.normals_at(obj) if cfg.verify.score == "free-space" else None
         allowed = None if changes is None else changes.allowed_cloud(int(instance))
         searched = []

@@ -5,6 +5,7 @@ C reader, a few times faster than ``numpy.loadtxt`` for the same values."""
 from __future__ import annotations
 
 import csv
+import functools
 import io
 import warnings
 
@@ -37,6 +38,15 @@ def format_rows(row_format: str, table: np.ndarray, chunk: int = 65536) -> str:
 _INT64_MAX = np.iinfo(np.int64).max
 
 
+@functools.cache
+def _exact_floats() -> dict[str, str]:
+    """pandas' option for correctly rounded floats: its default from version 3 on (where
+    the option is deprecated), ``round_trip`` before."""
+    import pandas as pd
+
+    return {} if int(pd.__version__.split(".")[0]) >= 3 else {"float_precision": "round_trip"}
+
+
 def parse_rows(block: bytes, kinds: str, rows: int | None = None) -> list[np.ndarray] | None:
     """The columns of a block of numbers separated by single spaces, one row per line (as
     :func:`format_rows` writes them), or None where the block is anything else, for the
@@ -63,7 +73,6 @@ def parse_rows(block: bytes, kinds: str, rows: int | None = None) -> list[np.nda
         return None
     import pandas as pd
 
-    extra = {} if int(pd.__version__.split(".")[0]) >= 3 else {"float_precision": "round_trip"}
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
@@ -71,7 +80,7 @@ def parse_rows(block: bytes, kinds: str, rows: int | None = None) -> list[np.nda
                                 engine="c", na_filter=False, comment=None,
                                 quoting=csv.QUOTE_NONE,
                                 dtype={c: np.float64 for c, k in enumerate(kinds) if k == "f"},
-                                **extra)
+                                **_exact_floats())
     except (ValueError, OverflowError, TypeError, IndexError, KeyError):
         return None  # (pandas' parser errors are ValueErrors)
     if frame.shape[1] != len(kinds) or (rows is not None and len(frame) != rows):
