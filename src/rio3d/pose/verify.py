@@ -296,16 +296,15 @@ def hypothesis_terms(transforms: np.ndarray, points: np.ndarray, normals: np.nda
     def same_color(j: np.ndarray) -> np.ndarray | bool:
         return colors_agree(C, QC[j], cfg.color_angle, cfg.color_ratio) if use_color else True
 
-    tinted = []  # the shares by the colour rule of ``also_color``
+    tinted: list[float] | None = None if also_color is None else []  # the third term
 
-    def tint(d: np.ndarray, on: np.ndarray, j: np.ndarray) -> None:
-        if also_color is not None:
-            tinted.append(float(np.mean(weight(d, on & colors_agree(C, QC[j], *also_color))))
-                          if have_colors else 0.0)
+    def tint(d: np.ndarray, on: np.ndarray, j: np.ndarray) -> float:
+        """The share on the surface by the colour rule of ``also_color``."""
+        return float(np.mean(weight(d, on & colors_agree(C, QC[j], *also_color)))) \
+            if have_colors else 0.0
 
-    def result(*terms: list[float]) -> tuple[np.ndarray, ...]:
-        return tuple(np.array(t, np.float64).reshape(len(Ts)) for t in terms) + \
-            (() if also_color is None else (np.array(tinted, np.float64).reshape(len(Ts)),))
+    def result(*terms: list[float] | None) -> tuple[np.ndarray, ...]:
+        return tuple(np.array(t, np.float64).reshape(len(Ts)) for t in terms if t is not None)
 
     def weight(d: np.ndarray, on: np.ndarray) -> np.ndarray:
         """Each point's count: ``on`` as 1 or 0, or the soft kernel of its distance."""
@@ -322,8 +321,9 @@ def hypothesis_terms(transforms: np.ndarray, points: np.ndarray, normals: np.nda
             if allowed is not None:
                 near &= np.asarray(allowed)[jj]
             out.append(float(np.mean(weight(d, near & same_color(jj)))))
-            tint(d, near, jj)
-        return result(out, [0.0] * len(out))
+            if tinted is not None:
+                tinted.append(tint(d, near, jj))
+        return result(out, [0.0] * len(out), tinted)
     if normals is None or target_normals is None:
         raise UsageError("the free-space score needs the normals of the object and the rescan")
     Q = np.asarray(target_points, dtype=np.float64)
@@ -346,8 +346,9 @@ def hypothesis_terms(transforms: np.ndarray, points: np.ndarray, normals: np.nda
         on = near & agree & same_color(jj)
         out.append(float(np.mean(weight(d, on))))
         empty.append(float(np.mean(free)))
-        tint(d, near & agree, jj)
-    return result(out, empty)
+        if tinted is not None:
+            tinted.append(tint(d, near & agree, jj))
+    return result(out, empty, tinted)
 
 
 def stay_hypotheses(points: np.ndarray, alignment: np.ndarray, target_points: np.ndarray,
