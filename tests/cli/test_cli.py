@@ -130,6 +130,13 @@ def test_pipeline_option_defaults_are_the_pipelines():
     args = parser.parse_args(["benchmark", "root", "--out", "o", "--verify-each-set",
                               "--paper-pose"])
     assert not _reloc_config(args).verify.each_set
+    args = parser.parse_args(["benchmark", "root", "--out", "o"])
+    assert not _reloc_config(args).pooled_inliers
+    args = parser.parse_args(["benchmark", "root", "--out", "o", "--ransac-pooled"])
+    assert _reloc_config(args).pooled_inliers
+    args = parser.parse_args(["benchmark", "root", "--out", "o", "--ransac-pooled",
+                              "--paper-pose"])
+    assert not _reloc_config(args).pooled_inliers
     args = parser.parse_args(["benchmark", "root", "--out", "o", "--fpfh-voxel", "0.05"])
     assert _reloc_config(args).fpfh_voxel == 0.05
     from rio3d.pose.methods import method_components

@@ -4,7 +4,7 @@ import pytest
 from rio3d.geometry.rotations import random_rotation, rotation_angle_deg, rotation_z
 from rio3d.geometry.transforms import apply_transform, make_transform
 from rio3d.pose.matching import match_features
-from rio3d.pose.ransac import RansacConfig, ransac_rigid
+from rio3d.pose.ransac import RansacConfig, ransac_rigid, ransac_sets
 
 
 def data(seed=0, n=200, outliers=0.5, noise=0.005, upright=False):
@@ -149,3 +149,50 @@ def test_local_refits_let_noisy_true_matches_beat_exact_false_ones():
     assert all(b for a, b in zip(plain, refit, strict=True) if a)
     with pytest.raises(Exception, match="local_refits"):
         RansacConfig(local_refits=-1)
+
+
+def _split_sets(seed=0):
+    """Two sets of matches of one object: each holds 4 true matches (of ``T``) and 6 that
+    agree with a look-alike pose of its own, so each set alone prefers its look-alike."""
+    rng = np.random.default_rng(seed)
+    T = make_transform(rotation_z(0.4), [1.0, 0.5, 0.0])
+    sets = []
+    for j in range(2):
+        W = make_transform(rotation_z(2.0 + j), [-1.0 - j, 2.0, 0.0])
+        P = rng.uniform(-0.5, 0.5, (10, 3))
+        Q = np.concatenate([apply_transform(T, P[:4]), apply_transform(W, P[4:])])
+        sets.append((P, Q))
+    return sets, T
+
+
+def test_sets_pooled_count_inliers_over_every_set():
+    sets, T = _split_sets()
+    cfg = RansacConfig(dof=4, threshold=0.03)
+    own = ransac_sets(sets, cfg, instance=3, candidates=1)
+    for r in own:  # alone, each set's look-alike wins (6 inliers against 4)
+        assert r.num_inliers == 6 and len(r.inliers) == 10
+        assert np.linalg.norm(r.transform[:3, 3] - T[:3, 3]) > 0.5
+    pooled = ransac_sets(sets, cfg, instance=3, candidates=1, pooled=True)
+    for r in pooled:  # the true pose has 8 inliers over both sets
+        assert r.num_inliers == 8 and len(r.inliers) == 20
+        np.testing.assert_allclose(r.transform, T, atol=1e-6)
+        assert r.inliers[[0, 1, 2, 3, 10, 11, 12, 13]].all()
+
+
+def test_sets_pooled_draws_only_from_its_own_rows():
+    sets, T = _split_sets(1)
+    P = np.concatenate([a for a, _ in sets])
+    Q = np.concatenate([b for _, b in sets])
+    # drawn from rows the true pose has none of, RANSAC cannot find it, however it counts
+    res = ransac_rigid(P, Q, RansacConfig(dof=4, threshold=0.03), sample=np.arange(4, 10))
+    assert res.num_inliers == 6 and len(res.inliers) == 20
+    assert not res.inliers[:4].any()
+
+
+def test_sets_one_set_is_the_same_either_way():
+    sets, _ = _split_sets(2)
+    cfg = RansacConfig(dof=4, threshold=0.03, seed=4)
+    a = ransac_sets(sets[:1], cfg, instance=5, candidates=3)
+    b = ransac_sets(sets[:1], cfg, instance=5, candidates=3, pooled=True)
+    np.testing.assert_array_equal(a[0].transform, b[0].transform)
+    np.testing.assert_array_equal(a[0].inliers, b[0].inliers)

@@ -32,6 +32,7 @@ def _reloc_config(args: argparse.Namespace):
     cfg.ransac.dof = 4 if args.hypotheses == "gravity" else 6
     cfg.ransac.min_iterations = args.ransac_min_hypotheses
     cfg.ransac.local_refits = args.ransac_refits
+    cfg.pooled_inliers = args.ransac_pooled
     cfg.candidates = args.candidates
     cfg.verify.score = args.verify
     cfg.verify.refine_top = args.verify_refine
@@ -68,7 +69,7 @@ def _reloc_config(args: argparse.Namespace):
         cfg.verify.kernel, cfg.verify.support_weight = "hard", 0.0
         cfg.verify.feature_weight, cfg.verify.ranker = 0.0, "off"
         cfg.verify.keep_coarse, cfg.verify.stay = False, 0.0
-        cfg.verify.each_set = False
+        cfg.verify.each_set = cfg.pooled_inliers = False
         cfg.ransac.min_iterations = cfg.ransac.local_refits = 0
     cfg.validate()
     from rio3d.pose.ranker import load_ranker
@@ -291,6 +292,11 @@ def _add_pipeline_options(p: argparse.ArgumentParser) -> None:
                    help="RANSAC fits the N best hypotheses of each batch again to their "
                         "inliers before ranking them (local optimisation; default "
                         f"{_DEFAULT.ransac_refits}: ranked as drawn)")
+    p.add_argument("--ransac-pooled", action="store_true",
+                   help="where RANSAC runs on several sets of matches (each turn of a learned "
+                        "descriptor, --learned-turns; each descriptor of a combination), count "
+                        "each hypothesis's inliers over every set's matches, not only over "
+                        "the set it was drawn from (default: off)")
     p.add_argument("--candidates", type=positive_int, default=_DEFAULT.candidates,
                    help="RANSAC hypotheses kept for verification per descriptor "
                         f"(default {_DEFAULT.candidates}; 1 keeps RANSAC's own choice)")
@@ -406,7 +412,7 @@ def _add_pipeline_options(p: argparse.ArgumentParser) -> None:
                         "--match-color, --verify-color, --verify-tie, --verify-kernel, "
                         "--verify-support, --verify-features, --verify-ranker, "
                         "--verify-keep-coarse, --verify-stay, --verify-each-set, "
-                        "--ransac-min-hypotheses, "
+                        "--ransac-min-hypotheses, --ransac-pooled, "
                         "--ransac-refits, --learned-turns and --refine)")
     p.add_argument("--learned-evaluation", choices=("auto", "patch", "dense"),
                    default=_DEFAULT.learned_evaluation,

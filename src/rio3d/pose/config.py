@@ -123,6 +123,10 @@ class RelocalizerConfig:
             invariance (docs/benchmarks.md, "Learned descriptors on turned patches"). 1:
             described once, unturned (the paper; less time per pair). Descriptors without
             turned features (FPFH, SHOT) are described once whatever it says.
+        pooled_inliers: with several sets of matches (``learned_turns``, or a combination
+            with ``combine="hypotheses"``), each set's RANSAC draws its samples from its own
+            matches but counts inliers over every set's
+            (:func:`~rio3d.pose.ransac.ransac_sets`); False: over its own (the default).
     """
 
     geometry: GeometryConfig = field(default_factory=GeometryConfig)
@@ -145,6 +149,7 @@ class RelocalizerConfig:
     changes: ChangeConfig = field(default_factory=ChangeConfig)
     learned_turns: int = 4
     fpfh_voxel: float | None = 0.05
+    pooled_inliers: bool = False
 
     def __post_init__(self) -> None:
         self.validate()

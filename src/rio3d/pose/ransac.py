@@ -104,19 +104,26 @@ def _fit(P: np.ndarray, Q: np.ndarray, dof: int, w: np.ndarray | None = None) ->
 
 
 def ransac_rigid(source: np.ndarray, target: np.ndarray, cfg: RansacConfig | None = None,
-                 weights: np.ndarray | None = None) -> RansacResult:
+                 weights: np.ndarray | None = None, sample: np.ndarray | None = None
+                 ) -> RansacResult:
     """Estimate the rigid transform mapping ``source[i]`` onto ``target[i]`` for the inliers.
 
     Args:
         source, target: ``(N, 3)`` putative correspondences.
-        weights: optional sampling preference per correspondence (e.g. match quality).
+        weights: optional sampling preference per correspondence (e.g. match quality), one
+            per row of ``sample`` where given.
+        sample: the rows that minimal samples are drawn from (default: all); the inliers,
+            and the refits on them, are still counted over all ``N`` rows. The stopping
+            confidence reads the best hypothesis's inlier ratio among these rows.
     """
     cfg = cfg or RansacConfig()
     P = np.asarray(source, dtype=np.float64)
     Q = np.asarray(target, dtype=np.float64)
     n = len(P)
     k = 3 if cfg.dof == 6 else 2
-    if n < k:
+    rows = None if sample is None else np.asarray(sample, np.int64).reshape(-1)
+    m = n if rows is None else len(rows)
+    if m < k:
         return RansacResult(np.eye(4), np.zeros(n, bool), 0)
     rng = np.random.default_rng(cfg.seed)
     p = None if weights is None else np.asarray(weights, float) / np.sum(weights)
@@ -126,8 +133,10 @@ def ransac_rigid(source: np.ndarray, target: np.ndarray, cfg: RansacConfig | Non
     done, needed = 0, cfg.iterations
     while done < min(cfg.iterations, max(needed, cfg.min_iterations)):
         b = min(cfg.batch, cfg.iterations - done)
-        idx = np.stack([rng.choice(n, size=k, replace=False, p=p) for _ in range(b)]) \
-            if p is not None else _sample_distinct(rng, n, k, b)
+        idx = np.stack([rng.choice(m, size=k, replace=False, p=p) for _ in range(b)]) \
+            if p is not None else _sample_distinct(rng, m, k, b)
+        if rows is not None:
+            idx = rows[idx]
         done += b
         idx = idx[_edges_agree(P[idx], Q[idx], cfg.edge_ratio)]
         if len(idx) == 0:
@@ -143,7 +152,8 @@ def ransac_rigid(source: np.ndarray, target: np.ndarray, cfg: RansacConfig | Non
         best = _merge_candidates(best, [(int(counts[j]), Ts[j]) for j in order], keep,
                                  P.mean(axis=0), cfg.threshold)
         if best[0][0] > before:
-            ratio = best[0][0] / n
+            ratio = best[0][0] / n if rows is None else \
+                _inlier_ratio(P[rows], Q[rows], best[0][1], thr2)
             if ratio > 0:
                 denom = np.log(max(1 - ratio ** k, 1e-12))
                 needed = int(np.ceil(np.log(1 - cfg.confidence) / denom)) if denom < 0 else 0
@@ -155,6 +165,11 @@ def ransac_rigid(source: np.ndarray, target: np.ndarray, cfg: RansacConfig | Non
         return RansacResult(T, np.zeros(n, bool), done)
     good = [(t, m) for t, m in refined if m.sum() >= max(cfg.min_inliers, k)]
     return RansacResult(T, inl, done, good)
+
+
+def _inlier_ratio(P: np.ndarray, Q: np.ndarray, T: np.ndarray, thr2: float) -> float:
+    """The share of ``P -> Q`` that ``T`` carries within the threshold."""
+    return float(np.mean(((apply_transform(T, P) - Q) ** 2).sum(-1) < thr2))
 
 
 def _refine(P: np.ndarray, Q: np.ndarray, T: np.ndarray, cfg: RansacConfig, thr2: float,
@@ -257,3 +272,31 @@ def _sample_distinct(rng: np.random.Generator, n: int, k: int, b: int) -> np.nda
             break
         idx[dup] = rng.integers(0, n, size=(int(dup.sum()), k))
     return idx
+
+
+def ransac_sets(sets: list[tuple[np.ndarray, np.ndarray]], cfg: RansacConfig, instance: int,
+                candidates: int, pooled: bool = False) -> list[RansacResult]:
+    """RANSAC on each set of putative matches ``(source, target)`` of one object, each with
+    its own seed (from ``cfg.seed``, the ``instance`` and the set's place) and ``candidates``
+    hypotheses kept.
+
+    With ``pooled`` and several sets, each set's RANSAC still draws its samples from its own
+    matches, but counts each hypothesis's inliers (and refits on them) over the matches of
+    every set: a pose whose true matches are split between sets (each turn of a learned
+    descriptor's patches finds some) then has all of them behind it, where each set's own
+    count may fall below that of look-alike surfaces. The inlier masks are then over all the
+    sets' matches, in order."""
+    P = np.concatenate([np.asarray(a, np.float64).reshape(-1, 3) for a, _ in sets]
+                       + [np.zeros((0, 3))])
+    Q = np.concatenate([np.asarray(b, np.float64).reshape(-1, 3) for _, b in sets]
+                       + [np.zeros((0, 3))])
+    ends = np.cumsum([len(a) for a, _ in sets])
+    out = []
+    for j, (a, b) in enumerate(sets):
+        rc = RansacConfig(**{**cfg.__dict__, "seed": cfg.seed * 100003 + int(instance)
+                             + 7919 * j, "candidates": candidates})
+        if pooled and len(sets) > 1:
+            out.append(ransac_rigid(P, Q, rc, sample=np.arange(ends[j] - len(a), ends[j])))
+        else:
+            out.append(ransac_rigid(a, b, rc))
+    return out

@@ -31,7 +31,7 @@ from rio3d.pose.ranker import (
     load_ranker,
     pose_features,
 )
-from rio3d.pose.ransac import RansacConfig, ransac_rigid
+from rio3d.pose.ransac import ransac_sets
 from rio3d.pose.search import SearchConfig, search_field, search_hypotheses
 from rio3d.pose.verify import (
     colors_agree,
@@ -409,14 +409,9 @@ class Relocalizer:
         tgt = np.concatenate([b for _, b in sets] + [np.zeros((0, 3))])
         if cfg.combine == "matches" and sets:
             sets = [(src, tgt)]
-        results = []
         with self.timer("ransac"):
-            for j, (a, b) in enumerate(sets):
-                rc = RansacConfig(**{**cfg.ransac.__dict__,
-                                     "seed": cfg.ransac.seed * 100003 + int(instance)
-                                     + 7919 * j,
-                                     "candidates": cfg.candidates})
-                results.append(ransac_rigid(a, b, rc))
+            results = ransac_sets(sets, cfg.ransac, instance, cfg.candidates,
+                                  cfg.pooled_inliers)
         first_T = results[0].transform if results else np.eye(4)
         pose = ObjectPose(instance, first_T, results[0].num_inliers if results else 0,
                           len(src), keypoints, 0.0, first_T.copy(), (src, tgt))
