@@ -117,3 +117,56 @@ def test_workers_do_not_change_the_patches(seq_dataset):
         np.testing.assert_array_equal(one.room[k], two.room[k])
     np.testing.assert_array_equal(one.anchor_scene, two.anchor_scene)
     np.testing.assert_array_equal(one.room_pos, two.room_pos)
+
+
+def _same_sets(a, b):
+    for name in ("anchor", "positive", "negatives", "near", "room"):
+        assert set(getattr(a, name)) == set(getattr(b, name))
+        for k, v in getattr(a, name).items():
+            np.testing.assert_array_equal(v, getattr(b, name)[k])
+    for name in ("anchor_scene", "negative_scene", "kind", "anchor_pos", "positive_pos",
+                 "near_pos", "pair_scan", "room_pos", "room_scan"):
+        x, y = getattr(a, name), getattr(b, name)
+        assert (x is None) == (y is None)
+        if x is not None:
+            np.testing.assert_array_equal(x, y)
+            assert x.dtype == y.dtype
+
+
+@pytest.mark.parametrize("stage", ["static", "dynamic"])
+def test_an_interrupted_build_resumes_with_the_scenes_it_had_not_finished(
+        seq_dataset, tmp_path, monkeypatch, stage):
+    """Each scene goes to a file of its own as it is built: a build stopped after the first
+    scene builds only the second when run again, and gives the set a build without a cache
+    gives; the scene files go once the set is written."""
+    import rio3d.models.build as B
+
+    ds = Dataset(seq_dataset)
+    cfg = small_cfg()
+    real = B._scene_worker
+    built = []
+
+    def stops_at_the_second(job):
+        if job[3] == 1:
+            raise KeyboardInterrupt
+        built.append(job[3])
+        return real(job)
+
+    monkeypatch.setattr(B, "_scene_worker", stops_at_the_second)
+    with pytest.raises(KeyboardInterrupt):
+        build_patch_set(ds, stage, cfg, cache_dir=tmp_path, progress=False)
+    (parts,) = tmp_path.glob(f"{stage}-*.parts")
+    assert [p.name for p in parts.glob("*.npz")] == ["scene-00000.npz"]
+    assert not list(tmp_path.glob(f"{stage}-*.npz"))  # no whole set from half the scenes
+
+    def counts(job):
+        built.append(job[3])
+        return real(job)
+
+    built.clear()
+    monkeypatch.setattr(B, "_scene_worker", counts)
+    resumed = build_patch_set(ds, stage, cfg, cache_dir=tmp_path, progress=False)
+    assert built == [1]
+    assert not parts.exists() and len(list(tmp_path.glob(f"{stage}-*.npz"))) == 1
+    _same_sets(resumed, build_patch_set(ds, stage, cfg, progress=False))
+    _same_sets(resumed, build_patch_set(ds, stage, cfg, cache_dir=tmp_path, progress=False))

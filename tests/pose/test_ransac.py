@@ -180,7 +180,7 @@ def test_sets_pooled_count_inliers_over_every_set():
 
 
 def test_sets_pooled_draws_only_from_its_own_rows():
-    sets, T = _split_sets(1)
+    sets, _ = _split_sets(1)
     P = np.concatenate([a for a, _ in sets])
     Q = np.concatenate([b for _, b in sets])
     # drawn from rows the true pose has none of, RANSAC cannot find it, however it counts

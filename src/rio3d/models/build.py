@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -20,7 +21,7 @@ from rio3d.models.mining import (
 )
 from rio3d.models.patchset import PatchSet, kind_name
 from rio3d.utils.config import config_from_dict
-from rio3d.utils.io import file_signature
+from rio3d.utils.io import atomic_open, file_signature
 from rio3d.utils.parallel import parallel_map
 from rio3d.volumes.scene import GeometryConfig
 
@@ -79,6 +80,59 @@ def _scene_worker(job: tuple) -> dict:
     return _scene_patches(ds, stage, cfg, si, ds.scenes_in(split)[si])
 
 
+def _scene_arrays(rec: dict) -> dict[str, np.ndarray]:
+    """One scene's record (:func:`_scene_patches`) as named arrays, for its file."""
+    out = {"index": np.array(rec["index"])}
+    for k, v in rec["negatives"].items():
+        out[f"negatives/{k}"] = v
+    for n, ((anchors, positives, near, where), kind, j, room) in enumerate(rec["pairs"]):
+        out[f"pair{n}/meta"] = np.array([kind, j])
+        for name, part in (("anchor", anchors), ("positive", positives), ("near", near),
+                           ("where", where)):
+            for k, v in (part or {}).items():
+                out[f"pair{n}/{name}/{k}"] = v
+        if near is None:
+            out[f"pair{n}/no_near"] = np.array(True)
+        if room is not None:
+            for k, v in room[0].items():
+                out[f"pair{n}/room/{k}"] = v
+            out[f"pair{n}/room_pos"] = room[1]
+    return out
+
+
+def _scene_record(arrays) -> dict:
+    """:func:`_scene_arrays` read back (from an ``np.load`` of its file)."""
+    parts: dict[int, dict[str, dict]] = {}
+    negatives = {}
+    for key in arrays.files if hasattr(arrays, "files") else arrays:
+        head, _, rest = key.partition("/")
+        if head == "negatives":
+            negatives[rest] = arrays[key]
+        elif head.startswith("pair"):
+            name, _, k = rest.partition("/")
+            parts.setdefault(int(head[4:]), {}).setdefault(name, {})[k] = arrays[key]
+    pairs = []
+    for n in sorted(parts):
+        got = parts[n]
+        kind, j = (int(x) for x in got["meta"][""])
+        near = None if "no_near" in got else got.get("near", {})
+        room = (got["room"], got["room_pos"][""]) if "room_pos" in got else None
+        pairs.append(((got["anchor"], got["positive"], near, got["where"]), kind, j, room))
+    return {"index": int(arrays["index"]), "pairs": pairs, "negatives": negatives}
+
+
+def _joined(lists: dict[str, list]) -> dict[str, np.ndarray]:
+    """Each key's arrays concatenated, each list dropped once joined, so that the parts and
+    the whole are held together for one key at a time, not for all of them."""
+    out = {}
+    for k in list(lists):
+        parts = lists.pop(k)
+        if parts:
+            out[k] = np.concatenate(parts)
+        del parts
+    return out
+
+
 def build_patch_set(ds: Dataset, stage: str, cfg: PairConfig, split: str = "train",
                     cache_dir: Path | None = None, progress: bool = True,
                     workers: int = 1) -> PatchSet:
@@ -86,22 +140,43 @@ def build_patch_set(ds: Dataset, stage: str, cfg: PairConfig, split: str = "trai
     cache when it holds them for exactly these data and settings.
 
     ``workers`` processes build scenes in parallel; each scene draws from its own seeded
-    stream, so the set is the same for any number of workers.
+    stream, so the set is the same for any number of workers. With a ``cache_dir``, each
+    finished scene is written to a file of its own under the set's key
+    (``<stage>-<key>.parts/``) as soon as it is built, so that an interrupted build resumes
+    with the scenes it had not finished; once the whole set is written those files go.
     """
     if stage not in ("static", "dynamic"):
         raise UsageError(f"stage must be static or dynamic, not {stage!r}")
-    path = None
+    path = parts_dir = None
     if cache_dir is not None:
         path = Path(cache_dir) / f"{stage}-{cache_key(ds, split, stage, cfg)}.npz"
         if path.is_file():
             return PatchSet.load(path)
+        parts_dir = path.with_suffix(".parts")
     kinds = [kind_name(s, r) for s, r in cfg.patches]
     scenes = ds.scenes_in(split)
     results: dict[int, dict] = {}
-    jobs = [(str(ds.root), stage, cfg.key(), si, split) for si in range(len(scenes))]
+
+    def part(si: int) -> Path:
+        return parts_dir / f"scene-{si:05d}.npz"
+
+    todo = [si for si in range(len(scenes)) if parts_dir is None or not part(si).is_file()]
+    jobs = [(str(ds.root), stage, cfg.key(), si, split) for si in todo]
     for rec in parallel_map(_scene_worker, jobs, workers, progress=progress,
-                            desc=f"{stage} pairs", unit="scene"):
-        results[rec["index"]] = rec
+                            desc=f"{stage} pairs", unit="scene", total=len(scenes),
+                            initial=len(scenes) - len(todo)):
+        if parts_dir is None:
+            results[rec["index"]] = rec
+        else:  # on disk at once, and not held: the set is joined from the files
+            with atomic_open(part(rec["index"]), "wb") as f:
+                np.savez(f, **_scene_arrays(rec))
+
+    def record(si: int) -> dict:
+        if parts_dir is None:
+            return results.pop(si)
+        with np.load(part(si)) as z:
+            return _scene_record({k: z[k] for k in z.files})
+
     A: dict[str, list] = {k: [] for k in kinds}
     P: dict[str, list] = {k: [] for k in kinds}
     N: dict[str, list] = {k: [] for k in kinds}
@@ -111,8 +186,8 @@ def build_patch_set(ds: Dataset, stage: str, cfg: PairConfig, split: str = "trai
     places: dict[str, list] = {"anchor": [], "positive": [], "near": [], "scan": [],
                                "room": [], "room_scan": []}
     scan_ids: dict[tuple[int, int], int] = {}  # (scene, scan within it) -> number in the set
-    for si in sorted(results):
-        rec = results[si]
+    for si in range(len(scenes)):
+        rec = record(si)
         for (anchors, positives, near, where), kind, j, room in rec["pairs"]:
             for k in kinds:
                 A[k].append(anchors[k])
@@ -137,23 +212,19 @@ def build_patch_set(ds: Dataset, stage: str, cfg: PairConfig, split: str = "trai
         for k in kinds:
             N[k].append(neg[k])
         NS.append(np.full(len(neg[kinds[0]]), si))
+        del rec
     if not S:
         raise DatasetError(ds.root, f"no {stage} training pairs in its {split} split "
                          "(static pairs need RGB-D sequences; dynamic pairs need moved "
                          "objects)")
-    ps = PatchSet({k: np.concatenate(v) for k, v in A.items()},
-                  {k: np.concatenate(v) for k, v in P.items()}, np.concatenate(S),
-                  {k: np.concatenate(v) for k, v in N.items()}, np.concatenate(NS),
-                  np.concatenate(K), {k: np.concatenate(v) for k, v in NN.items() if v},
-                  anchor_pos=np.concatenate(places["anchor"]),
-                  positive_pos=np.concatenate(places["positive"]),
-                  near_pos=np.concatenate(places["near"]) if places["near"] else None,
-                  pair_scan=np.concatenate(places["scan"]),
-                  room={k: np.concatenate(v) for k, v in RM.items() if v},
-                  room_pos=np.concatenate(places["room"]) if places["room"] else None,
-                  room_scan=(np.concatenate(places["room_scan"]) if places["room_scan"]
-                             else None))
+    at = _joined(places)
+    ps = PatchSet(_joined(A), _joined(P), np.concatenate(S), _joined(N), np.concatenate(NS),
+                  np.concatenate(K), _joined(NN),
+                  anchor_pos=at["anchor"], positive_pos=at["positive"],
+                  near_pos=at.get("near"), pair_scan=at["scan"], room=_joined(RM),
+                  room_pos=at.get("room"), room_scan=at.get("room_scan"))
     if path is not None:
         path.parent.mkdir(parents=True, exist_ok=True)
         ps.save(path)
+        shutil.rmtree(parts_dir, ignore_errors=True)
     return ps
