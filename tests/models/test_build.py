@@ -56,8 +56,8 @@ def test_patch_sets_and_their_cache(seq_dataset, tmp_path):
     assert len(static) > 0 and np.all(static.kind == 0)
     assert static.negatives["1.2m32"].shape[1:] == (32, 32, 32)
     assert set(static.negative_scene) == {0, 1}
-    files = list(tmp_path.glob("static-*.npz"))
-    assert len(files) == 1
+    (folder,) = tmp_path.glob("static-*")  # the set's cache: one file per scene
+    assert sorted(f.name for f in folder.iterdir()) == ["scene-00000.npz", "scene-00001.npz"]
     again = build_patch_set(ds, "static", cfg, cache_dir=tmp_path, progress=False)
     np.testing.assert_array_equal(again.anchor["0.3m30"], static.anchor["0.3m30"])
     # other settings: another key, never the stale file
@@ -138,7 +138,7 @@ def test_an_interrupted_build_resumes_with_the_scenes_it_had_not_finished(
         seq_dataset, tmp_path, monkeypatch, stage):
     """Each scene goes to a file of its own as it is built: a build stopped after the first
     scene builds only the second when run again, and gives the set a build without a cache
-    gives; the scene files go once the set is written."""
+    gives; the complete folder is then read back as the set, building nothing."""
     import rio3d.models.build as B
 
     ds = Dataset(seq_dataset)
@@ -155,9 +155,8 @@ def test_an_interrupted_build_resumes_with_the_scenes_it_had_not_finished(
     monkeypatch.setattr(B, "_scene_worker", stops_at_the_second)
     with pytest.raises(KeyboardInterrupt):
         build_patch_set(ds, stage, cfg, cache_dir=tmp_path, progress=False)
-    (parts,) = tmp_path.glob(f"{stage}-*.parts")
-    assert [p.name for p in parts.glob("*.npz")] == ["scene-00000.npz"]
-    assert not list(tmp_path.glob(f"{stage}-*.npz"))  # no whole set from half the scenes
+    (parts,) = tmp_path.glob(f"{stage}-*")
+    assert [p.name for p in parts.iterdir()] == ["scene-00000.npz"]
 
     def counts(job):
         built.append(job[3])
@@ -167,6 +166,8 @@ def test_an_interrupted_build_resumes_with_the_scenes_it_had_not_finished(
     monkeypatch.setattr(B, "_scene_worker", counts)
     resumed = build_patch_set(ds, stage, cfg, cache_dir=tmp_path, progress=False)
     assert built == [1]
-    assert not parts.exists() and len(list(tmp_path.glob(f"{stage}-*.npz"))) == 1
+    assert sorted(p.name for p in parts.iterdir()) == ["scene-00000.npz", "scene-00001.npz"]
     _same_sets(resumed, build_patch_set(ds, stage, cfg, progress=False))
+    built.clear()
     _same_sets(resumed, build_patch_set(ds, stage, cfg, cache_dir=tmp_path, progress=False))
+    assert built == []

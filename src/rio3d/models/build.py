@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import shutil
 from pathlib import Path
 
 import numpy as np
@@ -25,7 +24,7 @@ from rio3d.utils.io import atomic_open, file_signature
 from rio3d.utils.parallel import parallel_map
 from rio3d.volumes.scene import GeometryConfig
 
-CACHE_VERSION = 5
+CACHE_VERSION = 6
 
 
 def cache_key(ds: Dataset, split: str, stage: str, cfg: PairConfig) -> str:
@@ -140,19 +139,17 @@ def build_patch_set(ds: Dataset, stage: str, cfg: PairConfig, split: str = "trai
     cache when it holds them for exactly these data and settings.
 
     ``workers`` processes build scenes in parallel; each scene draws from its own seeded
-    stream, so the set is the same for any number of workers. With a ``cache_dir``, each
-    finished scene is written to a file of its own under the set's key
-    (``<stage>-<key>.parts/``) as soon as it is built, so that an interrupted build resumes
-    with the scenes it had not finished; once the whole set is written those files go.
+    stream, so the set is the same for any number of workers. With a ``cache_dir``, the
+    cache is a folder under the set's key (``<stage>-<key>/``) with one file per scene,
+    each written as soon as its scene is built: an interrupted build resumes with the
+    scenes it had not finished, and a complete folder is the set, joined from its files
+    (so the patches are on disk once, not twice).
     """
     if stage not in ("static", "dynamic"):
         raise UsageError(f"stage must be static or dynamic, not {stage!r}")
-    path = parts_dir = None
+    parts_dir = None
     if cache_dir is not None:
-        path = Path(cache_dir) / f"{stage}-{cache_key(ds, split, stage, cfg)}.npz"
-        if path.is_file():
-            return PatchSet.load(path)
-        parts_dir = path.with_suffix(".parts")
+        parts_dir = Path(cache_dir) / f"{stage}-{cache_key(ds, split, stage, cfg)}"
     kinds = [kind_name(s, r) for s, r in cfg.patches]
     scenes = ds.scenes_in(split)
     results: dict[int, dict] = {}
@@ -223,8 +220,4 @@ def build_patch_set(ds: Dataset, stage: str, cfg: PairConfig, split: str = "trai
                   anchor_pos=at["anchor"], positive_pos=at["positive"],
                   near_pos=at.get("near"), pair_scan=at["scan"], room=_joined(RM),
                   room_pos=at.get("room"), room_scan=at.get("room_scan"))
-    if path is not None:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        ps.save(path)
-        shutil.rmtree(parts_dir, ignore_errors=True)
     return ps

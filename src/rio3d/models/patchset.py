@@ -1,14 +1,11 @@
 """The training patch set: anchor, positive and negative TSDF patches of every patch kind, as
-8-bit arrays in one ``.npz`` file."""
+8-bit arrays (cached one file per scene, :func:`rio3d.models.build.build_patch_set`)."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
-
-from rio3d.utils.io import atomic_open
 
 
 def kind_name(size: float, resolution: int) -> str:
@@ -49,35 +46,6 @@ class PatchSet:
 
     def __len__(self) -> int:
         return len(self.anchor_scene)
-
-    def save(self, path: Path) -> None:
-        arrays = {"anchor_scene": self.anchor_scene, "negative_scene": self.negative_scene,
-                  "kind": self.kind}
-        for name in _PLACES:
-            if getattr(self, name) is not None:
-                arrays[name] = getattr(self, name)
-        for name in ("anchor", "positive", "negatives", "near", "room"):
-            for k, v in getattr(self, name).items():
-                arrays[f"{name}/{k}"] = v
-        with atomic_open(path, "wb") as f:
-            np.savez(f, **arrays)
-
-    @staticmethod
-    def load(path: Path) -> PatchSet:
-        z = np.load(path)
-        parts: dict[str, dict[str, np.ndarray]] = {"anchor": {}, "positive": {},
-                                                   "negatives": {}, "near": {}, "room": {}}
-        for key in z.files:
-            if "/" in key:
-                name, k = key.split("/", 1)
-                parts[name][k] = z[key]
-        places = {name: z[name] for name in _PLACES if name in z.files}
-        return PatchSet(parts["anchor"], parts["positive"], z["anchor_scene"],
-                        parts["negatives"], z["negative_scene"], z["kind"], parts["near"],
-                        room=parts["room"], **places)
-
-
-_PLACES = ("anchor_pos", "positive_pos", "near_pos", "pair_scan", "room_pos", "room_scan")
 
 
 def quantize(p) -> np.ndarray:
