@@ -120,18 +120,6 @@ def _scene_record(arrays) -> dict:
     return {"index": int(arrays["index"]), "pairs": pairs, "negatives": negatives}
 
 
-def _joined(lists: dict[str, list]) -> dict[str, np.ndarray]:
-    """Each key's arrays concatenated, each list dropped once joined, so that the parts and
-    the whole are held together for one key at a time, not for all of them."""
-    out = {}
-    for k in list(lists):
-        parts = lists.pop(k)
-        if parts:
-            out[k] = np.concatenate(parts)
-        del parts
-    return out
-
-
 def build_patch_set(ds: Dataset, stage: str, cfg: PairConfig, split: str = "train",
                     cache_dir: Path | None = None, progress: bool = True,
                     workers: int = 1) -> PatchSet:
@@ -168,56 +156,71 @@ def build_patch_set(ds: Dataset, stage: str, cfg: PairConfig, split: str = "trai
             with atomic_open(part(rec["index"]), "wb") as f:
                 np.savez(f, **_scene_arrays(rec))
 
-    def record(si: int) -> dict:
+    def record(si: int, keep: bool = False) -> dict:
+        """Scene ``si``'s record, read from its file (one scene at a time in memory)."""
         if parts_dir is None:
-            return results.pop(si)
+            return results[si] if keep else results.pop(si)
         with np.load(part(si)) as z:
             return _scene_record({k: z[k] for k in z.files})
 
-    A: dict[str, list] = {k: [] for k in kinds}
-    P: dict[str, list] = {k: [] for k in kinds}
-    N: dict[str, list] = {k: [] for k in kinds}
-    NN: dict[str, list] = {k: [] for k in kinds}
-    RM: dict[str, list] = {k: [] for k in kinds}
-    S, K, NS = [], [], []
-    places: dict[str, list] = {"anchor": [], "positive": [], "near": [], "scan": [],
-                               "room": [], "room_scan": []}
-    scan_ids: dict[tuple[int, int], int] = {}  # (scene, scan within it) -> number in the set
-    for si in range(len(scenes)):
-        rec = record(si)
-        for (anchors, positives, near, where), kind, j, room in rec["pairs"]:
-            for k in kinds:
-                A[k].append(anchors[k])
-                P[k].append(positives[k])
-                if near is not None:
-                    NN[k].append(near[k])
-            n = len(anchors[kinds[0]])
-            S.append(np.full(n, si))
-            K.append(np.full(n, kind, np.uint8))
-            scan = scan_ids.setdefault((si, j), len(scan_ids))
-            places["anchor"].append(where["anchor"])
-            places["positive"].append(where["positive"])
-            if "near" in where:
-                places["near"].append(where["near"])
-            places["scan"].append(np.full(n, scan, np.int32))
-            if room is not None:
-                for k in kinds:
-                    RM[k].append(room[0][k])
-                places["room"].append(room[1])
-                places["room_scan"].append(np.full(len(room[1]), scan, np.int32))
-        neg = rec["negatives"]
-        for k in kinds:
-            N[k].append(neg[k])
-        NS.append(np.full(len(neg[kinds[0]]), si))
-        del rec
-    if not S:
+    sizes: dict[tuple, list] = {}  # a part of the set -> [rows, row shape, dtype]
+    numbers: dict[tuple[int, int], int] = {}
+    for si in range(len(scenes)):  # first the sizes, then each part filled in place
+        for key, v in _pieces(record(si, keep=True), si, kinds, numbers):
+            got = sizes.setdefault(key, [0, v.shape[1:], v.dtype])
+            got[0] += len(v)
+    if ("scene",) not in sizes:
         raise DatasetError(ds.root, f"no {stage} training pairs in its {split} split "
                          "(static pairs need RGB-D sequences; dynamic pairs need moved "
                          "objects)")
-    at = _joined(places)
-    ps = PatchSet(_joined(A), _joined(P), np.concatenate(S), _joined(N), np.concatenate(NS),
-                  np.concatenate(K), _joined(NN),
-                  anchor_pos=at["anchor"], positive_pos=at["positive"],
-                  near_pos=at.get("near"), pair_scan=at["scan"], room=_joined(RM),
-                  room_pos=at.get("room"), room_scan=at.get("room_scan"))
-    return ps
+    full = {key: np.empty((n, *shape), dtype) for key, (n, shape, dtype) in sizes.items()}
+    at = dict.fromkeys(full, 0)
+    numbers = {}
+    for si in range(len(scenes)):
+        for key, v in _pieces(record(si), si, kinds, numbers):
+            full[key][at[key]:at[key] + len(v)] = v
+            at[key] += len(v)
+
+    def part_of(name: str) -> dict[str, np.ndarray]:
+        return {k: full[name, k] for k in kinds if (name, k) in full}
+
+    return PatchSet(part_of("anchor"), part_of("positive"), full["scene",],
+                    part_of("negatives"), full["negative_scene",], full["kind",],
+                    part_of("near"), anchor_pos=full["anchor_pos",],
+                    positive_pos=full["positive_pos",], near_pos=full.get(("near_pos",)),
+                    pair_scan=full["pair_scan",], room=part_of("room"),
+                    room_pos=full.get(("room_pos",)), room_scan=full.get(("room_scan",)))
+
+
+def _pieces(rec: dict, si: int, kinds: list[str], scan_ids: dict[tuple[int, int], int]
+            ) -> list[tuple[tuple, np.ndarray]]:
+    """One scene's record as the rows it adds to each part of the set, in order: ``(key,
+    rows)`` with keys ``(name, kind)`` for patches and ``(name,)`` for the rest. ``scan_ids``
+    numbers the pairs' scans ``(scene, scan within it)`` in the order they come (filled as
+    they do)."""
+    out: list[tuple[tuple, np.ndarray]] = []
+    for (anchors, positives, near, where), kind, j, room in rec["pairs"]:
+        for k in kinds:
+            out.append((("anchor", k), anchors[k]))
+            out.append((("positive", k), positives[k]))
+            if near is not None:
+                out.append((("near", k), near[k]))
+        n = len(anchors[kinds[0]])
+        out.append((("scene",), np.full(n, si)))
+        out.append((("kind",), np.full(n, kind, np.uint8)))
+        out.append((("anchor_pos",), where["anchor"]))
+        out.append((("positive_pos",), where["positive"]))
+        if "near" in where:
+            out.append((("near_pos",), where["near"]))
+        scan = scan_ids.setdefault((si, j), len(scan_ids))
+        out.append((("pair_scan",), np.full(n, scan, np.int32)))
+        if room is not None:
+            for k in kinds:
+                out.append((("room", k), room[0][k]))
+            out.append((("room_pos",), room[1]))
+            out.append((("room_scan",), np.full(len(room[1]), scan, np.int32)))
+    neg = rec["negatives"]
+    for k in kinds:
+        out.append((("negatives", k), neg[k]))
+    out.append((("negative_scene",), np.full(len(neg[kinds[0]]), si)))
+    return out
