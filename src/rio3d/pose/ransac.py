@@ -286,16 +286,16 @@ def ransac_sets(sets: list[tuple[np.ndarray, np.ndarray]], cfg: RansacConfig, in
     descriptor's patches finds some) then has all of them behind it, where each set's own
     count may fall below that of look-alike surfaces. The inlier masks are then over all the
     sets' matches, in order."""
-    P = np.concatenate([np.asarray(a, np.float64).reshape(-1, 3) for a, _ in sets]
-                       + [np.zeros((0, 3))])
-    Q = np.concatenate([np.asarray(b, np.float64).reshape(-1, 3) for _, b in sets]
-                       + [np.zeros((0, 3))])
-    ends = np.cumsum([len(a) for a, _ in sets])
+    pooled = pooled and len(sets) > 1
+    if pooled:  # every set's matches, in order, and where each set's rows end
+        P = np.concatenate([np.asarray(a, np.float64).reshape(-1, 3) for a, _ in sets])
+        Q = np.concatenate([np.asarray(b, np.float64).reshape(-1, 3) for _, b in sets])
+        ends = np.cumsum([len(a) for a, _ in sets])
     out = []
     for j, (a, b) in enumerate(sets):
         rc = RansacConfig(**{**cfg.__dict__, "seed": cfg.seed * 100003 + int(instance)
                              + 7919 * j, "candidates": candidates})
-        if pooled and len(sets) > 1:
+        if pooled:
             out.append(ransac_rigid(P, Q, rc, sample=np.arange(ends[j] - len(a), ends[j])))
         else:
             out.append(ransac_rigid(a, b, rc))
