@@ -24,7 +24,7 @@ from rio3d.utils.io import atomic_open, file_signature
 from rio3d.utils.parallel import parallel_map
 from rio3d.volumes.scene import GeometryConfig
 
-CACHE_VERSION = 6
+CACHE_VERSION = 7
 
 
 def cache_key(ds: Dataset, split: str, stage: str, cfg: PairConfig) -> str:
@@ -99,11 +99,11 @@ def _scene_arrays(rec: dict) -> dict[str, np.ndarray]:
     return out
 
 
-def _scene_record(arrays) -> dict:
-    """:func:`_scene_arrays` read back (from an ``np.load`` of its file)."""
+def _scene_record(arrays: dict[str, np.ndarray]) -> dict:
+    """:func:`_scene_arrays` read back (the arrays of its file)."""
     parts: dict[int, dict[str, dict]] = {}
     negatives = {}
-    for key in arrays.files if hasattr(arrays, "files") else arrays:
+    for key in arrays:
         head, _, rest = key.partition("/")
         if head == "negatives":
             negatives[rest] = arrays[key]
@@ -154,28 +154,35 @@ def build_patch_set(ds: Dataset, stage: str, cfg: PairConfig, split: str = "trai
             results[rec["index"]] = rec
         else:  # on disk at once, and not held: the set is joined from the files
             with atomic_open(part(rec["index"]), "wb") as f:
-                np.savez(f, **_scene_arrays(rec))
+                np.savez(f, **_scene_arrays(rec),
+                         sizes=np.array(json.dumps(_piece_sizes(rec, kinds))))
 
-    def record(si: int, keep: bool = False) -> dict:
+    def record(si: int) -> dict:
         """Scene ``si``'s record, read from its file (one scene at a time in memory)."""
         if parts_dir is None:
-            return results[si] if keep else results.pop(si)
+            return results.pop(si)
         with np.load(part(si)) as z:
-            return _scene_record({k: z[k] for k in z.files})
+            return _scene_record({k: z[k] for k in z.files if k != "sizes"})
+
+    def sizes_of(si: int) -> dict[str, list]:
+        """Scene ``si``'s :func:`_piece_sizes`, read alone from its file."""
+        if parts_dir is None:
+            return _piece_sizes(results[si], kinds)
+        with np.load(part(si)) as z:
+            return json.loads(str(z["sizes"]))
 
     sizes: dict[tuple, list] = {}  # a part of the set -> [rows, row shape, dtype]
-    numbers: dict[tuple[int, int], int] = {}
     for si in range(len(scenes)):  # first the sizes, then each part filled in place
-        for key, v in _pieces(record(si, keep=True), si, kinds, numbers):
-            got = sizes.setdefault(key, [0, v.shape[1:], v.dtype])
-            got[0] += len(v)
+        for name, (n, shape, dtype) in sizes_of(si).items():
+            got = sizes.setdefault(tuple(name.split("/")), [0, tuple(shape), np.dtype(dtype)])
+            got[0] += n
     if ("scene",) not in sizes:
         raise DatasetError(ds.root, f"no {stage} training pairs in its {split} split "
                          "(static pairs need RGB-D sequences; dynamic pairs need moved "
                          "objects)")
     full = {key: np.empty((n, *shape), dtype) for key, (n, shape, dtype) in sizes.items()}
     at = dict.fromkeys(full, 0)
-    numbers = {}
+    numbers: dict[tuple[int, int], int] = {}
     for si in range(len(scenes)):
         for key, v in _pieces(record(si), si, kinds, numbers):
             full[key][at[key]:at[key] + len(v)] = v
@@ -190,6 +197,17 @@ def build_patch_set(ds: Dataset, stage: str, cfg: PairConfig, split: str = "trai
                     positive_pos=full["positive_pos",], near_pos=full.get(("near_pos",)),
                     pair_scan=full["pair_scan",], room=part_of("room"),
                     room_pos=full.get(("room_pos",)), room_scan=full.get(("room_scan",)))
+
+
+def _piece_sizes(rec: dict, kinds: list[str]) -> dict[str, list]:
+    """The rows one scene adds to each part of the set (:func:`_pieces`), with the row
+    shape and dtype: ``{"name/kind": [rows, shape, dtype]}``, small enough to keep in the
+    scene's file, so that the set can be laid out before any patch is read."""
+    out: dict[str, list] = {}
+    for key, v in _pieces(rec, 0, kinds, {}):
+        got = out.setdefault("/".join(key), [0, list(v.shape[1:]), v.dtype.str])
+        got[0] += len(v)
+    return out
 
 
 def _pieces(rec: dict, si: int, kinds: list[str], scan_ids: dict[tuple[int, int], int]
