@@ -76,6 +76,26 @@ def test_matching_nearest_and_mutual():
     assert all(len(x) == 0 for x in e)
 
 
+def test_descriptor_distances_same_bits_for_any_thread_count(monkeypatch):
+    """OpenBLAS's products differ in the last bits between thread counts; the matching's
+    distances must not (they decide which matches RANSAC sees)."""
+    from threadpoolctl import ThreadpoolController
+
+    from rio3d.pose.matching import pairwise_sq_distances
+
+    rng = np.random.default_rng(1)
+    a = rng.standard_normal((1004, 32)).astype(np.float32)
+    b = rng.standard_normal((5011, 32)).astype(np.float32)
+    outs = []
+    for n in (1, 2):
+        monkeypatch.setenv("OMP_NUM_THREADS", str(n))
+        with ThreadpoolController().limit(limits=n, user_api="blas"):
+            outs.append(pairwise_sq_distances(a, b))
+    assert np.array_equal(outs[0], outs[1])
+    exact = ((a[:, None].astype(np.float64) - b[None]) ** 2).sum(-1)
+    np.testing.assert_allclose(outs[0], exact, rtol=1e-4, atol=1e-3)
+
+
 def test_candidates_hold_each_consistent_motion_once():
     # two groups of correspondences, each consistent with its own motion: the second best
     # distinct hypothesis is the other motion, not a copy of the best

@@ -43,6 +43,7 @@ from rio3d.utils.io import (
     write_text_atomic,
 )
 from rio3d.utils.parallel import parallel_map
+from rio3d.utils.threads import one_blas_thread
 from rio3d.utils.timing import Timer
 
 STAGES = ("geometry", "keypoints", "descriptors", "feature_cache", "changes", "matching",
@@ -228,6 +229,7 @@ def _scene_jobs(ds: Dataset, split: str, limit: int | None) -> list[tuple[str, l
     return jobs
 
 
+@one_blas_thread()  # the diagnostics' bits, as the poses', must not depend on the threads
 def run_scene(cfg: BenchmarkConfig, reference: str, rescans: list[str]) -> list[tuple[str, str]]:
     """Run every method on the rescans of one scene, writing one file per pair; returns the
     (method, rescan) pairs it wrote. Geometry is shared between methods and rescans."""

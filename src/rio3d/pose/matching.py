@@ -9,14 +9,16 @@ import torch
 
 from rio3d.errors import UsageError
 from rio3d.pose.verify import check_color_rule
+from rio3d.utils.threads import fixed_block_matmul
 
 
 def pairwise_sq_distances(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Squared L2 distances ``(len(a), len(b))`` (float32, via one matrix product)."""
+    """Squared L2 distances ``(len(a), len(b))`` (float32, via one matrix product, whose
+    bits do not depend on the number of threads: :func:`fixed_block_matmul`)."""
     a = np.asarray(a, dtype=np.float32)
     b = np.asarray(b, dtype=np.float32)
     d = (a * a).sum(1)[:, None] + (b * b).sum(1)[None]
-    ab = a @ b.T
+    ab = fixed_block_matmul(a, b.T)
     ab *= 2  # exact: the same values as |a|^2 + |b|^2 - 2 a.b, with fewer temporaries
     d -= ab
     return np.maximum(d, 0.0, out=d)

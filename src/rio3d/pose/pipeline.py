@@ -17,7 +17,7 @@ from rio3d.errors import DatasetError
 from rio3d.pose.changes import ChangeConfig, SceneChanges, coarse_features, detect_changes
 from rio3d.pose.relocalize import ObjectPose, Relocalizer, RelocalizerConfig, TargetIndex
 from rio3d.pose.search import SearchConfig
-from rio3d.utils.threads import tree_query
+from rio3d.utils.threads import one_blas_thread, tree_query
 from rio3d.utils.timing import Timer
 from rio3d.volumes.scene import SceneGeometry
 
@@ -133,6 +133,7 @@ def index_rescan(reloc: Relocalizer, ref_scan, G_ref: SceneGeometry, G_res: Scen
     return target
 
 
+@one_blas_thread()
 def relocalize_pair(ds: Dataset, reference: str, rescan: str,
                     descriptor: Descriptor | Sequence[Descriptor],
                     cfg: RelocalizerConfig | None = None, instances: list[int] | None = None,
@@ -141,6 +142,9 @@ def relocalize_pair(ds: Dataset, reference: str, rescan: str,
                     volume_points: np.ndarray | None = None,
                     store: FeatureStore | None = None) -> PairResult:
     """Find the poses of reference instances in a rescan.
+
+    numpy's BLAS runs on one thread meanwhile (:func:`one_blas_thread`): OpenBLAS's products
+    differ in their last bits between thread counts, and the poses must not.
 
     Args:
         ds: the dataset.

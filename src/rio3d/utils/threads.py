@@ -6,13 +6,21 @@ processes a command spawns inherit them. Call :func:`set_threads` before the wor
 the command line does so before it imports Open3D. Worker processes share the cores out
 (:func:`worker_threads`) unless a count was chosen. The pipeline's results do not depend on
 the thread count (seeded streams, deterministic reductions), which a test checks.
+
+OpenBLAS's matrix products differ in their last bits between thread counts, and between
+row counts of the same rows: a product whose result must not depend on the thread count
+runs in blocks of fixed rows, each on one BLAS thread (:func:`one_blas_thread`), spread over
+:func:`thread_pool` (:func:`fixed_block_matmul`).
 """
 
 from __future__ import annotations
 
 import contextlib
 import os
+import threading
 from collections.abc import Iterator
+
+import numpy as np
 
 _VARIABLES = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS")
 
@@ -74,8 +82,12 @@ def query_workers(points: int, least: int = 4096) -> int:
     ``cKDTree.query``, whose results do not depend on it): the thread count of
     :func:`set_threads` (``OMP_NUM_THREADS``; every core where unset) for a query of at
     least ``least`` points, else 1 (a thread costs more than it saves on a small one)."""
-    if points < least:
-        return 1
+    return 1 if points < least else thread_count()
+
+
+def thread_count() -> int:
+    """The thread count of :func:`set_threads` (``OMP_NUM_THREADS``; every core where
+    unset)."""
     try:
         n = int(os.environ.get("OMP_NUM_THREADS", "0"))
     except ValueError:
@@ -103,8 +115,6 @@ def tree_query(tree, points, **kwargs):
     :func:`query_workers` (the same result on any number). The points are split into one
     contiguous part per thread, each queried on one thread of :func:`thread_pool`: scipy's
     own ``workers`` starts new threads on every call (the pose stage makes thousands)."""
-    import numpy as np
-
     p = np.asarray(points, dtype=np.float64)
     n = query_workers(len(p))
     if n == 1:
@@ -113,3 +123,53 @@ def tree_query(tree, points, **kwargs):
     parts = list(thread_pool(n).map(lambda a: tree.query(p[a:a + step], workers=1, **kwargs),
                               range(0, len(p), step)))
     return tuple(np.concatenate([part[i] for part in parts]) for i in range(len(parts[0])))
+
+
+_BLAS = {"depth": 0, "limiter": None, "controller": None}
+_BLAS_LOCK = threading.Lock()
+
+
+@contextlib.contextmanager
+def one_blas_thread() -> Iterator[None]:
+    """numpy's BLAS on one thread while the block runs (``threadpoolctl``), and as it was
+    after. The limit is the process's: blocks nested or entered from several threads at once
+    share one limit, lifted when the last of them ends."""
+    with _BLAS_LOCK:
+        if _BLAS["depth"] == 0:
+            if _BLAS["controller"] is None:
+                from threadpoolctl import ThreadpoolController
+
+                _BLAS["controller"] = ThreadpoolController()
+            _BLAS["limiter"] = _BLAS["controller"].limit(limits=1, user_api="blas")
+        _BLAS["depth"] += 1
+    try:
+        yield
+    finally:
+        with _BLAS_LOCK:
+            _BLAS["depth"] -= 1
+            if _BLAS["depth"] == 0:
+                _BLAS["limiter"].restore_original_limits()
+                _BLAS["limiter"] = None
+
+
+def fixed_block_matmul(a: np.ndarray, b: np.ndarray, block: int = 256) -> np.ndarray:
+    """``a @ b`` with the same bits for any number of threads: rows of ``a`` in blocks of
+    ``block`` (fixed, so that no block's rows depend on the thread count), each product on
+    one BLAS thread, the blocks spread over the threads of :func:`query_workers`."""
+    a, b = np.asarray(a), np.asarray(b)
+    out = np.empty((len(a), b.shape[1]), np.result_type(a, b))
+    starts = range(0, len(a), block)
+
+    def work(s: int) -> None:
+        np.matmul(a[s:s + block], b, out=out[s:s + block])
+
+    # threads pay off only where each has work (a product of a million multiplications)
+    big = len(a) * b.shape[0] * b.shape[1] >= 1 << 20
+    n = min(thread_count(), len(starts)) if big else 1
+    with one_blas_thread():
+        if n <= 1:
+            for s in starts:
+                work(s)
+        else:
+            list(thread_pool(n).map(work, starts))
+    return out
