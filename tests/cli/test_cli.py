@@ -137,6 +137,13 @@ def test_pipeline_option_defaults_are_the_pipelines():
     args = parser.parse_args(["benchmark", "root", "--out", "o", "--ransac-pooled",
                               "--paper-pose"])
     assert not _reloc_config(args).pooled_inliers
+    args = parser.parse_args(["benchmark", "root", "--out", "o"])
+    assert _reloc_config(args).match_spread == 0.0
+    args = parser.parse_args(["benchmark", "root", "--out", "o", "--match-spread", "0.1"])
+    assert _reloc_config(args).match_spread == 0.1
+    args = parser.parse_args(["benchmark", "root", "--out", "o", "--match-spread", "0.1",
+                              "--paper-pose"])
+    assert _reloc_config(args).match_spread == 0.0
     args = parser.parse_args(["benchmark", "root", "--out", "o", "--fpfh-voxel", "0.05"])
     assert _reloc_config(args).fpfh_voxel == 0.05
     from rio3d.pose.methods import method_components

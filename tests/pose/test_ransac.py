@@ -96,6 +96,36 @@ def test_descriptor_distances_same_bits_for_any_thread_count(monkeypatch):
     np.testing.assert_allclose(outs[0], exact, rtol=1e-4, atol=1e-3)
 
 
+def test_spread_keeps_k_places_not_one_place_k_times():
+    from rio3d.pose.matching import first_per_source, spread_per_source
+
+    # source 0's four nearest: two at one place (5 cm apart), then two at another, 1 m off;
+    # source 1's: two places; source 2 has one match
+    positions = np.array([[0, 0, 0], [0.05, 0, 0], [1, 0, 0], [1.02, 0, 0], [3, 0, 0.0]])
+    si = np.array([0, 0, 0, 0, 1, 1, 2])
+    ti = np.array([0, 1, 2, 3, 4, 0, 1])
+    s2, t2 = spread_per_source(si, ti, positions, 2, 0.1)
+    assert s2.tolist() == [0, 0, 1, 1, 2] and t2.tolist() == [0, 2, 4, 0, 1]
+    # a wider spread than any gap keeps each source's first match only
+    s3, t3 = spread_per_source(si, ti, positions, 2, 5.0)
+    assert s3.tolist() == [0, 1, 2] and t3.tolist() == [0, 4, 1]
+    # spread 0 is the k nearest, as before
+    for k in (1, 2, 3):
+        a, b = spread_per_source(si, ti, positions, k, 0.0)
+        c, d = first_per_source(si, ti, k)
+        assert a.tolist() == c.tolist() and b.tolist() == d.tolist()
+    e = spread_per_source(np.zeros(0, np.int64), np.zeros(0, np.int64), positions, 2, 0.1)
+    assert len(e[0]) == len(e[1]) == 0
+
+
+def test_spread_setting_is_checked():
+    from rio3d.errors import UsageError
+    from rio3d.pose.relocalize import RelocalizerConfig
+
+    with pytest.raises(UsageError, match="match_spread"):
+        RelocalizerConfig(match_spread=-0.1)
+
+
 def test_candidates_hold_each_consistent_motion_once():
     # two groups of correspondences, each consistent with its own motion: the second best
     # distinct hypothesis is the other motion, not a copy of the best

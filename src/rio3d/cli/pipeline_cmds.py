@@ -29,6 +29,7 @@ def _reloc_config(args: argparse.Namespace):
     cfg.ransac.seed = args.seed
     cfg.k = args.k
     cfg.mutual = args.mutual
+    cfg.match_spread = args.match_spread
     cfg.ransac.dof = 4 if args.hypotheses == "gravity" else 6
     cfg.ransac.min_iterations = args.ransac_min_hypotheses
     cfg.ransac.local_refits = args.ransac_refits
@@ -71,6 +72,7 @@ def _reloc_config(args: argparse.Namespace):
         cfg.verify.keep_coarse, cfg.verify.stay = False, 0.0
         cfg.verify.each_set = cfg.pooled_inliers = False
         cfg.ransac.min_iterations = cfg.ransac.local_refits = 0
+        cfg.match_spread = 0.0
     cfg.validate()
     from rio3d.pose.ranker import load_ranker
 
@@ -226,6 +228,7 @@ class _DEFAULT:
     match_color = 5.0
     match_color_neighbours = 20
     match_color_radius = 0.03
+    match_spread = 0.0
     changes = "mask"
     learned_evaluation = "auto"
     learned_precision = "fp32"
@@ -442,6 +445,12 @@ def _add_pipeline_options(p: argparse.ArgumentParser) -> None:
                    help="nearest neighbours in descriptor space per object keypoint (default "
                         f"{_DEFAULT.k}; the first waves used 3)")
     p.add_argument("--mutual", action="store_true", help="keep mutual nearest neighbours only")
+    p.add_argument("--match-spread", type=non_negative_float, default=_DEFAULT.match_spread,
+                   metavar="M",
+                   help="keep, of each object keypoint's nearest descriptor neighbours, the "
+                        "first --k that lie at least M metres apart in the rescan, so that "
+                        "its matches name --k places, not one place --k times (default "
+                        f"{_DEFAULT.match_spread:g}: off, the --k nearest)")
     p.add_argument("--seed", type=int, default=0, help="RANSAC seed (default 0)")
     add_weights_option(p)
     add_device_option(p)

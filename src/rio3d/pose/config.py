@@ -60,6 +60,11 @@ class RelocalizerConfig:
             used 3, and 5 finds more of the objects' true partners on the development
             sets for every descriptor: docs/benchmarks.md).
         mutual: keep only mutual nearest neighbours.
+        match_spread: > 0 keeps, of each object keypoint's descriptor neighbours (the
+            ``match_color.neighbours`` nearest, after the colour gate), the first ``k``
+            that lie at least this far apart in the rescan (metres), so that its matches
+            name ``k`` places rather than one place ``k`` times
+            (:func:`~rio3d.pose.matching.spread_per_source`); 0: the ``k`` nearest.
         ransac: RANSAC settings (its seed is combined with the instance id; its number of
             candidates is ``candidates``). By default gravity-aware: ``dof=4`` fits a turn
             about the vertical from 2-point samples, and ICP then allows the small tilts of
@@ -133,6 +138,7 @@ class RelocalizerConfig:
     keypoints: KeypointConfig = field(default_factory=KeypointConfig)
     k: int = 5
     mutual: bool = False
+    match_spread: float = 0.0
     ransac: RansacConfig = field(default_factory=lambda: RansacConfig(dof=4))
     candidates: int = 10
     verify: VerifyConfig = field(default_factory=lambda: VerifyConfig(
@@ -169,6 +175,8 @@ class RelocalizerConfig:
                      PRECISIONS)
         check_choice("RelocalizerConfig", "learned_turns", self.learned_turns, (1, 2, 4))
         check_voxel("RelocalizerConfig.fpfh_voxel", self.fpfh_voxel)
+        if not self.match_spread >= 0:
+            raise UsageError("RelocalizerConfig.match_spread must not be negative (0: off)")
         if self.k < 1 or self.candidates < 1:
             raise UsageError("RelocalizerConfig.k and .candidates must be at least 1")
         if self.ransac.candidates not in (1, self.candidates):

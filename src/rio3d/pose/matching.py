@@ -78,6 +78,48 @@ def first_per_source(source_index: np.ndarray, target_index: np.ndarray, k: int
     return si[keep], ti[keep]
 
 
+def spread_per_source(source_index: np.ndarray, target_index: np.ndarray,
+                      positions: np.ndarray, k: int, spread: float
+                      ) -> tuple[np.ndarray, np.ndarray]:
+    """Of each source index's matches (sorted by source, then by distance, as
+    :func:`match_features` returns them), the first ``k`` whose target lies at least
+    ``spread`` from the target of every match kept before it, in their order: ``k`` places
+    for each source point, rather than ``k`` neighbours of one place. A descriptor that
+    varies smoothly over the surface gives the keypoints around its best place nearly its
+    best distances, so its plain ``k`` nearest are often one place, several times.
+
+    Args:
+        source_index, target_index: the matches.
+        positions: ``(M, 3)`` the target points (indexed by ``target_index``).
+        k: matches kept per source index at most.
+        spread: the least distance (metres) between two kept targets of one source; 0 keeps
+            the first ``k`` (:func:`first_per_source`).
+    """
+    si, ti = np.asarray(source_index, np.int64), np.asarray(target_index, np.int64)
+    if spread <= 0 or len(si) == 0:
+        return first_per_source(si, ti, k)
+    starts = np.r_[0, np.flatnonzero(np.diff(si)) + 1]
+    sizes = np.diff(np.r_[starts, len(si)])
+    rank = np.arange(len(si)) - np.repeat(starts, sizes)
+    group = np.repeat(np.arange(len(starts)), sizes)
+    G = int(sizes.max())
+    pos = np.full((len(starts), G, 3), 1e9)  # (padding: never present)
+    pos[group, rank] = np.asarray(positions, np.float64)[ti]
+    present = np.zeros((len(starts), G), bool)
+    present[group, rank] = True
+    keep = np.zeros_like(present)
+    count = np.zeros(len(starts), np.int64)
+    for j in range(G):
+        ok = present[:, j] & (count < k)
+        if j:
+            near = np.linalg.norm(pos[:, :j] - pos[:, j:j + 1], axis=2) < spread
+            ok &= ~(near & keep[:, :j]).any(axis=1)
+        keep[:, j] = ok
+        count += ok
+    chosen = keep[group, rank]
+    return si[chosen], ti[chosen]
+
+
 @dataclass
 class MatchColorConfig:
     """Colour-gated matching: each object keypoint keeps its ``k`` nearest rescan keypoints

@@ -24,7 +24,7 @@ from rio3d.geometry.icp import icp_refine_many
 from rio3d.geometry.transforms import apply_transform, turn_about
 from rio3d.pose.changes import UNEXPLAINED, SceneChanges
 from rio3d.pose.config import RelocalizerConfig
-from rio3d.pose.matching import first_per_source, match_features
+from rio3d.pose.matching import match_features, spread_per_source
 from rio3d.pose.ranker import (
     RANKER_COLOR_ANGLE,
     RANKER_COLOR_RATIO,
@@ -359,7 +359,8 @@ class Relocalizer:
                 kc = source.mean_colors(kp, mc.radius)
                 tc = target.keypoint_colors(mc.radius) if kc is not None else None
         gated = kc is not None and tc is not None
-        k = max(self.cfg.k, mc.neighbours) if gated else self.cfg.k
+        spread = self.cfg.match_spread
+        k = max(self.cfg.k, mc.neighbours) if gated or spread > 0 else self.cfg.k
         out = []
         turns = self.cfg.learned_turns
         target_features = self._target_features(target, rows)
@@ -378,7 +379,9 @@ class Relocalizer:
                     if gated:
                         keep = colors_agree(kc[si], tc[ti], mc.angle, mc.ratio)
                         si, ti = si[keep], ti[keep]
-                        si, ti = first_per_source(si, ti, self.cfg.k)
+                    if gated or spread > 0:
+                        si, ti = spread_per_source(si, ti, target.keypoints, self.cfg.k,
+                                                   spread)
                 out.append((kp[si], target.keypoints[ti]))
         evidence = None
         if self._wants_pose_features() or self.cfg.verify.feature_weight > 0:
