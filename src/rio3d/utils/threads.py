@@ -133,7 +133,9 @@ _BLAS_LOCK = threading.Lock()
 def one_blas_thread() -> Iterator[None]:
     """numpy's BLAS on one thread while the block runs (``threadpoolctl``), and as it was
     after. The limit is the process's: blocks nested or entered from several threads at once
-    share one limit, lifted when the last of them ends."""
+    share one limit, lifted when the last of them ends. It covers the BLAS libraries loaded
+    when it is first used (numpy's is loaded with numpy; a controller costs milliseconds to
+    make, so it is made once)."""
     with _BLAS_LOCK:
         if _BLAS["depth"] == 0:
             if _BLAS["controller"] is None:
