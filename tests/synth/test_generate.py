@@ -94,6 +94,30 @@ def test_same_seed_same_bytes_and_resume(tiny, tmp_path):
     assert digest(again) == digest(root)
 
 
+def test_a_finished_dataset_generated_again_keeps_its_files(tiny, tmp_path):
+    """Generating a finished dataset again (the demo does, each time it runs) rewrites
+    nothing, modification times included: the benchmark's pair stamps read the metadata's
+    size and time, and a rewritten 3RScan.json would make every finished pair run again."""
+    from rio3d.benchmark.runner import BenchmarkConfig, pair_stamp
+
+    root, cfg = tiny
+    again = tmp_path / "again"
+    shutil.copytree(root, again)
+    files = [p for p in sorted(again.rglob("*")) if p.is_file()]
+    times = {p: p.stat().st_mtime_ns for p in files}
+    ds = Dataset(again)
+    scene = ds.scenes_in("all")[0]
+    bench = BenchmarkConfig(root=again, out=tmp_path / "b", methods=("fpfh",))
+    stamp = pair_stamp(bench, "fpfh", scene.reference, scene.scans[0].scan_id)
+    generate_dataset(again, cfg, progress=False)
+    assert {p: p.stat().st_mtime_ns for p in files} == times
+    assert pair_stamp(bench, "fpfh", scene.reference, scene.scans[0].scan_id) == stamp
+    # metadata that does not hold what the records say is written again
+    (again / "3RScan.json").write_text("[]\n")
+    generate_dataset(again, cfg, progress=False)
+    assert digest(again) == digest(root)
+
+
 def test_other_settings_are_refused(tiny):
     root, _ = tiny
     other = SynthConfig.preset_config("tiny", scenes=2, seed=6, rescans=1)

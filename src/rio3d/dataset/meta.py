@@ -293,18 +293,21 @@ def split_file_text(ids: list[str]) -> str:
 
 
 def write_scenes(path: Path, scenes: list[Scene]) -> None:
-    """Write ``3RScan.json`` atomically."""
-    write_json_atomic(path, scenes_to_json(scenes), indent=None)
+    """Write ``3RScan.json`` atomically (a file that holds the same already is left as it
+    is, so that the benchmark's stamps of it stay valid)."""
+    write_json_atomic(path, scenes_to_json(scenes), indent=None, keep_unchanged=True)
 
 
 def write_objects(path: Path, objects: dict[str, list[ObjectInfo]]) -> None:
-    """Write ``objects.json`` atomically."""
-    write_json_atomic(path, objects_to_json(objects), indent=None)
+    """Write ``objects.json`` atomically (left as it is where it holds the same)."""
+    write_json_atomic(path, objects_to_json(objects), indent=None, keep_unchanged=True)
 
 
 def write_splits(folder: Path, scenes: list[Scene]) -> None:
-    """Write ``splits/train.txt``, ``val.txt`` and ``test.txt`` (reference ids)."""
+    """Write ``splits/train.txt``, ``val.txt`` and ``test.txt`` (reference ids; each left as
+    it is where it holds the same)."""
     folder.mkdir(parents=True, exist_ok=True)
     for split, name in SPLIT_FILES.items():
         write_text_atomic(folder / name,
-                          split_file_text([s.reference for s in scenes if s.split == split]))
+                          split_file_text([s.reference for s in scenes if s.split == split]),
+                          keep_unchanged=True)

@@ -340,7 +340,7 @@ def generate_dataset(root: str | Path, cfg: SynthConfig, workers: int = 1,
             remove_stale_temporaries(folder)
     elif any(p for p in root.iterdir() if not p.name.startswith(".")):
         raise RioError(f"{root} is not empty and is not a rio3d synthetic dataset")
-    write_json_atomic(cfg_path, want)
+    write_json_atomic(cfg_path, want, keep_unchanged=True)
     records = {}
     todo = []
     for i in range(cfg.scenes):

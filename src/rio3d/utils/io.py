@@ -37,10 +37,24 @@ def atomic_open(path: str | Path, mode: str = "w", **kwargs: Any) -> Iterator[IO
         raise
 
 
-def write_text_atomic(path: str | Path, text: str) -> None:
-    """Write text to ``path`` atomically (UTF-8)."""
+def write_text_atomic(path: str | Path, text: str, *, keep_unchanged: bool = False) -> None:
+    """Write text to ``path`` atomically (UTF-8). With ``keep_unchanged``, a file that
+    already holds exactly ``text`` is left as it is, modification time included, so that
+    what is keyed on it (the benchmark's pair stamps read the dataset metadata's size and
+    time) stays valid."""
+    if keep_unchanged and _holds(Path(path), text):
+        return
     with atomic_open(path, "w", encoding="utf-8", newline="\n") as f:
         f.write(text)
+
+
+def _holds(path: Path, text: str) -> bool:
+    """Whether ``path`` is a file whose content is ``text`` (UTF-8)."""
+    data = text.encode("utf-8")
+    try:
+        return path.stat().st_size == len(data) and path.read_bytes() == data
+    except OSError:
+        return False
 
 
 def write_bytes_atomic(path: str | Path, data: bytes) -> None:
@@ -49,9 +63,11 @@ def write_bytes_atomic(path: str | Path, data: bytes) -> None:
         f.write(data)
 
 
-def write_json_atomic(path: str | Path, obj: Any, *, indent: int | None = 2) -> None:
-    """Write ``obj`` as JSON to ``path`` atomically."""
-    write_text_atomic(path, json.dumps(obj, indent=indent) + "\n")
+def write_json_atomic(path: str | Path, obj: Any, *, indent: int | None = 2,
+                      keep_unchanged: bool = False) -> None:
+    """Write ``obj`` as JSON to ``path`` atomically (``keep_unchanged``: as
+    :func:`write_text_atomic`)."""
+    write_text_atomic(path, json.dumps(obj, indent=indent) + "\n", keep_unchanged=keep_unchanged)
 
 
 def remove_stale_temporaries(folder: str | Path) -> int:
