@@ -72,10 +72,16 @@ def first_per_source(source_index: np.ndarray, target_index: np.ndarray, k: int
     si, ti = np.asarray(source_index, np.int64), np.asarray(target_index, np.int64)
     if len(si) == 0:
         return si, ti
-    starts = np.r_[0, np.flatnonzero(np.diff(si)) + 1]
-    rank = np.arange(len(si)) - np.repeat(starts, np.diff(np.r_[starts, len(si)]))
-    keep = rank < k
+    keep = _runs(si)[1] < k
     return si[keep], ti[keep]
+
+
+def _runs(si: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For matches sorted by source index (``si`` not empty): each match's run of equal
+    source indices (0, 1, ... in order) and its rank within that run."""
+    starts = np.r_[0, np.flatnonzero(np.diff(si)) + 1]
+    sizes = np.diff(np.r_[starts, len(si)])
+    return np.repeat(np.arange(len(starts)), sizes), np.arange(len(si)) - np.repeat(starts, sizes)
 
 
 def spread_per_source(source_index: np.ndarray, target_index: np.ndarray,
@@ -98,17 +104,14 @@ def spread_per_source(source_index: np.ndarray, target_index: np.ndarray,
     si, ti = np.asarray(source_index, np.int64), np.asarray(target_index, np.int64)
     if spread <= 0 or len(si) == 0:
         return first_per_source(si, ti, k)
-    starts = np.r_[0, np.flatnonzero(np.diff(si)) + 1]
-    sizes = np.diff(np.r_[starts, len(si)])
-    rank = np.arange(len(si)) - np.repeat(starts, sizes)
-    group = np.repeat(np.arange(len(starts)), sizes)
-    G = int(sizes.max())
-    pos = np.full((len(starts), G, 3), 1e9)  # (padding: never present)
+    group, rank = _runs(si)
+    S, G = int(group[-1]) + 1, int(rank.max()) + 1
+    pos = np.full((S, G, 3), 1e9)  # (padding: never present)
     pos[group, rank] = np.asarray(positions, np.float64)[ti]
-    present = np.zeros((len(starts), G), bool)
+    present = np.zeros((S, G), bool)
     present[group, rank] = True
     keep = np.zeros_like(present)
-    count = np.zeros(len(starts), np.int64)
+    count = np.zeros(S, np.int64)
     for j in range(G):
         ok = present[:, j] & (count < k)
         if j:
