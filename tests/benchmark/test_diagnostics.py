@@ -15,6 +15,7 @@ from rio3d.benchmark.runner import (
     _pair_file,
     run_benchmark,
 )
+from rio3d.benchmark.tables import causes_table
 from rio3d.dataset.conventions import matrix_to_json
 from rio3d.dataset.predictions import Prediction
 from rio3d.dataset.root import Dataset
@@ -105,6 +106,24 @@ def test_cause_counts_lists_every_cause():
     assert sum(c.values()) == 3
 
 
+def test_truth_scored_higher_only_for_the_lost():
+    assert dg.truth_scored_higher(False, 0.4, 0.9) is True
+    assert dg.truth_scored_higher(False, 0.9, 0.4) is False
+    assert dg.truth_scored_higher(False, 0.5, 0.5) is False  # a tie favours no one
+    assert dg.truth_scored_higher(True, 0.4, 0.9) is None  # found: nothing to tell
+    assert dg.truth_scored_higher(False, None, 0.9) is None
+    assert dg.truth_scored_higher(False, 0.4, None) is None
+    recs = [{"truth_scored_higher": True}, {"truth_scored_higher": False},
+            {"truth_scored_higher": None}, {}, {"truth_scored_higher": True}]
+    assert dg.truth_higher_count(recs) == 2
+    counts = dg.loss_counts([{"cause": "other", "correct_20": False,
+                              "truth_scored_higher": True}])
+    assert counts[dg.TRUTH_HIGHER] == 1 and counts[dg.SCORED_RIGHT] == 0
+    table = causes_table({"m": counts})
+    assert "| lost, the verifier's score higher for the truth than for the chosen pose | 1 |" \
+        in table
+
+
 def test_scored_right_counts_only_the_lost():
     recs = [{"correct_20": True, "scored_right_20": True},
             {"correct_20": False, "scored_right_20": True},
@@ -186,12 +205,19 @@ def test_benchmark_writes_instances_json(tiny_dataset, tmp_path):
         assert 0 <= r["inliers"] <= r["matches"]
         # the chosen pose is one the verifier scored: a correct one was there to be chosen
         assert not r["correct_20"] or r["scored_right_20"] is True
+        # the verifier's scores of the chosen pose and the truth, and which it prefers
+        assert -1.0 <= r["chosen_score"] <= 1.0 and -1.0 <= r["truth_score"] <= 1.0
+        assert r["truth_scored_higher"] == (None if r["correct_20"] else
+                                            r["truth_score"] > r["chosen_score"])
     recall = 100.0 * sum(r["correct_20"] for r in recs) / len(recs)
     assert recall == pytest.approx(summaries["fpfh"]["at_20cm_20deg"]["recall"])
     tables = (tmp_path / "b" / "tables.md").read_text()
     assert "Why instances were lost" in tables and "| no_true_matches |" in tables
     lost_right = sum(1 for r in recs if not r["correct_20"] and r["scored_right_20"])
     assert f"| lost, a right pose among those the verifier scored | {lost_right} |" in tables
+    higher = sum(1 for r in recs if r["truth_scored_higher"])
+    assert ("| lost, the verifier's score higher for the truth than for the chosen pose | "
+            f"{higher} |") in tables
     # a correct instance has true matches; an object found must have been seen
     assert all(r["true_matches"] >= dg.MIN_TRUE_MATCHES for r in recs if r["correct_20"])
 

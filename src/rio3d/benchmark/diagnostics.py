@@ -37,6 +37,17 @@ chose among (RANSAC's best hypotheses, each at its quarter turns, refined by ICP
 at 20 cm / 20 deg: of a lost object, whether the right pose was there to be chosen (a better
 verifier would find it) or not (better hypotheses or matches are needed). The benchmark
 counts these losses beside the causes (:func:`scored_right_count`).
+
+``chosen_score`` and ``truth_score`` are the verifier's own geometric score (the pose
+stage's :func:`~rio3d.pose.relocalize.verifier_scores`: the share of the object's points on
+the rescan's surface, less the share in space it saw empty) of the chosen pose and of the
+best valid ground-truth pose (as annotated, or refined by the pose stage's ICP, whichever
+scores higher). Of a lost object, ``truth_scored_higher`` says which the score prefers
+(:func:`truth_scored_higher`): the truth (the search or the choice missed a pose the score
+would have taken: better hypotheses or a better choice can find it) or the wrong pose (the
+scans, as the score reads them, favour the wrong pose: a near-symmetric object seen from
+its other side, a look-alike; only new evidence can find it). The benchmark counts the
+first kind beside the causes (:func:`truth_higher_count`).
 """
 
 from __future__ import annotations
@@ -158,9 +169,30 @@ def scored_right_count(records: Sequence[dict]) -> int:
     return sum(1 for r in records if not r.get("correct_20") and r.get("scored_right_20"))
 
 
+def truth_scored_higher(correct_20: bool, chosen_score: float | None,
+                        truth_score: float | None) -> bool | None:
+    """Of a lost object (not ``correct_20``), whether the verifier's score of the truth is
+    above that of the chosen pose; None for an object found, or without both scores."""
+    if correct_20 or chosen_score is None or truth_score is None:
+        return None
+    return bool(truth_score > chosen_score)
+
+
+TRUTH_HIGHER = "lost_with_truth_scored_higher"
+"""The key, beside the causes' counts, of :func:`truth_higher_count`."""
+
+
+def truth_higher_count(records: Sequence[dict]) -> int:
+    """How many lost instances the verifier's score would have ranked right: the truth
+    scores above the chosen pose (``truth_scored_higher`` of ``instances.json``)."""
+    return sum(1 for r in records if r.get("truth_scored_higher") is True)
+
+
 def loss_counts(records: Sequence[dict]) -> dict[str, int]:
     """The counts of ``instances.json`` records that ``tables.md`` shows: each cause
-    (:func:`cause_counts`), and :data:`SCORED_RIGHT` (:func:`scored_right_count`)."""
+    (:func:`cause_counts`), :data:`SCORED_RIGHT` (:func:`scored_right_count`) and
+    :data:`TRUTH_HIGHER` (:func:`truth_higher_count`)."""
     counts = cause_counts([r["cause"] for r in records])
     counts[SCORED_RIGHT] = scored_right_count(records)
+    counts[TRUTH_HIGHER] = truth_higher_count(records)
     return counts

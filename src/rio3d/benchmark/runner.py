@@ -16,7 +16,7 @@ from __future__ import annotations
 import hashlib
 import json
 from collections import defaultdict
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal
@@ -34,7 +34,7 @@ from rio3d.descriptors.store import FeatureStore
 from rio3d.errors import DatasetError, UsageError
 from rio3d.geometry.symmetry import Symmetry
 from rio3d.pose.ranker import ranker_digest
-from rio3d.pose.relocalize import RelocalizerConfig
+from rio3d.pose.relocalize import RelocalizerConfig, verifier_scores
 from rio3d.utils.config import check_choice, config_to_dict
 from rio3d.utils.io import (
     file_signature,
@@ -50,8 +50,9 @@ STAGES = ("geometry", "keypoints", "descriptors", "feature_cache", "changes", "m
           "ransac", "search", "refine")
 RUN_FILE = "run.json"
 """A finished run's settings (``rio3d report`` shows them)."""
-PAIR_FORMAT = 2
-"""Version of the pair files; a pair file of another version is computed again."""
+PAIR_FORMAT = 3
+"""Version of the pair files; a pair file of another version is computed again (3: the
+instances hold the verifier's scores of the chosen pose and of the truth)."""
 
 
 @dataclass
@@ -177,6 +178,7 @@ class _TruthOfPair:
         ref = ds.scan(reference)
         tree = cKDTree(rescan_vertices)
         self.hypotheses: dict[int, np.ndarray] = {}
+        self.poses: dict[int, np.ndarray] = {}
         self.visible: dict[int, float | None] = {}
         for e in record.rigid:
             inst = e.instance_reference
@@ -189,10 +191,27 @@ class _TruthOfPair:
             self.hypotheses[inst] = dg.ground_truth_hypotheses(
                 [g.transform for g in gts], e.symmetry, centre)
             self.visible[inst] = dg.visible_share(pts, gts[0].transform, tree)
+            self.poses[inst] = np.stack([g.transform for g in gts])
 
-    def diagnose(self, pose, threshold: float, record: bool = False) -> dict:
+    def scores(self, pose, score: Callable[[np.ndarray, bool], np.ndarray]
+               ) -> dict[str, float | None]:
+        """The verifier's geometric score (``score(transforms, refine)``, the pose stage's
+        :func:`~rio3d.pose.relocalize.verifier_scores` for this object) of the chosen pose
+        and of the best valid ground-truth pose, as annotated or refined by the pose
+        stage's ICP, whichever scores higher (``chosen_score``, ``truth_score``)."""
+        gts = self.poses.get(pose.instance)
+        chosen = float(score(pose.transform[None], False)[0])
+        truth = None if gts is None else float(max(score(gts, False).max(),
+                                                   score(gts, True).max()))
+        return {"chosen_score": round(chosen, 6),
+                "truth_score": None if truth is None else round(truth, 6)}
+
+    def diagnose(self, pose, threshold: float, record: bool = False,
+                 score: Callable[[np.ndarray, bool], np.ndarray] | None = None) -> dict:
         """The record of one estimated pose (see :func:`_instance_record`); with ``record``
-        (``--verify-record``), also its refined poses' ranker inputs and the index chosen."""
+        (``--verify-record``), also its refined poses' ranker inputs and the index chosen;
+        with ``score``, the verifier's scores of the chosen pose and the truth
+        (:meth:`scores`)."""
         inst = pose.instance
         rec = {"instance": int(inst), "keypoints": int(pose.keypoints),
                "matches": int(pose.matches), "inliers": int(pose.inliers),
@@ -202,6 +221,8 @@ class _TruthOfPair:
                "oracle_transform": None,
                "scored_transforms": None if pose.scored is None
                else [matrix_to_json(T) for T in pose.scored]}
+        if score is not None:
+            rec.update(self.scores(pose, score))
         if record and pose.scored_features is not None:  # VerifyConfig.record
             rec["scored_features"] = np.round(pose.scored_features, 6).tolist()
             rec["scored_chosen"] = pose.chosen
@@ -274,7 +295,10 @@ def run_scene(cfg: BenchmarkConfig, reference: str, rescans: list[str]) -> list[
                 "reference": reference, "rescan": rid, "method": method,
                 "predictions": [p.to_json() for p in res.predictions()],
                 "instances": [truth.diagnose(p, cfg.reloc.ransac.threshold,
-                                             cfg.reloc.verify.record) for p in res.poses],
+                                             cfg.reloc.verify.record,
+                                             _scorer(cfg.reloc, geoms[reference], ref_scan,
+                                                     geoms[rid], res.changes, p.instance))
+                              for p in res.poses],
                 "seconds": {s: timer.seconds.get(s, 0.0) for s in STAGES},
                 "described_keypoints": timer.counts.get("descriptors", 0),
                 "cached_keypoints": timer.counts.get("feature_cache", 0),
@@ -283,6 +307,15 @@ def run_scene(cfg: BenchmarkConfig, reference: str, rescans: list[str]) -> list[
         # the reference stays for the scene's next rescan; a finished rescan is dropped
         geoms.pop(rid, None)
     return done
+
+
+def _scorer(reloc: RelocalizerConfig, G_ref, ref_scan, G_res, changes, instance: int
+            ) -> Callable[[np.ndarray, bool], np.ndarray]:
+    """The pose stage's :func:`~rio3d.pose.relocalize.verifier_scores` of one object of a
+    pair, as ``score(transforms, refine)``."""
+    points = ref_scan.instance_points(instance)
+    return lambda Ts, refine: verifier_scores(reloc, G_ref, points, G_res, Ts, changes,
+                                              instance, refine)
 
 
 def _worker(args: tuple[BenchmarkConfig, str, list[str]]) -> list[tuple[str, str]]:
@@ -324,6 +357,9 @@ def _instance_record(r: InstanceResult, diag: dict | None) -> dict:
         "inliers": diag.get("inliers"), "true_matches": true_count,
         "coarse_correct_20": coarse_ok, "oracle_correct_20": oracle_ok,
         "scored_right_20": scored_ok,
+        "chosen_score": diag.get("chosen_score"), "truth_score": diag.get("truth_score"),
+        "truth_scored_higher": dg.truth_scored_higher(ok[1], diag.get("chosen_score"),
+                                                      diag.get("truth_score")),
         "cause": dg.classify(ok[1], visible, true_count, coarse_ok, oracle_ok),
         **recorded,
     }

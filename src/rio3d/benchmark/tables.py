@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from rio3d.benchmark.diagnostics import CAUSES, SCORED_RIGHT
+from rio3d.benchmark.diagnostics import CAUSES, SCORED_RIGHT, TRUTH_HIGHER
 from rio3d.dataset.labels import RIO7_CLASSES
 
 PAPER_TABLE3: dict[str, tuple[float, float, float, float, float, float]] = {
@@ -77,7 +77,9 @@ def causes_table(causes: dict[str, dict[str, int]]) -> str:
     """Why instances were lost: per method, the count (and share) of each cause of
     :mod:`rio3d.benchmark.diagnostics`, in their order of precedence; where the counts hold
     :data:`~rio3d.benchmark.diagnostics.SCORED_RIGHT`, a last row of the lost instances
-    whose right pose the verifier had among those it scored."""
+    whose right pose the verifier had among those it scored; where they hold
+    :data:`~rio3d.benchmark.diagnostics.TRUTH_HIGHER`, one of the lost instances whose
+    ground truth the verifier's score ranks above the chosen pose."""
     names = list(causes)
     lines = ["| cause | " + " | ".join(names) + " |", "|---|" + "---|" * len(names)]
     totals = {n: sum(v for c, v in causes[n].items() if c in CAUSES) for n in names}
@@ -91,4 +93,8 @@ def causes_table(causes: dict[str, dict[str, int]]) -> str:
     if any(SCORED_RIGHT in causes[n] for n in names):
         lines.append("| lost, a right pose among those the verifier scored | " + " | ".join(
             str(causes[n].get(SCORED_RIGHT, "-")) for n in names) + " |")
+    if any(TRUTH_HIGHER in causes[n] for n in names):
+        lines.append("| lost, the verifier's score higher for the truth than for the chosen "
+                     "pose | " + " | ".join(str(causes[n].get(TRUTH_HIGHER, "-"))
+                                          for n in names) + " |")
     return "\n".join(lines)

@@ -29,6 +29,8 @@ class PairResult:
     reference: str
     rescan: str
     poses: list[ObjectPose]
+    changes: SceneChanges | None = None
+    """The pair's change masks, where the pipeline used them (for diagnostics)."""
 
     def predictions(self) -> list[Prediction]:
         return [Prediction(self.reference, self.rescan, p.instance, p.transform, p.score)
@@ -203,4 +205,4 @@ def relocalize_pair(ds: Dataset, reference: str, rescan: str,
     reloc = Relocalizer(descriptor, cfg, timer, search, store)
     target = index_rescan(reloc, ref_scan, G_ref, G_res, instances)
     poses = [reloc.localize(G_ref, points[inst], target, inst) for inst in instances]
-    return PairResult(reference, rescan, poses)
+    return PairResult(reference, rescan, poses, target.changes)
