@@ -4,7 +4,7 @@ from rio3d.pose.config import KeypointConfig, RelocalizerConfig
 from rio3d.pose.matching import match_features
 from rio3d.pose.pipeline import PairResult, relocalize_pair
 from rio3d.pose.ransac import RansacConfig, RansacResult, ransac_rigid
-from rio3d.pose.relocalize import ObjectPose, Relocalizer
+from rio3d.pose.relocalize import ObjectPose, Relocalizer, verifier_scores
 from rio3d.utils.timing import Timer
 
 __all__ = [
@@ -19,4 +19,5 @@ __all__ = [
     "match_features",
     "ransac_rigid",
     "relocalize_pair",
+    "verifier_scores",
 ]
