@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Reproduces the weights shipped in src/rio3d/data/ (see docs/model-card.md).
-#   scripts/train_shipped_models.sh [DATA_DIR] [RUN_DIR] [DATA_DIR_2]
-# About 1.5 hours on 2 CPU cores, 10 GB of data and 7 GB of training-patch cache.
+#   scripts/train_shipped_models.sh [DATA_DIR] [RUN_DIR] [DATA_DIR_2] [DATA_DIR_3]
+# About 2 hours on 2 CPU cores, 16 GB of data and 12 GB of training-patch cache.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 R=${RIO3D:-.venv/bin/rio3d}
@@ -17,6 +17,11 @@ $R train "$D" --model rio --stage dynamic --init "$O/rio-static/model.pt" --out 
 D5=${3:-data/train30-v5}
 $R synth "$D5" --scenes 30 --seed 7070 --no-sequence --workers 2
 $R train "$D5" --model rio --stage dynamic --init "$O/rio-dynamic/model.pt" --out "$O/rio-mined" --epochs 10 --steps 200 --cache "$O/cache-v5" --workers 2 --near-share 0.5 --mined-share 0.5 --pair-keypoints uniform --lattice --train-encoders --lr 3e-4
+# rio-static: a static stage of its own on a corpus of the current generator with RGB-D
+# sequences (24 scenes in the train split), on lattice-centred patches (evaluated densely)
+DS=${4:-data/train30s-v5}
+$R synth "$DS" --scenes 30 --seed 6363 --workers 2
+$R train "$DS" --model rio --stage static --out "$O/rio-static-lat" --epochs 6 --steps 200 --cache "$O/cache-static-lat" --workers 2 --lattice
 $R train "$D" --model 3dmatch --stage static --out "$O/3dmatch-static" --epochs 4 --steps 200 --cache "$C"
 $R train "$D" --model 3dmatch --stage dynamic --init "$O/3dmatch-static/model.pt" --out "$O/3dmatch-dynamic" --epochs 4 --steps 200 --cache "$C"
 $R train "$D" --model rio-60 --stage static --out "$O/rio60" --epochs 4 --steps 200 --cache "$C"
@@ -24,7 +29,7 @@ $R train "$D" --model rio-120 --stage static --out "$O/rio120" --epochs 4 --step
 # the package's weights are copied in by hand (rio3d train --install writes only to the
 # user cache, $RIO3D_CACHE/models)
 P=src/rio3d/data
-cp "$O/rio-static/model.pt" "$P/rio-static.pt"
+cp "$O/rio-static-lat/model.pt" "$P/rio-static.pt"
 cp "$O/rio-mined/model.pt" "$P/rio.pt"
 cp "$O/3dmatch-dynamic/model.pt" "$P/3dmatch.pt"
 cp "$O/rio60/model.pt" "$P/rio-60.pt"
