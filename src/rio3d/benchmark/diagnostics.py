@@ -39,7 +39,7 @@ verifier would find it) or not (better hypotheses or matches are needed). The be
 counts these losses beside the causes (:func:`scored_right_count`).
 
 ``chosen_score`` and ``truth_score`` are the verifier's own geometric score (the pose
-stage's :func:`~rio3d.pose.relocalize.verifier_scores`: the share of the object's points on
+stage's :func:`~rio3d.pose.scoring.verifier_scores`: the share of the object's points on
 the rescan's surface, less the share in space it saw empty) of the chosen pose and of the
 best valid ground-truth pose (as annotated, or refined by the pose stage's ICP, whichever
 scores higher). Of a lost object, ``truth_scored_higher`` says which the score prefers

@@ -34,7 +34,8 @@ from rio3d.descriptors.store import FeatureStore
 from rio3d.errors import DatasetError, UsageError
 from rio3d.geometry.symmetry import Symmetry
 from rio3d.pose.ranker import ranker_digest
-from rio3d.pose.relocalize import RelocalizerConfig, verifier_scores
+from rio3d.pose.relocalize import RelocalizerConfig
+from rio3d.pose.scoring import verifier_scores
 from rio3d.utils.config import check_choice, config_to_dict
 from rio3d.utils.io import (
     file_signature,
@@ -196,7 +197,7 @@ class _TruthOfPair:
     def scores(self, pose, score: Callable[[np.ndarray, bool], np.ndarray]
                ) -> dict[str, float | None]:
         """The verifier's geometric score (``score(transforms, refine)``, the pose stage's
-        :func:`~rio3d.pose.relocalize.verifier_scores` for this object) of the chosen pose
+        :func:`~rio3d.pose.scoring.verifier_scores` for this object) of the chosen pose
         and of the best valid ground-truth pose, as annotated or refined by the pose
         stage's ICP, whichever scores higher (``chosen_score``, ``truth_score``)."""
         gts = self.poses.get(pose.instance)
@@ -311,7 +312,7 @@ def run_scene(cfg: BenchmarkConfig, reference: str, rescans: list[str]) -> list[
 
 def _scorer(reloc: RelocalizerConfig, G_ref, ref_scan, G_res, changes, instance: int
             ) -> Callable[[np.ndarray, bool], np.ndarray]:
-    """The pose stage's :func:`~rio3d.pose.relocalize.verifier_scores` of one object of a
+    """The pose stage's :func:`~rio3d.pose.scoring.verifier_scores` of one object of a
     pair, as ``score(transforms, refine)``."""
     points = ref_scan.instance_points(instance)
     return lambda Ts, refine: verifier_scores(reloc, G_ref, points, G_res, Ts, changes,
