@@ -616,4 +616,3 @@ def test_each_sets_best_is_refined(monkeypatch, each_set):
     joined = (np.concatenate([a for a, _ in sets]), np.concatenate([b for _, b in sets]))
     reloc.estimate_pose(ref, obj, [joined], res, instance=1)
     assert inits == [1]
-

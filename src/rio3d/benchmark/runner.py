@@ -35,7 +35,7 @@ from rio3d.errors import DatasetError, UsageError
 from rio3d.geometry.symmetry import Symmetry
 from rio3d.pose.ranker import ranker_digest
 from rio3d.pose.relocalize import RelocalizerConfig
-from rio3d.pose.scoring import verifier_scores
+from rio3d.pose.scoring import pose_scorer
 from rio3d.utils.config import check_choice, config_to_dict
 from rio3d.utils.io import (
     file_signature,
@@ -197,7 +197,7 @@ class _TruthOfPair:
     def scores(self, pose, score: Callable[[np.ndarray, bool], np.ndarray]
                ) -> dict[str, float | None]:
         """The verifier's geometric score (``score(transforms, refine)``, the pose stage's
-        :func:`~rio3d.pose.scoring.verifier_scores` for this object) of the chosen pose
+        :func:`~rio3d.pose.scoring.pose_scorer` for this object) of the chosen pose
         and of the best valid ground-truth pose, as annotated or refined by the pose
         stage's ICP, whichever scores higher (``chosen_score``, ``truth_score``)."""
         gts = self.poses.get(pose.instance)
@@ -297,8 +297,9 @@ def run_scene(cfg: BenchmarkConfig, reference: str, rescans: list[str]) -> list[
                 "predictions": [p.to_json() for p in res.predictions()],
                 "instances": [truth.diagnose(p, cfg.reloc.ransac.threshold,
                                              cfg.reloc.verify.record,
-                                             _scorer(cfg.reloc, geoms[reference], ref_scan,
-                                                     geoms[rid], res.changes, p.instance))
+                                             pose_scorer(cfg.reloc, geoms[reference],
+                                                         ref_scan.instance_points(p.instance),
+                                                         geoms[rid], res.changes, p.instance))
                               for p in res.poses],
                 "seconds": {s: timer.seconds.get(s, 0.0) for s in STAGES},
                 "described_keypoints": timer.counts.get("descriptors", 0),
@@ -308,15 +309,6 @@ def run_scene(cfg: BenchmarkConfig, reference: str, rescans: list[str]) -> list[
         # the reference stays for the scene's next rescan; a finished rescan is dropped
         geoms.pop(rid, None)
     return done
-
-
-def _scorer(reloc: RelocalizerConfig, G_ref, ref_scan, G_res, changes, instance: int
-            ) -> Callable[[np.ndarray, bool], np.ndarray]:
-    """The pose stage's :func:`~rio3d.pose.scoring.verifier_scores` of one object of a
-    pair, as ``score(transforms, refine)``."""
-    points = ref_scan.instance_points(instance)
-    return lambda Ts, refine: verifier_scores(reloc, G_ref, points, G_res, Ts, changes,
-                                              instance, refine)
 
 
 def _worker(args: tuple[BenchmarkConfig, str, list[str]]) -> list[tuple[str, str]]:

@@ -595,4 +595,3 @@ class Relocalizer:
             np.array([cands[i][1].sum() / max(len(cands[i][1]), 1) for i in which]),
             np.array([position[i] / max(len(top), 1) for i in which]),
             np.cos(2 * np.pi * k / turns), still)
-

@@ -3,10 +3,12 @@
 :func:`verifier_scores` gives what :meth:`rio3d.pose.relocalize.Relocalizer.estimate_pose`
 ranks its hypotheses by, for poses given from outside: a diagnosis compares the ground
 truth's score with the chosen pose's (:mod:`rio3d.benchmark.diagnostics`). It reads no
-ground truth itself.
+ground truth itself. :func:`pose_scorer` prepares one object's points once for many calls.
 """
 
 from __future__ import annotations
+
+from collections.abc import Callable
 
 import numpy as np
 
@@ -16,6 +18,39 @@ from rio3d.pose.config import RelocalizerConfig
 from rio3d.pose.verify import hypothesis_terms
 from rio3d.volumes.keypoints import uniform_keypoints
 from rio3d.volumes.scene import SceneGeometry
+
+
+def pose_scorer(cfg: RelocalizerConfig, source: SceneGeometry, object_points: np.ndarray,
+                geometry: SceneGeometry, changes: SceneChanges | None = None,
+                instance: int = 0) -> Callable[..., np.ndarray]:
+    """:func:`verifier_scores` of one object in one rescan, as ``score(transforms,
+    refine=False)``: the object's down-sampled points, their normals and colours and its
+    change mask are made once, for every call (the arguments as there)."""
+    vc = cfg.verify
+    obj = uniform_keypoints(np.asarray(object_points, np.float64).reshape(-1, 3),
+                            cfg.geometry.cloud_voxel)
+    pts, nrm = geometry.cloud()
+    tree = geometry.cloud_tree()
+    obj_n = source.normals_at(obj) if vc.score == "free-space" and len(obj) else None
+    allowed = None if changes is None else changes.allowed_cloud(int(instance))
+    colors = target_colors = None
+    if vc.color_angle is not None and len(obj):
+        colors, target_colors = source.colors_at(obj), geometry.cloud_colors()
+    thr = vc.distance or cfg.ransac.threshold
+
+    def score(transforms: np.ndarray, refine: bool = False) -> np.ndarray:
+        Ts = np.asarray(transforms, np.float64).reshape(-1, 4, 4)
+        if len(Ts) == 0 or len(obj) == 0:
+            return np.zeros(len(Ts))
+        if refine and cfg.refine == "icp":
+            Ts = np.stack([T for T, _ in icp_refine_many(
+                obj, pts, nrm, list(Ts), cfg.icp_distance, tree=tree, pivot=cfg.icp_pivot,
+                hold=cfg.icp_hold)])
+        on, free = hypothesis_terms(Ts, obj, obj_n, pts, nrm, thr, vc, tree, allowed, colors,
+                                    target_colors)
+        return on - vc.free_weight * free
+
+    return score
 
 
 def verifier_scores(cfg: RelocalizerConfig, source: SceneGeometry, object_points: np.ndarray,
@@ -45,23 +80,5 @@ def verifier_scores(cfg: RelocalizerConfig, source: SceneGeometry, object_points
     Returns:
         ``(H,)`` scores, higher is better.
     """
-    vc = cfg.verify
-    Ts = np.asarray(transforms, np.float64).reshape(-1, 4, 4)
-    obj = uniform_keypoints(np.asarray(object_points, np.float64).reshape(-1, 3),
-                            cfg.geometry.cloud_voxel)
-    if len(Ts) == 0 or len(obj) == 0:
-        return np.zeros(len(Ts))
-    pts, nrm = geometry.cloud()
-    tree = geometry.cloud_tree()
-    if refine and cfg.refine == "icp":
-        Ts = np.stack([T for T, _ in icp_refine_many(
-            obj, pts, nrm, list(Ts), cfg.icp_distance, tree=tree, pivot=cfg.icp_pivot,
-            hold=cfg.icp_hold)])
-    obj_n = source.normals_at(obj) if vc.score == "free-space" else None
-    allowed = None if changes is None else changes.allowed_cloud(int(instance))
-    colors = target_colors = None
-    if vc.color_angle is not None:
-        colors, target_colors = source.colors_at(obj), geometry.cloud_colors()
-    on, free = hypothesis_terms(Ts, obj, obj_n, pts, nrm, vc.distance or cfg.ransac.threshold,
-                                vc, tree, allowed, colors, target_colors)
-    return on - vc.free_weight * free
+    return pose_scorer(cfg, source, object_points, geometry, changes, instance)(
+        transforms, refine)
