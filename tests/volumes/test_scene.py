@@ -151,3 +151,16 @@ def test_balanced_colours_undo_a_scans_exposure_and_white_balance():
     from rio3d.pose.verify import colors_agree
 
     assert colors_agree(a.mean_colors(v, 0.0), b.mean_colors(v, 0.0), 3, 1.5).all()
+
+
+def test_volumes_prepared_together_equal_those_built_one_at_a_time(monkeypatch):
+    monkeypatch.setenv("OMP_NUM_THREADS", "2")
+    together, alone = room(), room()
+    together.prepare_volumes([0.01875, 0.0375, 0.0375])
+    for v in (0.01875, 0.0375):
+        a, b = together.volume(v), alone.volume(v)
+        np.testing.assert_array_equal(a.tsdf, b.tsdf)
+        np.testing.assert_array_equal(a.origin, b.origin)
+    built = together.volume(0.0375)
+    together.prepare_volumes([0.0375])  # nothing left to build: the same volume
+    assert together.volume(0.0375) is built

@@ -183,3 +183,22 @@ def test_band_voxels_slab_by_slab_equal_the_whole_grid_dilation(slab):
     assert list(band_voxels(np.zeros((0, 3), np.int64), shape, radius)) == []
     with pytest.raises(ValueError, match="multiple of the tile"):
         list(band_voxels(occupied, shape, radius, slab=12, tile=8))
+
+
+@pytest.mark.parametrize("normals", [True, False])
+def test_the_same_volume_for_one_and_two_threads(monkeypatch, normals):
+    """The slabs are filled on threads: every voxel is computed alone, so the values do not
+    depend on the thread count (a grid of several slabs, with and without normals)."""
+    from rio3d.volumes.tsdf import SLAB, sample_mesh_surface
+
+    v, f = _two_boxes()
+    pts, nrm = sample_mesh_surface(v, f, 0.01)
+    out = []
+    for n in ("1", "2"):
+        monkeypatch.setenv("OMP_NUM_THREADS", n)
+        vol = tsdf_from_points(pts, nrm if normals else None, 0.01875, 0.05625, spacing=0.01)
+        out.append(vol)
+    assert out[0].shape[0] > 3 * SLAB
+    np.testing.assert_array_equal(out[0].tsdf, out[1].tsdf)
+    np.testing.assert_array_equal(out[0].weight, out[1].weight)
+    assert (out[0].weight > 0).sum() > 10000

@@ -8,6 +8,7 @@ Harris response.
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import partial
@@ -18,7 +19,7 @@ import open3d as o3d
 
 from rio3d.geometry.icp import vertex_normals
 from rio3d.utils.config import check_choice
-from rio3d.utils.threads import tree_query
+from rio3d.utils.threads import thread_count, tree_query
 from rio3d.volumes.keypoints import HarrisConfig, harris_response
 from rio3d.volumes.tsdf import TSDFVolume, tsdf_from_mesh, tsdf_from_points
 
@@ -298,31 +299,63 @@ class SceneGeometry:
             self._response = None
             self.volume_cache.clear()
 
+    def prepare_volumes(self, voxel_sizes) -> None:
+        """Build the volumes of ``voxel_sizes`` that are not built yet, at the same time on
+        threads where there are several (each is built alone, with the values
+        :meth:`volume` gives: the serial parts of one overlap the other's)."""
+        todo = sorted({round(float(v), 6) for v in voxel_sizes} - set(self._volumes))
+        if len(todo) < 2 or thread_count() < 2 or self.sequence is not None:
+            for v in todo:
+                self.volume(v)
+            return
+        if self.faces is None:
+            self.vertex_normals()  # (computed once, before the threads read it)
+        built: dict[float, TSDFVolume] = {}
+        errors: list[BaseException] = []
+
+        def build(v: float) -> None:
+            try:
+                built[v] = self._build_volume(v)
+            except BaseException as e:  # (raised again on the calling thread)
+                errors.append(e)
+
+        workers = [threading.Thread(target=build, args=(v,)) for v in todo]
+        for w in workers:
+            w.start()
+        for w in workers:
+            w.join()
+        if errors:
+            raise errors[0]
+        for v in todo:  # (in order: the same dictionary as one at a time)
+            self._volumes[v] = built[v]
+
     def volume(self, voxel_size: float) -> TSDFVolume:
         """The TSDF volume at one voxel size (computed once), over the whole scan or the
         region of :meth:`restrict_volumes`."""
         key = round(float(voxel_size), 6)
         if key not in self._volumes:
-            trunc = self.cfg.truncation_voxels * voxel_size
-            lo, hi = self.bounds
-            region = self._region
-            near = None if self._near is None else (self._near, patch_reach(voxel_size))
-            if self.sequence is not None:  # (fused over the box)
-                from rio3d.volumes.fusion import fuse_sequence
-
-                with self.sequence.sequence() as seq:
-                    self._volumes[key] = fuse_sequence(
-                        seq, voxel_size, trunc, (lo, hi) if region is None else region)
-            elif self.faces is not None:
-                self._volumes[key] = tsdf_from_mesh(self.vertices, self.faces, voxel_size,
-                                                    trunc, (lo, hi), region, near)
-            else:
-                spacing = mean_spacing(self.vertices)
-                self._volumes[key] = tsdf_from_points(self.vertices, self.vertex_normals(),
-                                                      voxel_size, trunc, (lo, hi),
-                                                      spacing=min(spacing, voxel_size),
-                                                      region=region, near=near)
+            self._volumes[key] = self._build_volume(key)
         return self._volumes[key]
+
+    def _build_volume(self, voxel_size: float) -> TSDFVolume:
+        """The volume at one voxel size over the whole scan or the restricted region."""
+        trunc = self.cfg.truncation_voxels * voxel_size
+        lo, hi = self.bounds
+        region = self._region
+        near = None if self._near is None else (self._near, patch_reach(voxel_size))
+        if self.sequence is not None:  # (fused over the box)
+            from rio3d.volumes.fusion import fuse_sequence
+
+            with self.sequence.sequence() as seq:
+                return fuse_sequence(seq, voxel_size, trunc,
+                                     (lo, hi) if region is None else region)
+        if self.faces is not None:
+            return tsdf_from_mesh(self.vertices, self.faces, voxel_size, trunc, (lo, hi),
+                                  region, near)
+        spacing = mean_spacing(self.vertices)
+        return tsdf_from_points(self.vertices, self.vertex_normals(), voxel_size, trunc,
+                                (lo, hi), spacing=min(spacing, voxel_size), region=region,
+                                near=near)
 
     def response(self) -> np.ndarray:
         """The Harris response on the keypoint grid (computed once)."""

@@ -16,7 +16,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from rio3d.geometry.icp import corner_sums
-from rio3d.utils.threads import tree_query
+from rio3d.utils.threads import thread_count, thread_pool
 
 
 @dataclass
@@ -281,9 +281,10 @@ def tsdf_from_points(points: np.ndarray, normals: np.ndarray | None, voxel_size:
     weight = np.zeros(shape, np.float32)
     keep = None if near is None else near_blocks(near[0], near[1], origin + i0 * voxel_size,
                                                  shape, voxel_size, QUERY_TILE)
-    for ijk in band_voxels(base, shape, band + 0.5, keep=keep):
+    def fill(ijk: np.ndarray) -> None:
+        """The values of the band voxels ``ijk`` (of one slab: no other call writes them)."""
         centres = origin + (ijk + i0) * voxel_size  # as the whole grid computes them
-        dist, nn = tree_query(tree, centres, distance_upper_bound=truncation * 1.5)
+        dist, nn = tree.query(centres, workers=1, distance_upper_bound=truncation * 1.5)
         ok = np.isfinite(dist)
         d = dist[ok]
         if nrm is not None:
@@ -303,6 +304,22 @@ def tsdf_from_points(points: np.ndarray, normals: np.ndarray | None, voxel_size:
         flat = np.ravel_multi_index(tuple(ijk[ok].T), shape)  # one index per voxel: faster
         tsdf.reshape(-1)[flat] = np.clip(d / truncation, -1, 1)
         weight.reshape(-1)[flat] = 1.0
+
+    slabs = band_voxels(base, shape, band + 0.5, keep=keep)
+    threads = thread_count()
+    if threads <= 1:
+        for ijk in slabs:
+            fill(ijk)
+    else:
+        # a slab's voxels are filled on the pool's threads while this one finds the next
+        # slab's (each voxel is computed alone: the same values for any thread count)
+        pending: list = []
+        for ijk in slabs:
+            pending.append(thread_pool(threads).submit(fill, ijk))
+            while len(pending) > threads:
+                pending.pop(0).result()
+        for f in pending:
+            f.result()
     return TSDFVolume(tsdf, origin + i0 * voxel_size, voxel_size, truncation, weight)
 
 
