@@ -41,7 +41,9 @@ d.compute(SceneGeometry(G.vertices[:2000], None), G.vertices[:8])  # warm the li
 t = time.perf_counter()
 vol = 0.0
 if learned:
-    for v in {0.01875, 0.0375}:
+    if hasattr(G, "prepare_volumes"):  # both at once, as the learned descriptors build them
+        G.prepare_volumes((0.01875, 0.0375))
+    for v in (0.01875, 0.0375):
         G.volume(v)
     vol = time.perf_counter() - t
 f = d.compute(G, kp)

@@ -8,7 +8,8 @@ For the references of the first ``--pairs`` pairs of ROOT: both grids (1.875 and
 over the whole scan, then restricted to the rigid entries' points with
 ``SceneGeometry.restrict_volumes``, over their box alone (``near=False``, widened by its
 margin) and near them (the default: only the voxels within each grid's patch reach), each
-from a fresh ``SceneGeometry`` (the first of them, the whole scan's, also reads the mesh);
+from a fresh ``SceneGeometry`` (both grids at once, ``prepare_volumes``, as the learned
+descriptors build them) (the first of them, the whole scan's, also reads the mesh);
 the voxels computed (observed) as a share of the whole volumes'. Also checks that each
 restricted volume equals the whole one: the box away from its faces, and near the points
 at every voxel it computed.
@@ -56,6 +57,8 @@ def main(argv=None) -> int:
             g = SceneGeometry.from_scan(ref)
             if how != "whole":
                 g.restrict_volumes(pts, near=how == "near")
+            if hasattr(g, "prepare_volumes"):  # (as the learned descriptors build them)
+                g.prepare_volumes((0.01875, 0.0375))
             vols.append([g.volume(v) for v in (0.01875, 0.0375)])
             secs.append(time.perf_counter() - t)
         equal = True
