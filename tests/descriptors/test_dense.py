@@ -56,9 +56,12 @@ def test_dense_equals_patches_at_the_lattice_points(method):
     assert not np.allclose(exact, want, atol=1e-5)
 
 
-def test_front_map_is_kept_and_extended():
+def test_front_map_is_kept_and_extended(monkeypatch):
     """Later calls on the same scene reuse the tiles computed before and compute the others:
     the result equals that of one call on a fresh scene."""
+    import rio3d.descriptors.dense as dense
+
+    monkeypatch.setattr(dense, "BOX_VOXELS", 0)  # tiles always (no box computed alone)
     pts = surface_points(room(), 60, seed=1)
     d = random_descriptor("rio")
     scene = room()
@@ -116,3 +119,71 @@ def test_unknown_evaluation():
     with pytest.raises(UsageError, match="evaluation"):
         random_descriptor("rio", evaluation="sparse")
 
+
+
+def test_a_box_of_few_patches_equals_the_tiles(monkeypatch):
+    """The patches of one object are computed as one box of the front, not kept; the
+    features are the tiles' (up to float rounding) and those per patch."""
+    import rio3d.descriptors.dense as dense
+
+    scene = room()
+    obj = scene.vertices[scene.vertices[:, 0] > 0.7]  # the cube and the table's end
+    pts = obj[np.random.default_rng(4).choice(len(obj), 25)]
+    d = random_descriptor("rio")
+    calls = {"box": 0, "tiles": 0}
+    box, tiles = dense.FrontMap._box, dense.FrontMap._compute_tiles
+
+    def count_box(self, lo, n):
+        calls["box"] += 1
+        return box(self, lo, n)
+
+    def count_tiles(self, todo):
+        calls["tiles"] += len(todo) > 0
+        return tiles(self, todo)
+
+    monkeypatch.setattr(dense.FrontMap, "_box", count_box)
+    monkeypatch.setattr(dense.FrontMap, "_compute_tiles", count_tiles)
+    got = d.compute(scene, pts)
+    assert calls == {"box": 2, "tiles": 0}  # one box per scale
+    assert not any(scene.volume_cache[k].done.any() for k in scene.volume_cache
+                   if k[0] == "dense-front")
+    monkeypatch.setattr(dense, "BOX_VOXELS", 0)
+    by_tiles = d.compute(room(), pts)
+    assert calls["tiles"] == 2
+    np.testing.assert_allclose(got, by_tiles, atol=1e-5)
+    want = random_descriptor("rio", "patch").compute(room(), lattice_points(pts))
+    np.testing.assert_allclose(got, want, atol=1e-5)
+
+
+def test_turned_starts_are_the_turned_crops():
+    from rio3d.descriptors.dense import turned_starts
+
+    a = np.random.default_rng(0).random((7, 9, 4))
+    starts = np.array([[1, 2, 0], [3, 0, 1], [4, 6, 1]])
+    for q in range(5):
+        moved, shape = turned_starts(starts, a.shape, 3, q)
+        turned = np.rot90(a, q, (0, 1))
+        assert turned.shape == shape
+        for (x, y, z), (u, v, w) in zip(starts, moved, strict=True):
+            np.testing.assert_array_equal(np.rot90(a[x:x + 3, y:y + 3, z:z + 3], q, (0, 1)),
+                                          turned[u:u + 3, v:v + 3, w:w + 3])
+
+
+@pytest.mark.parametrize("method", ["rio", "rio-60", "rio-120"])
+def test_dense_turned_features_equal_the_turned_patches(method):
+    """Densely, each turn is a front map of the turned volume; its features are those of
+    the turned patches at the lattice points, and turning by 0 is compute()."""
+    scene = room()
+    pts = surface_points(scene, 30, seed=5)
+    d = random_descriptor(method)
+    got = d.compute_turned(scene, pts, [0, 1, 2, 3, 5])
+    want = random_descriptor(method, "patch").compute_turned(room(), lattice_points(pts),
+                                                              [0, 1, 2, 3, 1])
+    for g, w in zip(got, want, strict=True):
+        np.testing.assert_allclose(g, w, atol=1e-5)
+    np.testing.assert_array_equal(got[0], d.compute(room(), pts))
+    # a turned patch is another feature (random weights: near one another, but far more
+    # than the rounding)
+    assert np.abs(got[1] - got[0]).max() > 1e-4
+    turned = {k[-1] for k in scene.volume_cache if k[0] == "dense-front" and len(k) == 5}
+    assert turned == {1, 2, 3}

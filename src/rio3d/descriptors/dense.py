@@ -35,6 +35,11 @@ TILE = 32
 GROUP = 4
 """Tiles per call of the network's front."""
 
+BOX_VOXELS = 96 ** 3
+"""The most input voxels of a box computed in one call (:meth:`FrontMap.prepared`): its
+activations take about 30 bytes a voxel at the CPU widths, so this bounds them near 30 MB;
+larger boxes go by tiles."""
+
 
 @dataclass
 class FrontMap:
@@ -45,13 +50,16 @@ class FrontMap:
         encoder: the encoder whose front this is.
         volume: the padded volume (or its pair-averaged variant) the patches are cut from.
         step: voxels between the first voxels of neighbouring lattice patches (1 or 2).
-        phase: the first voxels' index modulo ``step``.
+        phase: the first voxels' index modulo ``step``, in the turned volume.
+        turn: quarter turns of the volume about the vertical (``torch.rot90(volume, turn,
+            (0, 1))``) before the front runs over it: the map of the turned patches.
     """
 
     encoder: SingleScaleEncoder
     volume: torch.Tensor
     step: int
     phase: tuple[int, int, int]
+    turn: int = 0
     cells: np.ndarray = field(init=False)
     done: np.ndarray = field(init=False)
 
@@ -61,18 +69,85 @@ class FrontMap:
         self.spacing = 2 * self.dil  # map cells between a front's cells
         self.extent = (self.side - 1) * self.spacing + 1
         res = self.encoder.resolution
-        shape = np.array(self.volume.shape)
+        shape = np.array(self.array.shape)
         n = (shape - res - np.array(self.phase)) // self.step + self.extent
         tiles = -(-n // TILE)
         self.cells = np.zeros((*(tiles * TILE), self.encoder.front_channels), np.float32)
         self.done = np.zeros(tuple(tiles), bool)
 
+    @property
+    def array(self) -> np.ndarray:
+        """The (turned) volume the front runs over: a view of ``volume``, not a copy."""
+        vol = self.volume.numpy()
+        return np.rot90(vol, self.turn, (0, 1)) if self.turn % 4 else vol
+
     def index(self, starts: np.ndarray) -> np.ndarray:
-        """Map cells of the patches whose first voxels are ``starts (N, 3)``."""
+        """Map cells of the patches whose first voxels are ``starts (N, 3)`` (in
+        ``volume``)."""
         return (starts - np.array(self.phase)) // self.step
+
+    def cells_of(self, sampler: PatchSampler, points: np.ndarray) -> np.ndarray | None:
+        """The map cells of lattice ``points`` of ``sampler`` (the sampler this map was made
+        for), or None where their patches are not crops of this map's volume at its phase
+        (then dense evaluation would not be exact)."""
+        plan = sampler.lattice_crops(points)
+        if plan is None or plan[0] is not self.volume:
+            return None
+        starts = plan[1]
+        if self.turn % 4:
+            starts, _ = turned_starts(starts, tuple(self.volume.shape), sampler.res,
+                                      self.turn)
+        if (starts % self.step != np.array(self.phase)).any():
+            return None
+        return self.index(starts)
+
+    @property
+    def halo(self) -> int:
+        """Map cells a block of the front's input needs beyond its output: two 3x3x3
+        convolutions and the pooling, at the map's dilation."""
+        return 5 * self.dil
+
+    def prepared(self, cells: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The fronts starting at map cells ``cells (N, 3)`` ready to cut
+        (:meth:`fronts`): ``(array of map cells (X, Y, Z, C), the cells' places in it)``.
+
+        Where the box of map cells those fronts cover reads fewer input voxels than the
+        tiles still to compute over them (the patches of one object: a box of the object
+        and one patch around it, where the tiles cover several tile sides), the box is
+        computed alone in one call of the network's front and not kept; else the tiles are
+        computed (:meth:`ensure`) and kept for later calls. Both give the same fronts, up
+        to float rounding (the kernels' summation order may depend on the block)."""
+        lo = cells.min(axis=0)
+        n = cells.max(axis=0) - lo + self.extent
+        box = np.prod(self.step * (n + self.halo - 1) + 2, dtype=np.float64)
+        tile = float(self.step * (TILE + self.halo - 1) + 2) ** 3
+        todo = self._todo(cells)
+        if box <= min(len(todo) * tile, BOX_VOXELS):
+            return self._box(lo, n), cells - lo
+        self._compute_tiles(todo)
+        return self.cells, cells
+
+    def _box(self, lo: np.ndarray, n: np.ndarray) -> np.ndarray:
+        """The front's map cells ``lo`` to ``lo + n`` (exclusive), in one call."""
+        vol = self.array
+        span = self.step * (n + self.halo - 1) + 2
+        block = np.ones((1, 1, *(int(x) for x in span)), np.float32)  # outside: unobserved
+        a = np.array(self.phase) + self.step * lo  # first input voxel
+        b = np.minimum(a + span, vol.shape)
+        if (b > a).all():
+            block[0, 0, :b[0] - a[0], :b[1] - a[1], :b[2] - a[2]] = \
+                vol[a[0]:b[0], a[1]:b[1], a[2]:b[2]]
+        with torch.inference_mode():
+            out = self.encoder.front(torch.from_numpy(block).to(device_of(self.encoder)),
+                                     self.step)
+        return out[0].permute(1, 2, 3, 0).float().cpu().numpy()
 
     def ensure(self, cells: np.ndarray) -> None:
         """Compute the tiles that the fronts starting at map cells ``cells (N, 3)`` cover."""
+        self._compute_tiles(self._todo(cells))
+
+    def _todo(self, cells: np.ndarray) -> np.ndarray:
+        """The tiles not yet computed that the fronts starting at ``cells`` cover."""
         lo = cells // TILE
         hi = (cells + self.extent - 1) // TILE
         need = np.zeros_like(self.done)
@@ -81,12 +156,14 @@ class FrontMap:
                 for dz in range(int((hi - lo)[:, 2].max()) + 1):
                     t = np.minimum(lo + [dx, dy, dz], hi)
                     need[t[:, 0], t[:, 1], t[:, 2]] = True
-        todo = np.argwhere(need & ~self.done)
+        return np.argwhere(need & ~self.done)
+
+    def _compute_tiles(self, todo: np.ndarray) -> None:
+        """Compute the tiles ``todo (T, 3)`` and keep them."""
         if len(todo) == 0:
             return
-        vol = self.volume.numpy()
-        halo = 5 * self.dil  # two 3x3x3 convolutions and the pooling
-        span = self.step * (TILE + halo - 1) + 2  # the stem's 2x2x2 kernel
+        vol = self.array
+        span = self.step * (TILE + self.halo - 1) + 2  # the stem's 2x2x2 kernel
         # tiles go GROUP at a time: PyTorch runs small convolutions on a path about ten
         # times slower than its oneDNN one, which it takes for larger inputs only
         block = np.ones((GROUP, 1, span, span, span), np.float32)
@@ -108,12 +185,14 @@ class FrontMap:
                     self.cells[c[0]:c[0] + TILE, c[1]:c[1] + TILE, c[2]:c[2] + TILE] = out[i]
                     self.done[tuple(t)] = True
 
-    def fronts(self, cells: np.ndarray) -> torch.Tensor:
+    def fronts(self, cells: np.ndarray, src: np.ndarray | None = None) -> torch.Tensor:
         """The fronts of the patches starting at map cells ``cells (N, 3)``:
-        ``(N, C, S, S, S)``, cut from tiles that :meth:`ensure` has computed."""
+        ``(N, C, S, S, S)``, cut from tiles that :meth:`ensure` has computed, or from
+        ``src``, the array :meth:`prepared` gave for them (``cells`` then their places
+        in it)."""
         s, d = self.side, self.spacing
-        out = np.empty((len(cells), s, s, s, self.cells.shape[-1]), np.float32)
-        src = self.cells
+        src = self.cells if src is None else src
+        out = np.empty((len(cells), s, s, s, src.shape[-1]), np.float32)
         order = locality_order(cells)
 
         def work(part: range) -> None:
@@ -125,19 +204,38 @@ class FrontMap:
         return torch.from_numpy(out).permute(0, 4, 1, 2, 3)
 
 
-def front_map(encoder: SingleScaleEncoder, sampler: PatchSampler, points: np.ndarray
-              ) -> tuple[FrontMap, np.ndarray] | None:
-    """A new front map of ``encoder`` over the sampler's volume, and the map cells of
-    lattice ``points``; None where their patches are not plain crops at a step of 1 or 2
-    voxels (then dense evaluation would not be exact)."""
+def turned_starts(starts: np.ndarray, shape: tuple[int, ...], side: int, turn: int
+                  ) -> tuple[np.ndarray, tuple[int, int, int]]:
+    """Where the crops of side ``side`` starting at voxels ``starts (N, 3)`` of a volume of
+    ``shape`` lie once the volume is turned by ``turn`` quarter turns about its last axis
+    (``torch.rot90(volume, turn, (0, 1))``): the crops of the turned volume that equal the
+    turned crops (``torch.rot90(crop, turn, (0, 1))``), and the turned volume's shape."""
+    s = np.array(starts, np.int64).reshape(-1, 3)
+    x, y, z = (int(n) for n in shape)
+    for _ in range(int(turn) % 4):
+        # one quarter turn: element (i, j) of the turned array is element (j, Y - 1 - i)
+        s = np.stack([y - side - s[:, 1], s[:, 0], s[:, 2]], axis=1)
+        x, y = y, x
+    return s, (x, y, z)
+
+
+def front_map(encoder: SingleScaleEncoder, sampler: PatchSampler, points: np.ndarray,
+              turn: int = 0) -> tuple[FrontMap, np.ndarray] | None:
+    """A new front map of ``encoder`` over the sampler's volume, turned by ``turn`` quarter
+    turns about the vertical (the map of patches turned as
+    :meth:`~rio3d.descriptors.learned.LearnedDescriptor.compute_turned` turns them), and
+    the map cells of lattice ``points``; None where their patches are not plain crops at a
+    step of 1 or 2 voxels (then dense evaluation would not be exact)."""
     plan = sampler.lattice_crops(points)
     step = int(round(LATTICE / sampler.volume.voxel_size))
     if plan is None or step not in (1, 2) or abs(step * sampler.volume.voxel_size
                                                  - LATTICE) > 1e-9:
         return None
     vol, starts = plan
+    if turn % 4:
+        starts, _ = turned_starts(starts, tuple(vol.shape), sampler.res, turn)
     phase = starts[0] % step
     if (starts % step != phase).any():
         return None
-    fmap = FrontMap(encoder, vol, step, tuple(int(x) for x in phase))
+    fmap = FrontMap(encoder, vol, step, tuple(int(x) for x in phase), turn % 4)
     return fmap, fmap.index(starts)

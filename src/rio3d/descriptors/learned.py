@@ -174,57 +174,58 @@ class LearnedDescriptor:
         p = check_points(points)
         qs = [int(q) % 4 for q in quarter_turns]
         turned = sorted({q for q in qs if q})
-        at = lattice_points(p) if self.dense and len(p) else p
-        feats = dict(zip(turned, self._compute_patches(scene, at, turned), strict=True)) \
-            if turned else {}
+        if self.dense and len(p):  # a front map of the turned volume per turn
+            feats = {q: self._compute_dense(scene, p, q) for q in turned}
+        else:
+            feats = dict(zip(turned, self._compute_patches(scene, p, turned), strict=True)) \
+                if turned else {}
         if 0 in qs:  # no turn: exactly what compute() gives
             feats[0] = self.compute(scene, p)
         return [feats[q] for q in qs]
 
     @torch.inference_mode()
-    def _compute_dense(self, scene: SceneGeometry, p: np.ndarray) -> np.ndarray:
-        """Features at the lattice points nearest ``p``, each distinct one computed once."""
+    def _compute_dense(self, scene: SceneGeometry, p: np.ndarray, turn: int = 0
+                       ) -> np.ndarray:
+        """Features at the lattice points nearest ``p``, each distinct one computed once,
+        with the patches turned by ``turn`` quarter turns (as :meth:`compute_turned`)."""
         lattice, inverse = np.unique(lattice_points(p), axis=0, return_inverse=True)
         inverse = inverse.reshape(-1)
         samplers = self.samplers(scene)
         cells = []
         for scale, encoder, sampler in zip(self.config.scales, self.net.encoders, samplers,
                                            strict=True):
-            found = self._front_map(scene, scale, encoder, sampler, lattice)
+            found = self._front_map(scene, scale, encoder, sampler, lattice, turn)
             if found is None:  # not exact here (a volume off the lattice): per patch
-                return self._compute_patches(scene, lattice, [0])[0][inverse]
+                return self._compute_patches(scene, lattice, [turn])[0][inverse]
             cells.append(found)
         self.net.eval()
         dev = device_of(self.net)
         out = np.zeros((len(lattice), self.dim), np.float32)
-        for fmap, c in cells:
-            fmap.ensure(c)
+        ready = [fmap.prepared(c) for fmap, c in cells]
         order = locality_order(np.floor(lattice / LATTICE))
         step = 4 * self.batch_size
         for s in range(0, len(lattice), step):
             rows = order[s:s + step]
-            z = [enc.back(fmap.fronts(c[rows]).to(dev))
-                 for enc, (fmap, c) in zip(self.net.encoders, cells, strict=True)]
+            z = [enc.back(fmap.fronts(c[rows], src).to(dev))
+                 for enc, (fmap, _), (src, c) in zip(self.net.encoders, cells, ready,
+                                                      strict=True)]
             out[rows] = self.net.head(torch.cat(z, dim=1)).float().cpu().numpy()
         return out[inverse]
 
     def _front_map(self, scene: SceneGeometry, scale: float, encoder, sampler,
-                   lattice: np.ndarray):
-        """The scene's front map of one encoder (made once, kept on the scene) and the map
-        cells of the lattice points; None where dense evaluation is not exact."""
-        key = ("dense-front", self.name, id(self.net), scale)
+                   lattice: np.ndarray, turn: int = 0):
+        """The scene's front map of one encoder, over the volume turned by ``turn`` quarter
+        turns (made once, kept on the scene), and the map cells of the lattice points; None
+        where dense evaluation is not exact."""
+        key = ("dense-front", self.name, id(self.net), scale) + ((turn,) if turn else ())
         fmap = scene.volume_cache.get(key)
         if fmap is None or fmap.encoder is not encoder:  # (an id reused by another network)
-            found = front_map(encoder, sampler, lattice)
+            found = front_map(encoder, sampler, lattice, turn)
             if found is not None:
                 scene.volume_cache[key] = found[0]
             return found
-        plan = sampler.lattice_crops(lattice)
-        if plan is None or plan[0] is not fmap.volume:
-            return None
-        if (plan[1] % fmap.step != np.array(fmap.phase)).any():
-            return None
-        return fmap, fmap.index(plan[1])
+        cells = fmap.cells_of(sampler, lattice)
+        return None if cells is None else (fmap, cells)
 
     @torch.inference_mode()
     def _compute_patches(self, scene: SceneGeometry, p: np.ndarray,
