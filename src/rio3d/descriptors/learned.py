@@ -168,9 +168,11 @@ class LearnedDescriptor:
         if the scan were turned the other way about each point. A patch's samples lie on a
         grid symmetric about its centre, so a quarter turn maps samples onto samples and the
         turned patch is exact (``torch.rot90``; the same samples as a patch sampled along
-        axes turned by ``-90 * q`` degrees). Each patch is sampled once for all the turns.
-        With dense evaluation the points are described at their lattice points, as
-        :meth:`compute` describes them."""
+        axes turned by ``-90 * q`` degrees). Per patch, each patch is sampled once for all
+        the turns. With dense evaluation the points are described at their lattice points,
+        as :meth:`compute` describes them, each turn through a front map of the volume
+        turned the same way (:func:`~rio3d.descriptors.dense.front_map`): the same features
+        as the turned patches there, up to float rounding."""
         p = check_points(points)
         qs = [int(q) % 4 for q in quarter_turns]
         turned = sorted({q for q in qs if q})
