@@ -242,12 +242,18 @@ def test_keypoint_colours_of_the_described_rows_only():
     assert np.isnan(np.delete(part, rows, axis=0)).all()
 
 
-def test_described_rows_of_a_learned_rescan_restrict_its_volumes_only():
+def test_described_rows_of_a_learned_rescan_restrict_its_volumes_only(monkeypatch):
     """With some rows described, a learned descriptor builds the rescan's volumes only
-    around them and gives the features of the whole rescan's volumes; FPFH leaves them."""
+    around them and gives the features of the whole rescan's volumes; FPFH leaves them.
+    (The fronts go by tiles both ways here, so that the features are equal to the bit: a
+    box of the few rows' fronts, the default for them, equals the tiles up to rounding,
+    tests/descriptors/test_dense.py.)"""
     import torch
 
+    import rio3d.descriptors.dense as dense
     from rio3d.descriptors.learned import LearnedDescriptor
+
+    monkeypatch.setattr(dense, "BOX_VOXELS", 0)
     from rio3d.models.networks import NetConfig, build_network
 
     ncfg = NetConfig.for_method("rio")
