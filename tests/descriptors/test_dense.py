@@ -90,8 +90,12 @@ def test_duplicates_and_order():
     np.testing.assert_allclose(d.compute(room(), pts[perm]), f[:30][perm], atol=1e-6)
 
 
-def test_same_result_for_one_and_two_threads():
+@pytest.mark.parametrize("spread", ["room", "object"])
+def test_same_result_for_one_and_two_threads(spread):
+    """By tiles (points over the room) and as one box (one object's points)."""
     pts = surface_points(room(), 50, seed=3)
+    if spread == "object":
+        pts = pts[pts[:, 0] > 0.7]
     d = random_descriptor("rio")
     before = torch.get_num_threads()
     try:
