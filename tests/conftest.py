@@ -126,6 +126,24 @@ def _own_user_cache(tmp_path_factory):
         os.environ["RIO3D_CACHE"] = old
 
 
+@pytest.fixture(autouse=True)
+def _thread_variables_as_they_were():
+    """Each test starts with the thread-count variables of the session (``OMP_NUM_THREADS``,
+    ``MKL_NUM_THREADS``, ``OPENBLAS_NUM_THREADS``): code run in-process may set them
+    (``--threads``), and workers spawned by a later test would inherit them."""
+    import os
+
+    from rio3d.utils.threads import _VARIABLES
+
+    saved = {var: os.environ.get(var) for var in _VARIABLES}
+    yield
+    for var, value in saved.items():
+        if value is None:
+            os.environ.pop(var, None)
+        else:
+            os.environ[var] = value
+
+
 @pytest.fixture
 def toy(tmp_path: Path) -> Toy:
     return build_toy(tmp_path / "toy")

@@ -80,15 +80,21 @@ def test_workers_share_the_cores_out(monkeypatch):
     environment is left as it was."""
     from rio3d.utils import threads
 
-    monkeypatch.delenv("OMP_NUM_THREADS", raising=False)
+    def unset() -> None:  # every variable a thread count is read from (PyTorch reads
+        # MKL_NUM_THREADS over OMP_NUM_THREADS: one left by the caller's shell would count)
+        for var in threads._VARIABLES:
+            monkeypatch.delenv(var, raising=False)
+
+    unset()
     monkeypatch.setattr(threads, "_cores", lambda: 4)
     assert threads.worker_threads(2) == 2 and threads.worker_threads(8) == 1
     monkeypatch.undo()
-    monkeypatch.delenv("OMP_NUM_THREADS", raising=False)
+    unset()
     want = max(1, threads._cores() // 2)
     out = list(parallel_map(thread_settings, [0, 1], workers=2))
     assert out == [(str(want), want)] * 2
-    assert "OMP_NUM_THREADS" not in os.environ
-    monkeypatch.setenv("OMP_NUM_THREADS", "1")
+    assert not any(var in os.environ for var in threads._VARIABLES)
+    for var in threads._VARIABLES:  # a count chosen as set_threads(1) chooses it
+        monkeypatch.setenv(var, "1")
     assert threads.worker_threads(2) is None
     assert list(parallel_map(thread_settings, [0, 1], workers=2)) == [("1", 1)] * 2
