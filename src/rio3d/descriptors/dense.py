@@ -36,15 +36,17 @@ GROUP = 4
 """Tiles per call of the network's front."""
 
 BOX_VOXELS = 96 ** 3
-"""The most input voxels of a box computed in one call (:meth:`FrontMap.prepared`): its
-activations take about 30 bytes a voxel at the CPU widths, so this bounds them near 30 MB;
-larger boxes go by tiles."""
+"""The most input voxels of a box computed in one call (:meth:`FrontMap.prepared`): at the
+CPU widths its activations (8 channels of float32, a few layers alive at once) take about
+a hundred bytes an input voxel, so this bounds them near 90 MB; larger boxes go by
+tiles."""
 
 
 @dataclass
 class FrontMap:
     """The front of one encoder over one scan's volume at one patch scale, computed tile by
-    tile as keypoints need it.
+    tile as keypoints need it (and kept), or for a few close patches as one box
+    (:meth:`prepared`).
 
     Attributes:
         encoder: the encoder whose front this is.
@@ -82,8 +84,8 @@ class FrontMap:
         return np.rot90(vol, self.turn, (0, 1)) if self.turn % 4 else vol
 
     def index(self, starts: np.ndarray) -> np.ndarray:
-        """Map cells of the patches whose first voxels are ``starts (N, 3)`` (in
-        ``volume``)."""
+        """Map cells of the patches whose first voxels are ``starts (N, 3)`` (in the turned
+        volume, :attr:`array`)."""
         return (starts - np.array(self.phase)) // self.step
 
     def cells_of(self, sampler: PatchSampler, points: np.ndarray) -> np.ndarray | None:
