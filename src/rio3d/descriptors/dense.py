@@ -116,8 +116,8 @@ class FrontMap:
         Where the box of map cells those fronts cover reads fewer input voxels than the
         tiles still to compute over them (the patches of one object: a box of the object
         and one patch around it, where the tiles cover several tile sides), the box is
-        computed alone in one call of the network's front and not kept; else the tiles are
-        computed (:meth:`ensure`) and kept for later calls. Both give the same fronts, up
+        computed alone in one call of the network's front and not kept; else the tiles still
+        missing are computed and kept for later calls. Both give the same fronts, up
         to float rounding (the kernels' summation order may depend on the block)."""
         lo = cells.min(axis=0)
         n = cells.max(axis=0) - lo + self.extent
@@ -129,24 +129,25 @@ class FrontMap:
         self._compute_tiles(todo)
         return self.cells, cells
 
+    def _input_into(self, block: np.ndarray, first: np.ndarray) -> None:
+        """The front's input for the map cells from ``first`` on, into ``block`` (filled
+        with 1 by the caller: what lies beyond the volume stays unobserved)."""
+        vol = self.array
+        a = np.array(self.phase) + self.step * first  # first input voxel
+        b = np.minimum(a + block.shape, vol.shape)
+        if (b > a).all():
+            block[:b[0] - a[0], :b[1] - a[1], :b[2] - a[2]] = \
+                vol[a[0]:b[0], a[1]:b[1], a[2]:b[2]]
+
     def _box(self, lo: np.ndarray, n: np.ndarray) -> np.ndarray:
         """The front's map cells ``lo`` to ``lo + n`` (exclusive), in one call."""
-        vol = self.array
         span = self.step * (n + self.halo - 1) + 2
-        block = np.ones((1, 1, *(int(x) for x in span)), np.float32)  # outside: unobserved
-        a = np.array(self.phase) + self.step * lo  # first input voxel
-        b = np.minimum(a + span, vol.shape)
-        if (b > a).all():
-            block[0, 0, :b[0] - a[0], :b[1] - a[1], :b[2] - a[2]] = \
-                vol[a[0]:b[0], a[1]:b[1], a[2]:b[2]]
+        block = np.ones((1, 1, *(int(x) for x in span)), np.float32)
+        self._input_into(block[0, 0], lo)
         with torch.inference_mode():
             out = self.encoder.front(torch.from_numpy(block).to(device_of(self.encoder)),
                                      self.step)
         return out[0].permute(1, 2, 3, 0).float().cpu().numpy()
-
-    def ensure(self, cells: np.ndarray) -> None:
-        """Compute the tiles that the fronts starting at map cells ``cells (N, 3)`` cover."""
-        self._compute_tiles(self._todo(cells))
 
     def _todo(self, cells: np.ndarray) -> np.ndarray:
         """The tiles not yet computed that the fronts starting at ``cells`` cover."""
@@ -164,7 +165,6 @@ class FrontMap:
         """Compute the tiles ``todo (T, 3)`` and keep them."""
         if len(todo) == 0:
             return
-        vol = self.array
         span = self.step * (TILE + self.halo - 1) + 2  # the stem's 2x2x2 kernel
         # tiles go GROUP at a time: PyTorch runs small convolutions on a path about ten
         # times slower than its oneDNN one, which it takes for larger inputs only
@@ -175,11 +175,7 @@ class FrontMap:
                 group = todo[g:g + GROUP]
                 block.fill(1.0)  # outside the volume (and unused slots): unobserved
                 for i, t in enumerate(group):
-                    a = np.array(self.phase) + self.step * t * TILE  # first input voxel
-                    b = np.minimum(a + span, vol.shape)
-                    if (b > a).all():
-                        block[i, 0, :b[0] - a[0], :b[1] - a[1], :b[2] - a[2]] = \
-                            vol[a[0]:b[0], a[1]:b[1], a[2]:b[2]]
+                    self._input_into(block[i, 0], t * TILE)
                 out = self.encoder.front(torch.from_numpy(block).to(dev), self.step)
                 out = out.permute(0, 2, 3, 4, 1).float().cpu().numpy()
                 for i, t in enumerate(group):
@@ -189,9 +185,8 @@ class FrontMap:
 
     def fronts(self, cells: np.ndarray, src: np.ndarray | None = None) -> torch.Tensor:
         """The fronts of the patches starting at map cells ``cells (N, 3)``:
-        ``(N, C, S, S, S)``, cut from tiles that :meth:`ensure` has computed, or from
-        ``src``, the array :meth:`prepared` gave for them (``cells`` then their places
-        in it)."""
+        ``(N, C, S, S, S)``, cut from ``src``, the array :meth:`prepared` gave for them
+        (``cells`` their places in it; default: the kept tiles)."""
         s, d = self.side, self.spacing
         src = self.cells if src is None else src
         out = np.empty((len(cells), s, s, s, src.shape[-1]), np.float32)

@@ -115,9 +115,7 @@ class LearnedDescriptor:
 
     def samplers(self, scene: SceneGeometry) -> list[PatchSampler]:
         """One patch sampler per scale of the network (kept with the scene's volumes)."""
-        scene.prepare_volumes(VOXEL_OF_SCALE[s] for s in self.config.scales
-                              if ("patches", s, self.config.resolution) not in
-                              scene.volume_cache)
+        scene.prepare_volumes(VOXEL_OF_SCALE[s] for s in self.config.scales)
         out = []
         for s in self.config.scales:
             key = ("patches", s, self.config.resolution)

@@ -8,7 +8,6 @@ Harris response.
 
 from __future__ import annotations
 
-import threading
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import partial
@@ -303,38 +302,30 @@ class SceneGeometry:
         """Build the volumes of ``voxel_sizes`` that are not built yet, at the same time on
         threads where there are several (each is built alone, with the values
         :meth:`volume` gives: the serial parts of one overlap the other's)."""
-        todo = sorted({round(float(v), 6) for v in voxel_sizes} - set(self._volumes))
+        todo = {}  # key -> the voxel size first given for it
+        for v in voxel_sizes:
+            todo.setdefault(_volume_key(v), float(v))
+        for key in self._volumes:
+            todo.pop(key, None)
         if len(todo) < 2 or thread_count() < 2 or self.sequence is not None:
-            for v in todo:
+            for v in todo.values():
                 self.volume(v)
             return
         if self.faces is None:
             self.vertex_normals()  # (computed once, before the threads read it)
-        built: dict[float, TSDFVolume] = {}
-        errors: list[BaseException] = []
+        from concurrent.futures import ThreadPoolExecutor
 
-        def build(v: float) -> None:
-            try:
-                built[v] = self._build_volume(v)
-            except BaseException as e:  # (raised again on the calling thread)
-                errors.append(e)
-
-        workers = [threading.Thread(target=build, args=(v,)) for v in todo]
-        for w in workers:
-            w.start()
-        for w in workers:
-            w.join()
-        if errors:
-            raise errors[0]
-        for v in todo:  # (in order: the same dictionary as one at a time)
-            self._volumes[v] = built[v]
+        # threads of their own: each build waits on the shared pool (its slabs' fills)
+        with ThreadPoolExecutor(len(todo)) as ex:
+            built = list(ex.map(self._build_volume, todo.values()))
+        self._volumes.update(zip(todo, built, strict=True))
 
     def volume(self, voxel_size: float) -> TSDFVolume:
         """The TSDF volume at one voxel size (computed once), over the whole scan or the
         region of :meth:`restrict_volumes`."""
-        key = round(float(voxel_size), 6)
+        key = _volume_key(voxel_size)
         if key not in self._volumes:
-            self._volumes[key] = self._build_volume(key)
+            self._volumes[key] = self._build_volume(float(voxel_size))
         return self._volumes[key]
 
     def _build_volume(self, voxel_size: float) -> TSDFVolume:
@@ -366,6 +357,11 @@ class SceneGeometry:
 
     def keypoint_volume(self) -> TSDFVolume:
         return self.volume(self.cfg.keypoint_voxel)
+
+
+def _volume_key(voxel_size: float) -> float:
+    """The key of a voxel size's volume (sizes equal to a micrometre share one)."""
+    return round(float(voxel_size), 6)
 
 
 def _among(points: np.ndarray, known: np.ndarray) -> bool:
