@@ -10,14 +10,17 @@ and camera poses with a small drift.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
-import open3d as o3d
 from scipy.ndimage import gaussian_filter1d
 
 from rio3d.geometry.rotations import axis_angle_matrix
 from rio3d.geometry.transforms import apply_transform, make_transform
 from rio3d.synth.scene import Occupancy, SceneState
+
+if TYPE_CHECKING:  # Open3D is imported where a scan is rendered, not with the settings
+    import open3d as o3d
 
 DEPTH_W, DEPTH_H = 224, 172
 COLOR_W, COLOR_H = 960, 540
@@ -95,6 +98,8 @@ class SceneMesh:
                          np.concatenate(cols), np.concatenate(drops))
 
     def raycaster(self) -> o3d.t.geometry.RaycastingScene:
+        import open3d as o3d
+
         scene = o3d.t.geometry.RaycastingScene()
         scene.add_triangles(o3d.core.Tensor(self.vertices.astype(np.float32)),
                             o3d.core.Tensor(self.faces.astype(np.uint32)))
@@ -290,6 +295,8 @@ class Renderer:
         R, t = pose[:3, :3], pose[:3, 3]
         d_world = self.dirs_cam @ R.T
         rays = np.concatenate([np.broadcast_to(t, d_world.shape), d_world], axis=1)
+        import open3d as o3d
+
         ans = self.scene.cast_rays(o3d.core.Tensor(rays.astype(np.float32)))
         th = ans["t_hit"].numpy()
         prim = ans["primitive_ids"].numpy().astype(np.int64)
