@@ -15,6 +15,7 @@ from rio3d.pose.changes import (
     align_scans,
     detect_changes,
     explaining_instance,
+    reference_side,
 )
 
 
@@ -104,6 +105,52 @@ def test_merged_candidates_and_a_looser_tolerance_keep_the_alignment():
     moved = apply_transform(found, pts) - apply_transform(full, pts)
     assert np.linalg.norm(moved, axis=1).max() < 5e-5
     assert abs(fit - full_fit) < 1e-4
+
+
+def test_labels_are_found_in_the_references_frame_as_in_the_rescans():
+    """A rescan point is labelled in the reference's frame (by a tree of the reference built
+    once for all its rescans): the labels equal those of the reference carried into the
+    rescan's frame, for a turned and shifted alignment, with the tree given or not. (The
+    points are jittered, as a scan's are: the room's faces share their edge points, and
+    which of two equally near points is nearest is not defined.)"""
+    from scipy.spatial import cKDTree
+
+    parts = room()
+    ref_pts, ref_nrm, ref_ids = cloud(parts)
+    ref_pts = ref_pts + np.random.default_rng(0).normal(0, 0.002, ref_pts.shape)
+    T = make_transform(rotation_z(0.9), [1.3, -0.4, 0.02])
+    moved_box = apply_transform(make_transform(translation=[0, 1.5, 0]), parts[4][0])
+    pts = apply_transform(T, np.concatenate([ref_pts[::3], moved_box])
+                          + np.random.default_rng(1).normal(0, 0.005, (len(ref_pts[::3]) +
+                                                                       len(moved_box), 3)))
+    nrm = np.concatenate([ref_nrm[::3], parts[4][1]]) @ T[:3, :3].T
+    cfg = ChangeConfig()
+    moved, moved_n = apply_transform(T, ref_pts), ref_nrm @ T[:3, :3].T
+    d, j = cKDTree(moved).query(pts, distance_upper_bound=cfg.distance)
+    jj = np.where(np.isfinite(d), j, 0)
+    agree = np.einsum("ij,ij->i", nrm, moved_n[jj]) >= cfg.normal_cos
+    expected = np.where(np.isfinite(d) & agree, ref_ids[jj], UNEXPLAINED)
+    assert 0 < np.mean(expected == UNEXPLAINED) < 0.5
+    got = explaining_instance(pts, nrm, T, ref_pts, ref_nrm, ref_ids, cfg)
+    side = reference_side(ref_pts, ref_nrm, cfg)
+    again = explaining_instance(pts, nrm, T, ref_pts, ref_nrm, ref_ids, cfg, side.tree)
+    assert np.array_equal(got, expected) and np.array_equal(again, expected)
+
+
+def test_a_references_side_gives_the_alignment_computed_from_nothing():
+    pts, nrm, ids = cloud(room())
+    T = make_transform(rotation_z(-0.6), [0.2, 0.7, 0.0])
+    args = (pts, nrm, apply_transform(T, pts), nrm @ T[:3, :3].T)
+    side = reference_side(pts, nrm)
+    plain, plain_fit = align_scans(*args)
+    found, fit = align_scans(*args, reference=side)
+    assert np.array_equal(found, plain) and fit == plain_fit
+    kp, kn = args[2][::7], args[3][::7]
+    a = detect_changes(pts, nrm, ids, *args[2:], kp, kn)
+    b = detect_changes(pts, nrm, ids, *args[2:], kp, kn, reference=side)
+    assert a is not None and b is not None
+    assert np.array_equal(a.cloud_labels, b.cloud_labels)
+    assert np.array_equal(a.keypoint_labels, b.keypoint_labels)
 
 
 def test_each_rescan_point_is_labelled_by_what_explains_it():

@@ -164,23 +164,55 @@ def allowed(labels: np.ndarray, instance: int) -> np.ndarray:
 def coarse_features(points: np.ndarray, normals: np.ndarray, cfg: ChangeConfig | None = None
                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """A scan's cloud at the alignment's voxel and its FPFH there: ``(points, normals,
-    features)``, what :func:`align_scans` matches (a reference's serve all its rescans)."""
+    features)``, what :func:`align_scans` matches."""
     cfg = cfg or ChangeConfig()
     a, an = voxel_down(points, normals, cfg.voxel)
     return a, an, fpfh_features(a, an, cfg.feature_radius)
 
 
+FINE_SPACING = 0.05
+"""The grid (metres) of the reference points that the alignment's last ICP round fits and
+its fitness counts."""
+
+
+@dataclass
+class ReferenceSide:
+    """What :func:`align_scans` and :func:`explaining_instance` read of a reference beyond
+    its cloud, computed once for all its rescans (:func:`reference_side`)."""
+
+    coarse: tuple[np.ndarray, np.ndarray, np.ndarray] = field(repr=False)
+    """:func:`coarse_features` of the reference's cloud."""
+    coarse_grid: np.ndarray = field(repr=False)
+    """The cloud's points on the ``coarse_spacing`` grid (the first fine ICP round's)."""
+    fine_grid: np.ndarray = field(repr=False)
+    """The cloud's points on the :data:`FINE_SPACING` grid (the last round's)."""
+    tree: cKDTree = field(repr=False)
+    """A KD-tree of the cloud's points: rescan points are labelled in the reference's frame."""
+
+
+def reference_side(points: np.ndarray, normals: np.ndarray, cfg: ChangeConfig | None = None,
+                   tree: cKDTree | None = None) -> ReferenceSide:
+    """The :class:`ReferenceSide` of a reference's cloud (``tree``: its KD-tree, where one
+    was built already)."""
+    cfg = cfg or ChangeConfig()
+    return ReferenceSide(coarse_features(points, normals, cfg),
+                         uniform_keypoints(points, cfg.coarse_spacing),
+                         uniform_keypoints(points, FINE_SPACING),
+                         tree if tree is not None else cKDTree(points))
+
+
 def align_scans(ref_points: np.ndarray, ref_normals: np.ndarray, res_points: np.ndarray,
                 res_normals: np.ndarray, cfg: ChangeConfig | None = None,
-                res_tree: cKDTree | None = None,
-                ref_coarse: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+                res_tree: cKDTree | None = None, reference: ReferenceSide | None = None
                 ) -> tuple[np.ndarray, float]:
     """The reference-to-rescan transform of a pair of scans of one room, and its fitness
-    (the share of the reference points within ``cfg.distance`` of a rescan point).
-    ``ref_coarse``: the reference's :func:`coarse_features` with the same ``cfg``, when
-    already computed (the same result, less time)."""
+    (the share of the reference points on the :data:`FINE_SPACING` grid within
+    ``cfg.distance`` of a rescan point). ``reference``: the reference's
+    :func:`reference_side` with the same ``cfg``, when already computed (the same result,
+    less time)."""
     cfg = cfg or ChangeConfig()
-    a, _, fa = ref_coarse or coarse_features(ref_points, ref_normals, cfg)
+    reference = reference or reference_side(ref_points, ref_normals, cfg)
+    a, _, fa = reference.coarse
     b, bn, fb = coarse_features(res_points, res_normals, cfg)
     if len(a) < 3 or len(b) < 3:
         return np.eye(4), 0.0
@@ -209,37 +241,38 @@ def align_scans(ref_points: np.ndarray, ref_normals: np.ndarray, res_points: np.
         if fit > best_fit:
             best, best_fit = T, fit
     tree = res_tree if res_tree is not None else cKDTree(res_points)
-    coarse = uniform_keypoints(ref_points, cfg.coarse_spacing)
-    T, _ = icp_refine(coarse, res_points, res_normals, best, 3 * cfg.distance, 15, tree=tree,
-                      tolerance=cfg.icp_tolerance)
-    src = uniform_keypoints(ref_points, 0.05)
+    T, _ = icp_refine(reference.coarse_grid, res_points, res_normals, best, 3 * cfg.distance,
+                      15, tree=tree, tolerance=cfg.icp_tolerance)
     # its fitness: the share of those points within the distance of the rescan
-    return icp_refine(src, res_points, res_normals, T, cfg.distance, 15, tree=tree,
+    return icp_refine(reference.fine_grid, res_points, res_normals, T, cfg.distance, 15, tree=tree,
                       tolerance=cfg.icp_tolerance)
 
 
 def explaining_instance(points: np.ndarray, normals: np.ndarray, alignment: np.ndarray,
                         ref_points: np.ndarray, ref_normals: np.ndarray,
-                        ref_instances: np.ndarray, cfg: ChangeConfig | None = None
-                        ) -> np.ndarray:
+                        ref_instances: np.ndarray, cfg: ChangeConfig | None = None,
+                        ref_tree: cKDTree | None = None) -> np.ndarray:
     """For rescan ``points`` (with unit ``normals``): the instance of the reference point
     that explains each (the nearest aligned reference point within ``cfg.distance`` whose
-    normal agrees), or :data:`UNEXPLAINED`."""
+    normal agrees), or :data:`UNEXPLAINED`. The rescan points are carried into the
+    reference's frame (a rigid motion keeps distances and angles), so that ``ref_tree``, a
+    KD-tree of ``ref_points`` built once for all the reference's rescans, serves them."""
     cfg = cfg or ChangeConfig()
-    moved = apply_transform(alignment, ref_points)
-    mn = np.asarray(ref_normals) @ np.asarray(alignment)[:3, :3].T
-    d, j = tree_query(cKDTree(moved), points, distance_upper_bound=cfg.distance)
+    inverse = np.linalg.inv(np.asarray(alignment, np.float64))
+    back = apply_transform(inverse, np.asarray(points, np.float64))
+    tree = ref_tree if ref_tree is not None else cKDTree(ref_points)
+    d, j = tree_query(tree, back, distance_upper_bound=cfg.distance)
     found = np.isfinite(d)
     jj = np.where(found, j, 0)
-    agree = np.einsum("ij,ij->i", np.asarray(normals), mn[jj]) >= cfg.normal_cos
+    back_n = np.asarray(normals) @ inverse[:3, :3].T
+    agree = np.einsum("ij,ij->i", back_n, np.asarray(ref_normals)[jj]) >= cfg.normal_cos
     return np.where(found & agree, np.asarray(ref_instances, np.int64)[jj], UNEXPLAINED)
 
 
 def detect_changes(ref_points: np.ndarray, ref_normals: np.ndarray, ref_instances: np.ndarray,
                    res_points: np.ndarray, res_normals: np.ndarray, keypoints: np.ndarray,
                    keypoint_normals: np.ndarray, cfg: ChangeConfig | None = None,
-                   res_tree: cKDTree | None = None,
-                   ref_coarse: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+                   res_tree: cKDTree | None = None, reference: ReferenceSide | None = None
                    ) -> SceneChanges | None:
     """Align the scans and label the rescan's cloud points and keypoints by the reference
     instance that explains them; None where the alignment explains less than
@@ -250,15 +283,16 @@ def detect_changes(ref_points: np.ndarray, ref_normals: np.ndarray, ref_instance
             instance of each of its points (0 for none).
         res_points, res_normals: the rescan's down-sampled cloud.
         keypoints, keypoint_normals: the rescan keypoints that objects are matched to.
-        ref_coarse: the reference's :func:`coarse_features`, when already computed.
+        reference: the reference's :func:`reference_side`, when already computed.
     """
     cfg = cfg or ChangeConfig()
+    reference = reference or reference_side(ref_points, ref_normals, cfg)
     T, fit = align_scans(ref_points, ref_normals, res_points, res_normals, cfg, res_tree,
-                         ref_coarse)
+                         reference)
     if fit < cfg.min_fitness:
         return None
     # both point sets in one query of one tree of the aligned reference
     labels = explaining_instance(np.concatenate([keypoints, res_points]),
                                  np.concatenate([keypoint_normals, res_normals]), T,
-                                 ref_points, ref_normals, ref_instances, cfg)
+                                 ref_points, ref_normals, ref_instances, cfg, reference.tree)
     return SceneChanges(T, fit, labels[:len(keypoints)], labels[len(keypoints):])

@@ -14,7 +14,7 @@ from rio3d.descriptors.base import Descriptor
 from rio3d.descriptors.fpfh import FPFH_IMPLEMENTATION
 from rio3d.descriptors.store import FeatureStore
 from rio3d.errors import DatasetError
-from rio3d.pose.changes import ChangeConfig, SceneChanges, coarse_features, detect_changes
+from rio3d.pose.changes import ChangeConfig, SceneChanges, detect_changes, reference_side
 from rio3d.pose.relocalize import ObjectPose, Relocalizer, RelocalizerConfig, TargetIndex
 from rio3d.pose.search import SearchConfig
 from rio3d.utils.threads import one_blas_thread, tree_query
@@ -73,10 +73,10 @@ def scene_changes(ref_scan, G_ref: SceneGeometry, G_res: SceneGeometry, keypoint
     inputs = change_inputs(ref_scan, G_ref, G_res, keypoints)
 
     def detect() -> SceneChanges | None:
-        # the reference's coarse cloud and features, once for all its rescans
-        key = ("changes-coarse", cfg.voxel, cfg.feature_radius)
+        # the reference's coarse cloud and features, grids and tree, once for all its rescans
+        key = ("changes-reference", cfg.voxel, cfg.feature_radius, cfg.coarse_spacing)
         if key not in G_ref.cache:
-            G_ref.cache[key] = coarse_features(inputs[0], inputs[1], cfg)
+            G_ref.cache[key] = reference_side(inputs[0], inputs[1], cfg, G_ref.cloud_tree())
         return detect_changes(*inputs, cfg, G_res.cloud_tree(), G_ref.cache[key])
 
     if store is None:
