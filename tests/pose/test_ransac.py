@@ -246,3 +246,83 @@ def test_sets_one_set_is_the_same_either_way():
     b = ransac_sets(sets[:1], cfg, instance=5, candidates=3, pooled=True)
     np.testing.assert_array_equal(a[0].transform, b[0].transform)
     np.testing.assert_array_equal(a[0].inliers, b[0].inliers)
+
+
+def _look_alike_case(seed=0):
+    """An object's matches: 12 true ones, and 40 that a single wrong pose (a look-alike
+    surface 2 m away, turned) carries within the threshold, plus noise matches."""
+    rng = np.random.default_rng(seed)
+    T_true = make_transform(rotation_z(0.4), [1.0, 0.5, 0.0])
+    T_wrong = make_transform(rotation_z(-1.1), [-1.5, 2.0, 0.0])
+    P = rng.uniform(-0.4, 0.4, (80, 3))
+    Q = rng.uniform(-3, 3, (80, 3))
+    Q[:12] = apply_transform(T_true, P[:12]) + rng.normal(0, 0.003, (12, 3))
+    Q[12:52] = apply_transform(T_wrong, P[12:52]) + rng.normal(0, 0.003, (40, 3))
+    w = np.full(80, 0.05)
+    w[:12] = 0.9  # the true matches distinctive, the look-alike's and the noise's not
+    return P, Q, w, T_true, T_wrong
+
+
+def test_scored_by_weights_the_few_distinctive_matches_win():
+    P, Q, w, T_true, T_wrong = _look_alike_case()
+    cfg = RansacConfig(dof=4, threshold=0.03, seed=0)
+    plain = ransac_rigid(P, Q, cfg)
+    np.testing.assert_allclose(plain.transform, T_wrong, atol=0.02)
+    weighted = ransac_rigid(P, Q, cfg, score_weights=w)
+    np.testing.assert_allclose(weighted.transform, T_true, atol=0.02)
+    assert weighted.inliers[:12].all() and not weighted.inliers[12:52].any()
+    again = ransac_rigid(P, Q, cfg, score_weights=w)
+    np.testing.assert_array_equal(again.transform, weighted.transform)  # seeded
+
+
+def test_samples_drawn_in_proportion_to_the_weights():
+    from rio3d.pose.ransac import _sample_weighted
+
+    rng = np.random.default_rng(0)
+    w = np.array([0.0, 1.0, 3.0, 0.0, 6.0])
+    idx = _sample_weighted(rng, np.cumsum(w) / w.sum(), 2, 20000)
+    assert (idx[:, 0] != idx[:, 1]).all()
+    assert not np.isin(idx, [0, 3]).any()  # rows of weight 0 are never drawn
+    share = np.bincount(idx.ravel(), minlength=5) / idx.size
+    # pairs of distinct rows: row 4 less often than its 0.6 alone, row 1 more than 0.1
+    assert share[4] > share[2] > share[1] > 0.1
+    a = _sample_weighted(np.random.default_rng(3), np.cumsum(w) / w.sum(), 2, 50)
+    b = _sample_weighted(np.random.default_rng(3), np.cumsum(w) / w.sum(), 2, 50)
+    np.testing.assert_array_equal(a, b)
+
+
+def test_weights_are_checked():
+    from rio3d.errors import UsageError
+
+    P, Q, w, _, _ = _look_alike_case()
+    with pytest.raises(UsageError, match="weights"):
+        ransac_rigid(P, Q, RansacConfig(dof=4), np.zeros(len(P)))
+    with pytest.raises(UsageError, match="score_weights"):
+        ransac_rigid(P, Q, RansacConfig(dof=4), score_weights=w[:5])
+    with pytest.raises(UsageError, match="pooled"):
+        ransac_sets([(P, Q), (P, Q)], RansacConfig(dof=4), 0, 3, pooled=True,
+                    weights=[w, w])
+
+
+@pytest.mark.parametrize("weigh", ["sample", "score", "both"])
+def test_sets_with_weights_find_the_distinctive_pose(weigh):
+    P, Q, w, T_true, _ = _look_alike_case(1)
+    res = ransac_sets([(P, Q)], RansacConfig(dof=4, threshold=0.03), 2, 3, weights=[w],
+                      weigh=weigh)
+    if weigh == "sample":  # drawn mostly from the true matches, but counted by number
+        assert any(np.allclose(T, T_true, atol=0.02) for T, _ in res[0].candidates)
+    else:
+        np.testing.assert_allclose(res[0].transform, T_true, atol=0.02)
+
+
+def test_match_weights_tell_a_distinctive_match_from_a_crowd():
+    from rio3d.pose.matching import match_weights, source_scale
+
+    # source 0: its nearest far nearer than its last looked-at neighbour; source 1: a crowd
+    si = np.array([0, 0, 0, 1, 1, 1])
+    d = np.array([0.1, 0.8, 1.0, 0.95, 0.97, 1.0])
+    scale = source_scale(si, d, 3)
+    np.testing.assert_allclose(scale, [1.0, 1.0, 0.0])
+    w = match_weights(d[[0, 3]], si[[0, 3]], scale)
+    np.testing.assert_allclose(w, [0.9, 0.05])
+    assert match_weights(np.array([1.0, 0.3]), np.array([0, 2]), scale).tolist() == [0.01, 0.01]

@@ -72,6 +72,37 @@ def test_a_combination_of_descriptors_finds_the_pose(combine):
     assert pose.matches == sum(len(a) for a, _ in matches)
 
 
+@pytest.mark.parametrize("weigh", ["sample", "score", "both"])
+def test_matches_weighed_by_how_distinctive_they_are_find_the_pose(weigh, monkeypatch):
+    """With ``match_weights`` the relocalizer hands RANSAC one weight per match of each set
+    (in (0, 1]), and the box on its floor is found as without them."""
+    from rio3d.pose.ransac import ransac_sets
+
+    obj = grid_cloud((0, 0, 0), (0.3, 0.3, 0.3), 0.03)
+    obj = obj[(obj == 0).any(1) | (np.isclose(obj, 0.3)).any(1)]
+    ref = SceneGeometry(np.concatenate([obj, grid_cloud((-1, -1, -0.05), (1.5, 1.5, -0.03),
+                                                        0.03)]))
+    T1 = make_transform(rotation_z(-0.7), [0.3, -0.2, 0.0])
+    res = SceneGeometry(apply_transform(T1, ref.vertices))
+    reloc = Relocalizer(make_descriptor("fpfh"), RelocalizerConfig(match_weights=weigh))
+    idx = reloc.index_target(res)
+    seen = []
+    monkeypatch.setattr("rio3d.pose.relocalize.ransac_sets",
+                        lambda sets, *args: seen.append((sets, args)) or ransac_sets(sets, *args))
+    pose = reloc.localize(ref, obj, idx, instance=2)
+    (sets, args), = seen
+    weights, how = args[-2], args[-1]
+    assert how == weigh and len(weights) == len(sets) == 1
+    assert len(weights[0]) == len(sets[0][0]) > 0
+    assert (weights[0] > 0).all() and (weights[0] <= 1).all() and weights[0].std() > 0
+    c = obj.mean(0, keepdims=True)
+    assert np.linalg.norm(apply_transform(pose.transform, c) - apply_transform(T1, c)) < 0.05
+    with pytest.raises(UsageError, match="match_weights"):
+        RelocalizerConfig(match_weights="ratio")
+    with pytest.raises(UsageError, match="pooled"):
+        RelocalizerConfig(match_weights="both", pooled_inliers=True)
+
+
 def test_modes_are_validated_with_the_setting_named():
     import pytest
 
@@ -398,7 +429,7 @@ def test_localize_hands_the_features_to_the_verifier_only_when_weighted():
                                                     feature_weight=weight))
         reloc = Relocalizer(make_descriptor("fpfh"), cfg)
         idx = reloc.index_target(res)
-        kp, _, evidence = reloc.matches_and_evidence(ref, obj, idx, 1)
+        kp, _, evidence, _ = reloc.matches_and_evidence(ref, obj, idx, 1)
         if not weight:
             assert evidence is None
             continue

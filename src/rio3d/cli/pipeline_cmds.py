@@ -34,6 +34,7 @@ def _reloc_config(args: argparse.Namespace):
     cfg.ransac.min_iterations = args.ransac_min_hypotheses
     cfg.ransac.local_refits = args.ransac_refits
     cfg.pooled_inliers = args.ransac_pooled
+    cfg.match_weights = args.match_weights
     cfg.candidates = args.candidates
     cfg.verify.score = args.verify
     cfg.verify.refine_top = args.verify_refine
@@ -71,6 +72,7 @@ def _reloc_config(args: argparse.Namespace):
         cfg.verify.feature_weight, cfg.verify.ranker = 0.0, "off"
         cfg.verify.keep_coarse, cfg.verify.stay = False, 0.0
         cfg.verify.each_set = cfg.pooled_inliers = False
+        cfg.match_weights = "off"
         cfg.ransac.min_iterations = cfg.ransac.local_refits = 0
         cfg.match_spread = 0.0
     cfg.validate()
@@ -225,6 +227,7 @@ class _DEFAULT:
     icp_hold = 0.0
     ransac_min_hypotheses = 0
     ransac_refits = 0
+    match_weights = "off"
     match_color = 5.0
     match_color_neighbours = 20
     match_color_radius = 0.03
@@ -300,6 +303,14 @@ def _add_pipeline_options(p: argparse.ArgumentParser) -> None:
                         "descriptor, --learned-turns; each descriptor of a combination), count "
                         "each hypothesis's inliers over every set's matches, not only over "
                         "the set it was drawn from (default: off)")
+    p.add_argument("--match-weights", choices=("off", "sample", "score", "both"),
+                   default=_DEFAULT.match_weights,
+                   help="weigh each match in RANSAC by how distinctive it is (its descriptor "
+                        "distance against the farthest of the neighbours its keypoint looked "
+                        "at): sample draws minimal samples in proportion, score ranks "
+                        "hypotheses by their inliers' summed weights, both does both "
+                        f"(default {_DEFAULT.match_weights}: every match alike; not with "
+                        "--ransac-pooled)")
     p.add_argument("--candidates", type=positive_int, default=_DEFAULT.candidates,
                    help="RANSAC hypotheses kept for verification per descriptor "
                         f"(default {_DEFAULT.candidates}; 1 keeps RANSAC's own choice)")
@@ -415,7 +426,7 @@ def _add_pipeline_options(p: argparse.ArgumentParser) -> None:
                         "--match-color, --verify-color, --verify-tie, --verify-kernel, "
                         "--verify-support, --verify-features, --verify-ranker, "
                         "--verify-keep-coarse, --verify-stay, --verify-each-set, "
-                        "--ransac-min-hypotheses, --ransac-pooled, "
+                        "--ransac-min-hypotheses, --ransac-pooled, --match-weights, "
                         "--ransac-refits, --learned-turns and --refine)")
     p.add_argument("--learned-evaluation", choices=("auto", "patch", "dense"),
                    default=_DEFAULT.learned_evaluation,

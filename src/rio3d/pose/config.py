@@ -128,6 +128,13 @@ class RelocalizerConfig:
             invariance (docs/benchmarks.md, "Learned descriptors on turned patches"). 1:
             described once, unturned (the paper; less time per pair). Descriptors without
             turned features (FPFH, SHOT) are described once whatever it says.
+        match_weights: how RANSAC weighs each match by how distinctive it is
+            (:func:`~rio3d.pose.matching.match_weights`: its descriptor distance against the
+            farthest of the neighbours its keypoint looked at): ``sample`` (minimal samples
+            drawn in proportion), ``score`` (a hypothesis ranked by its inliers' summed
+            weights), ``both``, or ``off`` (the default: every match alike). Look-alike
+            surfaces (a wall, a flat side) give matches about as near as the crowd, so their
+            many inliers weigh little. Not with ``pooled_inliers``.
         pooled_inliers: with several sets of matches (``learned_turns``, or a combination
             with ``combine="hypotheses"``), each set's RANSAC draws its samples from its own
             matches but counts inliers over every set's
@@ -155,6 +162,7 @@ class RelocalizerConfig:
     changes: ChangeConfig = field(default_factory=ChangeConfig)
     learned_turns: int = 4
     fpfh_voxel: float | None = 0.05
+    match_weights: Literal["off", "sample", "score", "both"] = "off"
     pooled_inliers: bool = False
 
     def __post_init__(self) -> None:
@@ -174,6 +182,10 @@ class RelocalizerConfig:
         check_choice("RelocalizerConfig", "learned_precision", self.learned_precision,
                      PRECISIONS)
         check_choice("RelocalizerConfig", "learned_turns", self.learned_turns, (1, 2, 4))
+        check_choice("RelocalizerConfig", "match_weights", self.match_weights,
+                     ("off", "sample", "score", "both"))
+        if self.match_weights != "off" and self.pooled_inliers:
+            raise UsageError("RelocalizerConfig.match_weights needs pooled_inliers off")
         check_voxel("RelocalizerConfig.fpfh_voxel", self.fpfh_voxel)
         if not self.match_spread >= 0:
             raise UsageError("RelocalizerConfig.match_spread must not be negative (0: off)")

@@ -76,6 +76,30 @@ def first_per_source(source_index: np.ndarray, target_index: np.ndarray, k: int
     return si[keep], ti[keep]
 
 
+def match_weights(distances: np.ndarray, source_index: np.ndarray, scale: np.ndarray,
+                  floor: float = 0.01) -> np.ndarray:
+    """How distinctive each match is: ``1 - d / scale[source]``, at least ``floor``.
+
+    ``scale`` is, per source feature, the distance of a far neighbour in descriptor space
+    (the pipeline takes the last of the neighbours it looked at). A match much nearer than
+    that crowd is distinctive (weight near 1); one of a surface whose look-alikes fill the
+    rescan, as a wall's or a flat side's does, lies about as far as the crowd (near 0).
+    """
+    d = np.asarray(distances, np.float64)
+    sc = np.asarray(scale, np.float64)[np.asarray(source_index, np.int64)]
+    w = 1.0 - np.divide(d, sc, out=np.ones_like(d), where=sc > 0)
+    return np.maximum(w, floor)
+
+
+def source_scale(source_index: np.ndarray, distances: np.ndarray, n: int) -> np.ndarray:
+    """Per source index below ``n``: the largest distance of its matches (the last, for
+    matches sorted by source then distance, as :func:`match_features` returns them); 0 for
+    a source without any."""
+    out = np.zeros(n, np.float64)
+    np.maximum.at(out, np.asarray(source_index, np.int64), np.asarray(distances, np.float64))
+    return out
+
+
 def _runs(si: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """For matches sorted by source index (``si`` not empty): each match's run of equal
     source indices (0, 1, ... in order) and its rank within that run."""
@@ -102,8 +126,18 @@ def spread_per_source(source_index: np.ndarray, target_index: np.ndarray,
             the first ``k`` (:func:`first_per_source`).
     """
     si, ti = np.asarray(source_index, np.int64), np.asarray(target_index, np.int64)
-    if spread <= 0 or len(si) == 0:
-        return first_per_source(si, ti, k)
+    chosen = spread_rows(si, ti, positions, k, spread)
+    return si[chosen], ti[chosen]
+
+
+def spread_rows(source_index: np.ndarray, target_index: np.ndarray, positions: np.ndarray,
+                k: int, spread: float) -> np.ndarray:
+    """Which matches :func:`spread_per_source` keeps (a boolean mask over them)."""
+    si, ti = np.asarray(source_index, np.int64), np.asarray(target_index, np.int64)
+    if len(si) == 0:
+        return np.zeros(0, bool)
+    if spread <= 0:
+        return _runs(si)[1] < k
     group, rank = _runs(si)
     S, G = int(group[-1]) + 1, int(rank.max()) + 1
     pos = np.full((S, G, 3), 1e9)  # (padding: never present)
@@ -119,8 +153,7 @@ def spread_per_source(source_index: np.ndarray, target_index: np.ndarray,
             ok &= ~(near & keep[:, :j]).any(axis=1)
         keep[:, j] = ok
         count += ok
-    chosen = keep[group, rank]
-    return si[chosen], ti[chosen]
+    return keep[group, rank]
 
 
 @dataclass

@@ -104,17 +104,22 @@ def _fit(P: np.ndarray, Q: np.ndarray, dof: int, w: np.ndarray | None = None) ->
 
 
 def ransac_rigid(source: np.ndarray, target: np.ndarray, cfg: RansacConfig | None = None,
-                 weights: np.ndarray | None = None, sample: np.ndarray | None = None
-                 ) -> RansacResult:
+                 weights: np.ndarray | None = None, sample: np.ndarray | None = None,
+                 score_weights: np.ndarray | None = None) -> RansacResult:
     """Estimate the rigid transform mapping ``source[i]`` onto ``target[i]`` for the inliers.
 
     Args:
         source, target: ``(N, 3)`` putative correspondences.
         weights: optional sampling preference per correspondence (e.g. match quality), one
-            per row of ``sample`` where given.
+            per row of ``sample`` where given (all above 0 or 0; a sample's points are
+            distinct).
         sample: the rows that minimal samples are drawn from (default: all); the inliers,
             and the refits on them, are still counted over all ``N`` rows. The stopping
             confidence reads the best hypothesis's inlier ratio among these rows.
+        score_weights: optional weight of each correspondence ``(N,)`` in a hypothesis's
+            score: hypotheses are ranked by the sum of their inliers' weights rather than
+            by their number (the stopping confidence still reads the best one's inlier
+            ratio).
     """
     cfg = cfg or RansacConfig()
     P = np.asarray(source, dtype=np.float64)
@@ -126,15 +131,24 @@ def ransac_rigid(source: np.ndarray, target: np.ndarray, cfg: RansacConfig | Non
     if m < k:
         return RansacResult(np.eye(4), np.zeros(n, bool), 0)
     rng = np.random.default_rng(cfg.seed)
-    p = None if weights is None else np.asarray(weights, float) / np.sum(weights)
+    cdf = None
+    if weights is not None:
+        w = np.asarray(weights, np.float64).reshape(-1)
+        if len(w) != m or not np.all(np.isfinite(w)) or w.min() < 0 or w.sum() <= 0:
+            raise UsageError(f"ransac_rigid: weights must be {m} finite values >= 0, not "
+                             "all 0")
+        cdf = np.cumsum(w) / w.sum()
+    sw = None if score_weights is None else np.asarray(score_weights, np.float64).reshape(-1)
+    if sw is not None and len(sw) != n:
+        raise UsageError(f"ransac_rigid: score_weights must hold {n} values, not {len(sw)}")
     thr2 = cfg.threshold ** 2
     keep = max(1, cfg.candidates)
-    best: list[tuple[int, np.ndarray]] = []  # (count, transform), best first
+    best: list[tuple[float, np.ndarray]] = []  # (score, transform), best first
     done, needed = 0, cfg.iterations
     while done < min(cfg.iterations, max(needed, cfg.min_iterations)):
         b = min(cfg.batch, cfg.iterations - done)
-        idx = np.stack([rng.choice(m, size=k, replace=False, p=p) for _ in range(b)]) \
-            if p is not None else _sample_distinct(rng, m, k, b)
+        idx = _sample_distinct(rng, m, k, b) if cdf is None else \
+            _sample_weighted(rng, cdf, k, b)
         if rows is not None:
             idx = rows[idx]
         done += b
@@ -144,16 +158,17 @@ def ransac_rigid(source: np.ndarray, target: np.ndarray, cfg: RansacConfig | Non
         Ts = _fit(P[idx], Q[idx], cfg.dof)
         moved = apply_transform(Ts, P[None])  # (b, n, 3)
         err = ((moved - Q[None]) ** 2).sum(-1)
-        counts = (err < thr2).sum(1)
+        counts = (err < thr2).sum(1) if sw is None else (err < thr2) @ sw
         if cfg.local_refits:
-            Ts, counts = _local_refits(P, Q, Ts, err < thr2, counts, cfg, thr2)
+            Ts, counts = _local_refits(P, Q, Ts, err < thr2, counts, cfg, thr2, sw)
         order = _distinct_best(Ts, counts, keep, P.mean(axis=0), cfg.threshold)
         before = best[0][0] if best else -1
-        best = _merge_candidates(best, [(int(counts[j]), Ts[j]) for j in order], keep,
+        best = _merge_candidates(best, [(_score(counts[j], sw), Ts[j]) for j in order], keep,
                                  P.mean(axis=0), cfg.threshold)
         if best[0][0] > before:
-            ratio = best[0][0] / n if rows is None else \
-                _inlier_ratio(P[rows], Q[rows], best[0][1], thr2)
+            ratio = best[0][0] / n if rows is None and sw is None else \
+                _inlier_ratio(P if rows is None else P[rows], Q if rows is None else Q[rows],
+                              best[0][1], thr2)
             if ratio > 0:
                 denom = np.log(max(1 - ratio ** k, 1e-12))
                 needed = int(np.ceil(np.log(1 - cfg.confidence) / denom)) if denom < 0 else 0
@@ -165,6 +180,11 @@ def ransac_rigid(source: np.ndarray, target: np.ndarray, cfg: RansacConfig | Non
         return RansacResult(T, np.zeros(n, bool), done)
     good = [(t, m) for t, m in refined if m.sum() >= max(cfg.min_inliers, k)]
     return RansacResult(T, inl, done, good)
+
+
+def _score(value, sw: np.ndarray | None) -> float | int:
+    """A hypothesis's score as kept: its inlier count, or the sum of its inliers' weights."""
+    return int(value) if sw is None else float(value)
 
 
 def _inlier_ratio(P: np.ndarray, Q: np.ndarray, T: np.ndarray, thr2: float) -> float:
@@ -188,11 +208,11 @@ def _refine(P: np.ndarray, Q: np.ndarray, T: np.ndarray, cfg: RansacConfig, thr2
 
 
 def _local_refits(P: np.ndarray, Q: np.ndarray, Ts: np.ndarray, inl: np.ndarray,
-                  counts: np.ndarray, cfg: RansacConfig, thr2: float
-                  ) -> tuple[np.ndarray, np.ndarray]:
-    """A batch's hypotheses with its ``cfg.local_refits`` best (by inliers) each fitted
-    again to its inliers, up to ``cfg.refine_iterations`` times while that gains inliers;
-    the others as they were."""
+                  counts: np.ndarray, cfg: RansacConfig, thr2: float,
+                  sw: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """A batch's hypotheses with its ``cfg.local_refits`` best (by inliers, or by the sum of
+    their weights ``sw``) each fitted again to its inliers, up to ``cfg.refine_iterations``
+    times while that gains; the others as they were."""
     top = np.argsort(-counts, kind="stable")[:cfg.local_refits]
     T, mask, c = Ts[top], inl[top], counts[top]
     k = 3 if cfg.dof == 6 else 2
@@ -204,7 +224,7 @@ def _local_refits(P: np.ndarray, Q: np.ndarray, Ts: np.ndarray, inl: np.ndarray,
         T_new = _fit(np.broadcast_to(P, shape), np.broadcast_to(Q, shape), cfg.dof,
                      mask.astype(np.float64))
         m_new = ((apply_transform(T_new, P[None]) - Q[None]) ** 2).sum(-1) < thr2
-        c_new = m_new.sum(1)
+        c_new = m_new.sum(1) if sw is None else m_new @ sw
         better = ok & (c_new > c)
         if not better.any():
             break
@@ -260,6 +280,27 @@ def _edges_agree(Ps: np.ndarray, Qs: np.ndarray, ratio: float) -> np.ndarray:
     return ok
 
 
+def _sample_weighted(rng: np.random.Generator, cdf: np.ndarray, k: int, b: int) -> np.ndarray:
+    """``b`` samples of ``k`` distinct indices, each drawn with the probability that the
+    increments of ``cdf`` (a cumulative distribution over the indices) give it; a sample
+    with a repeated index is drawn again (at most 100 times, then kept: the edge test drops
+    a sample whose points coincide)."""
+    def draw(count: int) -> np.ndarray:
+        return np.minimum(np.searchsorted(cdf, rng.random((count, k)), side="right"),
+                          len(cdf) - 1)
+
+    idx = draw(b)
+    for _ in range(100):
+        dup = np.zeros(b, bool)
+        for i in range(k):
+            for j in range(i + 1, k):
+                dup |= idx[:, i] == idx[:, j]
+        if not dup.any():
+            break
+        idx[dup] = draw(int(dup.sum()))
+    return idx
+
+
 def _sample_distinct(rng: np.random.Generator, n: int, k: int, b: int) -> np.ndarray:
     """``b`` samples of ``k`` distinct indices below ``n``."""
     idx = rng.integers(0, n, size=(b, k))
@@ -275,7 +316,9 @@ def _sample_distinct(rng: np.random.Generator, n: int, k: int, b: int) -> np.nda
 
 
 def ransac_sets(sets: list[tuple[np.ndarray, np.ndarray]], cfg: RansacConfig, instance: int,
-                candidates: int, pooled: bool = False) -> list[RansacResult]:
+                candidates: int, pooled: bool = False,
+                weights: list[np.ndarray] | None = None, weigh: str = "both"
+                ) -> list[RansacResult]:
     """RANSAC on each set of putative matches ``(source, target)`` of one object, each with
     its own seed (from ``cfg.seed``, the ``instance`` and the set's place) and ``candidates``
     hypotheses kept.
@@ -285,7 +328,14 @@ def ransac_sets(sets: list[tuple[np.ndarray, np.ndarray]], cfg: RansacConfig, in
     every set: a pose whose true matches are split between sets (each turn of a learned
     descriptor's patches finds some) then has all of them behind it, where each set's own
     count may fall below that of look-alike surfaces. The inlier masks are then over all the
-    sets' matches, in order."""
+    sets' matches, in order.
+
+    ``weights``: one array per set, a weight per match (:func:`~rio3d.pose.matching.
+    match_weights`), which ``weigh`` applies to RANSAC's samples (``sample``: drawn in
+    proportion), its scores (``score``: the sum of the inliers' weights) or ``both``. Not
+    with ``pooled``."""
+    if weights is not None and (pooled or len(weights) != len(sets)):
+        raise UsageError("ransac_sets: one weight array per set, and not with pooled inliers")
     pooled = pooled and len(sets) > 1
     if pooled:  # every set's matches, in order, and where each set's rows end
         P = np.concatenate([np.asarray(a, np.float64).reshape(-1, 3) for a, _ in sets])
@@ -297,6 +347,11 @@ def ransac_sets(sets: list[tuple[np.ndarray, np.ndarray]], cfg: RansacConfig, in
                              + 7919 * j, "candidates": candidates})
         if pooled:
             out.append(ransac_rigid(P, Q, rc, sample=np.arange(ends[j] - len(a), ends[j])))
+        elif weights is not None:
+            w = np.asarray(weights[j], np.float64)
+            out.append(ransac_rigid(a, b, rc, w if weigh in ("sample", "both") and w.sum() > 0
+                                    else None, score_weights=w if weigh in ("score", "both")
+                                    else None))
         else:
             out.append(ransac_rigid(a, b, rc))
     return out

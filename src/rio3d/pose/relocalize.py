@@ -24,7 +24,7 @@ from rio3d.geometry.icp import icp_refine_many
 from rio3d.geometry.transforms import apply_transform, turn_about
 from rio3d.pose.changes import UNEXPLAINED, SceneChanges
 from rio3d.pose.config import RelocalizerConfig
-from rio3d.pose.matching import match_features, spread_per_source
+from rio3d.pose.matching import match_features, match_weights, source_scale, spread_rows
 from rio3d.pose.ranker import (
     RANKER_COLOR_ANGLE,
     RANKER_COLOR_RATIO,
@@ -325,11 +325,12 @@ class Relocalizer:
     def localize(self, source: SceneGeometry, object_points: np.ndarray, target: TargetIndex,
                  instance: int = 0) -> ObjectPose:
         """The pose of one object of ``source`` (given by its points) in the indexed target."""
-        kp, matches, evidence = self.matches_and_evidence(source, object_points, target,
-                                                          instance)
+        kp, matches, evidence, weights = self.matches_and_evidence(source, object_points,
+                                                                   target, instance)
         return self.estimate_pose(source, object_points, matches, target.geometry, instance,
                                   keypoints=len(kp), changes=target.changes,
-                                  evidence=evidence)
+                                  evidence=evidence,
+                                  weights=weights if self.cfg.match_weights != "off" else None)
 
     def correspondences(self, source: SceneGeometry, object_points: np.ndarray,
                         target: TargetIndex, instance: int = 0
@@ -339,17 +340,19 @@ class Relocalizer:
         target's change masks, only rescan keypoints where ``instance`` may lie are
         matched; with ``cfg.match_color`` (and colours in both scans), only those whose
         colour agrees with the object keypoint's (:class:`MatchColorConfig`)."""
-        kp, out, _ = self.matches_and_evidence(source, object_points, target, instance)
+        kp, out, _, _ = self.matches_and_evidence(source, object_points, target, instance)
         return kp, out
 
     def matches_and_evidence(self, source: SceneGeometry, object_points: np.ndarray,
                              target: TargetIndex, instance: int = 0
                              ) -> tuple[np.ndarray, list[tuple[np.ndarray, np.ndarray]],
-                                        FeatureEvidence | None]:
-        """:meth:`correspondences`, and the features the verifier's feature agreement reads
-        (:class:`FeatureEvidence`; None unless ``cfg.verify.feature_weight`` is above 0)."""
+                                        FeatureEvidence | None, list[np.ndarray]]:
+        """:meth:`correspondences`, the features the verifier's feature agreement reads
+        (:class:`FeatureEvidence`; None unless ``cfg.verify.feature_weight`` is above 0),
+        and each set's match weights (:func:`~rio3d.pose.matching.match_weights`: each
+        match's distance against the farthest of the neighbours its keypoint looked at)."""
         if not self.descriptors:
-            return np.zeros((0, 3)), [], None
+            return np.zeros((0, 3)), [], None, []
         kp = self.object_keypoints(source, object_points)
         rows = self._target_rows(target, instance)
         mc = self.cfg.match_color
@@ -361,7 +364,8 @@ class Relocalizer:
         gated = kc is not None and tc is not None
         spread = self.cfg.match_spread
         k = max(self.cfg.k, mc.neighbours) if gated or spread > 0 else self.cfg.k
-        out = []
+        out: list[tuple[np.ndarray, np.ndarray]] = []
+        weights: list[np.ndarray] = []
         turns = self.cfg.learned_turns
         target_features = self._target_features(target, rows)
         unturned = []
@@ -373,21 +377,23 @@ class Relocalizer:
                                                [4 * q // turns for q in range(1, turns)])
             for feats in views:
                 with self.timer("matching"):
-                    si, ti, _ = match_features(feats, tf, k, self.cfg.mutual)
+                    si, ti, di = match_features(feats, tf, k, self.cfg.mutual)
+                    scale = source_scale(si, di, len(kp))  # each keypoint's crowd
                     if rows is not None:
                         ti = rows[ti]
                     if gated:
                         keep = colors_agree(kc[si], tc[ti], mc.angle, mc.ratio)
-                        si, ti = si[keep], ti[keep]
+                        si, ti, di = si[keep], ti[keep], di[keep]
                     if gated or spread > 0:
-                        si, ti = spread_per_source(si, ti, target.keypoints, self.cfg.k,
-                                                   spread)
+                        keep = spread_rows(si, ti, target.keypoints, self.cfg.k, spread)
+                        si, ti, di = si[keep], ti[keep], di[keep]
+                    weights.append(match_weights(di, si, scale))
                 out.append((kp[si], target.keypoints[ti]))
         evidence = None
         if self._wants_pose_features() or self.cfg.verify.feature_weight > 0:
             evidence = FeatureEvidence(kp, tuple(unturned), target.keypoints if rows is None
                                        else target.keypoints[rows], target_features)
-        return kp, out, evidence
+        return kp, out, evidence, weights
 
     def _wants_pose_features(self) -> bool:
         """Whether the verifier computes the ranker's inputs (for the ranker, or kept)."""
@@ -397,14 +403,16 @@ class Relocalizer:
                       matches: Sequence[tuple[np.ndarray, np.ndarray]],
                       geometry: SceneGeometry, instance: int = 0,
                       keypoints: int = 0, changes: SceneChanges | None = None,
-                      evidence: FeatureEvidence | None = None) -> ObjectPose:
+                      evidence: FeatureEvidence | None = None,
+                      weights: list[np.ndarray] | None = None) -> ObjectPose:
         """The pose stage, shared by every descriptor: RANSAC on each set of matches
         ``src[i] -> tgt[i]`` (one set per descriptor, or per descriptor and turn with
         ``cfg.learned_turns``), the choice among the hypotheses (``cfg.verify``) and the
         refinement against the rescan ``geometry``; with ``changes``, the verifier counts
         only rescan surface where the object may lie; with ``evidence`` (and
         ``cfg.verify.feature_weight``), the refined poses' feature agreement adds to their
-        scores."""
+        scores; with ``weights`` (one array per set of matches, and ``cfg.match_weights``),
+        RANSAC weighs each match by them."""
         cfg = self.cfg
         sets = [(np.asarray(a, np.float64).reshape(-1, 3), np.asarray(b, np.float64)
                  .reshape(-1, 3)) for a, b in matches]
@@ -413,8 +421,11 @@ class Relocalizer:
         if cfg.combine == "matches" and sets:
             sets = [(src, tgt)]
         with self.timer("ransac"):
+            use = weights is not None and cfg.match_weights != "off" and \
+                cfg.combine != "matches"
             results = ransac_sets(sets, cfg.ransac, instance, cfg.candidates,
-                                  cfg.pooled_inliers)
+                                  cfg.pooled_inliers, weights if use else None,
+                                  cfg.match_weights)
         first_T = results[0].transform if results else np.eye(4)
         pose = ObjectPose(instance, first_T, results[0].num_inliers if results else 0,
                           len(src), keypoints, 0.0, first_T.copy(), (src, tgt))
