@@ -97,6 +97,14 @@ def test_matches_weighed_by_how_distinctive_they_are_find_the_pose(weigh, monkey
     assert (weights[0] > 0).all() and (weights[0] <= 1).all() and weights[0].std() > 0
     c = obj.mean(0, keepdims=True)
     assert np.linalg.norm(apply_transform(pose.transform, c) - apply_transform(T1, c)) < 0.05
+    # a combination whose matches join one RANSAC joins their weights too
+    both = Relocalizer(make_descriptors("fpfh+shot"),
+                       RelocalizerConfig(match_weights=weigh, combine="matches"))
+    seen.clear()
+    pose = both.localize(ref, obj, both.index_target(res), instance=2)
+    (sets, args), = seen
+    assert len(sets) == 1 and len(args[-2]) == 1 and len(args[-2][0]) == len(sets[0][0])
+    assert np.linalg.norm(apply_transform(pose.transform, c) - apply_transform(T1, c)) < 0.05
     with pytest.raises(UsageError, match="match_weights"):
         RelocalizerConfig(match_weights="ratio")
     with pytest.raises(UsageError, match="pooled"):

@@ -111,8 +111,8 @@ def ransac_rigid(source: np.ndarray, target: np.ndarray, cfg: RansacConfig | Non
     Args:
         source, target: ``(N, 3)`` putative correspondences.
         weights: optional sampling preference per correspondence (e.g. match quality), one
-            per row of ``sample`` where given (all above 0 or 0; a sample's points are
-            distinct).
+            per row of ``sample`` where given (each at least 0, not all 0; a sample's
+            points are distinct rows).
         sample: the rows that minimal samples are drawn from (default: all); the inliers,
             and the refits on them, are still counted over all ``N`` rows. The stopping
             confidence reads the best hypothesis's inlier ratio among these rows.

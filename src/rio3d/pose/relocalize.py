@@ -329,8 +329,7 @@ class Relocalizer:
                                                                    target, instance)
         return self.estimate_pose(source, object_points, matches, target.geometry, instance,
                                   keypoints=len(kp), changes=target.changes,
-                                  evidence=evidence,
-                                  weights=weights if self.cfg.match_weights != "off" else None)
+                                  evidence=evidence, weights=weights or None)
 
     def correspondences(self, source: SceneGeometry, object_points: np.ndarray,
                         target: TargetIndex, instance: int = 0
@@ -349,8 +348,9 @@ class Relocalizer:
                                         FeatureEvidence | None, list[np.ndarray]]:
         """:meth:`correspondences`, the features the verifier's feature agreement reads
         (:class:`FeatureEvidence`; None unless ``cfg.verify.feature_weight`` is above 0),
-        and each set's match weights (:func:`~rio3d.pose.matching.match_weights`: each
-        match's distance against the farthest of the neighbours its keypoint looked at)."""
+        and each set's match weights with ``cfg.match_weights`` (:func:`~rio3d.pose.
+        matching.match_weights`: each match's distance against the farthest of the
+        neighbours its keypoint looked at; an empty list without)."""
         if not self.descriptors:
             return np.zeros((0, 3)), [], None, []
         kp = self.object_keypoints(source, object_points)
@@ -366,6 +366,7 @@ class Relocalizer:
         k = max(self.cfg.k, mc.neighbours) if gated or spread > 0 else self.cfg.k
         out: list[tuple[np.ndarray, np.ndarray]] = []
         weights: list[np.ndarray] = []
+        weigh = self.cfg.match_weights != "off"
         turns = self.cfg.learned_turns
         target_features = self._target_features(target, rows)
         unturned = []
@@ -378,7 +379,8 @@ class Relocalizer:
             for feats in views:
                 with self.timer("matching"):
                     si, ti, di = match_features(feats, tf, k, self.cfg.mutual)
-                    scale = source_scale(si, di, len(kp))  # each keypoint's crowd
+                    if weigh:  # each keypoint's crowd: the farthest neighbour looked at
+                        scale = source_scale(si, di, len(kp))
                     if rows is not None:
                         ti = rows[ti]
                     if gated:
@@ -387,7 +389,8 @@ class Relocalizer:
                     if gated or spread > 0:
                         keep = spread_rows(si, ti, target.keypoints, self.cfg.k, spread)
                         si, ti, di = si[keep], ti[keep], di[keep]
-                    weights.append(match_weights(di, si, scale))
+                    if weigh:
+                        weights.append(match_weights(di, si, scale))
                 out.append((kp[si], target.keypoints[ti]))
         evidence = None
         if self._wants_pose_features() or self.cfg.verify.feature_weight > 0:
@@ -418,14 +421,14 @@ class Relocalizer:
                  .reshape(-1, 3)) for a, b in matches]
         src = np.concatenate([a for a, _ in sets] + [np.zeros((0, 3))])
         tgt = np.concatenate([b for _, b in sets] + [np.zeros((0, 3))])
+        if weights is not None and (cfg.match_weights == "off" or not sets):
+            weights = None
         if cfg.combine == "matches" and sets:
             sets = [(src, tgt)]
+            weights = None if weights is None else [np.concatenate(weights)]
         with self.timer("ransac"):
-            use = weights is not None and cfg.match_weights != "off" and \
-                cfg.combine != "matches"
             results = ransac_sets(sets, cfg.ransac, instance, cfg.candidates,
-                                  cfg.pooled_inliers, weights if use else None,
-                                  cfg.match_weights)
+                                  cfg.pooled_inliers, weights, cfg.match_weights)
         first_T = results[0].transform if results else np.eye(4)
         pose = ObjectPose(instance, first_T, results[0].num_inliers if results else 0,
                           len(src), keypoints, 0.0, first_T.copy(), (src, tgt))
