@@ -326,3 +326,30 @@ def test_match_weights_tell_a_distinctive_match_from_a_crowd():
     w = match_weights(d[[0, 3]], si[[0, 3]], scale)
     np.testing.assert_allclose(w, [0.9, 0.05])
     assert match_weights(np.array([1.0, 0.3]), np.array([0, 2]), scale).tolist() == [0.01, 0.01]
+
+
+def test_candidates_at_distinct_places():
+    """With ``distinct_radius`` a hypothesis that puts the object's centre near where a
+    better one puts it is dropped whatever its rotation; without, only the same pose is."""
+    from rio3d.pose.ransac import _distinct_best
+
+    centre = np.zeros(3)
+    Ts = np.stack([make_transform(rotation_z(a), t) for a, t in
+                   ((0.0, [0, 0, 0]), (1.2, [0.05, 0, 0]), (0.0, [0.5, 0, 0]),
+                    (2.0, [0.55, 0.05, 0]), (0.0, [2.0, 0, 0]))])
+    counts = np.array([50, 40, 30, 20, 10])
+    assert _distinct_best(Ts, counts, 5, centre, 0.06) == [0, 1, 2, 3, 4]
+    assert _distinct_best(Ts, counts, 5, centre, 0.06, radius=0.2) == [0, 2, 4]
+    assert _distinct_best(Ts, counts, 2, centre, 0.06, radius=0.2) == [0, 2]
+    # RANSAC's candidates: the look-alike's and the truth's places both among them, and no
+    # two within the radius
+    P, Q, _, T_true, T_wrong = _look_alike_case()
+    res = ransac_rigid(P, Q, RansacConfig(dof=4, threshold=0.03, candidates=5,
+                                          distinct_radius=0.3))
+    X = np.array([apply_transform(T, P.mean(axis=0)[None])[0] for T, _ in res.candidates])
+    gaps = np.linalg.norm(X[:, None] - X[None], axis=2)[np.triu_indices(len(X), 1)]
+    assert (gaps >= 0.3 - 1e-9).all()
+    np.testing.assert_allclose(res.candidates[0][0], T_wrong, atol=0.02)
+    assert any(np.allclose(T, T_true, atol=0.02) for T, _ in res.candidates)
+    with pytest.raises(Exception, match="distinct_radius"):
+        RansacConfig(distinct_radius=-1.0)

@@ -35,6 +35,7 @@ def _reloc_config(args: argparse.Namespace):
     cfg.ransac.local_refits = args.ransac_refits
     cfg.pooled_inliers = args.ransac_pooled
     cfg.match_weights = args.match_weights
+    cfg.ransac.distinct_radius = args.ransac_distinct
     cfg.candidates = args.candidates
     cfg.verify.score = args.verify
     cfg.verify.refine_top = args.verify_refine
@@ -72,7 +73,7 @@ def _reloc_config(args: argparse.Namespace):
         cfg.verify.feature_weight, cfg.verify.ranker = 0.0, "off"
         cfg.verify.keep_coarse, cfg.verify.stay = False, 0.0
         cfg.verify.each_set = cfg.pooled_inliers = False
-        cfg.match_weights = "off"
+        cfg.match_weights, cfg.ransac.distinct_radius = "off", 0.0
         cfg.ransac.min_iterations = cfg.ransac.local_refits = 0
         cfg.match_spread = 0.0
     cfg.validate()
@@ -228,6 +229,7 @@ class _DEFAULT:
     ransac_min_hypotheses = 0
     ransac_refits = 0
     match_weights = "off"
+    ransac_distinct = 0.0
     match_color = 5.0
     match_color_neighbours = 20
     match_color_radius = 0.03
@@ -303,6 +305,13 @@ def _add_pipeline_options(p: argparse.ArgumentParser) -> None:
                         "descriptor, --learned-turns; each descriptor of a combination), count "
                         "each hypothesis's inliers over every set's matches, not only over "
                         "the set it was drawn from (default: off)")
+    p.add_argument("--ransac-distinct", type=non_negative_float,
+                   default=_DEFAULT.ransac_distinct, metavar="M",
+                   help="RANSAC's candidates for verification lie at distinct places: one that "
+                        "puts the object's centre within M metres of where a better one puts "
+                        "it is dropped, whatever its rotation (the verifier tries each at its "
+                        f"quarter turns) (default {_DEFAULT.ransac_distinct:g}: only the same "
+                        "pose is dropped)")
     p.add_argument("--match-weights", choices=("off", "sample", "score", "both"),
                    default=_DEFAULT.match_weights,
                    help="weigh each match in RANSAC by how distinctive it is (its descriptor "
@@ -426,8 +435,8 @@ def _add_pipeline_options(p: argparse.ArgumentParser) -> None:
                         "--match-color, --verify-color, --verify-tie, --verify-kernel, "
                         "--verify-support, --verify-features, --verify-ranker, "
                         "--verify-keep-coarse, --verify-stay, --verify-each-set, "
-                        "--ransac-min-hypotheses, --ransac-pooled, --match-weights, "
-                        "--ransac-refits, --learned-turns and --refine)")
+                        "--ransac-min-hypotheses, --ransac-pooled, --ransac-distinct, "
+                        "--match-weights, --ransac-refits, --learned-turns and --refine)")
     p.add_argument("--learned-evaluation", choices=("auto", "patch", "dense"),
                    default=_DEFAULT.learned_evaluation,
                    help="patch: one TSDF patch per keypoint, at the keypoint; dense: the RIO "

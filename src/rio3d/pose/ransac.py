@@ -48,6 +48,11 @@ class RansacConfig:
         candidates: how many of the best distinct hypotheses to return (each refined on its
             inliers), for a caller that ranks them by another score (the re-localizer checks
             how well each puts the whole object onto the rescan's surface).
+        distinct_radius: > 0 keeps the candidates at distinct places: a hypothesis that
+            puts the object's centre within this distance (metres) of where a better one
+            puts it is dropped, whatever its rotation (a caller that tries each candidate
+            at its quarter turns covers those); 0: only the same pose is dropped (within
+            ``threshold`` and 15 degrees).
         seed: random seed.
     """
 
@@ -62,6 +67,7 @@ class RansacConfig:
     refine_iterations: int = 3
     edge_ratio: float = 0.9
     candidates: int = 1
+    distinct_radius: float = 0.0
     seed: int = 0
 
     def __post_init__(self) -> None:
@@ -73,9 +79,9 @@ class RansacConfig:
         if self.threshold <= 0 or self.iterations < 1 or self.batch < 1 or self.candidates < 1:
             raise UsageError("RansacConfig.threshold, .iterations, .batch and .candidates must "
                              "be above 0")
-        if self.min_iterations < 0 or self.local_refits < 0:
-            raise UsageError("RansacConfig.min_iterations and .local_refits must not be "
-                             "negative")
+        if self.min_iterations < 0 or self.local_refits < 0 or not self.distinct_radius >= 0:
+            raise UsageError("RansacConfig.min_iterations, .local_refits and "
+                             ".distinct_radius must not be negative")
 
 
 @dataclass
@@ -161,10 +167,11 @@ def ransac_rigid(source: np.ndarray, target: np.ndarray, cfg: RansacConfig | Non
         counts = (err < thr2).sum(1) if sw is None else (err < thr2) @ sw
         if cfg.local_refits:
             Ts, counts = _local_refits(P, Q, Ts, err < thr2, counts, cfg, thr2, sw)
-        order = _distinct_best(Ts, counts, keep, P.mean(axis=0), cfg.threshold)
+        order = _distinct_best(Ts, counts, keep, P.mean(axis=0), cfg.threshold,
+                               cfg.distinct_radius)
         before = best[0][0] if best else -1
         best = _merge_candidates(best, [(_score(counts[j], sw), Ts[j]) for j in order], keep,
-                                 P.mean(axis=0), cfg.threshold)
+                                 P.mean(axis=0), cfg.threshold, cfg.distinct_radius)
         if best[0][0] > before:
             ratio = best[0][0] / n if rows is None and sw is None else \
                 _inlier_ratio(P if rows is None else P[rows], Q if rows is None else Q[rows],
@@ -239,9 +246,10 @@ _SAME_ROTATION_COS = float(np.cos(np.radians(15)))
 
 
 def _distinct_best(Ts: np.ndarray, counts: np.ndarray, keep: int, centre: np.ndarray,
-                   tol: float) -> list[int]:
+                   tol: float, radius: float = 0.0) -> list[int]:
     """Indices of up to ``keep`` hypotheses of a batch, best first (the first among equal
-    counts), none the same pose as a better one (see :func:`_merge_candidates`)."""
+    counts), none the same pose as a better one (see :func:`_merge_candidates`), nor, with
+    ``radius`` > 0, putting ``centre`` within ``radius`` of where a better one puts it."""
     order = np.argsort(-counts, kind="stable")
     if keep == 1:
         return [int(order[0])]
@@ -253,19 +261,22 @@ def _distinct_best(Ts: np.ndarray, counts: np.ndarray, keep: int, centre: np.nda
         i = int(np.argmax(alive))
         out.append(int(order[i]))
         cos = (R @ R[i] - 1) / 2
-        alive &= ~((np.linalg.norm(X - X[i], axis=1) < tol) & (cos > _SAME_ROTATION_COS))
+        far = np.linalg.norm(X - X[i], axis=1)
+        alive &= ~((far < tol) & (cos > _SAME_ROTATION_COS))
+        if radius > 0:
+            alive &= far >= radius
     return out
 
 
 def _merge_candidates(best: list[tuple[int, np.ndarray]], new: list[tuple[int, np.ndarray]],
-                      keep: int, centre: np.ndarray, tol: float
+                      keep: int, centre: np.ndarray, tol: float, radius: float = 0.0
                       ) -> list[tuple[int, np.ndarray]]:
     """The ``keep`` best distinct hypotheses of both lists (earlier first among equal
     counts), by the same test as :func:`_distinct_best`."""
     items = best + new
     Ts = np.stack([T for _, T in items])
     counts = np.array([c for c, _ in items])
-    return [items[i] for i in _distinct_best(Ts, counts, keep, centre, tol)]
+    return [items[i] for i in _distinct_best(Ts, counts, keep, centre, tol, radius)]
 
 
 def _edges_agree(Ps: np.ndarray, Qs: np.ndarray, ratio: float) -> np.ndarray:
