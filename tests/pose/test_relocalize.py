@@ -48,16 +48,22 @@ def test_localize_refines_against_the_index_it_is_given(verify, dof):
     assert len(src) == len(tgt) == pose.matches
 
 
-@pytest.mark.parametrize("combine", ["hypotheses", "matches"])
-def test_a_combination_of_descriptors_finds_the_pose(combine):
-    """fpfh+shot: both describe the same keypoints; the pose is found and the diagnostics see
-    the matches of both."""
+def _box_turned_on_its_floor():
+    """A 30 cm box's surface on a floor (the reference), and the scene turned and shifted
+    (the rescan): ``(box points, reference, rescan, the transform)``."""
     obj = grid_cloud((0, 0, 0), (0.3, 0.3, 0.3), 0.03)
     obj = obj[(obj == 0).any(1) | (np.isclose(obj, 0.3)).any(1)]
     ref = SceneGeometry(np.concatenate([obj, grid_cloud((-1, -1, -0.05), (1.5, 1.5, -0.03),
                                                         0.03)]))
     T1 = make_transform(rotation_z(-0.7), [0.3, -0.2, 0.0])
-    res = SceneGeometry(apply_transform(T1, ref.vertices))
+    return obj, ref, SceneGeometry(apply_transform(T1, ref.vertices)), T1
+
+
+@pytest.mark.parametrize("combine", ["hypotheses", "matches"])
+def test_a_combination_of_descriptors_finds_the_pose(combine):
+    """fpfh+shot: both describe the same keypoints; the pose is found and the diagnostics see
+    the matches of both."""
+    obj, ref, res, T1 = _box_turned_on_its_floor()
     reloc = Relocalizer(make_descriptors("fpfh+shot"),
                         RelocalizerConfig(combine=combine,
                                           verify=VerifyConfig("free-space", refine_top=3)))
@@ -78,12 +84,7 @@ def test_matches_weighed_by_how_distinctive_they_are_find_the_pose(weigh, monkey
     (in (0, 1]), and the box on its floor is found as without them."""
     from rio3d.pose.ransac import ransac_sets
 
-    obj = grid_cloud((0, 0, 0), (0.3, 0.3, 0.3), 0.03)
-    obj = obj[(obj == 0).any(1) | (np.isclose(obj, 0.3)).any(1)]
-    ref = SceneGeometry(np.concatenate([obj, grid_cloud((-1, -1, -0.05), (1.5, 1.5, -0.03),
-                                                        0.03)]))
-    T1 = make_transform(rotation_z(-0.7), [0.3, -0.2, 0.0])
-    res = SceneGeometry(apply_transform(T1, ref.vertices))
+    obj, ref, res, T1 = _box_turned_on_its_floor()
     reloc = Relocalizer(make_descriptor("fpfh"), RelocalizerConfig(match_weights=weigh))
     idx = reloc.index_target(res)
     seen = []

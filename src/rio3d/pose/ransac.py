@@ -296,12 +296,21 @@ def _sample_weighted(rng: np.random.Generator, cdf: np.ndarray, k: int, b: int) 
     increments of ``cdf`` (a cumulative distribution over the indices) give it; a sample
     with a repeated index is drawn again (at most 100 times, then kept: the edge test drops
     a sample whose points coincide)."""
-    def draw(count: int) -> np.ndarray:
-        return np.minimum(np.searchsorted(cdf, rng.random((count, k)), side="right"),
-                          len(cdf) - 1)
+    return _distinct_draws(lambda count: np.minimum(
+        np.searchsorted(cdf, rng.random((count, k)), side="right"), len(cdf) - 1), b, 100)
 
+
+def _sample_distinct(rng: np.random.Generator, n: int, k: int, b: int) -> np.ndarray:
+    """``b`` samples of ``k`` distinct indices below ``n``."""
+    return _distinct_draws(lambda count: rng.integers(0, n, size=(count, k)), b, 10)
+
+
+def _distinct_draws(draw, b: int, tries: int) -> np.ndarray:
+    """``draw(b)`` (``(b, k)`` indices), its samples with a repeated index drawn again by
+    ``draw`` up to ``tries`` times."""
     idx = draw(b)
-    for _ in range(100):
+    k = idx.shape[1]
+    for _ in range(tries):
         dup = np.zeros(b, bool)
         for i in range(k):
             for j in range(i + 1, k):
@@ -309,20 +318,6 @@ def _sample_weighted(rng: np.random.Generator, cdf: np.ndarray, k: int, b: int) 
         if not dup.any():
             break
         idx[dup] = draw(int(dup.sum()))
-    return idx
-
-
-def _sample_distinct(rng: np.random.Generator, n: int, k: int, b: int) -> np.ndarray:
-    """``b`` samples of ``k`` distinct indices below ``n``."""
-    idx = rng.integers(0, n, size=(b, k))
-    for _ in range(10):
-        dup = np.zeros(b, bool)
-        for i in range(k):
-            for j in range(i + 1, k):
-                dup |= idx[:, i] == idx[:, j]
-        if not dup.any():
-            break
-        idx[dup] = rng.integers(0, n, size=(int(dup.sum()), k))
     return idx
 
 
