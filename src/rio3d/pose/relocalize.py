@@ -24,7 +24,7 @@ from rio3d.geometry.icp import icp_refine_many
 from rio3d.geometry.transforms import apply_transform, turn_about
 from rio3d.pose.changes import UNEXPLAINED, SceneChanges
 from rio3d.pose.config import RelocalizerConfig
-from rio3d.pose.matching import match_features, match_weights, source_scale, spread_rows
+from rio3d.pose.matching import gated_matches
 from rio3d.pose.ranker import (
     RANKER_COLOR_ANGLE,
     RANKER_COLOR_RATIO,
@@ -34,7 +34,6 @@ from rio3d.pose.ranker import (
 from rio3d.pose.ransac import ransac_sets
 from rio3d.pose.search import SearchConfig, search_field, search_hypotheses
 from rio3d.pose.verify import (
-    colors_agree,
     feature_agreement,
     feature_quantiles,
     hypothesis_terms,
@@ -348,9 +347,7 @@ class Relocalizer:
                                         FeatureEvidence | None, list[np.ndarray]]:
         """:meth:`correspondences`, the features the verifier's feature agreement reads
         (:class:`FeatureEvidence`; None unless ``cfg.verify.feature_weight`` is above 0),
-        and each set's match weights with ``cfg.match_weights`` (:func:`~rio3d.pose.
-        matching.match_weights`: each match's distance against the farthest of the
-        neighbours its keypoint looked at; an empty list without)."""
+        and with ``cfg.match_weights`` each set's weights (:func:`gated_matches`; else [])."""
         if not self.descriptors:
             return np.zeros((0, 3)), [], None, []
         kp = self.object_keypoints(source, object_points)
@@ -366,7 +363,6 @@ class Relocalizer:
         k = max(self.cfg.k, mc.neighbours) if gated or spread > 0 else self.cfg.k
         out: list[tuple[np.ndarray, np.ndarray]] = []
         weights: list[np.ndarray] = []
-        weigh = self.cfg.match_weights != "off"
         turns = self.cfg.learned_turns
         target_features = self._target_features(target, rows)
         unturned = []
@@ -378,19 +374,11 @@ class Relocalizer:
                                                [4 * q // turns for q in range(1, turns)])
             for feats in views:
                 with self.timer("matching"):
-                    si, ti, di = match_features(feats, tf, k, self.cfg.mutual)
-                    if weigh:  # each keypoint's crowd: the farthest neighbour looked at
-                        scale = source_scale(si, di, len(kp))
-                    if rows is not None:
-                        ti = rows[ti]
-                    if gated:
-                        keep = colors_agree(kc[si], tc[ti], mc.angle, mc.ratio)
-                        si, ti, di = si[keep], ti[keep], di[keep]
-                    if gated or spread > 0:
-                        keep = spread_rows(si, ti, target.keypoints, self.cfg.k, spread)
-                        si, ti, di = si[keep], ti[keep], di[keep]
-                    if weigh:
-                        weights.append(match_weights(di, si, scale))
+                    si, ti, w = gated_matches(feats, tf, k, self.cfg.k, target.keypoints, rows,
+                                              (kc, tc) if gated else None,
+                                              (mc.angle, mc.ratio), spread, self.cfg.mutual,
+                                              self.cfg.match_weights != "off")
+                weights += [] if w is None else [w]
                 out.append((kp[si], target.keypoints[ti]))
         evidence = None
         if self._wants_pose_features() or self.cfg.verify.feature_weight > 0:
@@ -421,8 +409,7 @@ class Relocalizer:
                  .reshape(-1, 3)) for a, b in matches]
         src = np.concatenate([a for a, _ in sets] + [np.zeros((0, 3))])
         tgt = np.concatenate([b for _, b in sets] + [np.zeros((0, 3))])
-        if weights is not None and (cfg.match_weights == "off" or not sets):
-            weights = None
+        weights = weights if weights and sets and cfg.match_weights != "off" else None
         if cfg.combine == "matches" and sets:
             sets = [(src, tgt)]
             weights = None if weights is None else [np.concatenate(weights)]
