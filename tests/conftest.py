@@ -131,17 +131,10 @@ def _thread_variables_as_they_were():
     """Each test starts with the thread-count variables of the session (``OMP_NUM_THREADS``,
     ``MKL_NUM_THREADS``, ``OPENBLAS_NUM_THREADS``): code run in-process may set them
     (``--threads``), and workers spawned by a later test would inherit them."""
-    import os
+    from rio3d.utils.threads import kept_thread_variables
 
-    from rio3d.utils.threads import _VARIABLES
-
-    saved = {var: os.environ.get(var) for var in _VARIABLES}
-    yield
-    for var, value in saved.items():
-        if value is None:
-            os.environ.pop(var, None)
-        else:
-            os.environ[var] = value
+    with kept_thread_variables():
+        yield
 
 
 @pytest.fixture

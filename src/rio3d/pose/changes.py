@@ -35,7 +35,7 @@ from scipy.spatial import cKDTree
 from rio3d.descriptors.fpfh import fpfh_features
 from rio3d.errors import UsageError
 from rio3d.geometry.icp import icp_refine, icp_refine_many
-from rio3d.geometry.transforms import apply_transform
+from rio3d.geometry.transforms import apply_transform, invert_transform
 from rio3d.pose.matching import match_features
 from rio3d.pose.ransac import RansacConfig, ransac_rigid
 from rio3d.utils.config import check_choice
@@ -258,7 +258,7 @@ def explaining_instance(points: np.ndarray, normals: np.ndarray, alignment: np.n
     reference's frame (a rigid motion keeps distances and angles), so that ``ref_tree``, a
     KD-tree of ``ref_points`` built once for all the reference's rescans, serves them."""
     cfg = cfg or ChangeConfig()
-    inverse = np.linalg.inv(np.asarray(alignment, np.float64))
+    inverse = invert_transform(alignment)
     back = apply_transform(inverse, np.asarray(points, np.float64))
     tree = ref_tree if ref_tree is not None else cKDTree(ref_points)
     d, j = tree_query(tree, back, distance_upper_bound=cfg.distance)

@@ -157,27 +157,26 @@ def spread_rows(source_index: np.ndarray, target_index: np.ndarray, positions: n
 
 
 def gated_matches(features: np.ndarray, target_features: np.ndarray, k: int, kept: int,
-                  positions: np.ndarray, rows: np.ndarray | None = None,
-                  colors: tuple[np.ndarray, np.ndarray] | None = None,
-                  rule: tuple[float, float] = (5.0, 2.0), spread: float = 0.0,
-                  mutual: bool = False, weigh: bool = False
+                  positions: np.ndarray, rows: np.ndarray | None,
+                  colors: tuple[np.ndarray, np.ndarray, float, float] | None,
+                  spread: float = 0.0, mutual: bool = False, weigh: bool = False
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
     """One set of features' matches as the re-localizer takes them: ``(source index,
     target index, weights or None)``.
 
     Each source feature's ``k`` nearest target features (:func:`match_features`;
-    ``target_features[i]`` is target ``rows[i]``, default ``i``); with ``colors`` (the
-    source's and every target's colour), only those whose colours agree by ``rule``
-    (angle, ratio: :func:`~rio3d.pose.verify.colors_agree`); with colours or ``spread``,
-    the first ``kept`` of each source, ``spread`` apart at ``positions`` (the targets'
-    points; :func:`spread_per_source`); with ``weigh``, each kept match's
+    ``target_features[i]`` is target ``rows[i]``, or ``i`` for None); with ``colors`` (the
+    source's and every target's colour, and the largest angle and brightness ratio), only
+    those whose colours agree (:func:`~rio3d.pose.verify.colors_agree`); with colours or
+    ``spread``, the first ``kept`` of each source, ``spread`` apart at ``positions`` (the
+    targets' points; :func:`spread_per_source`); with ``weigh``, each kept match's
     :func:`match_weights` against the farthest of its source's ``k`` neighbours."""
     si, ti, di = match_features(features, target_features, k, mutual)
     scale = source_scale(si, di, len(features)) if weigh else None
     if rows is not None:
         ti = rows[ti]
     if colors is not None:
-        keep = colors_agree(colors[0][si], colors[1][ti], *rule)
+        keep = colors_agree(colors[0][si], colors[1][ti], *colors[2:])
         si, ti, di = si[keep], ti[keep], di[keep]
     if colors is not None or spread > 0:
         keep = spread_rows(si, ti, positions, kept, spread)

@@ -149,7 +149,8 @@ def ransac_rigid(source: np.ndarray, target: np.ndarray, cfg: RansacConfig | Non
         raise UsageError(f"ransac_rigid: score_weights must hold {n} values, not {len(sw)}")
     thr2 = cfg.threshold ** 2
     keep = max(1, cfg.candidates)
-    best: list[tuple[float, np.ndarray]] = []  # (score, transform), best first
+    # (score: the inlier count, or its inliers' summed weights; transform), best first
+    best: list[tuple[float, np.ndarray]] = []
     done, needed = 0, cfg.iterations
     while done < min(cfg.iterations, max(needed, cfg.min_iterations)):
         b = min(cfg.batch, cfg.iterations - done)
@@ -170,7 +171,7 @@ def ransac_rigid(source: np.ndarray, target: np.ndarray, cfg: RansacConfig | Non
         order = _distinct_best(Ts, counts, keep, P.mean(axis=0), cfg.threshold,
                                cfg.distinct_radius)
         before = best[0][0] if best else -1
-        best = _merge_candidates(best, [(_score(counts[j], sw), Ts[j]) for j in order], keep,
+        best = _merge_candidates(best, [(counts[j].item(), Ts[j]) for j in order], keep,
                                  P.mean(axis=0), cfg.threshold, cfg.distinct_radius)
         if best[0][0] > before:
             ratio = best[0][0] / n if rows is None and sw is None else \
@@ -187,11 +188,6 @@ def ransac_rigid(source: np.ndarray, target: np.ndarray, cfg: RansacConfig | Non
         return RansacResult(T, np.zeros(n, bool), done)
     good = [(t, m) for t, m in refined if m.sum() >= max(cfg.min_inliers, k)]
     return RansacResult(T, inl, done, good)
-
-
-def _score(value, sw: np.ndarray | None) -> float | int:
-    """A hypothesis's score as kept: its inlier count, or the sum of its inliers' weights."""
-    return int(value) if sw is None else float(value)
 
 
 def _inlier_ratio(P: np.ndarray, Q: np.ndarray, T: np.ndarray, thr2: float) -> float:

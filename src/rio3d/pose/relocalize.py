@@ -375,10 +375,11 @@ class Relocalizer:
             for feats in views:
                 with self.timer("matching"):
                     si, ti, w = gated_matches(feats, tf, k, self.cfg.k, target.keypoints, rows,
-                                              (kc, tc) if gated else None,
-                                              (mc.angle, mc.ratio), spread, self.cfg.mutual,
+                                              (kc, tc, mc.angle, mc.ratio) if gated else None,
+                                              spread, self.cfg.mutual,
                                               self.cfg.match_weights != "off")
-                weights += [] if w is None else [w]
+                if w is not None:
+                    weights.append(w)
                 out.append((kp[si], target.keypoints[ti]))
         evidence = None
         if self._wants_pose_features() or self.cfg.verify.feature_weight > 0:

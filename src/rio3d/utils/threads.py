@@ -52,13 +52,10 @@ def worker_threads(workers: int) -> int | None:
 
 
 @contextlib.contextmanager
-def worker_environment(workers: int) -> Iterator[None]:
-    """The environment of :func:`set_threads` with :func:`worker_threads` threads while the
-    block runs (processes spawned inside it inherit it), and the previous one after."""
-    n = worker_threads(workers)
+def kept_thread_variables() -> Iterator[None]:
+    """The thread-count variables (``OMP_NUM_THREADS``, ``MKL_NUM_THREADS``,
+    ``OPENBLAS_NUM_THREADS``) as they were before the block, whatever it set."""
     saved = {var: os.environ.get(var) for var in _VARIABLES}
-    if n is not None:
-        os.environ.update(dict.fromkeys(_VARIABLES, str(n)))
     try:
         yield
     finally:
@@ -67,6 +64,17 @@ def worker_environment(workers: int) -> Iterator[None]:
                 os.environ.pop(var, None)
             else:
                 os.environ[var] = value
+
+
+@contextlib.contextmanager
+def worker_environment(workers: int) -> Iterator[None]:
+    """The environment of :func:`set_threads` with :func:`worker_threads` threads while the
+    block runs (processes spawned inside it inherit it), and the previous one after."""
+    n = worker_threads(workers)
+    with kept_thread_variables():
+        if n is not None:
+            os.environ.update(dict.fromkeys(_VARIABLES, str(n)))
+        yield
 
 
 def _cores() -> int:
