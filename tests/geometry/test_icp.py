@@ -1,9 +1,9 @@
 """Point-to-plane ICP and mesh vertex normals."""
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from rio3d.geometry.icp import icp_refine, icp_refine_many, vertex_normals
+from rio3d.geometry.nearest import NearestTree
 from rio3d.geometry.rotations import axis_angle_matrix, rotation_angle_deg
 from rio3d.geometry.transforms import apply_transform, make_transform
 
@@ -52,7 +52,7 @@ def test_vertex_normals_of_a_square():
 
 def _plain_icp(P, Q, N, T, max_distance, iterations, tolerance=1e-6):
     """One pose at a time, one query per iteration: the definition."""
-    tree = cKDTree(Q)
+    tree = NearestTree(Q)  # the tree icp_refine_many builds (ties go its way)
     T = T.copy()
     for _ in range(iterations):
         moved = apply_transform(T, P)
@@ -195,7 +195,7 @@ def test_icp_hold_keeps_the_free_turn_of_its_start():
             icp_refine(src, target, nrm, np.eye(4), pivot=pivot, hold=hold)
 
 
-class _CountingTree(cKDTree):
+class _CountingTree(NearestTree):
     """A KD-tree that counts the points it is queried with."""
 
     queried = 0

@@ -55,8 +55,8 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
-from scipy.spatial import cKDTree
 
+from rio3d.geometry.nearest import NearestTree
 from rio3d.geometry.procrustes import kabsch
 from rio3d.geometry.symmetry import Symmetry
 from rio3d.geometry.transforms import apply_transform, turn_about
@@ -97,7 +97,7 @@ def ground_truth_hypotheses(poses: Sequence[np.ndarray], symmetry: Symmetry | in
 
 
 def visible_share(object_points: np.ndarray, ground_truth: np.ndarray,
-                  rescan_tree: cKDTree, distance: float = VISIBLE_DISTANCE) -> float:
+                  rescan_tree: NearestTree, distance: float = VISIBLE_DISTANCE) -> float:
     """The share of ``object_points`` (reference coordinates) that, moved by
     ``ground_truth``, lie within ``distance`` of a point of ``rescan_tree``."""
     pts = np.asarray(object_points, dtype=np.float64)

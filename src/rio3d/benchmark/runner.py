@@ -32,6 +32,7 @@ from rio3d.dataset.predictions import Prediction, parse_predictions, write_predi
 from rio3d.dataset.root import SPLIT_NAMES, Dataset
 from rio3d.descriptors.store import FeatureStore
 from rio3d.errors import DatasetError, UsageError
+from rio3d.geometry.nearest import NearestTree
 from rio3d.geometry.symmetry import Symmetry
 from rio3d.pose.ranker import ranker_digest
 from rio3d.pose.relocalize import RelocalizerConfig
@@ -173,11 +174,10 @@ class _TruthOfPair:
 
     def __init__(self, ds: Dataset, reference: str, rescan: str, rescan_vertices: np.ndarray
                  ) -> None:
-        from scipy.spatial import cKDTree
 
         scene, record = ds.scene_of(rescan), ds.rescan(rescan)
         ref = ds.scan(reference)
-        tree = cKDTree(rescan_vertices)
+        tree = NearestTree(rescan_vertices)
         self.hypotheses: dict[int, np.ndarray] = {}
         self.poses: dict[int, np.ndarray] = {}
         self.visible: dict[int, float | None] = {}

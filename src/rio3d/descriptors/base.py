@@ -5,9 +5,9 @@ from __future__ import annotations
 from typing import Protocol, runtime_checkable
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from rio3d.errors import UsageError
+from rio3d.geometry.nearest import NearestTree
 from rio3d.volumes.scene import SceneGeometry, voxel_down
 
 
@@ -29,7 +29,7 @@ class Descriptor(Protocol):
 
 
 def descriptor_cloud(scene: SceneGeometry, voxel: float | None
-                     ) -> tuple[np.ndarray, np.ndarray, cKDTree]:
+                     ) -> tuple[np.ndarray, np.ndarray, NearestTree]:
     """The cloud a hand-crafted descriptor is computed on: ``(points, normals, KD-tree)``.
 
     ``voxel`` None gives the scan's down-sampled cloud (``GeometryConfig.cloud_voxel``, the
@@ -40,7 +40,7 @@ def descriptor_cloud(scene: SceneGeometry, voxel: float | None
     key = ("descriptor-cloud", float(voxel))
     if key not in scene.cache:
         pts, nrm = voxel_down(scene.vertices, scene.vertex_normals(), voxel)
-        scene.cache[key] = (pts, nrm, cKDTree(pts))
+        scene.cache[key] = (pts, nrm, NearestTree(pts))
     return scene.cache[key]
 
 

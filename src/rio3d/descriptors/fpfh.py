@@ -6,9 +6,9 @@ from dataclasses import dataclass
 
 import numpy as np
 import open3d as o3d
-from scipy.spatial import cKDTree
 
 from rio3d.descriptors.base import check_points, check_voxel, descriptor_cloud
+from rio3d.geometry.nearest import NearestTree
 from rio3d.utils.threads import tree_query
 from rio3d.volumes.scene import SceneGeometry
 
@@ -102,5 +102,5 @@ def support_of(points: np.ndarray, rows: np.ndarray, distance: float) -> np.ndar
     """Sorted indices of the ``points`` within ``distance`` of any of ``points[rows]``
     (``rows`` included; a hair wider, so that rounding never drops a neighbour)."""
     centres = points[np.unique(np.asarray(rows, np.int64))]
-    d, _ = tree_query(cKDTree(centres), points, distance_upper_bound=distance * (1 + 1e-6))
+    d, _ = tree_query(NearestTree(centres), points, distance_upper_bound=distance * (1 + 1e-6))
     return np.flatnonzero(np.isfinite(d))

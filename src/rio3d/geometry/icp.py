@@ -14,10 +14,10 @@ from collections.abc import Sequence
 from typing import Literal
 
 import numpy as np
-from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
 
 from rio3d.errors import UsageError
+from rio3d.geometry.nearest import NearestTree
 from rio3d.geometry.rotations import axis_angle_matrix
 from rio3d.geometry.transforms import apply_transform, make_transform
 from rio3d.utils.config import check_choice
@@ -32,7 +32,7 @@ gradient does)."""
 
 def icp_refine(source_points: np.ndarray, target_points: np.ndarray,
                target_normals: np.ndarray, init: np.ndarray, max_distance: float = 0.05,
-               iterations: int = 30, tree: cKDTree | None = None,
+               iterations: int = 30, tree: NearestTree | None = None,
                tolerance: float = 1e-6, pivot: Literal["origin", "centroid"] = "origin",
                hold: float = 0.0) -> tuple[np.ndarray, float]:
     """Point-to-plane ICP from ``init``.
@@ -76,7 +76,7 @@ def icp_refine(source_points: np.ndarray, target_points: np.ndarray,
 def icp_refine_many(source_points: np.ndarray, target_points: np.ndarray,
                     target_normals: np.ndarray, inits: Sequence[np.ndarray],
                     max_distance: float = 0.05, iterations: int = 30,
-                    tree: cKDTree | None = None, tolerance: float = 1e-6,
+                    tree: NearestTree | None = None, tolerance: float = 1e-6,
                     pivot: Literal["origin", "centroid"] = "origin", hold: float = 0.0,
                     merge: float = 0.0) -> list[tuple[np.ndarray, float]]:
     """:func:`icp_refine` of the same points from each of several starting poses, with the
@@ -96,7 +96,7 @@ def icp_refine_many(source_points: np.ndarray, target_points: np.ndarray,
     P = np.asarray(source_points, dtype=np.float64)
     Q = np.asarray(target_points, dtype=np.float64)
     N = np.asarray(target_normals, dtype=np.float64)
-    tree = tree or cKDTree(Q)
+    tree = tree or NearestTree(Q)
     Ts = [np.asarray(T, dtype=np.float64).copy() for T in inits]
     starts = [T.copy() for T in Ts]
     n = len(P)

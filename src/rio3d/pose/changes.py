@@ -30,11 +30,11 @@ from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from rio3d.descriptors.fpfh import fpfh_features
 from rio3d.errors import UsageError
 from rio3d.geometry.icp import icp_refine, icp_refine_many
+from rio3d.geometry.nearest import NearestTree
 from rio3d.geometry.transforms import apply_transform, invert_transform
 from rio3d.pose.matching import match_features
 from rio3d.pose.ransac import RansacConfig, ransac_rigid
@@ -186,24 +186,24 @@ class ReferenceSide:
     """The cloud's points on the ``coarse_spacing`` grid (the first fine ICP round's)."""
     fine_grid: np.ndarray = field(repr=False)
     """The cloud's points on the :data:`FINE_SPACING` grid (the last round's)."""
-    tree: cKDTree = field(repr=False)
+    tree: NearestTree = field(repr=False)
     """A KD-tree of the cloud's points: rescan points are labelled in the reference's frame."""
 
 
 def reference_side(points: np.ndarray, normals: np.ndarray, cfg: ChangeConfig | None = None,
-                   tree: cKDTree | None = None) -> ReferenceSide:
+                   tree: NearestTree | None = None) -> ReferenceSide:
     """The :class:`ReferenceSide` of a reference's cloud (``tree``: its KD-tree, where one
     was built already)."""
     cfg = cfg or ChangeConfig()
     return ReferenceSide(coarse_features(points, normals, cfg),
                          uniform_keypoints(points, cfg.coarse_spacing),
                          uniform_keypoints(points, FINE_SPACING),
-                         tree if tree is not None else cKDTree(points))
+                         tree if tree is not None else NearestTree(points))
 
 
 def align_scans(ref_points: np.ndarray, ref_normals: np.ndarray, res_points: np.ndarray,
                 res_normals: np.ndarray, cfg: ChangeConfig | None = None,
-                res_tree: cKDTree | None = None, reference: ReferenceSide | None = None
+                res_tree: NearestTree | None = None, reference: ReferenceSide | None = None
                 ) -> tuple[np.ndarray, float]:
     """The reference-to-rescan transform of a pair of scans of one room, and its fitness
     (the share of the reference points on the :data:`FINE_SPACING` grid within
@@ -228,19 +228,19 @@ def align_scans(ref_points: np.ndarray, ref_normals: np.ndarray, res_points: np.
         # match_features' distance matrix, and the alignment came out the same to 1e-14 m
         # on the 37 development pairs)
         si = rows
-        _, ti = tree_query(cKDTree(fb), fa[rows])
+        _, ti = tree_query(NearestTree(fb), fa[rows])
     r = ransac_rigid(a[si], b[ti], RansacConfig(dof=4, threshold=cfg.ransac_threshold,
                                                 candidates=5, seed=cfg.seed))
     if not r.success:
         return np.eye(4), 0.0
     # each hypothesis refined on the coarse clouds; the best one then on the fine ones
-    coarse_tree = cKDTree(b)
+    coarse_tree = NearestTree(b)
     best, best_fit = np.eye(4), -1.0
     for T, fit in icp_refine_many(a, b, bn, [T for T, _ in r.candidates], 1.5 * cfg.voxel, 15,
                                   tree=coarse_tree, merge=cfg.merge):
         if fit > best_fit:
             best, best_fit = T, fit
-    tree = res_tree if res_tree is not None else cKDTree(res_points)
+    tree = res_tree if res_tree is not None else NearestTree(res_points)
     T, _ = icp_refine(reference.coarse_grid, res_points, res_normals, best, 3 * cfg.distance,
                       15, tree=tree, tolerance=cfg.icp_tolerance)
     # its fitness: the share of those points within the distance of the rescan
@@ -251,7 +251,7 @@ def align_scans(ref_points: np.ndarray, ref_normals: np.ndarray, res_points: np.
 def explaining_instance(points: np.ndarray, normals: np.ndarray, alignment: np.ndarray,
                         ref_points: np.ndarray, ref_normals: np.ndarray,
                         ref_instances: np.ndarray, cfg: ChangeConfig | None = None,
-                        ref_tree: cKDTree | None = None) -> np.ndarray:
+                        ref_tree: NearestTree | None = None) -> np.ndarray:
     """For rescan ``points`` (with unit ``normals``): the instance of the reference point
     that explains each (the nearest aligned reference point within ``cfg.distance`` whose
     normal agrees), or :data:`UNEXPLAINED`. The rescan points are carried into the
@@ -260,7 +260,7 @@ def explaining_instance(points: np.ndarray, normals: np.ndarray, alignment: np.n
     cfg = cfg or ChangeConfig()
     inverse = invert_transform(alignment)
     back = apply_transform(inverse, np.asarray(points, np.float64))
-    tree = ref_tree if ref_tree is not None else cKDTree(ref_points)
+    tree = ref_tree if ref_tree is not None else NearestTree(ref_points)
     d, j = tree_query(tree, back, distance_upper_bound=cfg.distance)
     found = np.isfinite(d)
     jj = np.where(found, j, 0)
@@ -272,7 +272,7 @@ def explaining_instance(points: np.ndarray, normals: np.ndarray, alignment: np.n
 def detect_changes(ref_points: np.ndarray, ref_normals: np.ndarray, ref_instances: np.ndarray,
                    res_points: np.ndarray, res_normals: np.ndarray, keypoints: np.ndarray,
                    keypoint_normals: np.ndarray, cfg: ChangeConfig | None = None,
-                   res_tree: cKDTree | None = None, reference: ReferenceSide | None = None
+                   res_tree: NearestTree | None = None, reference: ReferenceSide | None = None
                    ) -> SceneChanges | None:
     """Align the scans and label the rescan's cloud points and keypoints by the reference
     instance that explains them; None where the alignment explains less than

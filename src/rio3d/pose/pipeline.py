@@ -14,6 +14,7 @@ from rio3d.descriptors.base import Descriptor
 from rio3d.descriptors.fpfh import FPFH_IMPLEMENTATION
 from rio3d.descriptors.store import FeatureStore
 from rio3d.errors import DatasetError
+from rio3d.geometry.nearest import NearestTree
 from rio3d.pose.changes import ChangeConfig, SceneChanges, detect_changes, reference_side
 from rio3d.pose.relocalize import ObjectPose, Relocalizer, RelocalizerConfig, TargetIndex
 from rio3d.pose.search import SearchConfig
@@ -49,13 +50,11 @@ def change_inputs(ref_scan, G_ref: SceneGeometry, G_res: SceneGeometry,
     (points, normals) labelled by its segmentation (each cloud point takes the instance of
     the nearest labelled vertex; kept on ``G_ref``), the rescan's cloud, and the rescan
     keypoints ``keypoints`` with their normals."""
-    from scipy.spatial import cKDTree
-
     ref_pts, ref_nrm = G_ref.cloud()
     key = ("cloud-instances", str(ref_scan.path))  # once per reference, for all its rescans
     if key not in G_ref.cache:
         labels = ref_scan.labels
-        _, j = tree_query(cKDTree(labels.vertices), ref_pts)
+        _, j = tree_query(NearestTree(labels.vertices), ref_pts)
         G_ref.cache[key] = np.asarray(labels.object_id[j], np.int64)
     res_pts, res_nrm = G_res.cloud()
     kp = np.asarray(keypoints, np.float64)

@@ -15,12 +15,12 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from rio3d.descriptors.base import Descriptor
 from rio3d.descriptors.store import FeatureStore, feature_key
 from rio3d.errors import UsageError
 from rio3d.geometry.icp import icp_refine_many
+from rio3d.geometry.nearest import NearestTree
 from rio3d.geometry.transforms import apply_transform, turn_about
 from rio3d.pose.changes import UNEXPLAINED, SceneChanges
 from rio3d.pose.config import RelocalizerConfig
@@ -96,7 +96,7 @@ class FeatureEvidence:
     features: tuple[np.ndarray, ...]
     target_keypoints: np.ndarray
     target_features: tuple[np.ndarray, ...]
-    _tree: cKDTree | None = field(default=None, init=False, repr=False)
+    _tree: NearestTree | None = field(default=None, init=False, repr=False)
     _quantiles: dict = field(default_factory=dict, init=False, repr=False)
 
     def agreement(self, transforms: np.ndarray, share: float, radius: float) -> np.ndarray:
@@ -106,7 +106,7 @@ class FeatureEvidence:
         if len(self.target_keypoints) == 0 or len(self.keypoints) == 0 or not self.features:
             return np.zeros(len(Ts))
         if self._tree is None:
-            self._tree = cKDTree(self.target_keypoints)
+            self._tree = NearestTree(self.target_keypoints)
         out = []
         for d, (f, g) in enumerate(zip(self.features, self.target_features, strict=True)):
             if (d, share) not in self._quantiles:

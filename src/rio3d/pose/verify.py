@@ -34,10 +34,10 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from rio3d.errors import UsageError
 from rio3d.geometry.icp import icp_refine
+from rio3d.geometry.nearest import NearestTree
 from rio3d.geometry.rotations import rotation_angle_deg
 from rio3d.geometry.transforms import apply_transform
 from rio3d.utils.config import check_choice
@@ -237,7 +237,7 @@ def least_turned(scores: np.ndarray, transforms: np.ndarray, still: np.ndarray |
 def hypothesis_scores(transforms: np.ndarray, points: np.ndarray, normals: np.ndarray | None,
                       target_points: np.ndarray, target_normals: np.ndarray | None,
                       threshold: float, cfg: VerifyConfig | None = None,
-                      tree: cKDTree | None = None, allowed: np.ndarray | None = None,
+                      tree: NearestTree | None = None, allowed: np.ndarray | None = None,
                       colors: np.ndarray | None = None,
                       target_colors: np.ndarray | None = None) -> np.ndarray:
     """The score of each hypothesis (higher is better): :func:`hypothesis_terms`' share on
@@ -252,7 +252,7 @@ def hypothesis_scores(transforms: np.ndarray, points: np.ndarray, normals: np.nd
 def hypothesis_terms(transforms: np.ndarray, points: np.ndarray, normals: np.ndarray | None,
                      target_points: np.ndarray, target_normals: np.ndarray | None,
                      threshold: float, cfg: VerifyConfig | None = None,
-                     tree: cKDTree | None = None, allowed: np.ndarray | None = None,
+                     tree: NearestTree | None = None, allowed: np.ndarray | None = None,
                      colors: np.ndarray | None = None,
                      target_colors: np.ndarray | None = None,
                      also_color: tuple[float, float] | None = None
@@ -286,7 +286,7 @@ def hypothesis_terms(transforms: np.ndarray, points: np.ndarray, normals: np.nda
     n_out = 2 if also_color is None else 3
     if len(P) == 0:
         return tuple(np.zeros(len(Ts)) for _ in range(n_out))
-    tree = tree or cKDTree(target_points)
+    tree = tree or NearestTree(target_points)
     have_colors = colors is not None and target_colors is not None
     use_color = cfg.color_angle is not None and have_colors
     if have_colors:
@@ -353,7 +353,7 @@ def hypothesis_terms(transforms: np.ndarray, points: np.ndarray, normals: np.nda
 
 def stay_hypotheses(points: np.ndarray, alignment: np.ndarray, target_points: np.ndarray,
                     target_normals: np.ndarray, distance: float, source: np.ndarray,
-                    target: np.ndarray, threshold: float, tree: cKDTree | None = None,
+                    target: np.ndarray, threshold: float, tree: NearestTree | None = None,
                     pivot: str = "centroid") -> list[tuple[np.ndarray, np.ndarray]]:
     """Two hypotheses that need no matches: ``alignment`` (the reference-to-rescan pose of
     an object that did not move, :mod:`rio3d.pose.changes`) and the same pose refined by
@@ -424,7 +424,7 @@ def feature_quantiles(features: np.ndarray, target_features: np.ndarray, share: 
 def feature_agreement(transforms: np.ndarray, keypoints: np.ndarray, features: np.ndarray,
                       target_keypoints: np.ndarray, target_features: np.ndarray,
                       share: float = 0.1, radius: float = 0.04,
-                      tree: cKDTree | None = None,
+                      tree: NearestTree | None = None,
                       quantiles: np.ndarray | None = None) -> np.ndarray:
     """Per pose, the share of the object's keypoints whose descriptor agrees with the
     rescan's where the pose puts them.
@@ -458,7 +458,7 @@ def feature_agreement(transforms: np.ndarray, keypoints: np.ndarray, features: n
     G = np.asarray(target_features).reshape(len(Q), -1)  # rows cast to float64 as needed
     if quantiles is None:
         quantiles = feature_quantiles(F, G, share)
-    tree = tree or cKDTree(Q)
+    tree = tree or NearestTree(Q)
     out = np.empty(len(Ts))
     for h, T in enumerate(Ts):
         d, j = tree.query(apply_transform(T, P), distance_upper_bound=radius)

@@ -119,11 +119,17 @@ def thread_pool(n: int):
 
 
 def tree_query(tree, points, **kwargs):
-    """``tree.query(points, **kwargs)`` of a scipy ``cKDTree`` on the threads of
-    :func:`query_workers` (the same result on any number). The points are split into one
-    contiguous part per thread, each queried on one thread of :func:`thread_pool`: scipy's
-    own ``workers`` starts new threads on every call (the pose stage makes thousands)."""
+    """``tree.query(points, **kwargs)`` on the threads of :func:`query_workers` (the same
+    result on any number). For a scipy ``cKDTree`` the points are split into one contiguous
+    part per thread, each queried on one thread of :func:`thread_pool`: scipy's own
+    ``workers`` starts new threads on every call (the pose stage makes thousands). Any
+    other tree (:class:`rio3d.geometry.nearest.NearestTree`) is asked at once: it spreads a
+    query over its own threads."""
+    from scipy.spatial import cKDTree
+
     p = np.asarray(points, dtype=np.float64)
+    if not isinstance(tree, cKDTree):
+        return tree.query(p, **kwargs)
     n = query_workers(len(p))
     if n == 1:
         return tree.query(p, workers=1, **kwargs)

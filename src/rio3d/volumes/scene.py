@@ -17,6 +17,7 @@ import numpy as np
 import open3d as o3d
 
 from rio3d.geometry.icp import vertex_normals
+from rio3d.geometry.nearest import NearestTree
 from rio3d.utils.config import check_choice
 from rio3d.utils.threads import thread_count, tree_query
 from rio3d.volumes.keypoints import HarrisConfig, harris_response
@@ -200,12 +201,11 @@ class SceneGeometry:
         return self._cloud
 
     def cloud_tree(self):
-        """A KD-tree (``scipy.spatial.cKDTree``) of the down-sampled cloud's points, built
+        """A KD-tree (:class:`~rio3d.geometry.nearest.NearestTree`) of the down-sampled
+        cloud's points, built
         once and shared by the descriptors and the pose refinement."""
         if "cloud-tree" not in self.cache:
-            from scipy.spatial import cKDTree
-
-            self.cache["cloud-tree"] = cKDTree(self.cloud()[0])
+            self.cache["cloud-tree"] = NearestTree(self.cloud()[0])
         return self.cache["cloud-tree"]
 
     def normals_at(self, points: np.ndarray) -> np.ndarray:
@@ -216,9 +216,7 @@ class SceneGeometry:
 
     def _vertex_tree(self):
         if "vertex-tree" not in self.cache:
-            from scipy.spatial import cKDTree
-
-            self.cache["vertex-tree"] = cKDTree(self.vertices)
+            self.cache["vertex-tree"] = NearestTree(self.vertices)
         return self.cache["vertex-tree"]
 
     def colors_at(self, points: np.ndarray) -> np.ndarray | None:

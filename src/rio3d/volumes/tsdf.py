@@ -16,6 +16,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from rio3d.geometry.icp import corner_sums
+from rio3d.geometry.nearest import NearestTree
 from rio3d.utils.threads import thread_count, thread_pool
 
 
@@ -271,10 +272,9 @@ def tsdf_from_points(points: np.ndarray, normals: np.ndarray | None, voxel_size:
     band = int(np.ceil(truncation / voxel_size))
     base = np.rint((pts - origin) / voxel_size).astype(np.int64) - i0
     base = base[np.all((base >= 0) & (base < np.array(shape)), axis=1)]
-    # the sliding-midpoint tree (not scipy's default median split): built in half the
-    # time and queried in about three quarters for these dense surface samples; only an
-    # exact tie between two samples can go the other way
-    tree = cKDTree(pts, balanced_tree=False, compact_nodes=False)
+    # pykdtree's tree: built in a quarter of the time of scipy's and queried in about half
+    # (see rio3d.geometry.nearest); only an exact tie between two samples can go either way
+    tree = NearestTree(pts)
     nrm = None if normals is None else np.asarray(normals, dtype=np.float64)
     s = spacing if spacing is not None else 0.0
     tsdf = np.ones(shape, np.float32)
@@ -284,7 +284,7 @@ def tsdf_from_points(points: np.ndarray, normals: np.ndarray | None, voxel_size:
     def fill(ijk: np.ndarray) -> None:
         """The values of the band voxels ``ijk`` (of one slab: no other call writes them)."""
         centres = origin + (ijk + i0) * voxel_size  # as the whole grid computes them
-        dist, nn = tree.query(centres, workers=1, distance_upper_bound=truncation * 1.5)
+        dist, nn = tree.query(centres, distance_upper_bound=truncation * 1.5)
         ok = np.isfinite(dist)
         d = dist[ok]
         if nrm is not None:

@@ -1,0 +1,74 @@
+"""Nearest-neighbour queries of many points, by pykdtree.
+
+The pipeline asks millions of nearest-neighbour questions of each scan pair: the volumes ask
+every voxel of their band for the nearest surface sample, ICP and the verifier ask every
+moved point for its nearest scan point, the change masks label every rescan point. pykdtree
+builds its tree in about a quarter of the time of scipy's ``cKDTree`` and answers in about
+half (a room's 1.875 cm band, 1.35 million voxels against 0.77 million samples, on one
+core: 1.2 to 1.4 s against 3.1 s). Both search exactly, in float64, and give the same
+distances; where two points lie exactly as near, either may be named.
+
+pykdtree runs a query on OpenMP threads (``OMP_NUM_THREADS``, which
+:func:`rio3d.utils.threads.set_threads` sets); every query point is answered alone, so the
+result does not depend on their number. It has no radius search: :meth:`NearestTree.
+query_ball_point` builds a scipy tree of the same points on first use.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+class NearestTree:
+    """A KD-tree of points ``(N, D)`` for k-nearest queries, answered as scipy's
+    ``cKDTree.query`` answers them: distances, and indices, with ``inf`` and ``N`` where
+    fewer than ``k`` points lie within the bound.
+
+    Attributes:
+        data: the points, ``(N, D)`` float64.
+        n: their number.
+    """
+
+    def __init__(self, points: np.ndarray, leafsize: int = 16) -> None:
+        from pykdtree.kdtree import KDTree
+
+        p = np.asarray(points, dtype=np.float64)
+        self.data = np.ascontiguousarray(p.reshape(len(p), -1) if p.ndim != 2 else p)
+        self.n = len(self.data)
+        if self.n == 0:
+            raise ValueError("a KD-tree needs at least one point")
+        self._tree = KDTree(self.data, leafsize=leafsize)
+        self._ball = None
+
+    def __len__(self) -> int:
+        return self.n
+
+    def query(self, points: np.ndarray, k: int = 1,
+              distance_upper_bound: float = np.inf) -> tuple[np.ndarray, np.ndarray]:
+        """The ``k`` nearest points to each of ``points (M, D)`` within
+        ``distance_upper_bound``: distances ``(M,)`` (``(M, k)`` for ``k > 1``) and int64
+        indices, nearest first."""
+        if k < 1:
+            raise ValueError(f"k must be at least 1, not {k}")
+        q = np.ascontiguousarray(np.asarray(points, dtype=np.float64).reshape(
+            -1, self.data.shape[1]))
+        if len(q) == 0:
+            shape = (0,) if k == 1 else (0, k)
+            return np.zeros(shape), np.zeros(shape, np.int64)
+        bound = float(distance_upper_bound) if np.isfinite(distance_upper_bound) else None
+        d, j = self._tree.query(q, k=k, distance_upper_bound=bound)
+        j = j.astype(np.int64)
+        missing = j >= self.n  # (beyond the bound, or fewer than k points)
+        if missing.any():
+            j[missing] = self.n
+            d[missing] = np.inf
+        return d, j
+
+    def query_ball_point(self, points: np.ndarray, r: float, **kwargs):
+        """scipy's ``cKDTree.query_ball_point`` of the same points (a scipy tree of them is
+        built on the first call and kept)."""
+        if self._ball is None:
+            from scipy.spatial import cKDTree
+
+            self._ball = cKDTree(self.data)
+        return self._ball.query_ball_point(points, r, **kwargs)
