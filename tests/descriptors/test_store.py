@@ -169,3 +169,18 @@ def test_named_arrays_are_read_back_and_keyed_on_their_inputs(tmp_path):
     assert not read_c and len(calls) == 7
     np.testing.assert_array_equal(c["sum"], a["sum"])
     assert other.arrays("demo", {"k": 1}, [x, None], compute)[1]
+
+
+def test_the_nearest_neighbour_search_is_part_of_every_key(tmp_path, monkeypatch):
+    """Features and named arrays of another nearest-neighbour search are not read back (it
+    may break ties the other way)."""
+    import rio3d.descriptors.store as store_module
+
+    store, scene = FeatureStore(tmp_path), bumpy()
+    pts = scene.vertices[::50]
+    x = np.arange(6.0).reshape(2, 3)
+    base = store.key(FPFH(), scene, pts)
+    store.arrays("demo", {}, [x], lambda: {"x": x})
+    monkeypatch.setattr(store_module, "NEAREST_IMPLEMENTATION", "scipy")
+    assert store.key(FPFH(), scene, pts) != base
+    assert not store.arrays("demo", {}, [x], lambda: {"x": x})[1]

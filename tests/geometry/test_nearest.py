@@ -42,14 +42,16 @@ def test_empty_query_and_bad_input(clouds):
         NearestTree(np.zeros((0, 3)))
 
 
-def test_same_answer_for_any_thread_count(tmp_path, clouds):
-    """Each query point is answered alone: the OpenMP thread count changes nothing."""
-    pts, q = clouds
-    np.save(tmp_path / "p.npy", pts)
-    np.save(tmp_path / "q.npy", q)
+def test_same_answer_for_any_thread_count(tmp_path):
+    """A query spread over the pipeline's threads in parts (``tree_query``) gives the
+    answer of one call on one thread."""
+    rng = np.random.default_rng(4)
+    np.save(tmp_path / "p.npy", rng.random((5000, 3)))
+    np.save(tmp_path / "q.npy", rng.random((20000, 3)))
     script = ("import sys, numpy as np; from rio3d.geometry.nearest import NearestTree; "
-              "d, j = NearestTree(np.load(sys.argv[1])).query(np.load(sys.argv[2]), k=2, "
-              "distance_upper_bound=0.05); np.save(sys.argv[3], np.c_[d, j])")
+              "from rio3d.utils.threads import tree_query; "
+              "d, j = tree_query(NearestTree(np.load(sys.argv[1])), np.load(sys.argv[2]), "
+              "k=2, distance_upper_bound=0.05); np.save(sys.argv[3], np.c_[d, j])")
     outs = []
     for n in (1, 2):
         out = tmp_path / f"out{n}.npy"
@@ -58,3 +60,19 @@ def test_same_answer_for_any_thread_count(tmp_path, clouds):
                         str(tmp_path / "q.npy"), str(out)], check=True, env=env)
         outs.append(np.load(out))
     np.testing.assert_array_equal(outs[0], outs[1])
+
+
+def test_pykdtree_answers_on_the_calling_thread_alone():
+    """pykdtree's OpenMP runtime starts with one thread (a fresh interpreter with
+    ``OMP_NUM_THREADS`` unset: it would take every core), and the variable is left as it
+    was."""
+    script = ("import os, numpy as np; from rio3d.geometry.nearest import NearestTree; "
+              "NearestTree(np.zeros((3, 3))).query(np.zeros((1, 3))); "
+              "from threadpoolctl import threadpool_info; "
+              "n = [i['num_threads'] for i in threadpool_info() "
+              "if 'pykdtree' in i['filepath']]; "
+              "print(n, os.environ.get('OMP_NUM_THREADS'))")
+    env = {k: v for k, v in os.environ.items() if k != "OMP_NUM_THREADS"}
+    out = subprocess.run([sys.executable, "-c", script], check=True, env=env,
+                         capture_output=True, text=True).stdout.strip()
+    assert out == "[1] None"

@@ -23,6 +23,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from rio3d.descriptors.base import check_points, check_voxel, descriptor_cloud
+from rio3d.geometry.nearest import NearestTree
 from rio3d.volumes.scene import SceneGeometry
 
 N_AZ, N_EL, N_RAD, N_COS = 8, 2, 2, 11
@@ -84,8 +85,9 @@ class SHOT:
         return self.describe(pts, nrm, check_points(points), tree)
 
     def describe(self, cloud: np.ndarray, normals: np.ndarray, centres: np.ndarray,
-                 tree: cKDTree | None = None) -> np.ndarray:
-        """SHOT of ``centres`` over a cloud with normals."""
+                 tree: NearestTree | cKDTree | None = None) -> np.ndarray:
+        """SHOT of ``centres`` over a cloud with normals (``tree``: any tree of the cloud
+        with scipy's ``query_ball_point``)."""
         R = self.radius
         tree = tree or cKDTree(cloud)
         nbrs = tree.query_ball_point(centres, R, workers=-1)

@@ -3,7 +3,10 @@ weights, points) is never described twice, across runs and across pose-stage set
 
 A feature file is named by the SHA-256 of everything its values depend on:
 
-- the package version;
+- the package version, and the nearest-neighbour search's implementation
+  (:data:`~rio3d.geometry.nearest.NEAREST_IMPLEMENTATION`: where two points lie exactly as
+  near, another one may name the other, and a volume's voxel or a keypoint's cloud point
+  then differs);
 - the descriptor's :meth:`identity` (its name and settings; for a learned one also the
   SHA-256 of its weights, its evaluation, batch size and device);
 - the scan's content: the bytes of its vertices, faces and given normals, the geometry
@@ -22,7 +25,8 @@ are kept the same way, one file for all the turns of a set of points, in
 
 Other results that many runs share (the change masks of a pair of scans) are kept the same
 way by :meth:`FeatureStore.arrays`: named arrays in one ``.npz`` file, named by the SHA-256
-of the package version, their kind, their settings and the bytes of every input array.
+of the package version, the nearest-neighbour search's implementation, their kind, their
+settings and the bytes of every input array.
 """
 
 from __future__ import annotations
@@ -34,6 +38,7 @@ from pathlib import Path
 
 import numpy as np
 
+from rio3d.geometry.nearest import NEAREST_IMPLEMENTATION
 from rio3d.utils.io import atomic_open
 from rio3d.volumes.scene import SceneGeometry
 
@@ -52,7 +57,7 @@ def feature_key(descriptor, scene: SceneGeometry, points: np.ndarray,
     if identity is None or scan is None:
         return None
     p = np.ascontiguousarray(points, dtype=np.float64)
-    head = [__version__, identity(), scan, list(p.shape)]
+    head = [__version__, NEAREST_IMPLEMENTATION, identity(), scan, list(p.shape)]
     if variant is not None:
         head.append(variant)
     h = hashlib.sha256(json.dumps(head, sort_keys=True).encode())
@@ -157,7 +162,8 @@ class FeatureStore:
         from rio3d import __version__
         from rio3d.utils.digest import array_digest
 
-        head = json.dumps([__version__, kind, settings], sort_keys=True).encode()
+        head = json.dumps([__version__, NEAREST_IMPLEMENTATION, kind, settings],
+                          sort_keys=True).encode()
         key = array_digest(np.frombuffer(head, np.uint8), *inputs)
         path = self.folder / kind / key[:2] / f"{key}.npz"
 

@@ -8,15 +8,48 @@ half (a room's 1.875 cm band, 1.35 million voxels against 0.77 million samples, 
 core: 1.2 to 1.4 s against 3.1 s). Both search exactly, in float64, and give the same
 distances; where two points lie exactly as near, either may be named.
 
-pykdtree runs a query on OpenMP threads (``OMP_NUM_THREADS``, which
-:func:`rio3d.utils.threads.set_threads` sets); every query point is answered alone, so the
-result does not depend on their number. It has no radius search: :meth:`NearestTree.
-query_ball_point` builds a scipy tree of the same points on first use.
+A call is answered on the calling thread, as scipy's with ``workers=1``:
+:func:`rio3d.utils.threads.tree_query` spreads a large query over the pipeline's threads in
+parts, and the volumes query each slab on a thread of their own. pykdtree would otherwise
+spread every call over OpenMP threads of its own, and on 2 cores those collide with the
+pipeline's threads and with other processes: ICP's queries of a few hundred points took
+three to four times as long as scipy's while another job ran. So its OpenMP runtime is
+started with one thread (it reads ``OMP_NUM_THREADS`` once, when pykdtree is first
+imported, which :func:`_kdtree` does). Every query point is answered alone, so the result
+does not depend on the thread count. pykdtree has no radius search:
+:meth:`NearestTree.query_ball_point` builds a scipy tree of the same points on first use.
 """
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
+
+NEAREST_IMPLEMENTATION = "pykdtree"
+"""What answers the pipeline's nearest-neighbour queries; part of the key of every file of
+the feature store (:mod:`rio3d.descriptors.store`), since where two points lie exactly as
+near another search may name the other."""
+
+_KDTREE: list = []
+
+
+def _kdtree():
+    """pykdtree's ``KDTree`` class, imported (the first time) with its OpenMP runtime held
+    to one thread (the module's docstring says why); ``OMP_NUM_THREADS`` is as it was
+    after."""
+    if not _KDTREE:
+        saved = os.environ.get("OMP_NUM_THREADS")
+        os.environ["OMP_NUM_THREADS"] = "1"
+        try:
+            from pykdtree.kdtree import KDTree
+        finally:
+            if saved is None:
+                os.environ.pop("OMP_NUM_THREADS", None)
+            else:
+                os.environ["OMP_NUM_THREADS"] = saved
+        _KDTREE.append(KDTree)
+    return _KDTREE[0]
 
 
 class NearestTree:
@@ -30,14 +63,12 @@ class NearestTree:
     """
 
     def __init__(self, points: np.ndarray, leafsize: int = 16) -> None:
-        from pykdtree.kdtree import KDTree
-
         p = np.asarray(points, dtype=np.float64)
         self.data = np.ascontiguousarray(p.reshape(len(p), -1) if p.ndim != 2 else p)
         self.n = len(self.data)
         if self.n == 0:
             raise ValueError("a KD-tree needs at least one point")
-        self._tree = KDTree(self.data, leafsize=leafsize)
+        self._tree = _kdtree()(self.data, leafsize=leafsize)
         self._ball = None
 
     def __len__(self) -> int:

@@ -120,21 +120,20 @@ def thread_pool(n: int):
 
 def tree_query(tree, points, **kwargs):
     """``tree.query(points, **kwargs)`` on the threads of :func:`query_workers` (the same
-    result on any number). For a scipy ``cKDTree`` the points are split into one contiguous
-    part per thread, each queried on one thread of :func:`thread_pool`: scipy's own
-    ``workers`` starts new threads on every call (the pose stage makes thousands). Any
-    other tree (:class:`rio3d.geometry.nearest.NearestTree`) is asked at once: it spreads a
-    query over its own threads."""
+    result on any number), for a :class:`rio3d.geometry.nearest.NearestTree` or a scipy
+    ``cKDTree``. The points are split into one contiguous part per thread, each queried on
+    one thread of :func:`thread_pool` (both trees answer a call on the calling thread;
+    scipy's own ``workers`` starts new threads on every call, and the pose stage makes
+    thousands)."""
     from scipy.spatial import cKDTree
 
     p = np.asarray(points, dtype=np.float64)
-    if not isinstance(tree, cKDTree):
-        return tree.query(p, **kwargs)
+    one = {"workers": 1} if isinstance(tree, cKDTree) else {}
     n = query_workers(len(p))
     if n == 1:
-        return tree.query(p, workers=1, **kwargs)
+        return tree.query(p, **one, **kwargs)
     step = -(-len(p) // n)
-    parts = list(thread_pool(n).map(lambda a: tree.query(p[a:a + step], workers=1, **kwargs),
+    parts = list(thread_pool(n).map(lambda a: tree.query(p[a:a + step], **one, **kwargs),
                               range(0, len(p), step)))
     return tuple(np.concatenate([part[i] for part in parts]) for i in range(len(parts[0])))
 
