@@ -10,9 +10,10 @@ over the whole scan, then restricted to the rigid entries' points with
 margin) and near them (the default: only the voxels within each grid's patch reach), each
 from a fresh ``SceneGeometry`` (both grids at once, ``prepare_volumes``, as the learned
 descriptors build them) (the first of them, the whole scan's, also reads the mesh);
-the voxels computed (observed) as a share of the whole volumes'. Also checks that each
-restricted volume equals the whole one: the box away from its faces, and near the points
-at every voxel it computed.
+the voxels computed (observed) as a share of the whole volumes'. Also counts the voxels
+where a restricted volume differs from the whole one (the box away from its faces, and near
+the points at every voxel it computed): only where two mesh samples lie exactly as near a
+voxel can the restricted volume's smaller tree of samples name the other one.
 """
 
 from __future__ import annotations
@@ -44,7 +45,7 @@ def main(argv=None) -> int:
     torch.set_num_threads(2)
     ds = Dataset(args.root)
     print("| reference | objects | whole (s) | box (s) | near (s) | voxels computed, box | "
-          "near | equal |")
+          "near | voxels that differ |")
     print("|---|---|---|---|---|---|---|---|")
     total = np.zeros(3)
     for scene, rescan in ds.pairs()[:args.pairs]:
@@ -61,18 +62,18 @@ def main(argv=None) -> int:
                 g.prepare_volumes((0.01875, 0.0375))
             vols.append([g.volume(v) for v in (0.01875, 0.0375)])
             secs.append(time.perf_counter() - t)
-        equal = True
+        differ = 0
         for a, b, c in zip(*vols, strict=True):
             core = (slice(6, -6),) * 3
-            equal &= bool(np.array_equal(a.tsdf[_offset(a, b)][core], b.tsdf[core]))
+            differ += int((a.tsdf[_offset(a, b)][core] != b.tsdf[core]).sum())
             seen = c.weight > 0
-            equal &= bool(np.array_equal(a.tsdf[_offset(a, c)][seen], c.tsdf[seen]))
+            differ += int((a.tsdf[_offset(a, c)][seen] != c.tsdf[seen]).sum())
         whole = sum(int((v.weight > 0).sum()) for v in vols[0])
         share = [sum(int((v.weight > 0).sum()) for v in vs) / whole for vs in vols[1:]]
         total += secs
         print(f"| {scene.reference[:8]} | {len(insts)} | {secs[0]:.2f} | {secs[1]:.2f} | "
               f"{secs[2]:.2f} | {share[0]:.0%} | {share[1]:.0%} | "
-              f"{'yes' if equal else 'NO'} |")
+              f"{differ} |")
     print(f"| total | | {total[0]:.2f} | {total[1]:.2f} | {total[2]:.2f} | | | |")
     return 0
 

@@ -180,6 +180,12 @@ def test_band_voxels_slab_by_slab_equal_the_whole_grid_dilation(slab):
     kept = np.concatenate(list(band_voxels(occupied, shape, radius, slab=slab, tile=8,
                                            keep=keep)))
     np.testing.assert_array_equal(kept, want[keep[t[:, 0], t[:, 1], t[:, 2]]])
+    # one kept tile inside the grid (each slab dilated only across its kept tiles' box)
+    one = np.zeros((5, 3, 4), bool)
+    one[2, 1, 2] = one[2, 1, 1] = True
+    got = list(band_voxels(occupied, shape, radius, slab=slab, tile=8, keep=one))
+    np.testing.assert_array_equal(np.concatenate(got) if got else np.zeros((0, 3), int),
+                                  want[one[t[:, 0], t[:, 1], t[:, 2]]])
     assert list(band_voxels(np.zeros((0, 3), np.int64), shape, radius)) == []
     with pytest.raises(ValueError, match="multiple of the tile"):
         list(band_voxels(occupied, shape, radius, slab=12, tile=8))
@@ -202,3 +208,63 @@ def test_the_same_volume_for_one_and_two_threads(monkeypatch, normals):
     np.testing.assert_array_equal(out[0].tsdf, out[1].tsdf)
     np.testing.assert_array_equal(out[0].weight, out[1].weight)
     assert (out[0].weight > 0).sum() > 10000
+
+
+def test_sampling_within_a_box_gives_the_whole_samplings_rows_there():
+    """``within``: exactly the whole mesh's samples inside the box (the same draws), in
+    their order, with their normals; an empty box gives none."""
+    from rio3d.volumes.tsdf import sample_mesh_surface
+
+    v, f = _two_boxes()
+    pts, nrm = sample_mesh_surface(v, f, 0.01)
+    box = (np.array([0.1, -0.2, 0.0]), np.array([1.6, 0.3, 0.35]))
+    inside = np.all((pts >= box[0]) & (pts <= box[1]), axis=1)
+    assert 0 < inside.sum() < len(pts)
+    part, part_n = sample_mesh_surface(v, f, 0.01, within=box)
+    np.testing.assert_array_equal(part, pts[inside])
+    np.testing.assert_array_equal(part_n, nrm[inside])
+    none, _ = sample_mesh_surface(v, f, 0.01, within=(np.full(3, 50.0), np.full(3, 51.0)))
+    assert none.shape == (0, 3)
+
+
+def test_reaching_samples_hold_every_sample_a_computed_voxel_reads():
+    """The samples kept for a region and its near blocks include every sample within the
+    query's bound of a computed voxel, and every occupied voxel whose band reaches one;
+    far samples are dropped."""
+    from scipy.spatial import cKDTree
+
+    from rio3d.volumes.tsdf import (
+        QUERY_REACH,
+        QUERY_TILE,
+        band_voxels,
+        grid_region,
+        near_blocks,
+        reaching_samples,
+    )
+
+    rng = np.random.default_rng(5)
+    pts = rng.random((20000, 3)) * [3.0, 2.0, 1.0]
+    voxel, trunc = 0.0375, 0.1125
+    bounds = (pts.min(axis=0), pts.max(axis=0))
+    region = (np.array([0.5, 0.3, 0.1]), np.array([2.0, 1.5, 0.8]))
+    origin, i0, i1 = grid_region(bounds, voxel, trunc, region)
+    shape = tuple(int(x) for x in i1 - i0)
+    keep = near_blocks(np.array([[1.0, 0.8, 0.4]]), 0.3, origin + i0 * voxel, shape, voxel)
+    rows = reaching_samples(pts, origin, i0, i1, voxel, trunc, keep)
+    assert rows is not None and 0 < len(rows) < 0.5 * len(pts)
+    kept = np.zeros(len(pts), bool)
+    kept[rows] = True
+    ijk = np.argwhere(np.ones(shape, bool))
+    t = ijk // QUERY_TILE
+    ijk = ijk[keep[t[:, 0], t[:, 1], t[:, 2]]]
+    centres = origin + (ijk + i0) * voxel
+    near = cKDTree(pts).query_ball_point(centres, QUERY_REACH * trunc)
+    assert kept[np.unique(np.concatenate([np.asarray(n, np.int64) for n in near]))].all()
+    base = np.rint((pts - origin) / voxel).astype(np.int64) - i0
+    ins = np.all((base >= 0) & (base < np.array(shape)), axis=1)
+    band = np.ceil(trunc / voxel) + 0.5
+    full = np.concatenate(list(band_voxels(base[ins], shape, band, keep=keep)))
+    mine = np.concatenate(list(band_voxels(base[ins & kept], shape, band, keep=keep)))
+    np.testing.assert_array_equal(full, mine)
+    assert reaching_samples(pts, origin, np.zeros(3, np.int64), np.array(
+        grid_region(bounds, voxel, trunc)[2]), voxel, trunc) is None

@@ -262,7 +262,8 @@ class SceneGeometry:
         stays unobserved). For a reference scan, whose few changed objects are all the
         pipeline describes, or a rescan of which the change masks leave a few regions, this
         saves most of the volumes' cost. With the defaults, every patch around a keypoint at
-        one of the points is the same as in the whole scan's volume.
+        one of the points is the same as in the whole scan's volume (but at a voxel with
+        two mesh samples exactly as near, :func:`~rio3d.volumes.tsdf.tsdf_from_points`).
 
         Calls add up: points not covered by the volumes built so far (outside the box, or,
         with ``near``, not among the points given before) widen the region and drop them

@@ -190,23 +190,38 @@ def band_voxels(occupied: np.ndarray, shape: tuple[int, int, int], radius: float
         raise ValueError(f"the slab ({slab}) must be a multiple of the tile ({tile})")
     occupied = np.asarray(occupied, dtype=np.int64).reshape(-1, 3)
     r = int(np.floor(radius))
-    X = int(shape[0])
+    X, Y, Z = (int(n) for n in shape)
     order = np.argsort(occupied[:, 0], kind="stable")
     xs = occupied[order, 0]
     for x0 in range(0, X, slab):
-        if keep is not None and not keep[x0 // tile:(x0 + slab) // tile].any():
-            continue
+        y0, y1, z0, z1 = 0, Y, 0, Z
+        if keep is not None:
+            kept = keep[x0 // tile:(x0 + slab) // tile].any(axis=0)
+            if not kept.any():
+                continue
+            # the slab's kept tiles' box across the other two axes (tile-aligned, so that
+            # the order within it is the whole slab's): the dilation only there
+            ty, tz = np.flatnonzero(kept.any(axis=1)), np.flatnonzero(kept.any(axis=0))
+            y0, y1 = ty[0] * tile, min((ty[-1] + 1) * tile, Y)
+            z0, z1 = tz[0] * tile, min((tz[-1] + 1) * tile, Z)
         lo, hi = max(x0 - r, 0), min(x0 + slab + r, X)
         a, b = np.searchsorted(xs, [lo, hi])
         if a == b:
             continue
         part = occupied[order[a:b]]
-        occ = np.zeros((hi - lo, shape[1], shape[2]), bool)
-        occ[part[:, 0] - lo, part[:, 1], part[:, 2]] = True
-        core = ball_dilation(occ, radius)[x0 - lo:min(x0 + slab, X) - lo]
+        ylo, yhi, zlo, zhi = max(y0 - r, 0), min(y1 + r, Y), max(z0 - r, 0), min(z1 + r, Z)
+        if (ylo, yhi, zlo, zhi) != (0, Y, 0, Z):
+            part = part[(part[:, 1] >= ylo) & (part[:, 1] < yhi) & (part[:, 2] >= zlo)
+                        & (part[:, 2] < zhi)]
+            if len(part) == 0:
+                continue
+        occ = np.zeros((hi - lo, yhi - ylo, zhi - zlo), bool)
+        occ[part[:, 0] - lo, part[:, 1] - ylo, part[:, 2] - zlo] = True
+        core = ball_dilation(occ, radius)[x0 - lo:min(x0 + slab, X) - lo,
+                                          y0 - ylo:y1 - ylo, z0 - zlo:z1 - zlo]
         ijk = tile_order_nonzero(core, tile)
         if len(ijk):
-            ijk[:, 0] += x0
+            ijk += (x0, y0, z0)
             if keep is not None:
                 t = ijk // tile
                 ijk = ijk[keep[t[:, 0], t[:, 1], t[:, 2]]]
@@ -233,6 +248,61 @@ def near_blocks(near: np.ndarray, reach: float, origin: np.ndarray, shape: tuple
     return np.isfinite(d).reshape(tuple(nb))
 
 
+QUERY_REACH = 1.5
+"""How far (in truncations) :func:`tsdf_from_points` looks for a voxel's nearest sample."""
+
+
+def grid_region(bounds: tuple[np.ndarray, np.ndarray], voxel_size: float, truncation: float,
+                region: tuple[np.ndarray, np.ndarray] | None = None
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The grid :func:`tsdf_from_points` computes: the origin of the whole grid over
+    ``bounds`` (with a margin of the truncation and a voxel), and the index range
+    ``[i0, i1)`` of the part over ``region`` (all of it without one)."""
+    origin, full = grid_for_bounds(bounds[0], bounds[1], voxel_size, truncation + voxel_size)
+    i0 = np.zeros(3, np.int64)
+    i1 = np.array(full, np.int64)
+    if region is not None:
+        i0 = np.clip(np.floor((np.asarray(region[0]) - origin) / voxel_size).astype(np.int64)
+                     - 1, 0, i1)
+        i1 = np.clip(np.ceil((np.asarray(region[1]) - origin) / voxel_size).astype(np.int64)
+                     + 2, i0 + 1, i1)
+    return origin, i0, i1
+
+
+def reach_box(origin: np.ndarray, i0: np.ndarray, i1: np.ndarray, voxel_size: float,
+              truncation: float) -> tuple[np.ndarray, np.ndarray]:
+    """The box of the points within :data:`QUERY_REACH` truncations (a hair more) of a
+    voxel centre of ``[i0, i1)``: all the samples those voxels can read."""
+    reach = QUERY_REACH * truncation * (1 + 1e-6) + 1e-9
+    return (origin + i0 * voxel_size - reach, origin + (i1 - 1) * voxel_size + reach)
+
+
+def reaching_samples(points: np.ndarray, origin: np.ndarray, i0: np.ndarray, i1: np.ndarray,
+                     voxel_size: float, truncation: float, keep: np.ndarray | None = None
+                     ) -> np.ndarray | None:
+    """The rows of the samples ``points`` that a voxel :func:`tsdf_from_points` computes
+    can read: within the :func:`reach_box` of ``[i0, i1)``, and, with ``keep`` (the blocks
+    of :data:`QUERY_TILE` voxels computed, :func:`near_blocks`), in a block within the
+    reach of a kept one (the query's reach, and the band's radius with the rounding of a
+    sample to its voxel). Every sample within the query's bound of a computed voxel, and
+    every occupied voxel whose band reaches one, is among them. None where all are."""
+    lo, hi = reach_box(origin, i0, i1, voxel_size, truncation)
+    inside = np.all((points >= lo) & (points <= hi), axis=1)
+    if keep is not None:
+        band = np.ceil(truncation / voxel_size) + 1.0  # the band's radius and the rounding
+        reach = max(QUERY_REACH * truncation / voxel_size, band) + 1.0
+        r = int(np.ceil(reach / QUERY_TILE))
+        from scipy.ndimage import maximum_filter
+
+        grown = maximum_filter(np.pad(keep, r).view(np.uint8), size=2 * r + 1,
+                               mode="constant").view(bool)
+        blk = np.floor(((points - origin) / voxel_size - i0) / QUERY_TILE).astype(np.int64) + r
+        ok = np.all((blk >= 0) & (blk < np.array(grown.shape)), axis=1) & inside
+        inside[ok] = grown[blk[ok, 0], blk[ok, 1], blk[ok, 2]]
+        inside &= ok
+    return None if inside.all() else np.flatnonzero(inside)
+
+
 def tsdf_from_points(points: np.ndarray, normals: np.ndarray | None, voxel_size: float,
                      truncation: float, bounds: tuple[np.ndarray, np.ndarray] | None = None,
                      spacing: float | None = None,
@@ -245,7 +315,11 @@ def tsdf_from_points(points: np.ndarray, normals: np.ndarray | None, voxel_size:
     its voxels farther than the truncation band from the region's faces equal those of the
     whole grid. ``near = (points, reach)`` computes, of that grid, only the blocks of
     voxels within ``reach`` of the points (:func:`near_blocks`); their values are the same
-    as without it, and the other voxels stay unobserved (1, weight 0).
+    as without it, and the other voxels stay unobserved (1, weight 0). With either, only
+    the points that a computed voxel can read are searched (:func:`reaching_samples`), so
+    "the same" holds but where two points lie exactly as near a voxel: the smaller tree
+    may name the other one (a few voxels in a hundred thousand on a generated room, whose
+    vertices are among the samples).
 
     For every voxel within the truncation band of a point, the distance is taken to the
     tangent plane of the nearest point (its normal), plus whatever lateral offset exceeds the
@@ -255,36 +329,37 @@ def tsdf_from_points(points: np.ndarray, normals: np.ndarray | None, voxel_size:
     (less half the spacing), which the learned descriptors (they see ``1 - |TSDF|``) and the
     keypoint detector (a structure tensor) do not mind.
     """
-    pts = np.asarray(points, dtype=np.float64)
-    if len(pts) == 0:
+    pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    if len(pts) == 0 and bounds is None:
         raise ValueError("no points to compute a TSDF from")
     if bounds is None:
         bounds = (pts.min(axis=0), pts.max(axis=0))
-    origin, full = grid_for_bounds(bounds[0], bounds[1], voxel_size, truncation + voxel_size)
-    i0 = np.zeros(3, np.int64)
-    i1 = np.array(full, np.int64)
-    if region is not None:
-        i0 = np.clip(np.floor((np.asarray(region[0]) - origin) / voxel_size).astype(np.int64)
-                     - 1, 0, i1)
-        i1 = np.clip(np.ceil((np.asarray(region[1]) - origin) / voxel_size).astype(np.int64)
-                     + 2, i0 + 1, i1)
+    origin, i0, i1 = grid_region(bounds, voxel_size, truncation, region)
     shape = tuple(int(x) for x in i1 - i0)
     band = int(np.ceil(truncation / voxel_size))
+    keep = None if near is None else near_blocks(near[0], near[1], origin + i0 * voxel_size,
+                                                 shape, voxel_size, QUERY_TILE)
+    nrm = None if normals is None else np.asarray(normals, dtype=np.float64)
+    # only the samples that a computed voxel can reach (the same nearest sample within the
+    # bound, the same band there; a room's volumes near a few objects need a fraction)
+    rows = reaching_samples(pts, origin, i0, i1, voxel_size, truncation, keep)
+    if rows is not None:
+        pts = pts[rows]
+        nrm = None if nrm is None else nrm[rows]
     base = np.rint((pts - origin) / voxel_size).astype(np.int64) - i0
     base = base[np.all((base >= 0) & (base < np.array(shape)), axis=1)]
+    tsdf = np.ones(shape, np.float32)
+    weight = np.zeros(shape, np.float32)
+    if len(pts) == 0:  # nothing within reach: all unobserved
+        return TSDFVolume(tsdf, origin + i0 * voxel_size, voxel_size, truncation, weight)
     # pykdtree's tree: built in a quarter of the time of scipy's and queried in about half
     # (see rio3d.geometry.nearest); only an exact tie between two samples can go either way
     tree = NearestTree(pts)
-    nrm = None if normals is None else np.asarray(normals, dtype=np.float64)
     s = spacing if spacing is not None else 0.0
-    tsdf = np.ones(shape, np.float32)
-    weight = np.zeros(shape, np.float32)
-    keep = None if near is None else near_blocks(near[0], near[1], origin + i0 * voxel_size,
-                                                 shape, voxel_size, QUERY_TILE)
     def fill(ijk: np.ndarray) -> None:
         """The values of the band voxels ``ijk`` (of one slab: no other call writes them)."""
         centres = origin + (ijk + i0) * voxel_size  # as the whole grid computes them
-        dist, nn = tree.query(centres, distance_upper_bound=truncation * 1.5)
+        dist, nn = tree.query(centres, distance_upper_bound=truncation * QUERY_REACH)
         ok = np.isfinite(dist)
         d = dist[ok]
         if nrm is not None:
@@ -324,8 +399,13 @@ def tsdf_from_points(points: np.ndarray, normals: np.ndarray | None, voxel_size:
 
 
 def sample_mesh_surface(vertices: np.ndarray, faces: np.ndarray, spacing: float,
-                        seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
-    """Points covering a triangle mesh at about ``spacing`` apart, with face normals."""
+                        seed: int = 0, within: tuple[np.ndarray, np.ndarray] | None = None
+                        ) -> tuple[np.ndarray, np.ndarray]:
+    """Points covering a triangle mesh at about ``spacing`` apart, with face normals (and
+    the mesh's vertices, with their normals, after them). ``within = (lo, hi)``: only the
+    samples inside that box (its faces included), each the one the whole mesh's sampling
+    gives (the same random draws: the rows of the whole sampling inside the box, in their
+    order), computed only for the faces that come near the box."""
     v = np.asarray(vertices, dtype=np.float64)
     f = np.asarray(faces, dtype=np.int64)
     corners = [v[f[:, k]] for k in range(3)]  # per face, then gathered once per sample
@@ -341,10 +421,21 @@ def sample_mesh_surface(vertices: np.ndarray, faces: np.ndarray, spacing: float,
     r1 = np.sqrt(rng.random(len(tri)))
     r2 = rng.random(len(tri))
     # the vertices themselves too, so small triangles are never missed
-    vn = corner_sums(f, cr, len(v))
-    vn /= np.maximum(np.linalg.norm(vn, axis=1, keepdims=True), 1e-12)
     used = np.zeros(len(v), bool)
     used[f.ravel()] = True
+    around = f, cr  # the faces whose normals sum to the vertices' normals
+    if within is not None:  # (every draw above is the whole mesh's; the rest is per sample)
+        lo, hi = (np.asarray(b, np.float64) for b in within)
+        low = np.minimum(np.minimum(corners[0], corners[1]), corners[2])
+        high = np.maximum(np.maximum(corners[0], corners[1]), corners[2])
+        near = np.all((high >= lo) & (low <= hi), axis=1)
+        keep = near[tri]
+        tri, r1, r2 = tri[keep], r1[keep], r2[keep]
+        used &= np.all((v >= lo) & (v <= hi), axis=1)
+        # a vertex in the box is a corner of near faces only: the same sums, in order
+        around = f[near], cr[near]
+    vn = np.asarray(corner_sums(around[0], around[1], len(v))[used], np.float64)
+    vn /= np.maximum(np.linalg.norm(vn, axis=1, keepdims=True), 1e-12)
     m = len(tri)
     points = np.empty((m + int(used.sum()), 3))
     normals = np.empty_like(points)
@@ -361,7 +452,11 @@ def sample_mesh_surface(vertices: np.ndarray, faces: np.ndarray, spacing: float,
     p += part
     points[m:] = v[used]
     np.take(nrm, tri, axis=0, out=normals[:m])
-    normals[m:] = vn[used]
+    normals[m:] = vn
+    if within is not None:
+        inside = np.all((points >= lo) & (points <= hi), axis=1)
+        if not inside.all():
+            points, normals = points[inside], normals[inside]
     return points, normals
 
 
@@ -372,6 +467,12 @@ def tsdf_from_mesh(vertices: np.ndarray, faces: np.ndarray, voxel_size: float,
     """The TSDF of a triangle mesh (signed by its face orientation); ``bounds``, ``region``
     and ``near`` as in :func:`tsdf_from_points`."""
     spacing = voxel_size / 2
-    pts, nrm = sample_mesh_surface(vertices, faces, spacing)
+    within = None
+    if bounds is not None and (region is not None or near is not None):
+        # only the samples that the computed voxels can read (tsdf_from_points would drop
+        # the others): their values are the whole sampling's
+        origin, i0, i1 = grid_region(bounds, voxel_size, truncation, region)
+        within = reach_box(origin, i0, i1, voxel_size, truncation)
+    pts, nrm = sample_mesh_surface(vertices, faces, spacing, within=within)
     return tsdf_from_points(pts, nrm, voxel_size, truncation, bounds, spacing=spacing,
                             region=region, near=near)
