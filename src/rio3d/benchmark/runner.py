@@ -174,7 +174,6 @@ class _TruthOfPair:
 
     def __init__(self, ds: Dataset, reference: str, rescan: str, rescan_vertices: np.ndarray
                  ) -> None:
-
         scene, record = ds.scene_of(rescan), ds.rescan(rescan)
         ref = ds.scan(reference)
         tree = NearestTree(rescan_vertices)

@@ -202,8 +202,7 @@ class SceneGeometry:
 
     def cloud_tree(self):
         """A KD-tree (:class:`~rio3d.geometry.nearest.NearestTree`) of the down-sampled
-        cloud's points, built
-        once and shared by the descriptors and the pose refinement."""
+        cloud's points, built once and shared by the descriptors and the pose refinement."""
         if "cloud-tree" not in self.cache:
             self.cache["cloud-tree"] = NearestTree(self.cloud()[0])
         return self.cache["cloud-tree"]
