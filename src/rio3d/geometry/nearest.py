@@ -26,6 +26,8 @@ import os
 
 import numpy as np
 
+from rio3d.utils.threads import kept_thread_variables
+
 NEAREST_IMPLEMENTATION = "pykdtree"
 """What answers the pipeline's nearest-neighbour queries; part of the key of every file of
 the feature store (:mod:`rio3d.descriptors.store`), since where two points lie exactly as
@@ -39,15 +41,9 @@ def _kdtree():
     to one thread (the module's docstring says why); ``OMP_NUM_THREADS`` is as it was
     after."""
     if not _KDTREE:
-        saved = os.environ.get("OMP_NUM_THREADS")
-        os.environ["OMP_NUM_THREADS"] = "1"
-        try:
+        with kept_thread_variables():
+            os.environ["OMP_NUM_THREADS"] = "1"
             from pykdtree.kdtree import KDTree
-        finally:
-            if saved is None:
-                os.environ.pop("OMP_NUM_THREADS", None)
-            else:
-                os.environ["OMP_NUM_THREADS"] = saved
         _KDTREE.append(KDTree)
     return _KDTREE[0]
 

@@ -297,9 +297,9 @@ def reaching_samples(points: np.ndarray, origin: np.ndarray, i0: np.ndarray, i1:
         grown = maximum_filter(np.pad(keep, r).view(np.uint8), size=2 * r + 1,
                                mode="constant").view(bool)
         blk = np.floor(((points - origin) / voxel_size - i0) / QUERY_TILE).astype(np.int64) + r
-        ok = np.all((blk >= 0) & (blk < np.array(grown.shape)), axis=1) & inside
+        ok = inside & np.all((blk >= 0) & (blk < np.array(grown.shape)), axis=1)
+        inside = np.zeros(len(points), bool)
         inside[ok] = grown[blk[ok, 0], blk[ok, 1], blk[ok, 2]]
-        inside &= ok
     return None if inside.all() else np.flatnonzero(inside)
 
 
