@@ -4,7 +4,7 @@ import pytest
 from rio3d.geometry.rotations import random_rotation, rotation_angle_deg, rotation_z
 from rio3d.geometry.transforms import apply_transform, make_transform
 from rio3d.pose.matching import match_features
-from rio3d.pose.ransac import RansacConfig, ransac_rigid, ransac_sets
+from rio3d.pose.ransac import RansacConfig, inlier_masks, ransac_rigid, ransac_sets
 
 
 def data(seed=0, n=200, outliers=0.5, noise=0.005, upright=False):
@@ -39,6 +39,24 @@ def test_same_seed_same_pose_any_thread_count():
     torch.set_num_threads(2)
     np.testing.assert_array_equal(a.transform, b.transform)
     np.testing.assert_array_equal(a.inliers, b.inliers)
+
+
+def test_inlier_masks_by_groups_equal_the_whole_batch_at_once():
+    """Group by group (the last one short) the masks are those of one array of every
+    hypothesis's moved points, to the last bit of each distance; points exactly at the
+    threshold are outliers."""
+    rng = np.random.default_rng(4)
+    P, Q, _, _ = data(outliers=0.5, seed=4, n=300)
+    Ts = np.stack([make_transform(random_rotation(rng), rng.normal(0, 1, 3))
+                   for _ in range(75)])
+    Ts[0] = np.eye(4)
+    whole = ((apply_transform(Ts, P[None]) - Q[None]) ** 2).sum(-1)
+    thr2 = float(np.sort(whole.ravel())[9000])
+    got = inlier_masks(Ts, P, Q, thr2)
+    assert got.shape == (75, 300) and got.dtype == bool
+    np.testing.assert_array_equal(got, whole < thr2)
+    assert 0 < got.sum() == 9000
+    assert inlier_masks(Ts[:0], P, Q, thr2).shape == (0, 300)
 
 
 def test_four_dof():

@@ -163,11 +163,10 @@ def ransac_rigid(source: np.ndarray, target: np.ndarray, cfg: RansacConfig | Non
         if len(idx) == 0:
             continue
         Ts = _fit(P[idx], Q[idx], cfg.dof)
-        moved = apply_transform(Ts, P[None])  # (b, n, 3)
-        err = ((moved - Q[None]) ** 2).sum(-1)
-        counts = (err < thr2).sum(1) if sw is None else (err < thr2) @ sw
+        inl = inlier_masks(Ts, P, Q, thr2)
+        counts = inl.sum(1) if sw is None else inl @ sw
         if cfg.local_refits:
-            Ts, counts = _local_refits(P, Q, Ts, err < thr2, counts, cfg, thr2, sw)
+            Ts, counts = _local_refits(P, Q, Ts, inl, counts, cfg, thr2, sw)
         order = _distinct_best(Ts, counts, keep, P.mean(axis=0), cfg.threshold,
                                cfg.distinct_radius)
         before = best[0][0] if best else -1
@@ -188,6 +187,31 @@ def ransac_rigid(source: np.ndarray, target: np.ndarray, cfg: RansacConfig | Non
         return RansacResult(T, np.zeros(n, bool), done)
     good = [(t, m) for t, m in refined if m.sum() >= max(cfg.min_inliers, k)]
     return RansacResult(T, inl, done, good)
+
+
+HYPOTHESES_AT_ONCE = 32
+"""Hypotheses whose moved points :func:`inlier_masks` holds at once."""
+
+
+def inlier_masks(Ts: np.ndarray, P: np.ndarray, Q: np.ndarray, thr2: float) -> np.ndarray:
+    """Which correspondences each transform ``Ts (B, 4, 4)`` carries within the threshold
+    (squared distance below ``thr2``): ``(B, N)`` booleans.
+
+    The moved points are computed :data:`HYPOTHESES_AT_ONCE` hypotheses at a time: a
+    batch of a thousand hypotheses over a few thousand matches would otherwise make
+    several arrays of a hundred MB at once, whose fresh pages cost more than the
+    arithmetic, where a group's arrays of about a MB are reused by the allocator. Each
+    value is computed as for the whole batch at once (the same operations on the same
+    numbers), so the masks are the same."""
+    P = np.asarray(P, np.float64)
+    Q = np.asarray(Q, np.float64)
+    out = np.empty((len(Ts), len(P)), bool)
+    for s in range(0, len(Ts), HYPOTHESES_AT_ONCE):
+        moved = apply_transform(Ts[s:s + HYPOTHESES_AT_ONCE], P[None])  # (b, n, 3)
+        moved -= Q[None]
+        moved *= moved
+        np.less(moved.sum(-1), thr2, out=out[s:s + HYPOTHESES_AT_ONCE])
+    return out
 
 
 def _inlier_ratio(P: np.ndarray, Q: np.ndarray, T: np.ndarray, thr2: float) -> float:
@@ -226,7 +250,7 @@ def _local_refits(P: np.ndarray, Q: np.ndarray, Ts: np.ndarray, inl: np.ndarray,
         shape = (len(T), *P.shape)
         T_new = _fit(np.broadcast_to(P, shape), np.broadcast_to(Q, shape), cfg.dof,
                      mask.astype(np.float64))
-        m_new = ((apply_transform(T_new, P[None]) - Q[None]) ** 2).sum(-1) < thr2
+        m_new = inlier_masks(T_new, P, Q, thr2)
         c_new = m_new.sum(1) if sw is None else m_new @ sw
         better = ok & (c_new > c)
         if not better.any():
