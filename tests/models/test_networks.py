@@ -7,6 +7,7 @@ from rio3d.models.networks import (
     InvertTSDF,
     NetConfig,
     build_network,
+    front_conv3d,
 )
 
 METHODS = ("rio", "rio-60", "rio-120", "3dmatch")
@@ -88,3 +89,26 @@ def test_front_needs_the_stem_and_a_valid_step():
     cpu = build_network(NetConfig.for_method("rio")).encoders[0]
     with pytest.raises(ValueError, match="step"):
         cpu.front(torch.zeros(1, 1, 40, 40, 40), 3)
+
+
+@pytest.mark.parametrize("stride, dilation", [(1, 1), (2, 1), (1, 2)])
+def test_front_conv3d_is_the_convolution_whatever_the_batch(stride, dilation):
+    """One block alone gives the values it gets within a batch of several (oneDNN's kernel
+    either way), and both are F.conv3d's up to float rounding; float64 takes F.conv3d."""
+    g = torch.Generator().manual_seed(0)
+    x = (torch.rand(3, 8, 20, 21, 22, generator=g) * 2 - 1).contiguous(
+        memory_format=torch.channels_last_3d)
+    w = (torch.rand(8, 8, 3, 3, 3, generator=g) - 0.5).contiguous(
+        memory_format=torch.channels_last_3d)
+    b = torch.rand(8, generator=g)
+    with torch.inference_mode():
+        alone = front_conv3d(x[1:2], w, b, stride, dilation)
+        batch = front_conv3d(x, w, b, stride, dilation)
+        want = torch.nn.functional.conv3d(x, w, b, stride=stride, dilation=dilation)
+        assert alone.shape == (1, *want.shape[1:])
+        torch.testing.assert_close(batch, want, atol=1e-5, rtol=1e-5)
+        if torch.backends.mkldnn.is_available():
+            assert torch.equal(alone[0], batch[1])
+        wide = front_conv3d(x.double(), w.double(), b.double(), stride, dilation)
+        torch.testing.assert_close(wide, torch.nn.functional.conv3d(
+            x.double(), w.double(), b.double(), stride=stride, dilation=dilation))

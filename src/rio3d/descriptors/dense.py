@@ -62,7 +62,6 @@ class FrontMap:
     step: int
     phase: tuple[int, int, int]
     turn: int = 0
-    cells: np.ndarray = field(init=False)
     done: np.ndarray = field(init=False)
 
     def __post_init__(self) -> None:
@@ -74,8 +73,18 @@ class FrontMap:
         shape = np.array(self.array.shape)
         n = (shape - res - np.array(self.phase)) // self.step + self.extent
         tiles = -(-n // TILE)
-        self.cells = np.zeros((*(tiles * TILE), self.encoder.front_channels), np.float32)
         self.done = np.zeros(tuple(tiles), bool)
+        self._cells: np.ndarray | None = None
+
+    @property
+    def cells(self) -> np.ndarray:
+        """The map's cells ``(X, Y, Z, C)`` over whole tiles, made when first asked for; only
+        those of the computed tiles (:attr:`done`) hold values, and only those are read (a
+        map whose patches are all cut from boxes never makes it)."""
+        if self._cells is None:
+            shape = (*(np.array(self.done.shape) * TILE), self.encoder.front_channels)
+            self._cells = np.empty(tuple(int(x) for x in shape), np.float32)
+        return self._cells
 
     @property
     def array(self) -> np.ndarray:

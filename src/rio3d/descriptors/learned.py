@@ -15,7 +15,7 @@ from rio3d.descriptors.dense import front_map
 from rio3d.descriptors.weights import LEARNED_METHODS, resolve_weights
 from rio3d.errors import RioError
 from rio3d.models.checkpoint import load_checkpoint
-from rio3d.models.networks import VOXEL_OF_SCALE, NetConfig
+from rio3d.models.networks import VOXEL_OF_SCALE, NetConfig, front_kernel
 from rio3d.utils.config import check_choice
 from rio3d.utils.device import PRECISIONS, check_precision, device_of, dtype_of, resolve_device
 from rio3d.volumes.patches import LATTICE, PatchSampler, lattice_points, locality_order
@@ -127,7 +127,8 @@ class LearnedDescriptor:
 
     def identity(self) -> list:
         """What the features depend on, beside the scan and the points (a cache key): the
-        method, the SHA-256 of the network's weights and its shape, the evaluation, the
+        method, the SHA-256 of the network's weights and its shape, the evaluation (for a
+        dense one, the front's kernel: :func:`~rio3d.models.networks.front_kernel`), the
         batch size, the device and, unless it is ``fp32``, the precision (computed once)."""
         if getattr(self, "_identity", None) is None:
             import hashlib
@@ -137,7 +138,7 @@ class LearnedDescriptor:
                 h.update(k.encode())
                 h.update(v.detach().cpu().contiguous().float().numpy().tobytes())
             ident = [self.name, h.hexdigest(), str(self.config), self.dim,
-                     "dense" if self.dense else "patch", self.batch_size,
+                     f"dense-{front_kernel()}" if self.dense else "patch", self.batch_size,
                      device_of(self.net).type]
             self._identity = ident if self.precision == "fp32" else [*ident, self.precision]
         return self._identity

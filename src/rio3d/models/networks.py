@@ -86,6 +86,38 @@ def _in_weights_dtype(x: torch.Tensor, module: nn.Module) -> torch.Tensor:
     return x
 
 
+def _onednn_ready(x: torch.Tensor) -> bool:
+    """Whether :func:`front_conv3d` can call oneDNN's convolution on ``x`` itself: a float32
+    tensor on the CPU, with oneDNN built in and enabled."""
+    return (x.device.type == "cpu" and x.dtype == torch.float32
+            and torch.backends.mkldnn.is_available() and torch.backends.mkldnn.enabled)
+
+
+def front_kernel() -> str:
+    """The name of the kernel :func:`front_conv3d` runs on the CPU in float32 (``onednn``,
+    or ``torch`` in a build without oneDNN): the last bits of a dense evaluation's features
+    depend on it, so the feature store's keys name it."""
+    return "onednn" if _onednn_ready(torch.zeros(1)) else "torch"
+
+
+def front_conv3d(x: torch.Tensor, weight: torch.Tensor, bias: torch.Tensor | None,
+                 stride: int = 1, dilation: int = 1) -> torch.Tensor:
+    """An unpadded 3D convolution, on the CPU by oneDNN's kernel whatever the batch.
+
+    ``F.conv3d`` picks its CPU kernel by the input's size: a batch of one block with one
+    input channel (the front of one object's box, :meth:`FrontMap.prepared
+    <rio3d.descriptors.dense.FrontMap.prepared>`) goes to PyTorch's own direct kernels, which
+    took 4 to 15 times oneDNN's time on such blocks (and one dilated block of 50^3 voxels,
+    14 times), while a batch of several blocks goes to oneDNN. Called here directly, every
+    block takes oneDNN's kernel: the values equal those of the same block within a larger
+    batch, and follow the thread count no more than the batched call does. Elsewhere (a GPU,
+    bfloat16, a build without oneDNN) this is ``F.conv3d``."""
+    if _onednn_ready(x) and weight.dtype == x.dtype:
+        return torch.ops.aten.mkldnn_convolution(x, weight, bias, [0, 0, 0], [stride] * 3,
+                                                 [dilation] * 3, 1)
+    return F.conv3d(x, weight, bias, stride=stride, dilation=dilation)
+
+
 def _conv(cin: int, cout: int) -> list[nn.Module]:
     return [nn.Conv3d(cin, cout, 3), nn.ReLU(inplace=True)]
 
@@ -158,9 +190,9 @@ class SingleScaleEncoder(nn.Module):
         d = 2 // step
         x = (1.0 - _in_weights_dtype(volume, self).abs()).contiguous(
             memory_format=torch.channels_last_3d)
-        x = F.relu(F.conv3d(x, stem.weight, stem.bias, stride=step), inplace=True)
-        x = F.relu(F.conv3d(x, c1.weight, c1.bias, dilation=d), inplace=True)
-        x = F.relu(F.conv3d(x, c2.weight, c2.bias, dilation=d), inplace=True)
+        x = F.relu(front_conv3d(x, stem.weight, stem.bias, stride=step), inplace=True)
+        x = F.relu(front_conv3d(x, c1.weight, c1.bias, dilation=d), inplace=True)
+        x = F.relu(front_conv3d(x, c2.weight, c2.bias, dilation=d), inplace=True)
         return F.max_pool3d(x, 2, stride=1, dilation=d)
 
     def back(self, fronts: torch.Tensor) -> torch.Tensor:
