@@ -106,9 +106,9 @@ def front_conv3d(x: torch.Tensor, weight: torch.Tensor, bias: torch.Tensor | Non
 
     ``F.conv3d`` picks its CPU kernel by the input's size: a batch of one block with one
     input channel (the front of one object's box, :meth:`FrontMap.prepared
-    <rio3d.descriptors.dense.FrontMap.prepared>`) goes to PyTorch's own direct kernels, which
-    took 4 to 15 times oneDNN's time on such blocks (and one dilated block of 50^3 voxels,
-    14 times), while a batch of several blocks goes to oneDNN. Called here directly, every
+    <rio3d.descriptors.dense.FrontMap.prepared>`) may go to PyTorch's own direct kernels,
+    which took 2 to 18 times oneDNN's time on such blocks (``benchmarks/bench_front.py``),
+    while a batch of several blocks goes to oneDNN. Called here directly, every
     block takes oneDNN's kernel: the values equal those of the same block within a larger
     batch, and follow the thread count no more than the batched call does. Elsewhere (a GPU,
     bfloat16, a build without oneDNN) this is ``F.conv3d``."""
