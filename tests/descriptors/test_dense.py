@@ -56,23 +56,47 @@ def test_dense_equals_patches_at_the_lattice_points(method):
     assert not np.allclose(exact, want, atol=1e-5)
 
 
-def test_front_map_is_kept_and_extended(monkeypatch):
-    """Later calls on the same scene reuse the tiles computed before and compute the others:
-    the result equals that of one call on a fresh scene."""
+def test_later_calls_on_a_map_and_its_slabs(monkeypatch):
+    """By tiles, slab by slab (a room of several slabs along the first axis): later calls on
+    the same scene use its front maps again and give what one call on a fresh scene gives;
+    at least three slabs are computed, each through the same buffer of two slabs."""
     import rio3d.descriptors.dense as dense
 
     monkeypatch.setattr(dense, "BOX_VOXELS", 0)  # tiles always (no box computed alone)
+    slabs, buffers = set(), set()
+    compute = dense.FrontMap._compute_tiles
+
+    def seen(self, todo, dest, origin, block):
+        slabs.update((id(self), int(t[0])) for t in todo)
+        buffers.add((id(self), dest.shape[0]))
+        return compute(self, todo, dest, origin, block)
+
+    monkeypatch.setattr(dense.FrontMap, "_compute_tiles", seen)
     pts = surface_points(room(), 60, seed=1)
     d = random_descriptor("rio")
     scene = room()
     first = d.compute(scene, pts[:10])
     keys = [k for k in scene.volume_cache if k[0] == "dense-front"]
     assert len(keys) == 2  # one map per scale
-    done = [scene.volume_cache[k].done.sum() for k in keys]
+    maps = [scene.volume_cache[k] for k in keys]
     rest = d.compute(scene, pts[10:])
-    assert all(scene.volume_cache[k].done.sum() >= n for k, n in zip(keys, done, strict=True))
+    assert [scene.volume_cache[k] for k in keys] == maps
     whole = d.compute(room(), pts)
     np.testing.assert_allclose(np.vstack([first, rest]), whole, atol=1e-6)
+    assert max(sum(1 for m, _ in slabs if m == id(f)) for f in maps) >= 3
+    assert {n for _, n in buffers} == {2 * TILE}
+
+
+def test_slabs_equal_the_patches(monkeypatch):
+    """The features by slabs equal those per patch at the lattice points, as the box's do."""
+    import rio3d.descriptors.dense as dense
+
+    monkeypatch.setattr(dense, "BOX_VOXELS", 0)
+    scene = room()
+    pts = surface_points(scene, 40, seed=5)
+    got = random_descriptor("rio").compute(scene, pts)
+    want = random_descriptor("rio", "patch").compute(room(), lattice_points(pts))
+    np.testing.assert_allclose(got, want, atol=1e-5)
 
 
 def test_duplicates_and_order():
@@ -141,19 +165,17 @@ def test_a_box_of_few_patches_equals_the_tiles(monkeypatch):
         calls["box"] += 1
         return box(self, lo, n)
 
-    def count_tiles(self, todo):
+    def count_tiles(self, todo, *args):
         calls["tiles"] += len(todo) > 0
-        return tiles(self, todo)
+        return tiles(self, todo, *args)
 
     monkeypatch.setattr(dense.FrontMap, "_box", count_box)
     monkeypatch.setattr(dense.FrontMap, "_compute_tiles", count_tiles)
     got = d.compute(scene, pts)
     assert calls == {"box": 2, "tiles": 0}  # one box per scale
-    assert not any(scene.volume_cache[k].done.any() for k in scene.volume_cache
-                   if k[0] == "dense-front")
     monkeypatch.setattr(dense, "BOX_VOXELS", 0)
     by_tiles = d.compute(room(), pts)
-    assert calls["tiles"] == 2
+    assert calls["tiles"] >= 2
     np.testing.assert_allclose(got, by_tiles, atol=1e-5)
     want = random_descriptor("rio", "patch").compute(room(), lattice_points(pts))
     np.testing.assert_allclose(got, want, atol=1e-5)

@@ -3,10 +3,10 @@
 Per patch, the network's first layers (the stem and two 3x3x3 convolutions, about nine
 tenths of its arithmetic) are computed again for every keypoint, although the patches of
 neighbouring keypoints overlap almost entirely. Here they run once over the blocks of a
-scan's volume that some patch needs (tiles of :data:`TILE` cells, each computed the first
-time it is needed and kept with the scene's volumes), and each keypoint's front is then cut
-from that map; only the rest of the network (two convolutions, the pooling and the fully
-connected head) runs per keypoint.
+scan's volume that some patch needs (tiles of :data:`TILE` cells, computed slab by slab
+along the first axis into a buffer of two slabs, each keypoint's front cut from it once its
+tiles are there), or over one box where a few close patches need less; only the rest of the
+network (two convolutions, the pooling and the fully connected head) runs per keypoint.
 
 This is exact where a patch is a plain crop of the volume at a fixed stride, so keypoints
 are moved to the nearest point of the lattice
@@ -20,6 +20,7 @@ rounding (a test checks this).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -36,7 +37,7 @@ GROUP = 4
 """Tiles per call of the network's front."""
 
 BOX_VOXELS = 96 ** 3
-"""The most input voxels of a box computed in one call (:meth:`FrontMap.prepared`): at the
+"""The most input voxels of a box computed in one call (:meth:`FrontMap.backs`): at the
 CPU widths its activations (8 channels of float32, a few layers alive at once) take about
 a hundred bytes an input voxel, so this bounds them near 90 MB; larger boxes go by
 tiles."""
@@ -44,9 +45,9 @@ tiles."""
 
 @dataclass
 class FrontMap:
-    """The front of one encoder over one scan's volume at one patch scale, computed tile by
-    tile as keypoints need it (and kept), or for a few close patches as one box
-    (:meth:`prepared`).
+    """The front of one encoder over one scan's volume at one patch scale, computed for the
+    patches asked for (:meth:`backs`): tile by tile, slab by slab, or for a few close
+    patches as one box. Nothing of the front is kept between calls.
 
     Attributes:
         encoder: the encoder whose front this is.
@@ -62,7 +63,7 @@ class FrontMap:
     step: int
     phase: tuple[int, int, int]
     turn: int = 0
-    done: np.ndarray = field(init=False)
+    tiles: tuple[int, int, int] = field(init=False)
 
     def __post_init__(self) -> None:
         self.dil = 2 // self.step
@@ -72,19 +73,7 @@ class FrontMap:
         res = self.encoder.resolution
         shape = np.array(self.array.shape)
         n = (shape - res - np.array(self.phase)) // self.step + self.extent
-        tiles = -(-n // TILE)
-        self.done = np.zeros(tuple(tiles), bool)
-        self._cells: np.ndarray | None = None
-
-    @property
-    def cells(self) -> np.ndarray:
-        """The map's cells ``(X, Y, Z, C)`` over whole tiles, made when first asked for; only
-        those of the computed tiles (:attr:`done`) hold values, and only those are read (a
-        map whose patches are all cut from boxes never makes it)."""
-        if self._cells is None:
-            shape = (*(np.array(self.done.shape) * TILE), self.encoder.front_channels)
-            self._cells = np.empty(tuple(int(x) for x in shape), np.float32)
-        return self._cells
+        self.tiles = tuple(int(x) for x in -(-n // TILE))  # the map's tiles on each axis
 
     @property
     def array(self) -> np.ndarray:
@@ -118,25 +107,75 @@ class FrontMap:
         convolutions and the pooling, at the map's dilation."""
         return 5 * self.dil
 
-    def prepared(self, cells: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The fronts starting at map cells ``cells (N, 3)`` ready to cut
-        (:meth:`fronts`): ``(array of map cells (X, Y, Z, C), the cells' places in it)``.
+    def backs(self, cells: np.ndarray, back: Callable[[torch.Tensor], torch.Tensor],
+              order: np.ndarray, batch: int) -> np.ndarray:
+        """``back`` (the rest of the encoder) of the fronts of the patches starting at map
+        cells ``cells (N, 3)``: ``(N, D)`` float32, run on batches of at most ``batch`` rows
+        taken in the order ``order`` (a permutation of the rows).
 
         Where the box of map cells those fronts cover reads fewer input voxels than the
-        tiles still to compute over them (the patches of one object: a box of the object
-        and one patch around it, where the tiles cover several tile sides), the box is
-        computed alone in one call of the network's front and not kept; else the tiles still
-        missing are computed and kept for later calls. Both give the same fronts, up
-        to float rounding (the kernels' summation order may depend on the block)."""
+        tiles over them (the patches of one object: a box of the object and one patch
+        around it, where the tiles cover several tile sides), the box is computed alone in
+        one call of the network's front, and the batches are ``order``'s runs of ``batch``
+        rows. Else the tiles are computed slab by slab along the first axis
+        (:meth:`_slab_backs`), and each slab's batches are the rows whose fronts end in it,
+        in ``order``. ``back`` gives each row the same values in any batch
+        (:meth:`SingleScaleEncoder.back <rio3d.models.networks.SingleScaleEncoder.back>`),
+        so both give the same values, up to float rounding between the box's front and
+        the tiles' (the kernels' summation order may depend on the block)."""
         lo = cells.min(axis=0)
         n = cells.max(axis=0) - lo + self.extent
         box = np.prod(self.step * (n + self.halo - 1) + 2, dtype=np.float64)
         tile = float(self.step * (TILE + self.halo - 1) + 2) ** 3
-        todo = self._todo(cells)
-        if box <= min(len(todo) * tile, BOX_VOXELS):
-            return self._box(lo, n), cells - lo
-        self._compute_tiles(todo)
-        return self.cells, cells
+        need = self._needed(cells)
+        if box <= min(need.sum() * tile, BOX_VOXELS):
+            src, local = self._box(lo, n), cells - lo
+            out = None
+            for s in range(0, len(cells), batch):
+                rows = order[s:s + batch]
+                z = back(self.fronts(local[rows], src)).float().cpu().numpy()
+                if out is None:
+                    out = np.empty((len(cells), z.shape[1]), np.float32)
+                out[rows] = z
+            return out
+        return self._slab_backs(cells, need, back, order, batch)
+
+    def _slab_backs(self, cells: np.ndarray, need: np.ndarray,
+                    back: Callable[[torch.Tensor], torch.Tensor], order: np.ndarray,
+                    batch: int) -> np.ndarray:
+        """:meth:`backs` by tiles: the tiles ``need`` of slab ``i`` (the map cells of the
+        ``i``-th tile along the first axis) are computed into the second half of a buffer
+        of two slabs whose first half holds slab ``i - 1``, and the fronts that end in
+        slab ``i`` (a front spans at most two, :attr:`extent` being under :data:`TILE`)
+        are cut from it. A buffer of two slabs, used again for every slab, in place of the
+        whole map: a room's map is hundreds of MB, and on a machine whose fresh pages are
+        dear its first writes cost as much as the network."""
+        first = cells[:, 0] // TILE
+        last = (cells[:, 0] + self.extent - 1) // TILE
+        rank = np.empty(len(order), np.int64)
+        rank[order] = np.arange(len(order))
+        _, ty, tz = self.tiles
+        buf = np.empty((2 * TILE, ty * TILE, tz * TILE, self.encoder.front_channels),
+                       np.float32)
+        block = np.empty((GROUP, 1, *[self.step * (TILE + self.halo - 1) + 2] * 3),
+                         np.float32)
+        out = None
+        for i in range(int(first.min()), int(last.max()) + 1):
+            if i > first.min():
+                buf[:TILE] = buf[TILE:]  # slab i - 1 to the first half
+            todo = np.argwhere(need[i])
+            self._compute_tiles(np.column_stack([np.full(len(todo), i), todo]), buf,
+                                np.array([(i - 1) * TILE, 0, 0]), block)
+            rows = np.flatnonzero(last == i)
+            rows = rows[np.argsort(rank[rows], kind="stable")]
+            local = cells[rows] - [(i - 1) * TILE, 0, 0]
+            for s in range(0, len(rows), batch):
+                part = slice(s, s + batch)
+                z = back(self.fronts(local[part], buf)).float().cpu().numpy()
+                if out is None:
+                    out = np.empty((len(cells), z.shape[1]), np.float32)
+                out[rows[part]] = z
+        return out
 
     def _input_into(self, block: np.ndarray, first: np.ndarray) -> None:
         """The front's input for the map cells from ``first`` on, into ``block`` (filled
@@ -158,46 +197,44 @@ class FrontMap:
                                      self.step)
         return out[0].permute(1, 2, 3, 0).float().cpu().numpy()
 
-    def _todo(self, cells: np.ndarray) -> np.ndarray:
-        """The tiles not yet computed that the fronts starting at ``cells`` cover."""
+    def _needed(self, cells: np.ndarray) -> np.ndarray:
+        """The tiles that the fronts starting at ``cells`` cover: ``(X, Y, Z)`` booleans
+        over the map's :attr:`tiles`."""
         lo = cells // TILE
         hi = (cells + self.extent - 1) // TILE
-        need = np.zeros_like(self.done)
+        need = np.zeros(self.tiles, bool)
         for dx in range(int((hi - lo)[:, 0].max()) + 1):
             for dy in range(int((hi - lo)[:, 1].max()) + 1):
                 for dz in range(int((hi - lo)[:, 2].max()) + 1):
                     t = np.minimum(lo + [dx, dy, dz], hi)
                     need[t[:, 0], t[:, 1], t[:, 2]] = True
-        return np.argwhere(need & ~self.done)
+        return need
 
-    def _compute_tiles(self, todo: np.ndarray) -> None:
-        """Compute the tiles ``todo (T, 3)`` and keep them."""
+    def _compute_tiles(self, todo: np.ndarray, dest: np.ndarray, origin: np.ndarray,
+                       block: np.ndarray) -> None:
+        """Compute the tiles ``todo (T, 3)`` into ``dest``, whose first cell is the map's
+        cell ``origin``, GROUP at a time through ``block`` (``(GROUP, 1, span, span,
+        span)``, the tiles' input: a batch of several tiles makes the most of the CPU)."""
         if len(todo) == 0:
             return
-        span = self.step * (TILE + self.halo - 1) + 2  # the stem's 2x2x2 kernel
-        # tiles go GROUP at a time: PyTorch runs small convolutions on a path about ten
-        # times slower than its oneDNN one, which it takes for larger inputs only
-        block = np.ones((GROUP, 1, span, span, span), np.float32)
         dev = device_of(self.encoder)
         with torch.inference_mode():
             for g in range(0, len(todo), GROUP):
                 group = todo[g:g + GROUP]
-                block.fill(1.0)  # outside the volume (and unused slots): unobserved
+                part = block[:len(group)]  # (each tile's values do not depend on its batch)
+                part.fill(1.0)  # outside the volume: unobserved
                 for i, t in enumerate(group):
-                    self._input_into(block[i, 0], t * TILE)
-                out = self.encoder.front(torch.from_numpy(block).to(dev), self.step)
+                    self._input_into(part[i, 0], t * TILE)
+                out = self.encoder.front(torch.from_numpy(part).to(dev), self.step)
                 out = out.permute(0, 2, 3, 4, 1).float().cpu().numpy()
                 for i, t in enumerate(group):
-                    c = t * TILE
-                    self.cells[c[0]:c[0] + TILE, c[1]:c[1] + TILE, c[2]:c[2] + TILE] = out[i]
-                    self.done[tuple(t)] = True
+                    c = t * TILE - origin
+                    dest[c[0]:c[0] + TILE, c[1]:c[1] + TILE, c[2]:c[2] + TILE] = out[i]
 
-    def fronts(self, cells: np.ndarray, src: np.ndarray | None = None) -> torch.Tensor:
-        """The fronts of the patches starting at map cells ``cells (N, 3)``:
-        ``(N, C, S, S, S)``, cut from ``src``, the array :meth:`prepared` gave for them
-        (``cells`` their places in it; default: the kept tiles)."""
+    def fronts(self, cells: np.ndarray, src: np.ndarray) -> torch.Tensor:
+        """The fronts of the patches starting at cells ``cells (N, 3)`` of ``src`` (an array
+        of map cells ``(X, Y, Z, C)``): ``(N, C, S, S, S)``."""
         s, d = self.side, self.spacing
-        src = self.cells if src is None else src
         out = np.empty((len(cells), s, s, s, src.shape[-1]), np.float32)
         order = locality_order(cells)
 

@@ -202,15 +202,16 @@ class LearnedDescriptor:
         self.net.eval()
         dev = device_of(self.net)
         out = np.zeros((len(lattice), self.dim), np.float32)
-        ready = [fmap.prepared(c) for fmap, c in cells]
         order = locality_order(np.floor(lattice / LATTICE))
         step = 4 * self.batch_size
+        # each scale's encoder to its end, then the head on both, in the same batches
+        z = [torch.from_numpy(fmap.backs(c, lambda f, e=enc: e.back(f.to(dev)), order, step))
+             for enc, (fmap, c) in zip(self.net.encoders, cells, strict=True)]
         for s in range(0, len(lattice), step):
-            rows = order[s:s + step]
-            z = [enc.back(fmap.fronts(c[rows], src).to(dev))
-                 for enc, (fmap, _), (src, c) in zip(self.net.encoders, cells, ready,
-                                                      strict=True)]
-            out[rows] = self.net.head(torch.cat(z, dim=1)).float().cpu().numpy()
+            rows = torch.from_numpy(order[s:s + step])
+            # (float32 holds a bfloat16 network's values exactly)
+            zs = torch.cat([x[rows] for x in z], dim=1).to(dev, dtype_of(self.precision))
+            out[rows.numpy()] = self.net.head(zs).float().cpu().numpy()
         return out[inverse]
 
     def _front_map(self, scene: SceneGeometry, scale: float, encoder, sampler,

@@ -196,9 +196,15 @@ class SingleScaleEncoder(nn.Module):
         return F.max_pool3d(x, 2, stride=1, dilation=d)
 
     def back(self, fronts: torch.Tensor) -> torch.Tensor:
-        """The rest of the encoder on front outputs ``(B, C, S, S, S)``: ``(B, out_dim)``."""
+        """The rest of the encoder on front outputs ``(B, C, S, S, S)``: ``(B, out_dim)``.
+
+        Its convolutions run by :func:`front_conv3d`, so that each row's values do not
+        depend on the batch it comes in (a batch of one would take other kernels)."""
         x = _in_weights_dtype(fronts, self).contiguous(memory_format=torch.channels_last_3d)
-        return self.body[self.FRONT:](x).flatten(1)
+        for layer in self.body[self.FRONT:]:
+            x = front_conv3d(x, layer.weight, layer.bias) if isinstance(layer, nn.Conv3d) \
+                else layer(x)
+        return x.flatten(1)
 
 
 class Head(nn.Module):
