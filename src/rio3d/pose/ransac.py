@@ -210,7 +210,11 @@ def inlier_masks(Ts: np.ndarray, P: np.ndarray, Q: np.ndarray, thr2: float) -> n
         moved = apply_transform(Ts[s:s + HYPOTHESES_AT_ONCE], P[None])  # (b, n, 3)
         moved -= Q[None]
         moved *= moved
-        np.less(moved.sum(-1), thr2, out=out[s:s + HYPOTHESES_AT_ONCE])
+        # x + y, then + z: what numpy's sum over an axis of three gives, at a tenth of its
+        # time (a reduction over a short last axis pays its setup per row)
+        d2 = moved[..., 0] + moved[..., 1]
+        d2 += moved[..., 2]
+        np.less(d2, thr2, out=out[s:s + HYPOTHESES_AT_ONCE])
     return out
 
 
