@@ -220,18 +220,18 @@ def inlier_masks(Ts: np.ndarray, P: np.ndarray, Q: np.ndarray, thr2: float) -> n
 
 def _inlier_ratio(P: np.ndarray, Q: np.ndarray, T: np.ndarray, thr2: float) -> float:
     """The share of ``P -> Q`` that ``T`` carries within the threshold."""
-    return float(np.mean(((apply_transform(T, P) - Q) ** 2).sum(-1) < thr2))
+    return float(np.mean(inlier_masks(T[None], P, Q, thr2)[0]))
 
 
 def _refine(P: np.ndarray, Q: np.ndarray, T: np.ndarray, cfg: RansacConfig, thr2: float,
             k: int) -> tuple[np.ndarray, np.ndarray]:
     """Re-estimate a hypothesis on its inliers while that does not lose any."""
-    inl = (((apply_transform(T, P) - Q) ** 2).sum(-1) < thr2)
+    inl = inlier_masks(T[None], P, Q, thr2)[0]
     for _ in range(cfg.refine_iterations):
         if inl.sum() < k:
             break
         T_new = _fit(P[inl], Q[inl], cfg.dof)
-        inl_new = (((apply_transform(T_new, P) - Q) ** 2).sum(-1) < thr2)
+        inl_new = inlier_masks(T_new[None], P, Q, thr2)[0]
         if inl_new.sum() < inl.sum():
             break
         T, inl = T_new, inl_new
