@@ -150,6 +150,9 @@ class FrontMap:
         are cut from it. A buffer of two slabs, used again for every slab, in place of the
         whole map: a room's map is hundreds of MB, and on a machine whose fresh pages are
         dear its first writes cost as much as the network."""
+        if self.extent > TILE:
+            raise ValueError(f"a front of {self.extent} cells spans more than two slabs of "
+                             f"{TILE}")
         first = cells[:, 0] // TILE
         last = (cells[:, 0] + self.extent - 1) // TILE
         rank = np.empty(len(order), np.int64)
