@@ -128,28 +128,26 @@ class FrontMap:
         box = np.prod(self.step * (n + self.halo - 1) + 2, dtype=np.float64)
         tile = float(self.step * (TILE + self.halo - 1) + 2) ** 3
         need = self._needed(cells)
+        out = np.empty((len(cells), self.encoder.out_dim), np.float32)
         if box <= min(need.sum() * tile, BOX_VOXELS):
             src, local = self._box(lo, n), cells - lo
-            out = None
             for s in range(0, len(cells), batch):
                 rows = order[s:s + batch]
-                z = back(self.fronts(local[rows], src)).float().cpu().numpy()
-                if out is None:
-                    out = np.empty((len(cells), z.shape[1]), np.float32)
-                out[rows] = z
-            return out
-        return self._slab_backs(cells, need, back, order, batch)
+                out[rows] = back(self.fronts(local[rows], src)).float().cpu().numpy()
+        else:
+            self._slab_backs(cells, need, back, order, batch, out)
+        return out
 
     def _slab_backs(self, cells: np.ndarray, need: np.ndarray,
                     back: Callable[[torch.Tensor], torch.Tensor], order: np.ndarray,
-                    batch: int) -> np.ndarray:
-        """:meth:`backs` by tiles: the tiles ``need`` of slab ``i`` (the map cells of the
-        ``i``-th tile along the first axis) are computed into the second half of a buffer
-        of two slabs whose first half holds slab ``i - 1``, and the fronts that end in
-        slab ``i`` (a front spans at most two, :attr:`extent` being under :data:`TILE`)
-        are cut from it. A buffer of two slabs, used again for every slab, in place of the
-        whole map: a room's map is hundreds of MB, and on a machine whose fresh pages are
-        dear its first writes cost as much as the network."""
+                    batch: int, out: np.ndarray) -> None:
+        """:meth:`backs` by tiles, into ``out``: the tiles ``need`` of slab ``i`` (the map
+        cells of the ``i``-th tile along the first axis) are computed into the second half
+        of a buffer of two slabs whose first half holds slab ``i - 1``, and the fronts that
+        end in slab ``i`` (a front spans at most two, :attr:`extent` being under
+        :data:`TILE`) are cut from it. A buffer of two slabs, used again for every slab,
+        in place of the whole map: a room's map is hundreds of MB, and on a machine whose
+        fresh pages are dear its first writes cost as much as the network."""
         if self.extent > TILE:
             raise ValueError(f"a front of {self.extent} cells spans more than two slabs of "
                              f"{TILE}")
@@ -162,7 +160,6 @@ class FrontMap:
                        np.float32)
         block = np.empty((GROUP, 1, *[self.step * (TILE + self.halo - 1) + 2] * 3),
                          np.float32)
-        out = None
         for i in range(int(first.min()), int(last.max()) + 1):
             if i > first.min():
                 buf[:TILE] = buf[TILE:]  # slab i - 1 to the first half
@@ -174,11 +171,7 @@ class FrontMap:
             local = cells[rows] - [(i - 1) * TILE, 0, 0]
             for s in range(0, len(rows), batch):
                 part = slice(s, s + batch)
-                z = back(self.fronts(local[part], buf)).float().cpu().numpy()
-                if out is None:
-                    out = np.empty((len(cells), z.shape[1]), np.float32)
-                out[rows[part]] = z
-        return out
+                out[rows[part]] = back(self.fronts(local[part], buf)).float().cpu().numpy()
 
     def _input_into(self, block: np.ndarray, first: np.ndarray) -> None:
         """The front's input for the map cells from ``first`` on, into ``block`` (filled

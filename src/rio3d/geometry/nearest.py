@@ -22,6 +22,7 @@ does not depend on the thread count. pykdtree has no radius search:
 
 from __future__ import annotations
 
+import functools
 import os
 
 import numpy as np
@@ -33,19 +34,15 @@ NEAREST_IMPLEMENTATION = "pykdtree"
 the feature store (:mod:`rio3d.descriptors.store`), since where two points lie exactly as
 near another search may name the other."""
 
-_KDTREE: list = []
-
-
+@functools.cache
 def _kdtree():
     """pykdtree's ``KDTree`` class, imported (the first time) with its OpenMP runtime held
     to one thread (the module's docstring says why); ``OMP_NUM_THREADS`` is as it was
     after."""
-    if not _KDTREE:
-        with kept_thread_variables():
-            os.environ["OMP_NUM_THREADS"] = "1"
-            from pykdtree.kdtree import KDTree
-        _KDTREE.append(KDTree)
-    return _KDTREE[0]
+    with kept_thread_variables():
+        os.environ["OMP_NUM_THREADS"] = "1"
+        from pykdtree.kdtree import KDTree
+    return KDTree
 
 
 class NearestTree:

@@ -105,8 +105,8 @@ def front_conv3d(x: torch.Tensor, weight: torch.Tensor, bias: torch.Tensor | Non
     """An unpadded 3D convolution, on the CPU by oneDNN's kernel whatever the batch.
 
     ``F.conv3d`` picks its CPU kernel by the input's size: a batch of one block with one
-    input channel (the front of one object's box, :meth:`FrontMap.prepared
-    <rio3d.descriptors.dense.FrontMap.prepared>`) may go to PyTorch's own direct kernels,
+    input channel (the front of one object's box, :meth:`FrontMap.backs
+    <rio3d.descriptors.dense.FrontMap.backs>`) may go to PyTorch's own direct kernels,
     which took 2 to 18 times oneDNN's time on such blocks (``benchmarks/bench_front.py``),
     while a batch of several blocks goes to oneDNN. Called here directly, every
     block takes oneDNN's kernel: the values equal those of the same block within a larger
