@@ -213,3 +213,27 @@ def test_dense_turned_features_equal_the_turned_patches(method):
     assert np.abs(got[1] - got[0]).max() > 1e-4
     turned = {k[-1] for k in scene.volume_cache if k[0] == "dense-front" and len(k) == 5}
     assert turned == {1, 2, 3}
+
+
+@pytest.mark.parametrize("step", [1, 2])
+def test_fronts_are_the_strided_crops_and_wrap_in_a_ring(step):
+    """The gathered fronts equal the strided crops of the map cells; with ``ring`` the
+    first axis wraps (a front across the end of the two-slab buffer reads its start)."""
+    import rio3d.descriptors.dense as dense
+
+    enc = random_descriptor("rio").net.encoders[0]
+    fmap = dense.FrontMap(enc, torch.ones(40, 40, 40), step, (0, 0, 0))
+    rng = np.random.default_rng(2)
+    src = rng.random((2 * TILE, 30, 31, enc.front_channels), dtype=np.float32)
+    e, d = fmap.extent, fmap.spacing
+    cells = np.array([[0, 0, 0], [3, 5, 7], [30 - e, 30 - e, 31 - e]])
+    got = fmap.fronts(cells, src).numpy()
+    for row, (a, b, c) in zip(got, cells, strict=True):
+        want = src[a:a + e:d, b:b + e:d, c:c + e:d]
+        assert np.array_equal(row, np.moveaxis(want, -1, 0))
+    wrap = np.array([[2 * TILE - 3, 1, 2], [2 * TILE + 4, 0, 0]])
+    rolled = np.concatenate([src, src])  # the ring laid out twice along the first axis
+    got = fmap.fronts(wrap, src, ring=True).numpy()
+    for row, (a, b, c) in zip(got, wrap % [2 * TILE, 1 << 30, 1 << 30], strict=True):
+        want = rolled[a:a + e:d, b:b + e:d, c:c + e:d]
+        assert np.array_equal(row, np.moveaxis(want, -1, 0))

@@ -8,6 +8,7 @@ from rio3d.models.networks import (
     NetConfig,
     build_network,
     front_conv3d,
+    pair_maxima,
 )
 
 METHODS = ("rio", "rio-60", "rio-120", "3dmatch")
@@ -112,3 +113,16 @@ def test_front_conv3d_is_the_convolution_whatever_the_batch(stride, dilation):
         wide = front_conv3d(x.double(), w.double(), b.double(), stride, dilation)
         torch.testing.assert_close(wide, torch.nn.functional.conv3d(
             x.double(), w.double(), b.double(), stride=stride, dilation=dilation))
+
+
+@pytest.mark.parametrize("gap", [1, 2])
+def test_pair_maxima_is_the_stride_one_pooling(gap):
+    """Three shifted maxima equal the stride-1 pooling over pairs at the gap, to the bit, in
+    the channels-last layout of the front and in the default one."""
+    g = torch.Generator().manual_seed(0)
+    x = torch.rand(2, 8, 9, 10, 11, generator=g) * 2 - 1
+    for t in (x, x.contiguous(memory_format=torch.channels_last_3d)):
+        want = torch.nn.functional.max_pool3d(t, 2, stride=1, dilation=gap)
+        got = pair_maxima(t, gap)
+        assert got.shape == want.shape == (2, 8, 9 - gap, 10 - gap, 11 - gap)
+        assert torch.equal(got, want)

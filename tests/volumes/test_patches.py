@@ -3,7 +3,7 @@ import pytest
 import torch
 
 from rio3d.geometry.rotations import random_rotation, rotation_z
-from rio3d.volumes.patches import PatchSampler, locality_order
+from rio3d.volumes.patches import PatchSampler, locality_order, pair_average
 from rio3d.volumes.tsdf import TSDFVolume
 
 
@@ -87,3 +87,21 @@ def test_many_patches_keep_their_order(volume):
     whole = ps(c)
     torch.testing.assert_close(whole.flip(0), ps(c[::-1].copy()))
     torch.testing.assert_close(whole[7], ps(c[7:8])[0])
+
+
+@pytest.mark.parametrize("halves", [(1, 1, 1), (1, 0, 1), (0, 1, 0), (0, 0, 0)])
+@pytest.mark.parametrize("planes", [1, 3])
+def test_pair_average_equals_the_whole_volume_passes(halves, planes):
+    """Chunk by chunk (chunks that do not divide the first axis, on the threads), the
+    average over voxel pairs equals three whole-volume passes of 0.5 * (a + b) in float32,
+    to the bit."""
+    g = torch.Generator().manual_seed(3)
+    v = torch.rand(11, 9, 7, generator=g) * 2 - 1
+    want = v
+    for axis, h in enumerate(halves):
+        if h:
+            n = want.shape[axis] - 1
+            want = (want.narrow(axis, 0, n) + want.narrow(axis, 1, n)) * 0.5
+    got = pair_average(v.numpy(), halves, planes)
+    assert got.shape == tuple(want.shape)
+    assert np.array_equal(got, want.numpy())

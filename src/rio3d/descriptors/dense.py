@@ -28,7 +28,7 @@ import torch
 
 from rio3d.models.networks import SingleScaleEncoder
 from rio3d.utils.device import device_of
-from rio3d.volumes.patches import LATTICE, PatchSampler, locality_order, split_over_threads
+from rio3d.volumes.patches import LATTICE, PatchSampler
 
 TILE = 32
 """Side of the blocks of the front's output computed at once (cells)."""
@@ -142,12 +142,13 @@ class FrontMap:
                     back: Callable[[torch.Tensor], torch.Tensor], order: np.ndarray,
                     batch: int, out: np.ndarray) -> None:
         """:meth:`backs` by tiles, into ``out``: the tiles ``need`` of slab ``i`` (the map
-        cells of the ``i``-th tile along the first axis) are computed into the second half
-        of a buffer of two slabs whose first half holds slab ``i - 1``, and the fronts that
-        end in slab ``i`` (a front spans at most two, :attr:`extent` being under
-        :data:`TILE`) are cut from it. A buffer of two slabs, used again for every slab,
-        in place of the whole map: a room's map is hundreds of MB, and on a machine whose
-        fresh pages are dear its first writes cost as much as the network."""
+        cells of the ``i``-th tile along the first axis) are computed into half ``i % 2``
+        of a buffer of two slabs, whose other half holds slab ``i - 1``, and the fronts
+        that end in slab ``i`` (a front spans at most two, :attr:`extent` being under
+        :data:`TILE`) are cut from it, map cell ``x`` at ``x % (2 TILE)`` along the first
+        axis. A buffer of two slabs, used again for every slab, in place of the whole map:
+        a room's map is hundreds of MB, and on a machine whose fresh pages are dear its
+        first writes cost as much as the network."""
         if self.extent > TILE:
             raise ValueError(f"a front of {self.extent} cells spans more than two slabs of "
                              f"{TILE}")
@@ -161,17 +162,15 @@ class FrontMap:
         block = np.empty((GROUP, 1, *[self.step * (TILE + self.halo - 1) + 2] * 3),
                          np.float32)
         for i in range(int(first.min()), int(last.max()) + 1):
-            if i > first.min():
-                buf[:TILE] = buf[TILE:]  # slab i - 1 to the first half
             todo = np.argwhere(need[i])
+            # slab i into half i % 2 (over slab i - 2): map cell x lies at x % (2 TILE)
             self._compute_tiles(np.column_stack([np.full(len(todo), i), todo]), buf,
-                                np.array([(i - 1) * TILE, 0, 0]), block)
+                                np.array([(i - i % 2) * TILE, 0, 0]), block)
             rows = np.flatnonzero(last == i)
             rows = rows[np.argsort(rank[rows], kind="stable")]
-            local = cells[rows] - [(i - 1) * TILE, 0, 0]
             for s in range(0, len(rows), batch):
-                part = slice(s, s + batch)
-                out[rows[part]] = back(self.fronts(local[part], buf)).float().cpu().numpy()
+                part = rows[s:s + batch]
+                out[part] = back(self.fronts(cells[part], buf, ring=True)).float().cpu().numpy()
 
     def _input_into(self, block: np.ndarray, first: np.ndarray) -> None:
         """The front's input for the map cells from ``first`` on, into ``block`` (filled
@@ -227,20 +226,25 @@ class FrontMap:
                     c = t * TILE - origin
                     dest[c[0]:c[0] + TILE, c[1]:c[1] + TILE, c[2]:c[2] + TILE] = out[i]
 
-    def fronts(self, cells: np.ndarray, src: np.ndarray) -> torch.Tensor:
+    def fronts(self, cells: np.ndarray, src: np.ndarray, ring: bool = False) -> torch.Tensor:
         """The fronts of the patches starting at cells ``cells (N, 3)`` of ``src`` (an array
-        of map cells ``(X, Y, Z, C)``): ``(N, C, S, S, S)``."""
+        of map cells ``(X, Y, Z, C)``): ``(N, C, S, S, S)``. With ``ring``, the first axis
+        wraps: cell ``x`` lies at ``x % X`` (the buffer of :meth:`_slab_backs`).
+
+        One gather of the fronts' cells (rows of ``C`` channels) from the flat array: a
+        tenth of the time of a strided copy per front."""
         s, d = self.side, self.spacing
-        out = np.empty((len(cells), s, s, s, src.shape[-1]), np.float32)
-        order = locality_order(cells)
-
-        def work(part: range) -> None:
-            for i in order[part.start:part.stop]:
-                a, b, c = cells[i]
-                out[i] = src[a:a + self.extent:d, b:b + self.extent:d, c:c + self.extent:d]
-
-        split_over_threads(work, len(cells))
-        return torch.from_numpy(out).permute(0, 4, 1, 2, 3)
+        src = np.ascontiguousarray(src)
+        X, Y, Z, C = src.shape
+        c = np.asarray(cells, np.int64).reshape(-1, 3)
+        steps = d * np.arange(s)
+        x = c[:, :1] + steps  # (N, S)
+        if ring:
+            x %= X
+        yz = (c[:, 1] * Z + c[:, 2])[:, None, None] + (steps[:, None] * Z + steps)  # (N, S, S)
+        idx = (x * (Y * Z))[:, :, None, None] + yz[:, None]  # (N, S, S, S)
+        out = np.take(src.reshape(-1, C), idx.reshape(-1), axis=0)
+        return torch.from_numpy(out.reshape(len(c), s, s, s, C)).permute(0, 4, 1, 2, 3)
 
 
 def turned_starts(starts: np.ndarray, shape: tuple[int, ...], side: int, turn: int

@@ -118,6 +118,18 @@ def front_conv3d(x: torch.Tensor, weight: torch.Tensor, bias: torch.Tensor | Non
     return F.conv3d(x, weight, bias, stride=stride, dilation=dilation)
 
 
+def pair_maxima(x: torch.Tensor, gap: int) -> torch.Tensor:
+    """The maximum of each voxel and its neighbours ``gap`` voxels on along the three
+    spatial axes of ``x (B, C, X, Y, Z)``: ``F.max_pool3d(x, 2, stride=1, dilation=gap)``,
+    the same values (a maximum is exact), as three elementwise maxima of shifted views.
+    On the CPU, PyTorch's pooling kernel took ten times as long on the front's blocks
+    (``benchmarks/bench_front.py``)."""
+    for axis in (2, 3, 4):
+        n = x.shape[axis] - gap
+        x = torch.maximum(x.narrow(axis, 0, n), x.narrow(axis, gap, n))
+    return x
+
+
 def _conv(cin: int, cout: int) -> list[nn.Module]:
     return [nn.Conv3d(cin, cout, 3), nn.ReLU(inplace=True)]
 
@@ -193,7 +205,7 @@ class SingleScaleEncoder(nn.Module):
         x = F.relu(front_conv3d(x, stem.weight, stem.bias, stride=step), inplace=True)
         x = F.relu(front_conv3d(x, c1.weight, c1.bias, dilation=d), inplace=True)
         x = F.relu(front_conv3d(x, c2.weight, c2.bias, dilation=d), inplace=True)
-        return F.max_pool3d(x, 2, stride=1, dilation=d)
+        return pair_maxima(x, d)
 
     def back(self, fronts: torch.Tensor) -> torch.Tensor:
         """The rest of the encoder on front outputs ``(B, C, S, S, S)``: ``(B, out_dim)``.

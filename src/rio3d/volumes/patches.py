@@ -51,6 +51,53 @@ def split_over_threads(work, n: int) -> None:
     list(thread_pool(threads).map(work, [range(s, min(s + step, n)) for s in range(0, n, step)]))
 
 
+AVERAGE_PLANES = 4
+"""Planes along the first axis that :func:`pair_average` computes at a time."""
+
+
+def pair_average(volume: np.ndarray, halves: tuple[int, int, int],
+                 planes: int = AVERAGE_PLANES) -> np.ndarray:
+    """``volume (X, Y, Z)`` float32 averaged over neighbouring voxels along the axes where
+    ``halves`` is 1: ``0.5 * (v[i] + v[i + 1])`` along the first such axis, then the next,
+    in float32 (one voxel less along each). Computed ``planes`` output planes at a time
+    through buffers of that size, on the threads of :func:`split_over_threads`, into one
+    new array: a room's volume is over a hundred MB, and on a machine whose fresh pages
+    are dear, one full-size temporary per axis cost more than the arithmetic. The values
+    are those of the three whole-volume passes, to the bit (each is an elementwise
+    operation)."""
+    v = np.asarray(volume, np.float32)
+    h = tuple(int(bool(x)) for x in halves)
+    out = np.empty(tuple(n - k for n, k in zip(v.shape, h, strict=True)), np.float32)
+    if not any(h):
+        out[...] = v
+        return out
+    chunks = range(0, out.shape[0], planes)
+    axes = [axis for axis in (0, 1, 2) if h[axis]]
+
+    def work(part: range) -> None:
+        # this thread's buffers for the passes before the last, used again for each chunk
+        shape = list(v.shape)
+        shape[0] = planes + h[0]
+        spare = []
+        for axis in axes[:-1]:
+            shape[axis] -= 1
+            spare.append(np.empty(tuple(shape), np.float32))
+        for x0 in (chunks[i] for i in part):
+            n = min(planes, out.shape[0] - x0)
+            a = v[x0:x0 + n + h[0]]
+            for j, axis in enumerate(axes):
+                m = a.shape[axis] - 1
+                lo = a[(slice(None),) * axis + (slice(0, m),)]
+                hi = a[(slice(None),) * axis + (slice(1, m + 1),)]
+                dst = out[x0:x0 + n] if j == len(axes) - 1 else spare[j][:lo.shape[0]]
+                np.add(lo, hi, out=dst)
+                dst *= 0.5
+                a = dst
+
+    split_over_threads(work, len(chunks))
+    return out
+
+
 class PatchSampler:
     """Extracts batches of patches from one volume.
 
@@ -139,18 +186,12 @@ class PatchSampler:
         return vol, np.clip(k0 + self.pad, 0, np.array(vol.shape) - self.res)
 
     def _variant(self, halves: tuple[int, int, int]) -> torch.Tensor:
-        """The padded volume averaged over neighbouring voxels along the half-offset axes."""
+        """The padded volume averaged over neighbouring voxels along the half-offset axes
+        (``0.5 * (a + b)`` in float32, along the first axis, then the second, then the
+        third)."""
         if halves not in self._variants:
-            v = self._padded
-            for axis, h in enumerate(halves):
-                if h:
-                    a = v.narrow(axis, 0, v.shape[axis] - 1)
-                    b = v.narrow(axis, 1, v.shape[axis] - 1)
-                    # 0.5 * (a + b), into one new array instead of two: a room's volume
-                    # is hundreds of MB, and each new array's pages cost time to fault in
-                    out = torch.empty(a.shape, dtype=v.dtype)
-                    v = torch.add(a, b, out=out).mul_(0.5)
-            self._variants[halves] = v.contiguous()
+            self._variants[halves] = torch.from_numpy(
+                pair_average(self._padded.numpy(), halves))
         return self._variants[halves]
 
     def _crop_into(self, vol: torch.Tensor, k0: np.ndarray, out: np.ndarray,
