@@ -92,7 +92,7 @@ def test_many_patches_keep_their_order(volume):
 @pytest.mark.parametrize("halves", [(1, 1, 1), (1, 0, 1), (0, 1, 0), (0, 0, 0)])
 @pytest.mark.parametrize("planes", [1, 3])
 def test_pair_average_equals_the_whole_volume_passes(halves, planes):
-    """Chunk by chunk (chunks that do not divide the first axis, on the threads), the
+    """Chunk by chunk (chunks that do not divide the first axis), the
     average over voxel pairs equals three whole-volume passes of 0.5 * (a + b) in float32,
     to the bit."""
     g = torch.Generator().manual_seed(3)

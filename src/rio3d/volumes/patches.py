@@ -60,41 +60,35 @@ def pair_average(volume: np.ndarray, halves: tuple[int, int, int],
     """``volume (X, Y, Z)`` float32 averaged over neighbouring voxels along the axes where
     ``halves`` is 1: ``0.5 * (v[i] + v[i + 1])`` along the first such axis, then the next,
     in float32 (one voxel less along each). Computed ``planes`` output planes at a time
-    through buffers of that size, on the threads of :func:`split_over_threads`, into one
-    new array: a room's volume is over a hundred MB, and on a machine whose fresh pages
-    are dear, one full-size temporary per axis cost more than the arithmetic. The values
-    are those of the three whole-volume passes, to the bit (each is an elementwise
-    operation)."""
+    through buffers of that size, into one new array: a room's volume is over a hundred
+    MB, and on a machine whose fresh pages are dear, one full-size temporary per axis cost
+    more than the arithmetic (``benchmarks/bench_dense_ops.py``; on one thread: two
+    threads writing fresh pages at once were sometimes slower than one). The values are
+    those of whole-volume passes, to the bit (each is an elementwise operation)."""
     v = np.asarray(volume, np.float32)
     h = tuple(int(bool(x)) for x in halves)
     out = np.empty(tuple(n - k for n, k in zip(v.shape, h, strict=True)), np.float32)
-    if not any(h):
+    axes = [axis for axis in (0, 1, 2) if h[axis]]
+    if not axes:
         out[...] = v
         return out
-    chunks = range(0, out.shape[0], planes)
-    axes = [axis for axis in (0, 1, 2) if h[axis]]
-
-    def work(part: range) -> None:
-        # this thread's buffers for the passes before the last, used again for each chunk
-        shape = list(v.shape)
-        shape[0] = planes + h[0]
-        spare = []
-        for axis in axes[:-1]:
-            shape[axis] -= 1
-            spare.append(np.empty(tuple(shape), np.float32))
-        for x0 in (chunks[i] for i in part):
-            n = min(planes, out.shape[0] - x0)
-            a = v[x0:x0 + n + h[0]]
-            for j, axis in enumerate(axes):
-                m = a.shape[axis] - 1
-                lo = a[(slice(None),) * axis + (slice(0, m),)]
-                hi = a[(slice(None),) * axis + (slice(1, m + 1),)]
-                dst = out[x0:x0 + n] if j == len(axes) - 1 else spare[j][:lo.shape[0]]
-                np.add(lo, hi, out=dst)
-                dst *= 0.5
-                a = dst
-
-    split_over_threads(work, len(chunks))
+    # the buffers of the passes before the last, used again for each chunk
+    shape = [planes + h[0], *v.shape[1:]]
+    spare = []
+    for axis in axes[:-1]:
+        shape[axis] -= 1
+        spare.append(np.empty(tuple(shape), np.float32))
+    for x0 in range(0, out.shape[0], planes):
+        n = min(planes, out.shape[0] - x0)
+        a = v[x0:x0 + n + h[0]]
+        for j, axis in enumerate(axes):
+            m = a.shape[axis] - 1
+            lo = a[(slice(None),) * axis + (slice(0, m),)]
+            hi = a[(slice(None),) * axis + (slice(1, m + 1),)]
+            dst = out[x0:x0 + n] if j == len(axes) - 1 else spare[j][:lo.shape[0]]
+            np.add(lo, hi, out=dst)
+            dst *= 0.5
+            a = dst
     return out
 
 
