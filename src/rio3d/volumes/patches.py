@@ -185,7 +185,7 @@ class PatchSampler:
         third)."""
         if halves not in self._variants:
             self._variants[halves] = torch.from_numpy(
-                pair_average(self._padded.numpy(), halves))
+                pair_average(self._padded.numpy(), halves)) if any(halves) else self._padded
         return self._variants[halves]
 
     def _crop_into(self, vol: torch.Tensor, k0: np.ndarray, out: np.ndarray,
