@@ -105,3 +105,30 @@ def test_pair_average_equals_the_whole_volume_passes(halves, planes):
     got = pair_average(v.numpy(), halves, planes)
     assert got.shape == tuple(want.shape)
     assert np.array_equal(got, want.numpy())
+
+
+@pytest.mark.parametrize("halves", [(1, 1, 1), (0, 1, 1), (0, 0, 0)])
+def test_crop_volume_is_the_padded_variant(volume, halves):
+    """The crop volume stores the variant of the volume padded by one voxel, at the
+    padding less one: laid into a volume of 1s of its shape, it is the variant of the
+    volume padded by a whole patch, to the bit; and a block read across its edges is that
+    variant's crop."""
+    from rio3d.volumes.patches import read_box
+
+    ps = PatchSampler(volume, 0.64, 32)
+    cv = ps.crop_volume(halves)
+    want = ps._variant(halves).numpy()
+    assert cv.shape == want.shape and cv.offset == ps.pad - 1
+    full = np.ones(cv.shape, np.float32)
+    o, v = cv.offset, cv.values.numpy()
+    full[o:o + v.shape[0], o:o + v.shape[1], o:o + v.shape[2]] = v
+    assert np.array_equal(full, want)
+    assert ps.crop_volume(halves) is cv  # made once
+    for first in ([0, 0, 0], [20, 30, 10], [want.shape[0] - 30, 5, want.shape[2] - 12]):
+        block = np.ones((40, 40, 40), np.float32)
+        read_box(v, o, block, np.array(first))
+        a = np.array(first)
+        b = np.minimum(a + 40, want.shape)
+        ref = np.ones((40, 40, 40), np.float32)
+        ref[:b[0] - a[0], :b[1] - a[1], :b[2] - a[2]] = want[a[0]:b[0], a[1]:b[1], a[2]:b[2]]
+        assert np.array_equal(block, ref)

@@ -28,7 +28,7 @@ import torch
 
 from rio3d.models.networks import SingleScaleEncoder
 from rio3d.utils.device import device_of
-from rio3d.volumes.patches import LATTICE, PatchSampler
+from rio3d.volumes.patches import LATTICE, CropVolume, PatchSampler, read_box
 
 TILE = 32
 """Side of the blocks of the front's output computed at once (cells)."""
@@ -51,7 +51,8 @@ class FrontMap:
 
     Attributes:
         encoder: the encoder whose front this is.
-        volume: the padded volume (or its pair-averaged variant) the patches are cut from.
+        volume: the padded volume (or its pair-averaged variant) the patches are cut from,
+            of which only the part near the scan is stored (a plain tensor: all of it).
         step: voxels between the first voxels of neighbouring lattice patches (1 or 2).
         phase: the first voxels' index modulo ``step``, in the turned volume.
         turn: quarter turns of the volume about the vertical (``torch.rot90(volume, turn,
@@ -59,26 +60,32 @@ class FrontMap:
     """
 
     encoder: SingleScaleEncoder
-    volume: torch.Tensor
+    volume: CropVolume | torch.Tensor
     step: int
     phase: tuple[int, int, int]
     turn: int = 0
     tiles: tuple[int, int, int] = field(init=False)
 
     def __post_init__(self) -> None:
+        if isinstance(self.volume, torch.Tensor):  # (all of it stored)
+            self.volume = CropVolume(self.volume, 0, tuple(self.volume.shape))
         self.dil = 2 // self.step
         self.side = self.encoder.front_side
         self.spacing = 2 * self.dil  # map cells between a front's cells
         self.extent = (self.side - 1) * self.spacing + 1
         res = self.encoder.resolution
-        shape = np.array(self.array.shape)
+        shape = np.array(self.volume.shape)
+        if self.turn % 2:
+            shape[:2] = shape[1::-1]  # (the turned volume's)
         n = (shape - res - np.array(self.phase)) // self.step + self.extent
         self.tiles = tuple(int(x) for x in -(-n // TILE))  # the map's tiles on each axis
 
     @property
     def array(self) -> np.ndarray:
-        """The (turned) volume the front runs over: a view of ``volume``, not a copy."""
-        vol = self.volume.numpy()
+        """The stored box of the (turned) volume the front runs over: a view of
+        ``volume.values``, not a copy; it lies ``volume.offset`` voxels into the turned
+        volume on every axis (the same offset on every side turns to itself)."""
+        vol = self.volume.values.numpy()
         return np.rot90(vol, self.turn, (0, 1)) if self.turn % 4 else vol
 
     def index(self, starts: np.ndarray) -> np.ndarray:
@@ -175,12 +182,8 @@ class FrontMap:
     def _input_into(self, block: np.ndarray, first: np.ndarray) -> None:
         """The front's input for the map cells from ``first`` on, into ``block`` (filled
         with 1 by the caller: what lies beyond the volume stays unobserved)."""
-        vol = self.array
-        a = np.array(self.phase) + self.step * first  # first input voxel
-        b = np.minimum(a + block.shape, vol.shape)
-        if (b > a).all():
-            block[:b[0] - a[0], :b[1] - a[1], :b[2] - a[2]] = \
-                vol[a[0]:b[0], a[1]:b[1], a[2]:b[2]]
+        read_box(self.array, self.volume.offset, block,
+                 np.array(self.phase) + self.step * first)  # from the first input voxel
 
     def _box(self, lo: np.ndarray, n: np.ndarray) -> np.ndarray:
         """The front's map cells ``lo`` to ``lo + n`` (exclusive), in one call."""

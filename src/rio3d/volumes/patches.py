@@ -10,6 +10,8 @@ sub-voxel offset; rotated or rescaled patches (training augmentation) go through
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 import torch
 import torch.nn.functional as F
@@ -49,6 +51,36 @@ def split_over_threads(work, n: int) -> None:
         return
     step = -(-n // threads)
     list(thread_pool(threads).map(work, [range(s, min(s + step, n)) for s in range(0, n, step)]))
+
+
+@dataclass(frozen=True, eq=False)
+class CropVolume:
+    """A volume of ``shape`` that holds 1 (unobserved) but in the box ``values`` covers,
+    ``offset`` voxels from its first corner on every axis, and stores only that box: the
+    padded volume that patches are plain crops of (:meth:`PatchSampler.lattice_crops`),
+    without its padding.
+
+    Attributes:
+        values: ``(x, y, z)`` float32, the box's values.
+        offset: the box's first voxel on each axis.
+        shape: the whole volume's shape.
+    """
+
+    values: torch.Tensor
+    offset: int
+    shape: tuple[int, int, int]
+
+
+def read_box(values: np.ndarray, offset: int, block: np.ndarray, first: np.ndarray) -> None:
+    """``block[...] = volume[first : first + block.shape]`` for a volume that is
+    ``values`` at ``offset`` voxels on every axis (and whatever the block held before
+    elsewhere)."""
+    a = np.asarray(first, np.int64) - offset
+    lo = np.maximum(a, 0)
+    hi = np.minimum(a + block.shape, values.shape)
+    if (hi > lo).all():
+        block[lo[0] - a[0]:hi[0] - a[0], lo[1] - a[1]:hi[1] - a[1],
+              lo[2] - a[2]:hi[2] - a[2]] = values[lo[0]:hi[0], lo[1]:hi[1], lo[2]:hi[2]]
 
 
 AVERAGE_PLANES = 4
@@ -112,10 +144,24 @@ class PatchSampler:
         self.res = int(resolution)
         self.step = self.size / self.res
         self.pad = self.res + 2
-        v = torch.from_numpy(np.ascontiguousarray(volume.tsdf, dtype=np.float32))
-        self._padded = F.pad(v[None, None], [self.pad] * 6, value=1.0)[0, 0].contiguous()
+        self._padded_volume: torch.Tensor | None = None
         self._aligned = abs(self.step - volume.voxel_size) < 1e-6 * volume.voxel_size
         self._variants: dict[tuple[int, int, int], torch.Tensor] = {}
+        self._crop_volumes: dict[tuple[int, int, int], CropVolume] = {}
+
+    def _pad(self, pad: int) -> torch.Tensor:
+        """The volume padded by ``pad`` voxels of 1 (unobserved) on every side."""
+        v = torch.from_numpy(np.ascontiguousarray(self.volume.tsdf, dtype=np.float32))
+        return F.pad(v[None, None], [pad] * 6, value=1.0)[0, 0].contiguous()
+
+    @property
+    def _padded(self) -> torch.Tensor:
+        """The volume padded by :attr:`pad` voxels of 1 on every side, so that every patch
+        within reach is a crop of it (made on first use: dense evaluation reads only
+        :meth:`crop_volume`)."""
+        if self._padded_volume is None:
+            self._padded_volume = self._pad(self.pad)
+        return self._padded_volume
 
     def __call__(self, centres: np.ndarray, rotations: np.ndarray | None = None,
                  batch_size: int = 2048) -> torch.Tensor:
@@ -163,21 +209,37 @@ class PatchSampler:
         half = np.where(half == 2, 0, half)
         return floor, frac, half, on_lattice, k0
 
-    def lattice_crops(self, centres: np.ndarray) -> tuple[torch.Tensor, np.ndarray] | None:
+    def lattice_crops(self, centres: np.ndarray) -> tuple[CropVolume, np.ndarray] | None:
         """Where every centre's patch is a plain crop of one and the same padded volume
         (of the volume itself, or of its average over voxel pairs along the half-offset
-        axes): that volume ``(X, Y, Z)`` and the crops' first voxels in it ``(N, 3)``, so
-        that ``patch_i = volume[s_i : s_i + R]`` on each axis. None where the centres are
-        off the lattice or need different variants (dense evaluation,
-        :mod:`rio3d.descriptors.dense`, relies on this to be exact)."""
+        axes): that volume ``(X, Y, Z)`` (:meth:`crop_volume`) and the crops' first voxels
+        in it ``(N, 3)``, so that ``patch_i = volume[s_i : s_i + R]`` on each axis. None
+        where the centres are off the lattice or need different variants (dense
+        evaluation, :mod:`rio3d.descriptors.dense`, relies on this to be exact)."""
         c = np.asarray(centres, dtype=np.float64).reshape(-1, 3)
         if not self._aligned or len(c) == 0:
             return None
         _, _, half, on_lattice, k0 = self._offsets(c)
         if not on_lattice.all() or (half != half[0]).any():
             return None
-        vol = self._variant(tuple(int(h) for h in half[0]))
+        vol = self.crop_volume(tuple(int(h) for h in half[0]))
         return vol, np.clip(k0 + self.pad, 0, np.array(vol.shape) - self.res)
+
+    def crop_volume(self, halves: tuple[int, int, int]) -> CropVolume:
+        """The padded volume's variant :meth:`_variant` ``halves`` as a :class:`CropVolume`
+        (made once and kept): only the volume padded by one voxel is averaged and stored.
+        Beyond it the variant holds 1, the average of the padding's 1s, exactly; the
+        values stored are the variant's to the bit. A room's fine volume padded by a
+        patch on every side has two and a half times its voxels: this writes about a
+        third of what the variant of the whole padded volume writes."""
+        if halves not in self._crop_volumes:
+            small = self._pad(1).numpy()
+            values = pair_average(small, halves) if any(halves) else small
+            shape = tuple(int(n) + 2 * self.pad - h
+                          for n, h in zip(self.volume.shape, halves, strict=True))
+            self._crop_volumes[halves] = CropVolume(torch.from_numpy(values), self.pad - 1,
+                                                    shape)
+        return self._crop_volumes[halves]
 
     def _variant(self, halves: tuple[int, int, int]) -> torch.Tensor:
         """The padded volume averaged over neighbouring voxels along the half-offset axes
