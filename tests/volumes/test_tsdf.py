@@ -67,7 +67,8 @@ def test_ball_dilation_equals_scipy():
     from rio3d.volumes.tsdf import ball_dilation
 
     rng = np.random.default_rng(1)
-    for shape, radius in (((30, 25, 20), 3.5), ((17, 9, 40), 2.5), ((12, 12, 12), 1.0)):
+    for shape, radius in (((30, 25, 20), 3.5), ((17, 9, 40), 2.5), ((12, 12, 12), 1.0),
+                          ((8, 9, 10), 0.5), ((20, 18, 16), 4.5)):
         m = rng.random(shape) < 0.01
         m[0, 0, 0] = m[-1, -1, -1] = True
         r = int(np.floor(radius))

@@ -116,27 +116,41 @@ def grid_for_bounds(lo: np.ndarray, hi: np.ndarray, voxel_size: float, margin: f
 
 def ball_dilation(mask: np.ndarray, radius: float) -> np.ndarray:
     """The voxels within ``radius`` voxels (centre to centre) of a voxel of ``mask``: the
-    binary dilation by a ball, computed as a union of runs along the last axis (one
-    maximum filter per run length) shifted across the first two; about eight times faster
-    than ``scipy.ndimage.binary_dilation`` with the ball as its structure, and the same."""
-    from scipy.ndimage import maximum_filter1d
-
+    binary dilation by a ball, computed as a union of runs along the last axis shifted
+    across the first two; about eight times faster than ``scipy.ndimage.binary_dilation``
+    with the ball as its structure, and the same. The runs (each voxel's neighbours up to
+    ``h`` along the last axis, for the few lengths ``h`` the ball's columns have) grow one
+    voxel at a time by two shifted ORs, three to four times as fast as a
+    ``maximum_filter1d`` per length on a slab of a room."""
     r = int(np.floor(radius))
-    u = mask.view(np.uint8) if mask.dtype == bool else mask.astype(np.uint8)
-    runs: dict[int, np.ndarray] = {}
-    out = np.zeros(mask.shape, bool)
-    X, Y = mask.shape[:2]
+    heights: dict[tuple[int, int], int] = {}  # a column of the ball -> its half run
     for dx in range(-r, r + 1):
         for dy in range(-r, r + 1):
             rest = radius * radius - dx * dx - dy * dy
-            if rest < 0:
-                continue
-            h = int(np.floor(np.sqrt(rest)))
-            if h not in runs:
-                runs[h] = maximum_filter1d(u, 2 * h + 1, axis=2, mode="constant").view(bool)
-            src = runs[h]
-            out[max(-dx, 0):X + min(-dx, 0), max(-dy, 0):Y + min(-dy, 0)] |= \
-                src[max(dx, 0):X + min(dx, 0), max(dy, 0):Y + min(dy, 0)]
+            if rest >= 0:
+                heights[(dx, dy)] = int(np.floor(np.sqrt(rest)))
+    runs = _runs_along_last(np.asarray(mask, bool), set(heights.values()))
+    out = np.zeros(mask.shape, bool)
+    X, Y = mask.shape[:2]
+    for (dx, dy), h in heights.items():
+        src = runs[h]
+        out[max(-dx, 0):X + min(-dx, 0), max(-dy, 0):Y + min(-dy, 0)] |= \
+            src[max(dx, 0):X + min(dx, 0), max(dy, 0):Y + min(dy, 0)]
+    return out
+
+
+def _runs_along_last(mask: np.ndarray, halves: set[int]) -> dict[int, np.ndarray]:
+    """For each ``h`` of ``halves``: the voxels with a voxel of ``mask`` at most ``h`` away
+    along the last axis (a maximum filter of ``2 h + 1`` with 0 beyond the ends)."""
+    out: dict[int, np.ndarray] = {}
+    run, h = mask, 0
+    for want in sorted(halves):
+        while h < want:
+            grown = run.copy()
+            grown[..., 1:] |= run[..., :-1]
+            grown[..., :-1] |= run[..., 1:]
+            run, h = grown, h + 1
+        out[want] = run
     return out
 
 
