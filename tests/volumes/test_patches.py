@@ -110,15 +110,15 @@ def test_pair_average_equals_the_whole_volume_passes(halves, planes):
 @pytest.mark.parametrize("halves", [(1, 1, 1), (0, 1, 1), (0, 0, 0)])
 def test_crop_volume_is_the_padded_variant(volume, halves):
     """The crop volume stores the variant of the volume padded by one voxel, at the
-    padding less one: laid into a volume of 1s of its shape, it is the variant of the
-    volume padded by a whole patch, to the bit; and a block read across its edges is that
-    variant's crop."""
+    padding less one (without half offsets, the volume itself at the padding): laid into
+    a volume of 1s of its shape, it is the variant of the volume padded by a whole patch,
+    to the bit; and a block read across its edges is that variant's crop."""
     from rio3d.volumes.patches import read_box
 
     ps = PatchSampler(volume, 0.64, 32)
     cv = ps.crop_volume(halves)
     want = ps._variant(halves).numpy()
-    assert cv.shape == want.shape and cv.offset == ps.pad - 1
+    assert cv.shape == want.shape and cv.offset == ps.pad - (1 if any(halves) else 0)
     full = np.ones(cv.shape, np.float32)
     o, v = cv.offset, cv.values.numpy()
     full[o:o + v.shape[0], o:o + v.shape[1], o:o + v.shape[2]] = v

@@ -227,18 +227,22 @@ class PatchSampler:
 
     def crop_volume(self, halves: tuple[int, int, int]) -> CropVolume:
         """The padded volume's variant :meth:`_variant` ``halves`` as a :class:`CropVolume`
-        (made once and kept): only the volume padded by one voxel is averaged and stored.
+        (made once and kept): only the volume padded by one voxel is averaged and stored
+        (without half offsets, the volume itself is, not copied).
         Beyond it the variant holds 1, the average of the padding's 1s, exactly; the
         values stored are the variant's to the bit. A room's fine volume padded by a
         patch on every side has two and a half times its voxels: this writes about a
         third of what the variant of the whole padded volume writes."""
         if halves not in self._crop_volumes:
-            small = self._pad(1).numpy()
-            values = pair_average(small, halves) if any(halves) else small
             shape = tuple(int(n) + 2 * self.pad - h
                           for n, h in zip(self.volume.shape, halves, strict=True))
-            self._crop_volumes[halves] = CropVolume(torch.from_numpy(values), self.pad - 1,
-                                                    shape)
+            if any(halves):
+                values = pair_average(self._pad(1).numpy(), halves)
+                cv = CropVolume(torch.from_numpy(values), self.pad - 1, shape)
+            else:  # the volume itself, not a copy
+                tsdf = np.ascontiguousarray(self.volume.tsdf, dtype=np.float32)
+                cv = CropVolume(torch.from_numpy(tsdf), self.pad, shape)
+            self._crop_volumes[halves] = cv
         return self._crop_volumes[halves]
 
     def _variant(self, halves: tuple[int, int, int]) -> torch.Tensor:
