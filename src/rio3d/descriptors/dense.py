@@ -235,7 +235,8 @@ class FrontMap:
         wraps: cell ``x`` lies at ``x % X`` (the buffer of :meth:`_slab_backs`).
 
         One gather of the fronts' cells (rows of ``C`` channels) from the flat array: a
-        tenth of the time of a strided copy per front."""
+        third or less of the time of a strided copy per front
+        (``benchmarks/bench_dense_ops.py``)."""
         s, d = self.side, self.spacing
         src = np.ascontiguousarray(src)
         X, Y, Z, C = src.shape

@@ -123,7 +123,7 @@ def pair_maxima(x: torch.Tensor, gap: int) -> torch.Tensor:
     spatial axes of ``x (B, C, X, Y, Z)``: ``F.max_pool3d(x, 2, stride=1, dilation=gap)``,
     the same values (a maximum is exact), as three elementwise maxima of shifted views.
     On the CPU, PyTorch's pooling kernel took ten times as long on the front's blocks
-    (``benchmarks/bench_front.py``)."""
+    (``benchmarks/bench_dense_ops.py``)."""
     for axis in (2, 3, 4):
         n = x.shape[axis] - gap
         x = torch.maximum(x.narrow(axis, 0, n), x.narrow(axis, gap, n))
