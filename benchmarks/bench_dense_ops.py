@@ -6,9 +6,10 @@ size, with a check that both give the same values to the bit.
 - ``pair_maxima`` (``rio3d.models.networks``): the front's stride-1 pooling as three
   shifted maxima, against ``F.max_pool3d(x, 2, stride=1, dilation=d)``, on a batch of four
   tiles' activations at both front steps.
-- ``pair_average`` (``rio3d.volumes.patches``): a padded fine volume averaged over voxel
-  pairs along the three axes a few planes at a time, against three whole-volume passes
-  (each into a new array).
+- ``pair_average`` (``rio3d.volumes.patches``), as ``PatchSampler.crop_volume`` calls it:
+  a fine volume padded by one voxel on the fly and averaged over voxel pairs along the
+  three axes a few planes at a time, against what the sampler did before: the volume
+  padded by a whole patch, then three whole-volume passes (each into a new array).
 - ``FrontMap.fronts`` (``rio3d.descriptors.dense``): 256 fronts gathered in one take from a
   ring of two slabs, against one strided copy per front from a buffer whose slabs lie in
   order (the old code shifted the second slab to the first half for every new slab: one
@@ -18,7 +19,7 @@ Prints a Markdown table: the op, the old and new seconds a call (the median and 
 of the repeats, after one call to warm up), and whether the outputs are equal. Each call's
 output is dropped before the next, so that its memory can serve it, as in the pipeline;
 where the system hands back fresh pages instead, their first writes can cost more than
-the op (the pair average's 140 MB output).
+the op (the averaged volumes are tens to hundreds of MB).
 """
 
 from __future__ import annotations
@@ -74,11 +75,22 @@ def main() -> None:
             new_s, new = _median_seconds(lambda x=x, d=d: pair_maxima(x, d), args.repeats)
             rows.append((f"front pooling, step {step}, 4 x 8 x {side}^3", old_s, new_s,
                          torch.equal(old, new)))
-    vol = torch.rand(372, 388, 244, generator=g) * 2 - 1
-    old_s, old = _median_seconds(lambda: _whole_passes(vol), args.repeats)
-    new_s, new = _median_seconds(lambda: pair_average(vol.numpy(), (1, 1, 1)), args.repeats)
-    rows.append(("pair average, 372 x 388 x 244", old_s, new_s,
-                 bool(np.array_equal(old.numpy(), new))))
+    vol = torch.rand(304, 320, 176, generator=g) * 2 - 1
+    pad = 34  # a 0.6 m patch's padding (its 32 voxels and 2)
+
+    def before_average() -> torch.Tensor:
+        padded = F.pad(vol[None, None], [pad] * 6, value=1.0)[0, 0].contiguous()
+        return _whole_passes(padded)
+
+    old_s, old = _median_seconds(before_average, args.repeats)
+    new_s, new = _median_seconds(lambda: pair_average(vol.numpy(), (1, 1, 1), pad=1),
+                                 args.repeats)
+    laid = np.ones(tuple(old.shape), np.float32)  # the stored box in the padded frame
+    o = pad - 1
+    laid[o:o + new.shape[0], o:o + new.shape[1], o:o + new.shape[2]] = new
+    rows.append(("the 0.6 m scale's averaged volume of 304 x 320 x 176 (padded by a patch,"
+                 " then averaged; after: crop_volume's)", old_s, new_s,
+                 bool(np.array_equal(old.numpy(), laid))))
     enc = LearnedDescriptor.load("rio").net.encoders[1]
     fmap = FrontMap(enc, torch.ones(8, 8, 8), 1, (0, 0, 0))
     rng = np.random.default_rng(0)

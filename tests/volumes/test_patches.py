@@ -105,6 +105,10 @@ def test_pair_average_equals_the_whole_volume_passes(halves, planes):
     got = pair_average(v.numpy(), halves, planes)
     assert got.shape == tuple(want.shape)
     assert np.array_equal(got, want.numpy())
+    for pad in (1, 2):  # padded by 1s on the fly: the average of the padded volume
+        padded = np.pad(v.numpy(), pad, constant_values=1.0)
+        got = pair_average(v.numpy(), halves, planes, pad=pad)
+        assert np.array_equal(got, pair_average(padded, halves, planes))
 
 
 @pytest.mark.parametrize("halves", [(1, 1, 1), (0, 1, 1), (0, 0, 0)])

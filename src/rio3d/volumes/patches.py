@@ -88,37 +88,50 @@ AVERAGE_PLANES = 4
 
 
 def pair_average(volume: np.ndarray, halves: tuple[int, int, int],
-                 planes: int = AVERAGE_PLANES) -> np.ndarray:
-    """``volume (X, Y, Z)`` float32 averaged over neighbouring voxels along the axes where
-    ``halves`` is 1: ``0.5 * (v[i] + v[i + 1])`` along the first such axis, then the next,
-    in float32 (one voxel less along each). Computed ``planes`` output planes at a time
-    through buffers of that size, into one new array: a room's volume is over a hundred
-    MB, and on a machine whose fresh pages are dear, one full-size temporary per axis cost
-    more than the arithmetic (``benchmarks/bench_dense_ops.py``; on one thread: two
-    threads writing fresh pages at once were sometimes slower than one). The values are
-    those of whole-volume passes, to the bit (each is an elementwise operation)."""
+                 planes: int = AVERAGE_PLANES, pad: int = 0) -> np.ndarray:
+    """``volume (X, Y, Z)`` float32, padded by ``pad`` voxels of 1 on every side, averaged
+    over neighbouring voxels along the axes where ``halves`` is 1: ``0.5 * (v[i] + v[i +
+    1])`` along the first such axis, then the next, in float32 (one voxel less along each).
+    Computed ``planes`` output planes at a time through buffers of that size (the padded
+    planes too: the padded volume is never made), into one new array: a room's volume is
+    over a hundred MB, and on a machine whose fresh pages are dear, one full-size array per
+    pass cost more than the arithmetic (``benchmarks/bench_dense_ops.py``; on one thread:
+    two threads writing fresh pages at once were sometimes slower than one). The values
+    are those of whole-volume passes over the padded volume, to the bit (each is an
+    elementwise operation)."""
     v = np.asarray(volume, np.float32)
     h = tuple(int(bool(x)) for x in halves)
-    out = np.empty(tuple(n - k for n, k in zip(v.shape, h, strict=True)), np.float32)
+    full = tuple(n + 2 * pad for n in v.shape)  # the padded volume's shape
+    out = np.empty(tuple(n - k for n, k in zip(full, h, strict=True)), np.float32)
     axes = [axis for axis in (0, 1, 2) if h[axis]]
     if not axes:
-        out[...] = v
+        out[...] = 1.0
+        out[pad:pad + v.shape[0], pad:pad + v.shape[1], pad:pad + v.shape[2]] = v
         return out
-    # the buffers of the passes before the last, used again for each chunk
-    shape = [planes + h[0], *v.shape[1:]]
+    # the buffers of the padded planes and of the passes before the last, used again for
+    # each chunk
+    shape = [planes + h[0], *full[1:]]
+    block = np.empty(tuple(shape), np.float32) if pad else None
     spare = []
     for axis in axes[:-1]:
         shape[axis] -= 1
         spare.append(np.empty(tuple(shape), np.float32))
     for x0 in range(0, out.shape[0], planes):
         n = min(planes, out.shape[0] - x0)
-        a = v[x0:x0 + n + h[0]]
+        if block is None:
+            a = v[x0:x0 + n + h[0]]
+        else:  # the padded planes x0 .. x0 + n + h0 - 1
+            a = block[:n + h[0]]
+            a.fill(1.0)
+            lo, hi = max(x0 - pad, 0), min(x0 + n + h[0] - pad, v.shape[0])
+            if hi > lo:
+                a[lo + pad - x0:hi + pad - x0, pad:pad + v.shape[1],
+                  pad:pad + v.shape[2]] = v[lo:hi]
         for j, axis in enumerate(axes):
             m = a.shape[axis] - 1
-            lo = a[(slice(None),) * axis + (slice(0, m),)]
-            hi = a[(slice(None),) * axis + (slice(1, m + 1),)]
-            dst = out[x0:x0 + n] if j == len(axes) - 1 else spare[j][:lo.shape[0]]
-            np.add(lo, hi, out=dst)
+            lo_, hi_ = (a[(slice(None),) * axis + (slice(k, m + k),)] for k in (0, 1))
+            dst = out[x0:x0 + n] if j == len(axes) - 1 else spare[j][:lo_.shape[0]]
+            np.add(lo_, hi_, out=dst)
             dst *= 0.5
             a = dst
     return out
@@ -149,18 +162,15 @@ class PatchSampler:
         self._variants: dict[tuple[int, int, int], torch.Tensor] = {}
         self._crop_volumes: dict[tuple[int, int, int], CropVolume] = {}
 
-    def _pad(self, pad: int) -> torch.Tensor:
-        """The volume padded by ``pad`` voxels of 1 (unobserved) on every side."""
-        v = torch.from_numpy(np.ascontiguousarray(self.volume.tsdf, dtype=np.float32))
-        return F.pad(v[None, None], [pad] * 6, value=1.0)[0, 0].contiguous()
-
     @property
     def _padded(self) -> torch.Tensor:
         """The volume padded by :attr:`pad` voxels of 1 on every side, so that every patch
         within reach is a crop of it (made on first use: dense evaluation reads only
         :meth:`crop_volume`)."""
         if self._padded_volume is None:
-            self._padded_volume = self._pad(self.pad)
+            v = torch.from_numpy(np.ascontiguousarray(self.volume.tsdf, dtype=np.float32))
+            self._padded_volume = F.pad(v[None, None], [self.pad] * 6,
+                                        value=1.0)[0, 0].contiguous()
         return self._padded_volume
 
     def __call__(self, centres: np.ndarray, rotations: np.ndarray | None = None,
@@ -237,7 +247,8 @@ class PatchSampler:
             shape = tuple(int(n) + 2 * self.pad - h
                           for n, h in zip(self.volume.shape, halves, strict=True))
             if any(halves):
-                values = pair_average(self._pad(1).numpy(), halves)
+                tsdf = np.ascontiguousarray(self.volume.tsdf, dtype=np.float32)
+                values = pair_average(tsdf, halves, pad=1)
                 cv = CropVolume(torch.from_numpy(values), self.pad - 1, shape)
             else:  # the volume itself, not a copy
                 tsdf = np.ascontiguousarray(self.volume.tsdf, dtype=np.float32)
