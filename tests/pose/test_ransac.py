@@ -94,6 +94,26 @@ def test_matching_nearest_and_mutual():
     assert all(len(x) == 0 for x in e)
 
 
+def test_targets_squared_norms_given_once_are_the_same_bits():
+    """Several feature sets matched to the same targets take the targets' squared norms
+    once: the distances and matches are the same to the bit as computed for each set."""
+    from rio3d.pose.matching import gated_matches, pairwise_sq_distances, squared_norms
+
+    rng = np.random.default_rng(4)
+    b = rng.standard_normal((700, 24)).astype(np.float32)
+    b_sq = squared_norms(b)
+    for n in (5, 1100):  # one chunk, and two (the norms serve every chunk)
+        a = rng.standard_normal((n, 24)).astype(np.float32)
+        assert np.array_equal(pairwise_sq_distances(a, b, b_sq), pairwise_sq_distances(a, b))
+        for got, want in zip(match_features(a, b, k=3, chunk=1024, target_sq=b_sq),
+                             match_features(a, b, k=3, chunk=1024), strict=True):
+            assert np.array_equal(got, want)
+        pos = rng.random((700, 3))
+        for got, want in zip(gated_matches(a, b, 5, 5, pos, None, None, target_sq=b_sq),
+                             gated_matches(a, b, 5, 5, pos, None, None), strict=True):
+            assert np.array_equal(got, want) if got is not None else want is None
+
+
 def test_descriptor_distances_same_bits_for_any_thread_count(monkeypatch):
     """OpenBLAS's products differ in the last bits between thread counts; the matching's
     distances must not (they decide which matches RANSAC sees)."""

@@ -12,12 +12,21 @@ from rio3d.pose.verify import check_color_rule, colors_agree
 from rio3d.utils.threads import fixed_block_matmul
 
 
-def pairwise_sq_distances(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+def squared_norms(x: np.ndarray) -> np.ndarray:
+    """Each row's squared L2 norm, in float32, as :func:`pairwise_sq_distances` sums it."""
+    x = np.asarray(x, dtype=np.float32)
+    return (x * x).sum(1)
+
+
+def pairwise_sq_distances(a: np.ndarray, b: np.ndarray, b_sq: np.ndarray | None = None
+                          ) -> np.ndarray:
     """Squared L2 distances ``(len(a), len(b))`` (float32, via one matrix product, whose
-    bits do not depend on the number of threads: :func:`fixed_block_matmul`)."""
+    bits do not depend on the number of threads: :func:`fixed_block_matmul`). ``b_sq``:
+    :func:`squared_norms` of ``b``, where the caller has it (several sets of features
+    matched to the same targets)."""
     a = np.asarray(a, dtype=np.float32)
     b = np.asarray(b, dtype=np.float32)
-    d = (a * a).sum(1)[:, None] + (b * b).sum(1)[None]
+    d = squared_norms(a)[:, None] + (squared_norms(b) if b_sq is None else b_sq)[None]
     ab = fixed_block_matmul(a, b.T)
     ab *= 2  # exact: the same values as |a|^2 + |b|^2 - 2 a.b, with fewer temporaries
     d -= ab
@@ -25,13 +34,17 @@ def pairwise_sq_distances(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 def match_features(source: np.ndarray, target: np.ndarray, k: int = 1, mutual: bool = False,
-                   chunk: int = 1024) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                   chunk: int = 1024, target_sq: np.ndarray | None = None
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Each source feature's ``k`` nearest target features.
 
     Args:
         source, target: ``(N, D)`` and ``(M, D)`` features.
         k: neighbours per source feature.
         mutual: keep only pairs where the source feature is also the target's nearest.
+        chunk: source rows per distance matrix.
+        target_sq: :func:`squared_norms` of ``target`` (computed here where None, once
+            for all the chunks).
 
     Returns:
         ``(source index, target index, distance)`` arrays of the matches, sorted by source
@@ -45,8 +58,9 @@ def match_features(source: np.ndarray, target: np.ndarray, k: int = 1, mutual: b
     src_idx, tgt_idx, dist = [], [], []
     best_src_of_tgt = np.full(m, -1, np.int64)
     best_d_of_tgt = np.full(m, np.inf, np.float32)
+    target_sq = squared_norms(target) if target_sq is None else target_sq
     for s in range(0, n, chunk):
-        d = torch.from_numpy(pairwise_sq_distances(source[s:s + chunk], target))
+        d = torch.from_numpy(pairwise_sq_distances(source[s:s + chunk], target, target_sq))
         # torch's top-k is an order of magnitude faster than numpy's argpartition here
         dd, nn = torch.topk(d, k, dim=1, largest=False, sorted=True)
         src_idx.append(np.repeat(np.arange(s, s + len(d)), k))
@@ -159,7 +173,8 @@ def spread_rows(source_index: np.ndarray, target_index: np.ndarray, positions: n
 def gated_matches(features: np.ndarray, target_features: np.ndarray, k: int, kept: int,
                   positions: np.ndarray, rows: np.ndarray | None,
                   colors: tuple[np.ndarray, np.ndarray, float, float] | None,
-                  spread: float = 0.0, mutual: bool = False, weigh: bool = False
+                  spread: float = 0.0, mutual: bool = False, weigh: bool = False,
+                  target_sq: np.ndarray | None = None
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
     """One set of features' matches as the re-localizer takes them: ``(source index,
     target index, weights or None)``.
@@ -170,8 +185,10 @@ def gated_matches(features: np.ndarray, target_features: np.ndarray, k: int, kep
     those whose colours agree (:func:`~rio3d.pose.verify.colors_agree`); with colours or
     ``spread``, the first ``kept`` of each source, ``spread`` apart at ``positions`` (the
     targets' points; :func:`spread_per_source`); with ``weigh``, each kept match's
-    :func:`match_weights` against the farthest of its source's ``k`` neighbours."""
-    si, ti, di = match_features(features, target_features, k, mutual)
+    :func:`match_weights` against the farthest of its source's ``k`` neighbours.
+    ``target_sq``: :func:`squared_norms` of ``target_features``, where the caller matches
+    several sets to them."""
+    si, ti, di = match_features(features, target_features, k, mutual, target_sq=target_sq)
     scale = source_scale(si, di, len(features)) if weigh else None
     if rows is not None:
         ti = rows[ti]

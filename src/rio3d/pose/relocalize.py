@@ -24,7 +24,7 @@ from rio3d.geometry.nearest import NearestTree
 from rio3d.geometry.transforms import apply_transform, turn_about
 from rio3d.pose.changes import UNEXPLAINED, SceneChanges
 from rio3d.pose.config import RelocalizerConfig
-from rio3d.pose.matching import gated_matches
+from rio3d.pose.matching import gated_matches, squared_norms
 from rio3d.pose.ranker import (
     RANKER_COLOR_ANGLE,
     RANKER_COLOR_RATIO,
@@ -86,11 +86,10 @@ class ObjectPose:
 
 @dataclass
 class FeatureEvidence:
-    """What the verifier's feature agreement reads of one object
-    (``VerifyConfig.feature_weight``): the object's keypoints and their (unturned) features,
-    and the rescan keypoints it may be matched to with theirs, one array per descriptor. The
-    rescan keypoints' tree and each descriptor's quantiles are made once, for every set of
-    poses scored."""
+    """What the verifier's feature agreement (``VerifyConfig.feature_weight``) reads of one
+    object: its keypoints and their (unturned) features, and the rescan keypoints it may be
+    matched to with theirs, one array per descriptor. The rescan keypoints' tree and each
+    descriptor's quantiles are made once, for all poses scored."""
 
     keypoints: np.ndarray
     features: tuple[np.ndarray, ...]
@@ -192,8 +191,7 @@ class Relocalizer:
         if search is not None:
             search.validate()
         self.store = store
-        """Where features are kept between runs (:mod:`rio3d.descriptors.store`); None:
-        always computed."""
+        """Where features are kept between runs (:mod:`rio3d.descriptors.store`), or None."""
         self.ranker = load_ranker(self.cfg.verify.ranker)
         """The learned choice among the refined poses (:mod:`rio3d.pose.ranker`); None:
         the best score wins."""
@@ -372,12 +370,14 @@ class Relocalizer:
             if turns > 1 and hasattr(d, "compute_turned"):
                 views += self._describe_turned(d, source, kp,
                                                [4 * q // turns for q in range(1, turns)])
+            with self.timer("matching"):
+                tf_sq = squared_norms(tf)  # (once for every view)
             for feats in views:
                 with self.timer("matching"):
                     si, ti, w = gated_matches(feats, tf, k, self.cfg.k, target.keypoints, rows,
                                               (kc, tc, mc.angle, mc.ratio) if gated else None,
                                               spread, self.cfg.mutual,
-                                              self.cfg.match_weights != "off")
+                                              self.cfg.match_weights != "off", tf_sq)
                 if w is not None:
                     weights.append(w)
                 out.append((kp[si], target.keypoints[ti]))
