@@ -191,7 +191,7 @@ class Relocalizer:
         if search is not None:
             search.validate()
         self.store = store
-        """Where features are kept between runs (:mod:`rio3d.descriptors.store`), or None."""
+        """The feature store between runs (:mod:`rio3d.descriptors.store`); None: computed."""
         self.ranker = load_ranker(self.cfg.verify.ranker)
         """The learned choice among the refined poses (:mod:`rio3d.pose.ranker`); None:
         the best score wins."""

@@ -261,8 +261,9 @@ class PatchSampler:
         (``0.5 * (a + b)`` in float32, along the first axis, then the second, then the
         third)."""
         if halves not in self._variants:
+            tsdf = np.ascontiguousarray(self.volume.tsdf, dtype=np.float32)
             self._variants[halves] = torch.from_numpy(
-                pair_average(self._padded.numpy(), halves)) if any(halves) else self._padded
+                pair_average(tsdf, halves, pad=self.pad)) if any(halves) else self._padded
         return self._variants[halves]
 
     def _crop_into(self, vol: torch.Tensor, k0: np.ndarray, out: np.ndarray,
