@@ -3,10 +3,12 @@ import pytest
 
 from rio3d.geometry.rotations import (
     axis_angle_matrix,
+    quarter_residual_rad,
     random_rotation,
     rotation_angle_deg,
     rotation_z,
     tilt_angle_deg,
+    yaw_rad,
 )
 from rio3d.geometry.transforms import (
     apply_transform,
@@ -45,6 +47,20 @@ def test_rotation_angles():
     assert tilt_angle_deg(rotation_z(1.0)) == pytest.approx(0, abs=1e-6)
     batch = rotation_z(np.radians([10.0, 20.0]))
     np.testing.assert_allclose(rotation_angle_deg(batch), [10, 20])
+
+
+@pytest.mark.parametrize("deg", [-179.0, -100.0, -45.0, -10.0, 0.0, 37.0, 44.9, 91.0, 135.0,
+                                 180.0])
+def test_yaw_and_its_remainder_after_quarter_turns(deg):
+    a = np.radians(deg)
+    assert np.cos(yaw_rad(rotation_z(a)) - a) == pytest.approx(1.0)
+    r = quarter_residual_rad(a)
+    assert -np.pi / 4 <= r < np.pi / 4
+    q = (a - r) / (np.pi / 2)
+    assert q == pytest.approx(round(q), abs=1e-9)  # a quarter turn apart
+    # a small tilt does not change the yaw much
+    tilted = rotation_z(a) @ axis_angle_matrix([1, 0, 0], np.radians(3))
+    assert np.cos(yaw_rad(tilted) - a) == pytest.approx(1.0, abs=1e-6)
 
 
 def test_is_rigid():

@@ -297,3 +297,38 @@ def test_a_references_coarse_features_are_computed_once_for_its_rescans(tiny_dat
         assert np.array_equal(got.alignment, plain.alignment) and got.fitness == plain.fitness
         assert np.array_equal(got.cloud_labels, plain.cloud_labels)
         assert np.array_equal(got.keypoint_labels, plain.keypoint_labels)
+
+
+def test_the_aligned_source_is_the_reference_turned_by_the_rooms_remainder():
+    """``aligned_source``: the reference turned by the alignment's turn about the vertical
+    less its nearest quarter turn (here 1.9 rad: 1.9 - pi/2), its volumes only around the
+    objects; None without an alignment."""
+    from rio3d.geometry.rotations import rotation_z
+    from rio3d.geometry.transforms import make_transform
+    from rio3d.pose.changes import SceneChanges
+    from rio3d.pose.pipeline import aligned_source
+    from rio3d.volumes.scene import SceneGeometry
+
+    rng = np.random.default_rng(0)
+    ref = SceneGeometry(rng.uniform(-1, 1, (500, 3)))
+    changes = SceneChanges(make_transform(rotation_z(1.9), [0.4, -2.0, 0.01]), 0.9,
+                           np.zeros(0, int), np.zeros(0, int))
+    obj = ref.vertices[:50]
+    G, R = aligned_source(ref, changes, [obj])
+    np.testing.assert_allclose(R, rotation_z(1.9 - np.pi / 2), atol=1e-12)
+    np.testing.assert_allclose(G.vertices, ref.vertices @ R.T)
+    lo, hi = G._region
+    assert np.all(lo <= (obj @ R.T).min(0)) and np.all(hi >= (obj @ R.T).max(0))
+    assert aligned_source(ref, None, [obj]) is None
+
+
+def test_a_moved_object_is_found_with_the_turns_aligned_to_the_room(tiny_dataset, tmp_path):
+    """End to end with ``learned_align="room"`` and the shipped rio: the moved object is
+    found, and its turned views come from the turned reference (counted as described)."""
+    from rio3d.pose.relocalize import RelocalizerConfig
+
+    root = moved_copy(tiny_dataset, tmp_path)
+    cfg = RelocalizerConfig(learned_align="room")
+    s = run_benchmark(BenchmarkConfig(root=root, out=tmp_path / "b", methods=("rio",),
+                                      reloc=cfg), progress=False)["rio"]
+    assert s["at_10cm_10deg"]["recall"] == 100.0

@@ -374,6 +374,57 @@ def test_learned_turns_match_each_turn_on_its_own(tmp_path):
     assert (kept[1][1], kept[1][2]) == (0, 4 * len(kp))
 
 
+def test_aligned_turns_describe_the_object_on_the_turned_reference():
+    """With the target's ``aligned`` reference (the room's turn less its quarter turns), every
+    turn of a learned descriptor is described there, at the object keypoints turned alike,
+    and matched from the reference's own keypoints: for a rescan that is the reference turned
+    by that remainder, the first turn's features are the rescan's own, so each keypoint's
+    nearest match is its turned self; without it they are not. The verifier's evidence
+    keeps the unturned features, and FPFH is described once as before."""
+    import torch
+
+    from rio3d.descriptors.learned import LearnedDescriptor
+    from rio3d.models.networks import NetConfig, build_network
+
+    ncfg = NetConfig.for_method("rio-60")
+    torch.manual_seed(0)
+    learned = LearnedDescriptor(build_network(ncfg), ncfg, "rio-60", ncfg.feature_dim,
+                                batch_size=16)
+    obj = grid_cloud((0, 0, 0), (0.3, 0.2, 0.3), 0.04)
+    obj = obj[(obj == 0).any(1) | (np.isclose(obj, [0.3, 0.2, 0.3])).any(1)]
+    ref = SceneGeometry(np.concatenate([obj, grid_cloud((-0.3, -0.3, -0.05),
+                                                        (0.6, 0.6, -0.03), 0.04)]))
+    angle = 0.35
+    R = rotation_z(angle)
+    res = ref.turned(angle)
+    cfg = RelocalizerConfig(learned_turns=4, k=1)
+    cfg.match_color.angle = None
+    cfg.verify.feature_weight = 0.5  # (the evidence is kept)
+    reloc = Relocalizer(learned, cfg)
+    kp = reloc.object_keypoints(ref, obj)
+    idx = reloc.index_target(res, kp @ R.T)
+    plain_kp, plain = reloc.correspondences(ref, obj, idx)
+    idx.aligned = (ref.turned(angle), R)
+    kp2, sets, evidence, _ = reloc.matches_and_evidence(ref, obj, idx)
+    np.testing.assert_array_equal(kp, kp2)
+    assert len(sets) == len(plain) == 4
+    src, tgt = sets[0]
+    # every match its turned self (but where two places have the same surroundings; dense:
+    # keypoints that share a lattice point share features)
+    from rio3d.volumes.patches import lattice_points
+
+    def turned_selves(a, b):
+        return np.mean(np.all(np.isclose(lattice_points(b), lattice_points(a @ R.T)), axis=1))
+
+    assert turned_selves(*sets[0]) > 0.98
+    assert turned_selves(*plain[0]) < 0.5
+    np.testing.assert_array_equal(evidence.features[0], learned.compute(ref, kp))
+    fpfh = Relocalizer(make_descriptor("fpfh"), cfg)
+    fidx = fpfh.index_target(res)
+    fidx.aligned = idx.aligned
+    assert len(fpfh.correspondences(ref, obj, fidx)[1]) == 1
+
+
 def test_a_near_tie_with_the_half_turn_goes_to_the_smaller_turn():
     """A box, symmetric under a half turn about the vertical, moved and turned by 20 degrees
     in a rescan whose frame is turned by 90: every match agrees with the half-turned pose,
@@ -566,7 +617,7 @@ def _box_and_its_half_turn():
     """A box symmetric under a half turn, every match agreeing with the half-turned pose;
     its keypoints' features tell the two ends apart (as in the feature agreement's test)."""
     from rio3d.geometry.transforms import turn_about
-    from rio3d.pose.relocalize import FeatureEvidence
+    from rio3d.pose.verify import FeatureEvidence
 
     box = grid_cloud((0, 0, 0), (0.4, 0.3, 0.2), 0.02)
     box = box[np.isclose(box, 0).any(1) | np.isclose(box, [0.4, 0.3, 0.2]).any(1)]

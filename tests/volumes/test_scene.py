@@ -164,3 +164,41 @@ def test_volumes_prepared_together_equal_those_built_one_at_a_time(monkeypatch):
     built = together.volume(0.0375)
     together.prepare_volumes([0.0375])  # nothing left to build: the same volume
     assert together.volume(0.0375) is built
+
+
+def test_a_scan_turned_by_a_quarter_turn_has_its_patches_turned_features():
+    """:meth:`SceneGeometry.turned` by a quarter turn gives, at the turned points, the
+    features of the scan's own patches turned by one quarter turn (``compute_turned``, the
+    exact turn of the patch grid), dense and per patch, to float rounding; the other quarter
+    turn is far from it. So a turn of the scan and a turn of its patches agree in sign."""
+    from rio3d.geometry.rotations import rotation_z
+
+    G = room()
+    rng = np.random.default_rng(0)
+    pts = np.array([1.2, 0.0, 0.65]) + rng.uniform(-0.17, 0.17, (40, 3))
+    T = G.turned(np.pi / 2)
+    np.testing.assert_allclose(T.vertices, G.vertices @ rotation_z(np.pi / 2).T)
+    np.testing.assert_array_equal(T.faces, G.faces)
+    assert T.name != G.name and T.content_digest() != G.content_digest()
+    for evaluation in ("dense", "patch"):
+        d = rio(evaluation)
+        a = d.compute(T, pts @ rotation_z(np.pi / 2).T)
+        one, three = d.compute_turned(G, pts, [1, 3])
+        assert np.abs(a - one).max() < 3e-4
+        assert np.abs(a - three).max() > 10 * np.abs(a - one).max()
+
+
+def test_a_turned_point_cloud_keeps_its_normals_turned_and_a_sequence_is_refused():
+    import pytest
+
+    from rio3d.geometry.rotations import rotation_z
+
+    rng = np.random.default_rng(1)
+    v = rng.normal(size=(200, 3))
+    n = v / np.linalg.norm(v, axis=1, keepdims=True)
+    G = SceneGeometry(v, normals=n)
+    T = G.turned(0.4)
+    np.testing.assert_allclose(T.vertex_normals(), n @ rotation_z(0.4).T)
+    G.sequence = object()
+    with pytest.raises(ValueError, match="sequence"):
+        G.turned(0.4)

@@ -59,6 +59,7 @@ def _reloc_config(args: argparse.Namespace):
     cfg.changes.mode = args.changes
     cfg.learned_evaluation = args.learned_evaluation
     cfg.learned_turns = args.learned_turns
+    cfg.learned_align = args.learned_align
     cfg.device = args.device
     cfg.learned_precision = args.learned_precision
     cfg.fpfh_voxel = args.fpfh_voxel or None
@@ -69,6 +70,7 @@ def _reloc_config(args: argparse.Namespace):
         cfg.verify.refine_top, cfg.verify.turns, cfg.changes.mode = 0, 1, "off"
         cfg.match_color.angle = cfg.verify.color_angle = None
         cfg.learned_turns, cfg.verify.tie_margin = 1, 0.0
+        cfg.learned_align = "off"
         cfg.verify.kernel, cfg.verify.support_weight = "hard", 0.0
         cfg.verify.feature_weight, cfg.verify.ranker = 0.0, "off"
         cfg.verify.keep_coarse, cfg.verify.stay = False, 0.0
@@ -238,6 +240,7 @@ class _DEFAULT:
     learned_evaluation = "auto"
     learned_precision = "fp32"
     learned_turns = 4
+    learned_align = "off"
     fpfh_voxel = 0.05
 
 
@@ -461,6 +464,13 @@ def _add_pipeline_options(p: argparse.ArgumentParser) -> None:
                         "invariant to turns; FPFH and SHOT are, and are described once) "
                         f"(default {_DEFAULT.learned_turns}: the quarter turns; 1: unturned "
                         "only, faster)")
+    p.add_argument("--learned-align", choices=("off", "room"), default=_DEFAULT.learned_align,
+                   help="where the learned turns start: off (the reference's own axes), or "
+                        "room (the pair's room turn from the change masks' alignment, less "
+                        "its nearest quarter turn: the turned views are described on the "
+                        "reference turned by it, so that an object that did not turn sees "
+                        "its patches cut as the rescan's axes cut them) "
+                        f"(default {_DEFAULT.learned_align})")
     p.add_argument("--k", type=positive_int, default=_DEFAULT.k,
                    help="nearest neighbours in descriptor space per object keypoint (default "
                         f"{_DEFAULT.k}; the first waves used 3)")

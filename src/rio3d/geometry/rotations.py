@@ -20,6 +20,19 @@ def rotation_z(angle_rad: float | np.ndarray) -> np.ndarray:
     return R
 
 
+def yaw_rad(R: np.ndarray) -> float:
+    """The turn about +z of a rotation that (nearly) keeps the vertical: the angle of the
+    image of +x in the horizontal plane, in radians, in (-pi, pi]."""
+    R = np.asarray(R, dtype=np.float64)
+    return float(np.arctan2(R[1, 0], R[0, 0]))
+
+
+def quarter_residual_rad(angle_rad: float) -> float:
+    """``angle_rad`` less the nearest multiple of a quarter turn: in [-pi/4, pi/4)."""
+    q = np.pi / 2
+    return float((angle_rad + q / 2) % q - q / 2)
+
+
 def axis_angle_matrix(axis: np.ndarray, angle_rad: float) -> np.ndarray:
     """Rotation about a (not necessarily unit) axis by ``angle_rad``, by Rodrigues' formula."""
     axis = np.asarray(axis, dtype=np.float64)

@@ -128,6 +128,16 @@ class RelocalizerConfig:
             invariance (docs/benchmarks.md, "Learned descriptors on turned patches"). 1:
             described once, unturned (the paper; less time per pair). Descriptors without
             turned features (FPFH, SHOT) are described once whatever it says.
+        learned_align: where the learned descriptors' turns start. ``off`` (the default):
+            from the reference's own axes. ``room``: from the pair's room turn, the turn
+            about the vertical of the change masks' alignment (``changes``; no ground
+            truth), less its nearest quarter turn: the turned views are described on the
+            reference turned by that remainder (:meth:`SceneGeometry.turned`, volumes of
+            its own around the pair's objects), so that an object that did not turn in
+            the room sees its patches as the rescan's own axes cut them. Without an
+            alignment (masks off, or one that explains too little), or for volumes fused
+            from a sequence, the turns start from the reference's axes. The verifier's
+            feature agreement keeps the unturned features.
         match_weights: how RANSAC weighs each match by how distinctive it is
             (:func:`~rio3d.pose.matching.match_weights`: its descriptor distance against the
             farthest of the neighbours its keypoint looked at): ``sample`` (minimal samples
@@ -161,6 +171,7 @@ class RelocalizerConfig:
     learned_precision: Literal["fp32", "bf16"] = "fp32"
     changes: ChangeConfig = field(default_factory=ChangeConfig)
     learned_turns: int = 4
+    learned_align: Literal["off", "room"] = "off"
     fpfh_voxel: float | None = 0.05
     match_weights: Literal["off", "sample", "score", "both"] = "off"
     pooled_inliers: bool = False
@@ -182,6 +193,7 @@ class RelocalizerConfig:
         check_choice("RelocalizerConfig", "learned_precision", self.learned_precision,
                      PRECISIONS)
         check_choice("RelocalizerConfig", "learned_turns", self.learned_turns, (1, 2, 4))
+        check_choice("RelocalizerConfig", "learned_align", self.learned_align, ("off", "room"))
         check_choice("RelocalizerConfig", "match_weights", self.match_weights,
                      ("off", "sample", "score", "both"))
         if self.match_weights != "off" and self.pooled_inliers:

@@ -15,6 +15,7 @@ from rio3d.descriptors.fpfh import FPFH_IMPLEMENTATION
 from rio3d.descriptors.store import FeatureStore
 from rio3d.errors import DatasetError
 from rio3d.geometry.nearest import NearestTree
+from rio3d.geometry.rotations import quarter_residual_rad, rotation_z, yaw_rad
 from rio3d.pose.changes import ChangeConfig, SceneChanges, detect_changes, reference_side
 from rio3d.pose.relocalize import ObjectPose, Relocalizer, RelocalizerConfig, TargetIndex
 from rio3d.pose.search import SearchConfig
@@ -134,6 +135,22 @@ def index_rescan(reloc: Relocalizer, ref_scan, G_ref: SceneGeometry, G_res: Scen
     return target
 
 
+def aligned_source(G_ref: SceneGeometry, changes: SceneChanges | None,
+                   object_points: Sequence[np.ndarray]
+                   ) -> tuple[SceneGeometry, np.ndarray] | None:
+    """The reference turned by the pair's room turn (the turn about the vertical of the
+    change masks' alignment) less its nearest quarter turn, with its volumes only around the
+    objects' points, and that turn's 3x3 rotation (``RelocalizerConfig.learned_align``).
+    None without an alignment, without objects, or for volumes fused from a sequence."""
+    if changes is None or G_ref.sequence is not None or len(object_points) == 0:
+        return None
+    angle = quarter_residual_rad(yaw_rad(changes.alignment[:3, :3]))
+    R = rotation_z(angle)
+    G = G_ref.turned(angle)
+    G.restrict_volumes(np.concatenate(list(object_points)) @ R.T)
+    return G, R
+
+
 @one_blas_thread()
 def relocalize_pair(ds: Dataset, reference: str, rescan: str,
                     descriptor: Descriptor | Sequence[Descriptor],
@@ -203,5 +220,7 @@ def relocalize_pair(ds: Dataset, reference: str, rescan: str,
         G_ref.restrict_volumes(volume_points)
     reloc = Relocalizer(descriptor, cfg, timer, search, store)
     target = index_rescan(reloc, ref_scan, G_ref, G_res, instances)
+    if cfg.learned_align == "room" and any(hasattr(d, "compute_turned") for d in reloc.descriptors):
+        target.aligned = aligned_source(G_ref, target.changes, list(points.values()))
     poses = [reloc.localize(G_ref, points[inst], target, inst) for inst in instances]
     return PairResult(reference, rescan, poses, target.changes)

@@ -20,7 +20,6 @@ from rio3d.descriptors.base import Descriptor
 from rio3d.descriptors.store import FeatureStore, feature_key
 from rio3d.errors import UsageError
 from rio3d.geometry.icp import icp_refine_many
-from rio3d.geometry.nearest import NearestTree
 from rio3d.geometry.transforms import apply_transform, turn_about
 from rio3d.pose.changes import UNEXPLAINED, SceneChanges
 from rio3d.pose.config import RelocalizerConfig
@@ -34,8 +33,7 @@ from rio3d.pose.ranker import (
 from rio3d.pose.ransac import ransac_sets
 from rio3d.pose.search import SearchConfig, search_field, search_hypotheses
 from rio3d.pose.verify import (
-    feature_agreement,
-    feature_quantiles,
+    FeatureEvidence,
     hypothesis_terms,
     least_turned,
     match_support,
@@ -85,38 +83,6 @@ class ObjectPose:
 
 
 @dataclass
-class FeatureEvidence:
-    """What the verifier's feature agreement (``VerifyConfig.feature_weight``) reads of one
-    object: its keypoints and their (unturned) features, and the rescan keypoints it may be
-    matched to with theirs, one array per descriptor. The rescan keypoints' tree and each
-    descriptor's quantiles are made once, for all poses scored."""
-
-    keypoints: np.ndarray
-    features: tuple[np.ndarray, ...]
-    target_keypoints: np.ndarray
-    target_features: tuple[np.ndarray, ...]
-    _tree: NearestTree | None = field(default=None, init=False, repr=False)
-    _quantiles: dict = field(default_factory=dict, init=False, repr=False)
-
-    def agreement(self, transforms: np.ndarray, share: float, radius: float) -> np.ndarray:
-        """Per pose, :func:`~rio3d.pose.verify.feature_agreement`, averaged over the
-        descriptors of a combination."""
-        Ts = np.asarray(transforms, np.float64).reshape(-1, 4, 4)
-        if len(self.target_keypoints) == 0 or len(self.keypoints) == 0 or not self.features:
-            return np.zeros(len(Ts))
-        if self._tree is None:
-            self._tree = NearestTree(self.target_keypoints)
-        out = []
-        for d, (f, g) in enumerate(zip(self.features, self.target_features, strict=True)):
-            if (d, share) not in self._quantiles:
-                self._quantiles[d, share] = feature_quantiles(f, g, share)
-            out.append(feature_agreement(Ts, self.keypoints, f, self.target_keypoints, g,
-                                         share, radius, self._tree,
-                                         self._quantiles[d, share]))
-        return np.mean(out, axis=0)
-
-
-@dataclass
 class TargetIndex:
     """The rescan's keypoints and their features, computed once per rescan, with the
     geometry they came from (what refinement and re-ranking fit against). A combination of
@@ -134,6 +100,10 @@ class TargetIndex:
     described: np.ndarray | None = None
     """The sorted rows of ``keypoints`` whose features are held, in that order (the feature
     arrays have one row each); None: every keypoint's. Objects are matched only to these."""
+    aligned: tuple[SceneGeometry, np.ndarray] | None = None
+    """With ``cfg.learned_align="room"``, the reference turned by the pair's room turn less its
+    nearest quarter turn, and that turn's rotation (:func:`rio3d.pose.pipeline.aligned_source`):
+    the learned descriptors' turned views are described there. None: from the reference."""
 
     _colors: dict = field(default_factory=dict, repr=False)
 
@@ -364,10 +334,17 @@ class Relocalizer:
         turns = self.cfg.learned_turns
         target_features = self._target_features(target, rows)
         unturned = []
+        wants_evidence = self._wants_pose_features() or self.cfg.verify.feature_weight > 0
         for d, tf in zip(self.descriptors, target_features, strict=True):
-            views = [self._describe(d, source, kp)]
-            unturned.append(views[0])
-            if turns > 1 and hasattr(d, "compute_turned"):
+            aligned = target.aligned if hasattr(d, "compute_turned") else None
+            if aligned is None:
+                views = [self._describe(d, source, kp)]
+                unturned.append(views[0])
+            else:  # every view from the turned reference; the evidence keeps the unturned
+                views = self._describe_turned(d, aligned[0], kp @ aligned[1].T,
+                                              [4 * q // turns for q in range(turns)])
+                unturned.append(self._describe(d, source, kp) if wants_evidence else views[0])
+            if turns > 1 and aligned is None and hasattr(d, "compute_turned"):
                 views += self._describe_turned(d, source, kp,
                                                [4 * q // turns for q in range(1, turns)])
             with self.timer("matching"):
@@ -382,7 +359,7 @@ class Relocalizer:
                     weights.append(w)
                 out.append((kp[si], target.keypoints[ti]))
         evidence = None
-        if self._wants_pose_features() or self.cfg.verify.feature_weight > 0:
+        if wants_evidence:
             evidence = FeatureEvidence(kp, tuple(unturned), target.keypoints if rows is None
                                        else target.keypoints[rows], target_features)
         return kp, out, evidence, weights

@@ -30,7 +30,7 @@ volume: the signed distance is taken to the nearest down-sampled rescan point's 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
@@ -466,3 +466,35 @@ def feature_agreement(transforms: np.ndarray, keypoints: np.ndarray, features: n
         diff = F - G[np.where(found, j, 0)].astype(np.float64)
         out[h] = float(np.mean(found & (np.einsum("ij,ij->i", diff, diff) <= quantiles)))
     return out
+
+
+@dataclass
+class FeatureEvidence:
+    """What the verifier's feature agreement (``VerifyConfig.feature_weight``) reads of one
+    object: its keypoints and their (unturned) features, and the rescan keypoints it may be
+    matched to with theirs, one array per descriptor. The rescan keypoints' tree and each
+    descriptor's quantiles are made once, for all poses scored."""
+
+    keypoints: np.ndarray
+    features: tuple[np.ndarray, ...]
+    target_keypoints: np.ndarray
+    target_features: tuple[np.ndarray, ...]
+    _tree: NearestTree | None = field(default=None, init=False, repr=False)
+    _quantiles: dict = field(default_factory=dict, init=False, repr=False)
+
+    def agreement(self, transforms: np.ndarray, share: float, radius: float) -> np.ndarray:
+        """Per pose, :func:`~rio3d.pose.verify.feature_agreement`, averaged over the
+        descriptors of a combination."""
+        Ts = np.asarray(transforms, np.float64).reshape(-1, 4, 4)
+        if len(self.target_keypoints) == 0 or len(self.keypoints) == 0 or not self.features:
+            return np.zeros(len(Ts))
+        if self._tree is None:
+            self._tree = NearestTree(self.target_keypoints)
+        out = []
+        for d, (f, g) in enumerate(zip(self.features, self.target_features, strict=True)):
+            if (d, share) not in self._quantiles:
+                self._quantiles[d, share] = feature_quantiles(f, g, share)
+            out.append(feature_agreement(Ts, self.keypoints, f, self.target_keypoints, g,
+                                         share, radius, self._tree,
+                                         self._quantiles[d, share]))
+        return np.mean(out, axis=0)

@@ -18,6 +18,7 @@ import open3d as o3d
 
 from rio3d.geometry.icp import vertex_normals
 from rio3d.geometry.nearest import NearestTree
+from rio3d.geometry.rotations import rotation_z
 from rio3d.utils.config import check_choice
 from rio3d.utils.threads import thread_count, tree_query
 from rio3d.volumes.keypoints import HarrisConfig, harris_response
@@ -118,6 +119,25 @@ class SceneGeometry:
         seq = scan if cfg.tsdf_source == "sequence" and scan.has_sequence else None
         return cls(m.vertices, m.faces, cfg=cfg, sequence=seq, name=scan.scan_id,
                    colors=partial(getattr, scan, "vertex_colors"))
+
+    def turned(self, angle_rad: float) -> SceneGeometry:
+        """This scan turned about the vertical through the origin by ``angle_rad``: the same
+        surface (the faces, or a point cloud's normals turned alike), so that its volumes
+        are those the scan would have in a frame turned the other way, their axes turned
+        against the scan's. Colours are not carried. The volumes cover the whole turned
+        scan until :meth:`restrict_volumes`. Not for volumes fused from an RGB-D sequence,
+        which has no turned form (``ValueError``)."""
+        if self.sequence is not None:
+            raise ValueError(f"scan {self.name!r}: volumes fused from a sequence cannot be "
+                             "turned")
+        R = rotation_z(float(angle_rad))
+        normals = None
+        if self.faces is None:
+            normals = self.vertex_normals() @ R.T
+        elif self._given_normals is not None:
+            normals = np.asarray(self._given_normals, np.float64) @ R.T
+        return SceneGeometry(self.vertices @ R.T, self.faces, normals, self.cfg,
+                             name=f"{self.name}@turn{np.degrees(angle_rad):+.4f}")
 
     def content_digest(self) -> str | None:
         """The SHA-256 of what derived data depends on: the vertices, faces and given normals,
