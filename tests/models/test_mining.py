@@ -118,3 +118,40 @@ def test_lattice_patches_are_the_patches_at_the_lattice_points(tiny_dataset):
         np.testing.assert_array_equal(on[k], off[k])
     plain = _patches(vols, PairConfig(), pts)
     assert any(not np.array_equal(on[k], plain[k]) for k in on)
+
+
+def test_object_anchors_hold_the_objects_own_surface_alone(tiny_dataset):
+    """``anchor_context="object"``: each anchor patch comes from the volumes of its own
+    object alone, so it equals the patch of that object's part (and not the scene's, which
+    also holds what lay around it); the cache key keeps its former form for the default."""
+    import pytest
+
+    from rio3d.errors import UsageError
+    from rio3d.models.mining import PairConfig, _patches, dynamic_pairs, object_patches
+
+    ds = Dataset(tiny_dataset)
+    scene = ds.scenes[0]
+    rescan = next(r for r in scene.scans if r.rigid)
+    cfg = PairConfig(dynamic_keypoints="uniform", near_negatives=False, lattice=True)
+    obj = PairConfig(dynamic_keypoints="uniform", near_negatives=False, lattice=True,
+                     anchor_context="object")
+    a_scene, pos_scene, _, places = dynamic_pairs(ds, scene, rescan, cfg, {}, None,
+                                                  np.random.default_rng(0))
+    a_obj, pos_obj, _, places2 = dynamic_pairs(ds, scene, rescan, obj, {}, None,
+                                               np.random.default_rng(0))
+    np.testing.assert_array_equal(places["anchor"], places2["anchor"])
+    for k in a_scene:
+        np.testing.assert_array_equal(pos_scene[k], pos_obj[k])  # the rescan as scanned
+    assert any(not np.array_equal(a_scene[k], a_obj[k]) for k in a_scene)
+    labels = ds.scan(scene.reference).labels
+    G = SceneGeometry.from_scan(ds.scan(scene.reference))
+    inst = rescan.rigid[0].instance_reference
+    part = G.part(labels.instance_points(inst))
+    pts = places["anchor"].astype(np.float64)[:5]
+    alone = _patches({v: part.volume(v) for v in (0.01875, 0.0375)}, obj, pts)
+    got = object_patches(G, labels, pts, obj)
+    for k in got:
+        np.testing.assert_array_equal(got[k], alone[k])
+    assert "anchor_context" not in cfg.key() and obj.key()["anchor_context"] == "object"
+    with pytest.raises(UsageError, match="anchor_context"):
+        PairConfig(anchor_context="room")

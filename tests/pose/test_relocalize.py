@@ -403,12 +403,11 @@ def test_aligned_turns_describe_the_object_on_the_turned_reference():
     reloc = Relocalizer(learned, cfg)
     kp = reloc.object_keypoints(ref, obj)
     idx = reloc.index_target(res, kp @ R.T)
-    plain_kp, plain = reloc.correspondences(ref, obj, idx)
+    _, plain = reloc.correspondences(ref, obj, idx)
     idx.aligned = (ref.turned(angle), R)
     kp2, sets, evidence, _ = reloc.matches_and_evidence(ref, obj, idx)
     np.testing.assert_array_equal(kp, kp2)
     assert len(sets) == len(plain) == 4
-    src, tgt = sets[0]
     # every match its turned self (but where two places have the same surroundings; dense:
     # keypoints that share a lattice point share features)
     from rio3d.volumes.patches import lattice_points
@@ -423,6 +422,45 @@ def test_aligned_turns_describe_the_object_on_the_turned_reference():
     fidx = fpfh.index_target(res)
     fidx.aligned = idx.aligned
     assert len(fpfh.correspondences(ref, obj, fidx)[1]) == 1
+
+
+@pytest.mark.parametrize("turns", [1, 4])
+def test_learned_context_describes_the_object_alone_or_both(turns):
+    """``learned_context``: ``object`` describes every view on the object's own surface
+    (:meth:`SceneGeometry.part`), ``both`` the scene's views and then the object's, each set
+    matched on its own; FPFH is described once whatever it says; other modes are refused."""
+    import torch
+
+    from rio3d.descriptors.learned import LearnedDescriptor
+    from rio3d.models.networks import NetConfig, build_network
+
+    ncfg = NetConfig.for_method("rio-60")
+    torch.manual_seed(0)
+    learned = LearnedDescriptor(build_network(ncfg), ncfg, "rio-60", ncfg.feature_dim,
+                                batch_size=16)
+    obj = grid_cloud((0, 0, 0), (0.3, 0.2, 0.3), 0.04)
+    obj = obj[(obj == 0).any(1) | (np.isclose(obj, [0.3, 0.2, 0.3])).any(1)]
+    ref = SceneGeometry(np.concatenate([obj, grid_cloud((-0.3, -0.3, -0.05),
+                                                        (0.6, 0.6, -0.03), 0.04)]))
+    res = SceneGeometry(apply_transform(make_transform(rotation_z(0.4), [0.5, 0.1, 0.0]),
+                                        ref.vertices))
+    found = {}
+    for context in ("scene", "object", "both"):
+        cfg = RelocalizerConfig(learned_turns=turns, learned_context=context)
+        cfg.match_color.angle = None
+        reloc = Relocalizer(learned, cfg)
+        found[context] = reloc.correspondences(ref, obj, reloc.index_target(res))[1]
+    assert [len(found[c]) for c in ("scene", "object", "both")] == [turns, turns, 2 * turns]
+    for a, b in zip(found["both"], found["scene"] + found["object"], strict=True):
+        np.testing.assert_array_equal(a[1], b[1])
+    assert not np.array_equal(found["scene"][0][1], found["object"][0][1])
+    part = ref.part(obj)
+    assert len(part.vertices) == len(obj)
+    cfg = RelocalizerConfig(learned_turns=turns, learned_context="both")
+    fpfh = Relocalizer(make_descriptor("fpfh"), cfg)
+    assert len(fpfh.correspondences(ref, obj, fpfh.index_target(res))[1]) == 1
+    with pytest.raises(UsageError, match="learned_context"):
+        RelocalizerConfig(learned_context="room")
 
 
 def test_a_near_tie_with_the_half_turn_goes_to_the_smaller_turn():

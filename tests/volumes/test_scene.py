@@ -202,3 +202,21 @@ def test_a_turned_point_cloud_keeps_its_normals_turned_and_a_sequence_is_refused
     G.sequence = object()
     with pytest.raises(ValueError, match="sequence"):
         G.turned(0.4)
+
+
+def test_the_part_at_an_objects_vertices_holds_its_own_surface_alone():
+    """``part``: the vertices at the points and the faces among them, reindexed (a mesh), or
+    the vertices with the whole scan's normals (a point cloud); made once; None where the
+    points are not the scan's vertices."""
+    v, f = box((3.0, 0.6, 0.5), (0.0, 0.0, 0.25))
+    v2, f2 = box((0.3, 0.3, 0.3), (1.2, 0.0, 0.65))
+    G = SceneGeometry(np.vstack([v, v2]), np.vstack([f, f2 + len(v)]))
+    part = G.part(v2.astype(np.float32))  # (labels are float32)
+    np.testing.assert_array_equal(part.vertices, v2)
+    np.testing.assert_array_equal(part.faces, f2)
+    assert G.part(v2) is G.part(v2)
+    assert G.part(v2 + 0.01) is None
+    cloud = SceneGeometry(G.vertices, normals=G.vertex_normals())
+    cp = cloud.part(v2)
+    assert cp.faces is None
+    np.testing.assert_array_equal(cp.vertex_normals(), G.vertex_normals()[len(v):])

@@ -28,6 +28,7 @@ def cmd_train(args: argparse.Namespace) -> int:
                       train_encoders=args.train_encoders,
                       pairs=PairConfig(dynamic_keypoints=args.pair_keypoints,
                                        lattice=args.lattice,
+                                       anchor_context=args.anchor_context,
                                        room_per_scan=ROOM_PER_SCAN if args.room_share > 0
                                        else 0))
     if args.fresh:
@@ -137,6 +138,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--lattice", action="store_true",
                    help="centre every training patch at the nearest point of the 3.75 cm "
                         "lattice, where --learned-evaluation dense describes keypoints")
+    p.add_argument("--anchor-context", choices=("scene", "object"), default="scene",
+                   help="what the dynamic stage's anchor patches hold: scene (the reference "
+                        "as scanned; default) or object (each moved object's labelled surface "
+                        "alone, as relocalize --learned-context object describes it)")
     p.add_argument("--train-encoders", action="store_true",
                    help="in the dynamic stage, train the single-scale encoders too (by "
                         "default they stay frozen, as in the paper)")

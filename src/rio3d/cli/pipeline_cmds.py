@@ -60,6 +60,7 @@ def _reloc_config(args: argparse.Namespace):
     cfg.learned_evaluation = args.learned_evaluation
     cfg.learned_turns = args.learned_turns
     cfg.learned_align = args.learned_align
+    cfg.learned_context = args.learned_context
     cfg.device = args.device
     cfg.learned_precision = args.learned_precision
     cfg.fpfh_voxel = args.fpfh_voxel or None
@@ -70,7 +71,7 @@ def _reloc_config(args: argparse.Namespace):
         cfg.verify.refine_top, cfg.verify.turns, cfg.changes.mode = 0, 1, "off"
         cfg.match_color.angle = cfg.verify.color_angle = None
         cfg.learned_turns, cfg.verify.tie_margin = 1, 0.0
-        cfg.learned_align = "off"
+        cfg.learned_align, cfg.learned_context = "off", "scene"
         cfg.verify.kernel, cfg.verify.support_weight = "hard", 0.0
         cfg.verify.feature_weight, cfg.verify.ranker = 0.0, "off"
         cfg.verify.keep_coarse, cfg.verify.stay = False, 0.0
@@ -241,6 +242,7 @@ class _DEFAULT:
     learned_precision = "fp32"
     learned_turns = 4
     learned_align = "off"
+    learned_context = "scene"
     fpfh_voxel = 0.05
 
 
@@ -471,6 +473,12 @@ def _add_pipeline_options(p: argparse.ArgumentParser) -> None:
                         "reference turned by it, so that an object that did not turn sees "
                         "its patches cut as the rescan's axes cut them) "
                         f"(default {_DEFAULT.learned_align})")
+    p.add_argument("--learned-context", choices=("scene", "object", "both"),
+                   default=_DEFAULT.learned_context,
+                   help="what the learned descriptors' object patches hold: scene (the "
+                        "reference as scanned, with what lay around the object), object (the "
+                        "object's labelled surface alone), or both (each view of both, each "
+                        f"matched on its own) (default {_DEFAULT.learned_context})")
     p.add_argument("--k", type=positive_int, default=_DEFAULT.k,
                    help="nearest neighbours in descriptor space per object keypoint (default "
                         f"{_DEFAULT.k}; the first waves used 3)")

@@ -114,6 +114,11 @@ class PairConfig:
             (:func:`rio3d.volumes.patches.lattice_points`), where dense evaluation
             (``--learned-evaluation dense``) describes each keypoint, so that the network
             learns the patches it will be given there.
+        anchor_context: what the dynamic stage's anchor patches hold: ``scene`` (the
+            reference as scanned, the default) or ``object`` (each moved object's own
+            labelled surface alone, :meth:`SceneGeometry.part`: the patches re-localization
+            describes with ``learned_context="object"``); the positives and negatives keep
+            the rescan as scanned.
         seed: sampling seed.
     """
 
@@ -132,6 +137,7 @@ class PairConfig:
     uniform_spacing: tuple[float, float] = (0.04, 0.05)
     room_per_scan: int = 0
     lattice: bool = False
+    anchor_context: str = "scene"
     seed: int = 0
 
     def __post_init__(self) -> None:
@@ -140,6 +146,7 @@ class PairConfig:
                                        min_object=20)
         check_choice("PairConfig", "dynamic_keypoints", self.dynamic_keypoints,
                      DYNAMIC_KEYPOINTS)
+        check_choice("PairConfig", "anchor_context", self.anchor_context, ("scene", "object"))
         self.uniform_spacing = tuple(float(x) for x in self.uniform_spacing)
         if len(self.uniform_spacing) != 2 or min(self.uniform_spacing) <= 0:
             raise UsageError("PairConfig.uniform_spacing must be two spacings above 0")
@@ -147,8 +154,12 @@ class PairConfig:
             raise UsageError("PairConfig.room_per_scan must be 0 or more")
 
     def key(self) -> dict:
-        """Plain JSON data of the settings (what the cache key hashes)."""
-        return config_to_dict(self)
+        """Plain JSON data of the settings (what the cache key hashes; ``anchor_context``
+        only where it is not the default, so that the caches made before it stay valid)."""
+        out = config_to_dict(self)
+        if out.get("anchor_context") == "scene":
+            del out["anchor_context"]
+        return out
 
 
 def _patches(vols: dict[float, TSDFVolume], cfg: PairConfig, points: np.ndarray,
@@ -165,6 +176,28 @@ def _patches(vols: dict[float, TSDFVolume], cfg: PairConfig, points: np.ndarray,
             R = None if rotations is None else rotations[i:i + 512]
             arr[i:i + 512] = quantize(sampler(points[i:i + 512], R).numpy())
         out[kind_name(size, res)] = arr
+    return out
+
+
+def object_patches(geometry: SceneGeometry, labels: LabelledMesh, points: np.ndarray,
+                   cfg: PairConfig) -> dict[str, np.ndarray]:
+    """Patches of every kind at ``points`` on a scan's objects, each from the volumes of
+    the object it lies on alone (the instance of its nearest labelled vertex;
+    :meth:`SceneGeometry.part` of that instance's vertices; the whole scan where they are
+    not the mesh's vertices)."""
+    from scipy.spatial import cKDTree
+
+    p = np.asarray(points, np.float64).reshape(-1, 3)
+    out = {kind_name(s, r): np.empty((len(p), r, r, r), np.uint8) for s, r in cfg.patches}
+    if len(p) == 0:
+        return out
+    _, j = cKDTree(labels.vertices).query(p)
+    inst = labels.object_id[j]
+    for i in np.unique(inst):
+        rows = np.flatnonzero(inst == i)
+        part = geometry.part(labels.instance_points(int(i)))
+        for k, v in _patches(_volumes_of(part or geometry, cfg), cfg, p[rows]).items():
+            out[k][rows] = v
     return out
 
 
@@ -368,8 +401,9 @@ def dynamic_pairs(ds: Dataset, scene, rescan, cfg: PairConfig, geoms: dict,
     if cfg.near_negatives:
         near_at = near_points(grid(0.05), ref, rng)
         near = _patches(v1s, cfg, near_at)
-    return (_patches(_volumes_of(G0, cfg), cfg, kp), _patches(v1s, cfg, ref), near,
-            _places(kp, ref, near_at))
+    anchors = object_patches(G0, labels, kp, cfg) if cfg.anchor_context == "object" else \
+        _patches(_volumes_of(G0, cfg), cfg, kp)
+    return anchors, _patches(v1s, cfg, ref), near, _places(kp, ref, near_at)
 
 
 def room_patches(ds: Dataset, scan_id: str, cfg: PairConfig, rng: np.random.Generator,

@@ -506,6 +506,7 @@ def train(cfg: TrainConfig, progress: bool = True, data: PatchSet | None = None)
                            "pairs": len(data), "history": history,
                            "dataset": str(cfg.root), "lattice": cfg.pairs.lattice,
                            "pair_keypoints": cfg.pairs.dynamic_keypoints,
+                           "anchor_context": cfg.pairs.anchor_context,
                            "train_encoders": cfg.train_encoders,
                            "near_share": cfg.near_share, "mined_share": cfg.mined_share,
                            "room_share": cfg.room_share,

@@ -138,6 +138,13 @@ class RelocalizerConfig:
             alignment (masks off, or one that explains too little), or for volumes fused
             from a sequence, the turns start from the reference's axes. The verifier's
             feature agreement keeps the unturned features.
+        learned_context: what the learned descriptors' object patches hold. ``scene`` (the
+            default): the reference as scanned, the object with what lay around it.
+            ``object``: the object's own surface alone (:meth:`SceneGeometry.part` of its
+            labelled vertices), since what lay around it is not where it went. ``both``:
+            each view of both, matched and searched on its own (twice the match sets). An
+            object whose points are not the scan's vertices keeps ``scene``. With
+            ``object``, the verifier's feature agreement reads the object's own features.
         match_weights: how RANSAC weighs each match by how distinctive it is
             (:func:`~rio3d.pose.matching.match_weights`: its descriptor distance against the
             farthest of the neighbours its keypoint looked at): ``sample`` (minimal samples
@@ -172,6 +179,7 @@ class RelocalizerConfig:
     changes: ChangeConfig = field(default_factory=ChangeConfig)
     learned_turns: int = 4
     learned_align: Literal["off", "room"] = "off"
+    learned_context: Literal["scene", "object", "both"] = "scene"
     fpfh_voxel: float | None = 0.05
     match_weights: Literal["off", "sample", "score", "both"] = "off"
     pooled_inliers: bool = False
@@ -194,6 +202,8 @@ class RelocalizerConfig:
                      PRECISIONS)
         check_choice("RelocalizerConfig", "learned_turns", self.learned_turns, (1, 2, 4))
         check_choice("RelocalizerConfig", "learned_align", self.learned_align, ("off", "room"))
+        check_choice("RelocalizerConfig", "learned_context", self.learned_context,
+                     ("scene", "object", "both"))
         check_choice("RelocalizerConfig", "match_weights", self.match_weights,
                      ("off", "sample", "score", "both"))
         if self.match_weights != "off" and self.pooled_inliers:

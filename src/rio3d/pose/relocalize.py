@@ -331,22 +331,24 @@ class Relocalizer:
         k = max(self.cfg.k, mc.neighbours) if gated or spread > 0 else self.cfg.k
         out: list[tuple[np.ndarray, np.ndarray]] = []
         weights: list[np.ndarray] = []
-        turns = self.cfg.learned_turns
         target_features = self._target_features(target, rows)
         unturned = []
         wants_evidence = self._wants_pose_features() or self.cfg.verify.feature_weight > 0
         for d, tf in zip(self.descriptors, target_features, strict=True):
-            aligned = target.aligned if hasattr(d, "compute_turned") else None
-            if aligned is None:
-                views = [self._describe(d, source, kp)]
-                unturned.append(views[0])
-            else:  # every view from the turned reference; the evidence keeps the unturned
-                views = self._describe_turned(d, aligned[0], kp @ aligned[1].T,
-                                              [4 * q // turns for q in range(turns)])
-                unturned.append(self._describe(d, source, kp) if wants_evidence else views[0])
-            if turns > 1 and aligned is None and hasattr(d, "compute_turned"):
-                views += self._describe_turned(d, source, kp,
-                                               [4 * q // turns for q in range(1, turns)])
+            learned = getattr(d, "reads_volumes", False) and hasattr(d, "compute_turned")
+            context = self.cfg.learned_context if learned else "scene"
+            part = source.part(object_points) if context != "scene" else None
+            views = []
+            if part is None or context == "both":
+                aligned = target.aligned if learned else None
+                views = self._views(d, source, kp, aligned)
+                # the verifier's evidence: the unturned features of the scan as it is
+                unturned.append(views[0] if aligned is None else
+                                self._describe(d, source, kp) if wants_evidence else views[0])
+            if part is not None:
+                views += self._views(d, part, kp, None)
+                if context == "object":
+                    unturned.append(views[0])
             with self.timer("matching"):
                 tf_sq = squared_norms(tf)  # (once for every view)
             for feats in views:
@@ -363,6 +365,21 @@ class Relocalizer:
             evidence = FeatureEvidence(kp, tuple(unturned), target.keypoints if rows is None
                                        else target.keypoints[rows], target_features)
         return kp, out, evidence, weights
+
+    def _views(self, d: Descriptor, scene: SceneGeometry, kp: np.ndarray,
+               aligned: tuple[SceneGeometry, np.ndarray] | None) -> list[np.ndarray]:
+        """The features of each view of ``kp`` in ``scene``: the unturned first, then (a
+        learned descriptor, ``cfg.learned_turns``) the turned ones; with ``aligned`` (the
+        turned reference and its turn), every turn described there."""
+        turns = self.cfg.learned_turns if hasattr(d, "compute_turned") else 1
+        if aligned is not None:
+            return self._describe_turned(d, aligned[0], kp @ aligned[1].T,
+                                         [4 * q // turns for q in range(turns)])
+        views = [self._describe(d, scene, kp)]
+        if turns > 1:
+            views += self._describe_turned(d, scene, kp,
+                                           [4 * q // turns for q in range(1, turns)])
+        return views
 
     def _wants_pose_features(self) -> bool:
         """Whether the verifier computes the ranker's inputs (for the ranker, or kept)."""

@@ -139,6 +139,37 @@ class SceneGeometry:
         return SceneGeometry(self.vertices @ R.T, self.faces, normals, self.cfg,
                              name=f"{self.name}@turn{np.degrees(angle_rad):+.4f}")
 
+    def part(self, points: np.ndarray, tolerance: float = 1e-4) -> SceneGeometry | None:
+        """The part of this scan at ``points`` (an object's labelled vertices): the vertices
+        within ``tolerance`` (metres) of one of them and the faces among those (a point
+        cloud: those vertices with their normals in the whole scan), so that its volumes
+        hold the object's own surface alone, without what lies around it. Made once per
+        set of points (kept in :attr:`cache`). None where fewer than half the points are
+        vertices of the scan (another mesh's labels)."""
+        from rio3d.utils.digest import array_digest
+
+        p = np.asarray(points, np.float64).reshape(-1, 3)
+        key = ("part", array_digest(p), float(tolerance))
+        if key in self.cache:
+            return self.cache[key]
+        found = None
+        if len(p):
+            dist, j = tree_query(self._vertex_tree(), p)
+            j = j[dist <= tolerance]
+            if 2 * len(j) >= len(p):
+                keep = np.zeros(len(self.vertices), bool)
+                keep[j] = True
+                index = np.cumsum(keep) - 1
+                faces = normals = None
+                if self.faces is not None:
+                    faces = index[self.faces[keep[self.faces].all(axis=1)]]
+                else:
+                    normals = self.vertex_normals()[keep]
+                found = SceneGeometry(self.vertices[keep], faces, normals, self.cfg,
+                                      name=f"{self.name}#part")
+        self.cache[key] = found
+        return found
+
     def content_digest(self) -> str | None:
         """The SHA-256 of what derived data depends on: the vertices, faces and given normals,
         the geometry settings and the region the volumes cover (its box and near points;
