@@ -93,6 +93,14 @@ def test_pipeline_option_defaults_are_the_pipelines():
         assert _reloc_config(args).learned_turns == n
     with pytest.raises(SystemExit):
         parser.parse_args(["benchmark", "root", "--out", "o", "--learned-turns", "3"])
+    args = parser.parse_args(["benchmark", "root", "--out", "o", "--learned-align", "room",
+                              "--learned-context", "both"])
+    assert (_reloc_config(args).learned_align, _reloc_config(args).learned_context) == \
+        ("room", "both")
+    args = parser.parse_args(["benchmark", "root", "--out", "o", "--learned-align", "room",
+                              "--learned-context", "object", "--paper-pose"])
+    assert (_reloc_config(args).learned_align, _reloc_config(args).learned_context) == \
+        ("off", "scene")
     args = parser.parse_args(["benchmark", "root", "--out", "o", "--verify-tie", "0.05"])
     assert _reloc_config(args).verify.tie_margin == 0.05
     with pytest.raises(SystemExit):
