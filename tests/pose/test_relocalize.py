@@ -315,24 +315,30 @@ def test_described_rows_of_a_learned_rescan_restrict_its_volumes_only(monkeypatc
     assert plain.content_digest() == SceneGeometry(floor).content_digest()  # whole
 
 
-def test_learned_turns_match_each_turn_on_its_own(tmp_path):
-    """With learned_turns=4 a learned descriptor's object keypoints are matched four times,
-    once per quarter turn, each set on its own; FPFH, invariant to turns, is matched once;
-    other counts are refused."""
+def random_rio60_and_a_box_on_a_floor():
+    """A seeded, untrained rio-60 descriptor, and a box's faces (grid points) on a floor: the
+    box's points and the whole reference."""
     import torch
 
     from rio3d.descriptors.learned import LearnedDescriptor
-    from rio3d.errors import UsageError
     from rio3d.models.networks import NetConfig, build_network
 
     ncfg = NetConfig.for_method("rio-60")
     torch.manual_seed(0)
-    net = build_network(ncfg)
-    learned = LearnedDescriptor(net, ncfg, "rio-60", ncfg.feature_dim, batch_size=16)
+    learned = LearnedDescriptor(build_network(ncfg), ncfg, "rio-60", ncfg.feature_dim,
+                                batch_size=16)
     obj = grid_cloud((0, 0, 0), (0.3, 0.2, 0.3), 0.04)
     obj = obj[(obj == 0).any(1) | (np.isclose(obj, [0.3, 0.2, 0.3])).any(1)]
     ref = SceneGeometry(np.concatenate([obj, grid_cloud((-0.3, -0.3, -0.05),
                                                         (0.6, 0.6, -0.03), 0.04)]))
+    return learned, obj, ref
+
+
+def test_learned_turns_match_each_turn_on_its_own(tmp_path):
+    """With learned_turns=4 a learned descriptor's object keypoints are matched four times,
+    once per quarter turn, each set on its own; FPFH, invariant to turns, is matched once;
+    other counts are refused."""
+    learned, obj, ref = random_rio60_and_a_box_on_a_floor()
     res = SceneGeometry(apply_transform(make_transform(rotation_z(1.6), [0.2, 0.0, 0.0]),
                                         ref.vertices))
     cfg = RelocalizerConfig(learned_turns=4)
@@ -381,19 +387,7 @@ def test_aligned_turns_describe_the_object_on_the_turned_reference():
     by that remainder, the first turn's features are the rescan's own, so each keypoint's
     nearest match is its turned self; without it they are not. The verifier's evidence
     keeps the unturned features, and FPFH is described once as before."""
-    import torch
-
-    from rio3d.descriptors.learned import LearnedDescriptor
-    from rio3d.models.networks import NetConfig, build_network
-
-    ncfg = NetConfig.for_method("rio-60")
-    torch.manual_seed(0)
-    learned = LearnedDescriptor(build_network(ncfg), ncfg, "rio-60", ncfg.feature_dim,
-                                batch_size=16)
-    obj = grid_cloud((0, 0, 0), (0.3, 0.2, 0.3), 0.04)
-    obj = obj[(obj == 0).any(1) | (np.isclose(obj, [0.3, 0.2, 0.3])).any(1)]
-    ref = SceneGeometry(np.concatenate([obj, grid_cloud((-0.3, -0.3, -0.05),
-                                                        (0.6, 0.6, -0.03), 0.04)]))
+    learned, obj, ref = random_rio60_and_a_box_on_a_floor()
     angle = 0.35
     R = rotation_z(angle)
     res = ref.turned(angle)
@@ -429,19 +423,7 @@ def test_learned_context_describes_the_object_alone_or_both(turns):
     """``learned_context``: ``object`` describes every view on the object's own surface
     (:meth:`SceneGeometry.part`), ``both`` the scene's views and then the object's, each set
     matched on its own; FPFH is described once whatever it says; other modes are refused."""
-    import torch
-
-    from rio3d.descriptors.learned import LearnedDescriptor
-    from rio3d.models.networks import NetConfig, build_network
-
-    ncfg = NetConfig.for_method("rio-60")
-    torch.manual_seed(0)
-    learned = LearnedDescriptor(build_network(ncfg), ncfg, "rio-60", ncfg.feature_dim,
-                                batch_size=16)
-    obj = grid_cloud((0, 0, 0), (0.3, 0.2, 0.3), 0.04)
-    obj = obj[(obj == 0).any(1) | (np.isclose(obj, [0.3, 0.2, 0.3])).any(1)]
-    ref = SceneGeometry(np.concatenate([obj, grid_cloud((-0.3, -0.3, -0.05),
-                                                        (0.6, 0.6, -0.03), 0.04)]))
+    learned, obj, ref = random_rio60_and_a_box_on_a_floor()
     res = SceneGeometry(apply_transform(make_transform(rotation_z(0.4), [0.5, 0.1, 0.0]),
                                         ref.vertices))
     found = {}
