@@ -143,7 +143,8 @@ class SceneGeometry:
         """The part of this scan at ``points`` (an object's labelled vertices): the vertices
         within ``tolerance`` (metres) of one of them and the faces among those (a point
         cloud: those vertices with their normals in the whole scan), so that its volumes
-        hold the object's own surface alone, without what lies around it. Made once per
+        hold the object's own surface alone, without what lies around it (from the mesh,
+        also where the scan's own volumes are fused from its sequence). Made once per
         set of points (kept in :attr:`cache`). None where fewer than half the points are
         vertices of the scan (another mesh's labels)."""
         from rio3d.utils.digest import array_digest
