@@ -34,3 +34,10 @@ cp "$O/rio-mined/model.pt" "$P/rio.pt"
 cp "$O/3dmatch-dynamic/model.pt" "$P/3dmatch.pt"
 cp "$O/rio60/model.pt" "$P/rio-60.pt"
 cp "$O/rio120/model.pt" "$P/rio-120.pt"
+# the verifier's ranker: fitted on fpfh's and rio's recorded choices in train30-v5 at two
+# RANSAC seeds, with the ranker off (the development sets stay unseen by it), with the
+# package's rio as copied in above
+for s in 0 1; do
+$R benchmark "$D5" --split all --methods fpfh,rio --seed $s --verify-ranker off --verify-record --workers 2 --out "$O/tr30-rec-s$s"
+done
+$R train-verifier "$O/tr30-rec-s0" "$O/tr30-rec-s1" --methods fpfh,rio --out "$P/verifier.json"
