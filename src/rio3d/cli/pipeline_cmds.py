@@ -410,7 +410,7 @@ def _add_pipeline_options(p: argparse.ArgumentParser) -> None:
                    help="choose among the refined poses by a learned score over their terms "
                         "(surface, free space, ICP, the matches' vote, the features' "
                         "agreement, the turn against the room): 'shipped' (the package's, "
-                        "fitted on generated development scenes), a ranker file written by "
+                        "fitted on generated training rooms), a ranker file written by "
                         "rio3d train-verifier, or 'off' (the best verifier score wins) "
                         f"(default {_DEFAULT.verify_ranker}). With a ranker, --verify-tie, "
                         "--verify-support and --verify-features no longer change the choice "
