@@ -147,7 +147,7 @@ def aligned_source(G_ref: SceneGeometry, changes: SceneChanges | None,
     angle = quarter_residual_rad(yaw_rad(changes.alignment[:3, :3]))
     R = rotation_z(angle)
     G = G_ref.turned(angle)
-    G.restrict_volumes(np.concatenate(list(object_points)) @ R.T)
+    G.restrict_volumes(np.concatenate(object_points) @ R.T)
     return G, R
 
 
@@ -220,7 +220,8 @@ def relocalize_pair(ds: Dataset, reference: str, rescan: str,
         G_ref.restrict_volumes(volume_points)
     reloc = Relocalizer(descriptor, cfg, timer, search, store)
     target = index_rescan(reloc, ref_scan, G_ref, G_res, instances)
-    if cfg.learned_align == "room" and any(hasattr(d, "compute_turned") for d in reloc.descriptors):
+    if cfg.learned_align == "room" and any(hasattr(d, "compute_turned")  # (learned ones)
+                                           for d in reloc.descriptors):
         target.aligned = aligned_source(G_ref, target.changes, list(points.values()))
     poses = [reloc.localize(G_ref, points[inst], target, inst) for inst in instances]
     return PairResult(reference, rescan, poses, target.changes)

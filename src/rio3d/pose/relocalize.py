@@ -335,7 +335,7 @@ class Relocalizer:
         unturned = []
         wants_evidence = self._wants_pose_features() or self.cfg.verify.feature_weight > 0
         for d, tf in zip(self.descriptors, target_features, strict=True):
-            learned = getattr(d, "reads_volumes", False) and hasattr(d, "compute_turned")
+            learned = hasattr(d, "compute_turned")  # (the learned descriptors' views)
             context = self.cfg.learned_context if learned else "scene"
             part = source.part(object_points) if context != "scene" else None
             views = []
@@ -343,8 +343,10 @@ class Relocalizer:
                 aligned = target.aligned if learned else None
                 views = self._views(d, source, kp, aligned)
                 # the verifier's evidence: the unturned features of the scan as it is
-                unturned.append(views[0] if aligned is None else
-                                self._describe(d, source, kp) if wants_evidence else views[0])
+                first = views[0]
+                if aligned is not None and wants_evidence:
+                    first = self._describe(d, source, kp)
+                unturned.append(first)
             if part is not None:
                 views += self._views(d, part, kp, None)
                 if context == "object":

@@ -162,13 +162,17 @@ class PatchSampler:
         self._variants: dict[tuple[int, int, int], torch.Tensor] = {}
         self._crop_volumes: dict[tuple[int, int, int], CropVolume] = {}
 
+    def _tsdf(self) -> np.ndarray:
+        """The volume's values as a C-contiguous float32 array (no copy where they are)."""
+        return np.ascontiguousarray(self.volume.tsdf, dtype=np.float32)
+
     @property
     def _padded(self) -> torch.Tensor:
         """The volume padded by :attr:`pad` voxels of 1 on every side, so that every patch
         within reach is a crop of it (made on first use: dense evaluation reads only
         :meth:`crop_volume`)."""
         if self._padded_volume is None:
-            v = torch.from_numpy(np.ascontiguousarray(self.volume.tsdf, dtype=np.float32))
+            v = torch.from_numpy(self._tsdf())
             self._padded_volume = F.pad(v[None, None], [self.pad] * 6,
                                         value=1.0)[0, 0].contiguous()
         return self._padded_volume
@@ -247,12 +251,10 @@ class PatchSampler:
             shape = tuple(int(n) + 2 * self.pad - h
                           for n, h in zip(self.volume.shape, halves, strict=True))
             if any(halves):
-                tsdf = np.ascontiguousarray(self.volume.tsdf, dtype=np.float32)
-                values = pair_average(tsdf, halves, pad=1)
-                cv = CropVolume(torch.from_numpy(values), self.pad - 1, shape)
+                cv = CropVolume(torch.from_numpy(pair_average(self._tsdf(), halves, pad=1)),
+                                self.pad - 1, shape)
             else:  # the volume itself, not a copy
-                tsdf = np.ascontiguousarray(self.volume.tsdf, dtype=np.float32)
-                cv = CropVolume(torch.from_numpy(tsdf), self.pad, shape)
+                cv = CropVolume(torch.from_numpy(self._tsdf()), self.pad, shape)
             self._crop_volumes[halves] = cv
         return self._crop_volumes[halves]
 
@@ -261,9 +263,9 @@ class PatchSampler:
         (``0.5 * (a + b)`` in float32, along the first axis, then the second, then the
         third)."""
         if halves not in self._variants:
-            tsdf = np.ascontiguousarray(self.volume.tsdf, dtype=np.float32)
             self._variants[halves] = torch.from_numpy(
-                pair_average(tsdf, halves, pad=self.pad)) if any(halves) else self._padded
+                pair_average(self._tsdf(), halves, pad=self.pad)) if any(halves) else \
+                self._padded
         return self._variants[halves]
 
     def _crop_into(self, vol: torch.Tensor, k0: np.ndarray, out: np.ndarray,
