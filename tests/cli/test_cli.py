@@ -93,6 +93,12 @@ def test_pipeline_option_defaults_are_the_pipelines():
         assert _reloc_config(args).learned_turns == n
     with pytest.raises(SystemExit):
         parser.parse_args(["benchmark", "root", "--out", "o", "--learned-turns", "3"])
+    assert _reloc_config(parser.parse_args(["benchmark", "root", "--out", "o"])).learned_pool \
+        == "sets"
+    args = parser.parse_args(["benchmark", "root", "--out", "o", "--learned-pool", "mean"])
+    assert _reloc_config(args).learned_pool == "mean"
+    with pytest.raises(SystemExit):
+        parser.parse_args(["benchmark", "root", "--out", "o", "--learned-pool", "max"])
     args = parser.parse_args(["benchmark", "root", "--out", "o", "--learned-align", "room",
                               "--learned-context", "both"])
     assert (_reloc_config(args).learned_align, _reloc_config(args).learned_context) == \

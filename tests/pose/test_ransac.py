@@ -114,6 +114,29 @@ def test_targets_squared_norms_given_once_are_the_same_bits():
             assert np.array_equal(got, want) if got is not None else want is None
 
 
+def test_views_pooled_into_their_unit_mean():
+    """:func:`mean_view`: each row the mean of the views' rows, at unit length, in their
+    dtype (a zero mean stays zero); :func:`pooled_views` gives it for ``mean`` and more than
+    one view, the views as they are otherwise; the same bits on every call."""
+    from rio3d.pose.matching import mean_view, pooled_views
+
+    rng = np.random.default_rng(5)
+    views = [rng.standard_normal((40, 16)).astype(np.float32) for _ in range(4)]
+    views[1][0] = -views[0][0]
+    views[3][0] = -views[2][0]  # row 0 sums to zero
+    m = mean_view(views)
+    assert m.dtype == np.float32 and m.shape == (40, 16)
+    want = np.mean(np.stack(views).astype(np.float64), axis=0)[1:]
+    want /= np.linalg.norm(want, axis=1, keepdims=True)
+    np.testing.assert_allclose(m[1:], want, atol=1e-6)
+    np.testing.assert_allclose(np.linalg.norm(m[1:], axis=1), 1.0, atol=1e-6)
+    assert np.all(m[0] == 0)
+    assert np.array_equal(mean_view(views), m)
+    assert [len(pooled_views(views, p)) for p in ("sets", "mean")] == [4, 1]
+    assert np.array_equal(pooled_views(views, "mean")[0], m)
+    assert pooled_views(views[:1], "mean")[0] is views[0]
+
+
 def test_descriptor_distances_same_bits_for_any_thread_count(monkeypatch):
     """OpenBLAS's products differ in the last bits between thread counts; the matching's
     distances must not (they decide which matches RANSAC sees)."""

@@ -445,6 +445,51 @@ def test_learned_context_describes_the_object_alone_or_both(turns):
         RelocalizerConfig(learned_context="room")
 
 
+@pytest.mark.parametrize("context", ["scene", "both"])
+def test_pooled_turns_match_the_views_mean_as_one_set(context):
+    """``learned_pool="mean"``: the turned views of each context become one set, the matches
+    of their mean features (:func:`~rio3d.pose.matching.mean_view`); the verifier's
+    evidence keeps the unturned features; one view, or FPFH, is matched as before; other
+    modes are refused."""
+    from rio3d.pose.matching import gated_matches, mean_view
+
+    learned, obj, ref = random_rio60_and_a_box_on_a_floor()
+    res = SceneGeometry(apply_transform(make_transform(rotation_z(0.4), [0.5, 0.1, 0.0]),
+                                        ref.vertices))
+    found = {}
+    for pool in ("sets", "mean"):
+        cfg = RelocalizerConfig(learned_turns=4, learned_pool=pool, learned_context=context,
+                                k=2)
+        cfg.match_color.angle = None
+        cfg.verify.feature_weight = 0.5  # (the evidence is kept)
+        reloc = Relocalizer(learned, cfg)
+        idx = reloc.index_target(res)
+        found[pool] = reloc.matches_and_evidence(ref, obj, idx)
+    kp, sets, evidence, _ = found["sets"]
+    kp2, pooled, evidence2, _ = found["mean"]
+    np.testing.assert_array_equal(kp, kp2)
+    groups = 2 if context == "both" else 1
+    assert (len(sets), len(pooled)) == (4 * groups, groups)
+    # the scene's views as matched by hand: their mean, matched to the rescan's features
+    views = [learned.compute(ref, kp)] + learned.compute_turned(ref, kp, [1, 2, 3])
+    rows = reloc._target_rows(idx, 0)
+    si, ti, _ = gated_matches(mean_view(views), reloc._target_features(idx, rows)[0], 2, 2,
+                              idx.keypoints, rows, None)
+    np.testing.assert_array_equal(pooled[0][0], kp[si])
+    np.testing.assert_array_equal(pooled[0][1], idx.keypoints[ti])
+    assert not np.array_equal(pooled[0][1], sets[0][1])
+    for a, b in zip(evidence.features, evidence2.features, strict=True):
+        np.testing.assert_array_equal(a, b)
+    one = RelocalizerConfig(learned_turns=1, learned_pool="mean", learned_context=context)
+    one.match_color.angle = None
+    reloc = Relocalizer(learned, one)
+    assert len(reloc.correspondences(ref, obj, reloc.index_target(res))[1]) == groups
+    fpfh = Relocalizer(make_descriptor("fpfh"), RelocalizerConfig(learned_pool="mean"))
+    assert len(fpfh.correspondences(ref, obj, fpfh.index_target(res))[1]) == 1
+    with pytest.raises(UsageError, match="learned_pool"):
+        RelocalizerConfig(learned_pool="max")
+
+
 def test_a_near_tie_with_the_half_turn_goes_to_the_smaller_turn():
     """A box, symmetric under a half turn about the vertical, moved and turned by 20 degrees
     in a rescan whose frame is turned by 90: every match agrees with the half-turned pose,

@@ -59,6 +59,7 @@ def _reloc_config(args: argparse.Namespace):
     cfg.changes.mode = args.changes
     cfg.learned_evaluation = args.learned_evaluation
     cfg.learned_turns = args.learned_turns
+    cfg.learned_pool = args.learned_pool
     cfg.learned_align = args.learned_align
     cfg.learned_context = args.learned_context
     cfg.device = args.device
@@ -241,6 +242,7 @@ class _DEFAULT:
     learned_evaluation = "auto"
     learned_precision = "fp32"
     learned_turns = 4
+    learned_pool = "sets"
     learned_align = "off"
     learned_context = "scene"
     fpfh_voxel = 0.05
@@ -466,6 +468,12 @@ def _add_pipeline_options(p: argparse.ArgumentParser) -> None:
                         "invariant to turns; FPFH and SHOT are, and are described once) "
                         f"(default {_DEFAULT.learned_turns}: the quarter turns; 1: unturned "
                         "only, faster)")
+    p.add_argument("--learned-pool", choices=("sets", "mean"), default=_DEFAULT.learned_pool,
+                   help="how the turned views of --learned-turns are matched: sets (each view "
+                        "on its own, with its own RANSAC) or mean (the views' features "
+                        "averaged per keypoint and matched as one set: one RANSAC, less "
+                        "time; as many objects found with rio on the development sets, "
+                        f"fewer with rio-static and 3dmatch) (default {_DEFAULT.learned_pool})")
     p.add_argument("--learned-align", choices=("off", "room"), default=_DEFAULT.learned_align,
                    help="where the learned turns start: off (the reference's own axes), or "
                         "room (the pair's room turn from the change masks' alignment, less "

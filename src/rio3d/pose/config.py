@@ -128,6 +128,15 @@ class RelocalizerConfig:
             invariance (docs/benchmarks.md, "Learned descriptors on turned patches"). 1:
             described once, unturned (the paper; less time per pair). Descriptors without
             turned features (FPFH, SHOT) are described once whatever it says.
+        learned_pool: how the turned views of ``learned_turns`` are used. ``sets`` (the
+            default: each view matched and searched on its own, as described above) or
+            ``mean`` (the views' features averaged per keypoint,
+            :func:`~rio3d.pose.matching.mean_view`, and matched as one set: one RANSAC
+            instead of one per view). The shipped rio finds about as many true matches in
+            every view of an object whatever its turn, and with ``mean`` finds as many
+            objects on the development sets in less time; rio-static and 3dmatch find
+            fewer, so it is off (docs/benchmarks.md, "The turned views averaged"). The
+            verifier's feature agreement keeps the unturned features either way.
         learned_align: where the learned descriptors' turns start. ``off`` (the default):
             from the reference's own axes. ``room``: from the pair's room turn, the turn
             about the vertical of the change masks' alignment (``changes``; no ground
@@ -178,6 +187,7 @@ class RelocalizerConfig:
     learned_precision: Literal["fp32", "bf16"] = "fp32"
     changes: ChangeConfig = field(default_factory=ChangeConfig)
     learned_turns: int = 4
+    learned_pool: Literal["sets", "mean"] = "sets"
     learned_align: Literal["off", "room"] = "off"
     learned_context: Literal["scene", "object", "both"] = "scene"
     fpfh_voxel: float | None = 0.05
@@ -201,6 +211,7 @@ class RelocalizerConfig:
         check_choice("RelocalizerConfig", "learned_precision", self.learned_precision,
                      PRECISIONS)
         check_choice("RelocalizerConfig", "learned_turns", self.learned_turns, (1, 2, 4))
+        check_choice("RelocalizerConfig", "learned_pool", self.learned_pool, ("sets", "mean"))
         check_choice("RelocalizerConfig", "learned_align", self.learned_align, ("off", "room"))
         check_choice("RelocalizerConfig", "learned_context", self.learned_context,
                      ("scene", "object", "both"))

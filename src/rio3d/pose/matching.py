@@ -18,6 +18,23 @@ def squared_norms(x: np.ndarray) -> np.ndarray:
     return (x * x).sum(1)
 
 
+def mean_view(views: list[np.ndarray]) -> np.ndarray:
+    """The features of several views of the same keypoints ``[(N, D), ...]`` pooled into
+    one set: their mean, scaled to unit length per row (at least 1e-12 before), in the first
+    view's dtype. The sum runs over the views in order, so the result does not depend on
+    the threads."""
+    stack = np.stack([np.asarray(v, np.float32) for v in views])
+    m = stack.sum(axis=0) / np.float32(len(views))
+    m /= np.maximum(np.linalg.norm(m, axis=1, keepdims=True), np.float32(1e-12))
+    return m.astype(np.asarray(views[0]).dtype, copy=False)
+
+
+def pooled_views(views: list[np.ndarray], pool: str) -> list[np.ndarray]:
+    """Views of the same keypoints as they are matched: each on its own (``pool="sets"``),
+    or, for ``"mean"`` and more than one, as the one set :func:`mean_view` makes."""
+    return [mean_view(views)] if pool == "mean" and len(views) > 1 else list(views)
+
+
 def pairwise_sq_distances(a: np.ndarray, b: np.ndarray, b_sq: np.ndarray | None = None
                           ) -> np.ndarray:
     """Squared L2 distances ``(len(a), len(b))`` (float32, via one matrix product, whose

@@ -23,7 +23,7 @@ from rio3d.geometry.icp import icp_refine_many
 from rio3d.geometry.transforms import apply_transform, turn_about
 from rio3d.pose.changes import UNEXPLAINED, SceneChanges
 from rio3d.pose.config import RelocalizerConfig
-from rio3d.pose.matching import gated_matches, squared_norms
+from rio3d.pose.matching import gated_matches, pooled_views, squared_norms
 from rio3d.pose.ranker import (
     RANKER_COLOR_ANGLE,
     RANKER_COLOR_RATIO,
@@ -347,10 +347,12 @@ class Relocalizer:
                 if aligned is not None and wants_evidence:
                     first = self._describe(d, source, kp)
                 unturned.append(first)
+                views = pooled_views(views, self.cfg.learned_pool)
             if part is not None:
-                views += self._views(d, part, kp, None)
+                of_part = self._views(d, part, kp, None)
                 if context == "object":
-                    unturned.append(views[0])
+                    unturned.append(of_part[0])
+                views += pooled_views(of_part, self.cfg.learned_pool)
             with self.timer("matching"):
                 tf_sq = squared_norms(tf)  # (once for every view)
             for feats in views:
