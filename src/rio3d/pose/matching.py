@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 import torch
@@ -29,7 +30,8 @@ def mean_view(views: list[np.ndarray]) -> np.ndarray:
     return m.astype(np.asarray(views[0]).dtype, copy=False)
 
 
-def pooled_views(views: list[np.ndarray], pool: str) -> list[np.ndarray]:
+def pooled_views(views: list[np.ndarray], pool: Literal["sets", "mean"]
+                 ) -> list[np.ndarray]:
     """Views of the same keypoints as they are matched: each on its own (``pool="sets"``),
     or, for ``"mean"`` and more than one, as the one set :func:`mean_view` makes."""
     return [mean_view(views)] if pool == "mean" and len(views) > 1 else list(views)
