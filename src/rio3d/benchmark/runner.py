@@ -438,11 +438,15 @@ def _weights_line(cfg: BenchmarkConfig) -> str:
     parts = [f"`{d}` {r['source']} (`{r['path']}`, sha256 {str(r['sha256'])[:12]}"
              + (f", evaluated {r['evaluation']}" if "evaluation" in r else "") + ")"
              for d, r in seen.items()]
-    rc = cfg.reloc
+    return " Weights: " + "; ".join(parts) + ". " + _learned_views_words(cfg.reloc)
+
+
+def _learned_views_words(rc: RelocalizerConfig) -> str:
+    """How the learned descriptors' views were described and matched, as a sentence."""
     views = f"{rc.learned_turns} turn{'s' if rc.learned_turns > 1 else ''}" + (
         f" matched as `{rc.learned_pool}`" if rc.learned_turns > 1 else "")
-    return (" Weights: " + "; ".join(parts) + f". Learned views: {views}, context "
-            f"`{rc.learned_context}`, turns from `{rc.learned_align}`.")
+    return (f"Learned views: {views}, context `{rc.learned_context}`, turns from "
+            f"`{rc.learned_align}`.")
 
 
 def _ranker_words(name: str) -> str:

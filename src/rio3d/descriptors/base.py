@@ -28,6 +28,12 @@ class Descriptor(Protocol):
         ...
 
 
+def has_turned_views(descriptor: object) -> bool:
+    """Whether a descriptor describes turned views of its patches (``compute_turned``: the
+    learned ones, which are not invariant to turns; FPFH's and SHOT's would be the same)."""
+    return hasattr(descriptor, "compute_turned")
+
+
 def descriptor_cloud(scene: SceneGeometry, voxel: float | None
                      ) -> tuple[np.ndarray, np.ndarray, NearestTree]:
     """The cloud a hand-crafted descriptor is computed on: ``(points, normals, KD-tree)``.

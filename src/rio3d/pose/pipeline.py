@@ -10,7 +10,7 @@ import numpy as np
 from rio3d.dataset.predictions import Prediction
 from rio3d.dataset.root import Dataset
 from rio3d.dataset.scan import LABELS_FILE
-from rio3d.descriptors.base import Descriptor
+from rio3d.descriptors.base import Descriptor, has_turned_views
 from rio3d.descriptors.fpfh import FPFH_IMPLEMENTATION
 from rio3d.descriptors.store import FeatureStore
 from rio3d.errors import DatasetError
@@ -220,8 +220,7 @@ def relocalize_pair(ds: Dataset, reference: str, rescan: str,
         G_ref.restrict_volumes(volume_points)
     reloc = Relocalizer(descriptor, cfg, timer, search, store)
     target = index_rescan(reloc, ref_scan, G_ref, G_res, instances)
-    if cfg.learned_align == "room" and any(hasattr(d, "compute_turned")  # (learned ones)
-                                           for d in reloc.descriptors):
+    if cfg.learned_align == "room" and any(map(has_turned_views, reloc.descriptors)):
         target.aligned = aligned_source(G_ref, target.changes, list(points.values()))
     poses = [reloc.localize(G_ref, points[inst], target, inst) for inst in instances]
     return PairResult(reference, rescan, poses, target.changes)

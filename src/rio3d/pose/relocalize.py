@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from rio3d.descriptors.base import Descriptor
+from rio3d.descriptors.base import Descriptor, has_turned_views
 from rio3d.descriptors.store import FeatureStore, feature_key
 from rio3d.errors import UsageError
 from rio3d.geometry.icp import icp_refine_many
@@ -335,7 +335,7 @@ class Relocalizer:
         unturned = []
         wants_evidence = self._wants_pose_features() or self.cfg.verify.feature_weight > 0
         for d, tf in zip(self.descriptors, target_features, strict=True):
-            learned = hasattr(d, "compute_turned")  # (the learned descriptors' views)
+            learned = has_turned_views(d)
             context = self.cfg.learned_context if learned else "scene"
             part = source.part(object_points) if context != "scene" else None
             views = []
@@ -375,7 +375,7 @@ class Relocalizer:
         """The features of each view of ``kp`` in ``scene``: the unturned first, then (a
         learned descriptor, ``cfg.learned_turns``) the turned ones; with ``aligned`` (the
         turned reference and its turn), every turn described there."""
-        turns = self.cfg.learned_turns if hasattr(d, "compute_turned") else 1
+        turns = self.cfg.learned_turns if has_turned_views(d) else 1
         if aligned is not None:
             return self._describe_turned(d, aligned[0], kp @ aligned[1].T,
                                          [4 * q // turns for q in range(turns)])
