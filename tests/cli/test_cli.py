@@ -99,6 +99,13 @@ def test_pipeline_option_defaults_are_the_pipelines():
     assert _reloc_config(args).learned_pool == "mean"
     with pytest.raises(SystemExit):
         parser.parse_args(["benchmark", "root", "--out", "o", "--learned-pool", "max"])
+    args = parser.parse_args(["benchmark", "root", "--out", "o", "--verify-feature-views",
+                              "nearest"])
+    assert _reloc_config(args).verify.feature_views == "nearest"
+    assert _reloc_config(parser.parse_args(["benchmark", "root", "--out", "o"])
+                         ).verify.feature_views == "unturned"
+    with pytest.raises(SystemExit):
+        parser.parse_args(["benchmark", "root", "--out", "o", "--verify-feature-views", "all"])
     args = parser.parse_args(["benchmark", "root", "--out", "o", "--learned-align", "room",
                               "--learned-context", "both"])
     assert (_reloc_config(args).learned_align, _reloc_config(args).learned_context) == \

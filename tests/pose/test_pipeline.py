@@ -243,8 +243,8 @@ def test_the_weights_used_are_recorded_and_other_weights_recompute(tiny_dataset,
     assert w["rio"]["path"] == str(copy)
     assert w["rio"]["sha256"] == hashlib.sha256(copy.read_bytes()).hexdigest()
     assert f"`rio` --weights (`{copy}`" in (out / "tables.md").read_text()
-    assert "Learned views: 4 turns matched as `sets`, context `scene`, turns from `off`." in \
-        (out / "tables.md").read_text()
+    assert "Learned views: 4 turns matched as `sets`, context `scene`, turns from `off`, " \
+        "features' agreement from the `unturned` view." in (out / "tables.md").read_text()
 
     def stamp(weights=None, method="rio"):
         return pair_stamp(BenchmarkConfig(root=root, out=out, weights=weights or {}),

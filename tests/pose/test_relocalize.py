@@ -490,6 +490,38 @@ def test_pooled_turns_match_the_views_mean_as_one_set(context):
         RelocalizerConfig(learned_pool="max")
 
 
+@pytest.mark.parametrize("context", ["scene", "object"])
+def test_the_evidence_holds_every_view_for_the_nearest_views_agreement(context):
+    """``verify.feature_views="nearest"``: the verifier's evidence holds each learned
+    descriptor's views (the unturned first, then the turned ones, as matched, and pooled or
+    not), each at offset 0; ``unturned`` holds none, and FPFH's one view is read alike."""
+    learned, obj, ref = random_rio60_and_a_box_on_a_floor()
+    res = SceneGeometry(apply_transform(make_transform(rotation_z(0.4), [0.5, 0.1, 0.0]),
+                                        ref.vertices))
+    got = {}
+    for views in ("unturned", "nearest"):
+        cfg = RelocalizerConfig(learned_turns=4, learned_pool="mean", learned_context=context,
+                                k=2)
+        cfg.match_color.angle = None
+        cfg.verify.feature_weight, cfg.verify.feature_views = 0.5, views
+        reloc = Relocalizer(learned, cfg)
+        got[views] = reloc.matches_and_evidence(ref, obj, reloc.index_target(res))
+    kp, _, plain, _ = got["unturned"]
+    _, _, near, _ = got["nearest"]
+    assert plain.views == () and plain.offsets == ()
+    assert len(near.views) == 1 and len(near.views[0]) == 4 and near.offsets == (0.0,)
+    scene = ref.part(obj) if context == "object" else ref
+    want = [learned.compute(scene, kp)] + learned.compute_turned(scene, kp, [1, 2, 3])
+    for a, b in zip(near.views[0], want, strict=True):
+        np.testing.assert_allclose(a, b, atol=1e-6)
+    np.testing.assert_array_equal(near.features[0], plain.features[0])
+    cfg = RelocalizerConfig()
+    cfg.verify.feature_weight, cfg.verify.feature_views = 0.5, "nearest"
+    fpfh = Relocalizer(make_descriptor("fpfh"), cfg)
+    _, _, ev, _ = fpfh.matches_and_evidence(ref, obj, fpfh.index_target(res))
+    assert len(ev.views) == 1 and len(ev.views[0]) == 1
+
+
 def test_a_near_tie_with_the_half_turn_goes_to_the_smaller_turn():
     """A box, symmetric under a half turn about the vertical, moved and turned by 20 degrees
     in a rescan whose frame is turned by 90: every match agrees with the half-turned pose,

@@ -261,6 +261,56 @@ def test_feature_agreement_counts_the_keypoints_whose_features_agree_where_they_
         feature_agreement(T[None], kp, feats, tk, swapped, 0.1, 0.02, quantiles=q), [half])
 
 
+def test_nearest_view_names_the_view_of_each_poses_own_turn():
+    """View ``i`` of ``n`` is the object turned by ``offset + 2 pi i / n``: a pose's turn
+    about the vertical picks the nearest, half-way the later, and one view is always 0."""
+    from rio3d.pose.verify import nearest_view
+
+    Ts = np.stack([make_transform(rotation_z(np.radians(a)))
+                   for a in (0, 30, 44, 46, 90, 134, 136, 180, -90, -46, -44, 359)])
+    assert nearest_view(Ts, 4).tolist() == [0, 0, 0, 1, 1, 1, 2, 2, 3, 3, 0, 0]
+    assert nearest_view(Ts, 2).tolist() == [0, 0, 0, 0, 1, 1, 1, 1, 0, 0, 0, 0]
+    assert nearest_view(Ts, 1).tolist() == [0] * len(Ts)
+    # views that start 40 degrees on: a pose at 0 degrees is nearest the first, at 180 the
+    # third (220), at -90 the last (310)
+    got = nearest_view(Ts, 4, np.radians(40))
+    assert got[[0, 7, 8]].tolist() == [0, 2, 3]
+    # a tilt of a few degrees does not change the view
+    tilted = Ts[3] @ make_transform(axis_angle_matrix([1, 0, 0], np.radians(8)))
+    assert nearest_view(tilted[None], 4).tolist() == [1]
+
+
+def test_the_feature_agreement_of_each_pose_reads_the_view_of_its_turn():
+    """An object whose features differ in each of four views, in a rescan where it sits
+    turned by a quarter turn with view 1's features: with its views, the right pose agrees
+    fully, and the same place at the other turns reads the other views (which agree with
+    nothing); with the unturned features alone, the right pose agrees with nothing. Each
+    pose's agreement is ``feature_agreement`` with its own view's features."""
+    from rio3d.geometry.transforms import turn_about
+    from rio3d.pose.verify import FeatureEvidence, feature_agreement
+
+    rng = np.random.default_rng(5)
+    kp = rng.uniform(-0.25, 0.25, (50, 3))
+    views = tuple(rng.normal(size=(50, 16)) for _ in range(4))
+    T = make_transform(rotation_z(np.pi / 2), [1.0, 0.5, 0.0])
+    tk = apply_transform(T, kp)
+    centre = apply_transform(T, np.zeros((1, 3)))[0]
+    poses_ = np.stack([turn_about(centre, q * np.pi / 2) @ T for q in range(4)])
+    near = FeatureEvidence(kp, (views[0],), tk, (views[1],), (views,), (0.0,))
+    got = near.agreement(poses_, 0.1, 0.02)
+    assert got[0] == 1.0 and got[1:].max() <= 0.3
+    for h, T_h in enumerate(poses_):
+        want = feature_agreement(T_h[None], kp, views[(1 + h) % 4], tk, views[1], 0.1, 0.02)
+        assert got[h] == want[0]
+    plain = FeatureEvidence(kp, (views[0],), tk, (views[1],))
+    assert plain.agreement(poses_[:1], 0.1, 0.02)[0] <= 0.3
+    with pytest.raises(ValueError, match="one offset per descriptor"):
+        FeatureEvidence(kp, (views[0],), tk, (views[1],), (views,), ())
+    # the mode is checked with a clear error
+    with pytest.raises(UsageError, match="feature_views"):
+        VerifyConfig(feature_views="all")
+
+
 @pytest.mark.parametrize("score", ["surface", "free-space"])
 def test_the_colour_term_from_the_same_queries_equals_its_own_pass(floor, score):
     """``also_color``'s share is the on-surface share with that colour rule in place of the

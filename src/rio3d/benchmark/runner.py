@@ -446,7 +446,8 @@ def _learned_views_words(rc: RelocalizerConfig) -> str:
     views = f"{rc.learned_turns} turn{'s' if rc.learned_turns > 1 else ''}" + (
         f" matched as `{rc.learned_pool}`" if rc.learned_turns > 1 else "")
     return (f"Learned views: {views}, context `{rc.learned_context}`, turns from "
-            f"`{rc.learned_align}`.")
+            f"`{rc.learned_align}`, features' agreement from the "
+            f"`{rc.verify.feature_views}` view.")
 
 
 def _ranker_words(name: str) -> str:

@@ -49,6 +49,7 @@ def _reloc_config(args: argparse.Namespace):
     cfg.verify.feature_weight = args.verify_features
     cfg.verify.feature_share = args.verify_feature_share
     cfg.verify.feature_radius = args.verify_feature_radius
+    cfg.verify.feature_views = args.verify_feature_views
     cfg.verify.keep_coarse = args.verify_keep_coarse
     cfg.verify.stay = args.verify_stay
     cfg.verify.ranker = args.verify_ranker
@@ -226,6 +227,7 @@ class _DEFAULT:
     verify_features = 0.0
     verify_feature_share = 0.1
     verify_feature_radius = 0.04
+    verify_feature_views = "unturned"
     verify_stay = 0.0
     verify_ranker = "shipped"
     icp_pivot = "centroid"
@@ -408,6 +410,14 @@ def _add_pipeline_options(p: argparse.ArgumentParser) -> None:
                    help="with --verify-features, how far from where the pose puts an object "
                         "keypoint its rescan partner may lie (metres; default "
                         f"{_DEFAULT.verify_feature_radius:g})")
+    p.add_argument("--verify-feature-views", choices=("unturned", "nearest"),
+                   default=_DEFAULT.verify_feature_views,
+                   help="which of a learned descriptor's turned views (--learned-turns) the "
+                        "features' agreement (the ranker's input, --verify-features) reads "
+                        "for each pose: 'unturned' (the object's patches cut by the "
+                        "reference's axes, for every pose) or 'nearest' (the view whose turn "
+                        "is nearest the pose's own turn about the vertical); one view (fpfh, "
+                        f"shot): the same (default {_DEFAULT.verify_feature_views})")
     p.add_argument("--verify-ranker", default=_DEFAULT.verify_ranker, metavar="R",
                    help="choose among the refined poses by a learned score over their terms "
                         "(surface, free space, ICP, the matches' vote, the features' "

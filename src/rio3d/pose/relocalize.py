@@ -20,6 +20,7 @@ from rio3d.descriptors.base import Descriptor, has_turned_views
 from rio3d.descriptors.store import FeatureStore, feature_key
 from rio3d.errors import UsageError
 from rio3d.geometry.icp import icp_refine_many
+from rio3d.geometry.rotations import yaw_rad
 from rio3d.geometry.transforms import apply_transform, turn_about
 from rio3d.pose.changes import UNEXPLAINED, SceneChanges
 from rio3d.pose.config import RelocalizerConfig
@@ -117,15 +118,12 @@ class TargetIndex:
         keypoints, the only ones matched, get one (NaN elsewhere)."""
         if radius not in self._colors:
             rows = self.described
-            if rows is None:
-                self._colors[radius] = self.geometry.mean_colors(self.keypoints, radius)
-            else:
-                part = self.geometry.mean_colors(self.keypoints[rows], radius)
-                full = None
-                if part is not None:
-                    full = np.full((len(self.keypoints), 3), np.nan)
-                    full[rows] = part
-                self._colors[radius] = full
+            part = self.geometry.mean_colors(self.keypoints if rows is None
+                                             else self.keypoints[rows], radius)
+            if part is not None and rows is not None:
+                part, full = np.full((len(self.keypoints), 3), np.nan), part
+                part[rows] = full
+            self._colors[radius] = part
         return self._colors[radius]
 
 
@@ -306,8 +304,7 @@ class Relocalizer:
         target's change masks, only rescan keypoints where ``instance`` may lie are
         matched; with ``cfg.match_color`` (and colours in both scans), only those whose
         colour agrees with the object keypoint's (:class:`MatchColorConfig`)."""
-        kp, out, _, _ = self.matches_and_evidence(source, object_points, target, instance)
-        return kp, out
+        return self.matches_and_evidence(source, object_points, target, instance)[:2]
 
     def matches_and_evidence(self, source: SceneGeometry, object_points: np.ndarray,
                              target: TargetIndex, instance: int = 0
@@ -332,7 +329,8 @@ class Relocalizer:
         out: list[tuple[np.ndarray, np.ndarray]] = []
         weights: list[np.ndarray] = []
         target_features = self._target_features(target, rows)
-        unturned = []
+        unturned: list[np.ndarray] = []
+        every: list[tuple[tuple[np.ndarray, ...], float]] = []  # views and offset, evidence
         wants_evidence = self._wants_pose_features() or self.cfg.verify.feature_weight > 0
         for d, tf in zip(self.descriptors, target_features, strict=True):
             learned = has_turned_views(d)
@@ -347,11 +345,13 @@ class Relocalizer:
                 if aligned is not None and wants_evidence:
                     first = self._describe(d, source, kp)
                 unturned.append(first)
+                every.append((tuple(views), 0.0 if aligned is None else yaw_rad(aligned[1])))
                 views = pooled_views(views, self.cfg.learned_pool)
             if part is not None:
                 of_part = self._views(d, part, kp, None)
                 if context == "object":
                     unturned.append(of_part[0])
+                    every.append((tuple(of_part), 0.0))
                 views += pooled_views(of_part, self.cfg.learned_pool)
             with self.timer("matching"):
                 tf_sq = squared_norms(tf)  # (once for every view)
@@ -366,8 +366,10 @@ class Relocalizer:
                 out.append((kp[si], target.keypoints[ti]))
         evidence = None
         if wants_evidence:
+            near = () if self.cfg.verify.feature_views == "unturned" else \
+                (tuple(v for v, _ in every), tuple(o for _, o in every))
             evidence = FeatureEvidence(kp, tuple(unturned), target.keypoints if rows is None
-                                       else target.keypoints[rows], target_features)
+                                       else target.keypoints[rows], target_features, *near)
         return kp, out, evidence, weights
 
     def _views(self, d: Descriptor, scene: SceneGeometry, kp: np.ndarray,

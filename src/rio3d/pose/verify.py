@@ -44,6 +44,7 @@ from rio3d.utils.config import check_choice
 
 SCORES = ("surface", "free-space")
 KERNELS = ("hard", "soft")
+FEATURE_VIEWS = ("unturned", "nearest")
 
 
 @dataclass
@@ -107,6 +108,14 @@ class VerifyConfig:
             feature.
         feature_radius: in the feature agreement, how far from the moved keypoint the
             rescan keypoint it lands on may lie (metres).
+        feature_views: which of a learned descriptor's turned views
+            (``--learned-turns``) the feature agreement reads for each pose: ``unturned``
+            (the features of the patches as the reference's axes cut them, for every pose)
+            or ``nearest`` (the view whose turn lies nearest the pose's own turn about the
+            vertical: the features the object's patches have if it sits as the pose says;
+            :class:`FeatureEvidence`). A rescan lies in a frame of its own, so a right pose
+            may turn the object by any angle; the unturned features then describe it cut by
+            other axes than the rescan's. One view (FPFH, SHOT): the same either way.
         ranker: ``off`` (the default: the best score wins, as above), ``shipped`` (the
             package's fitted ranker) or the path of a ranker file: a learned score over
             each refined pose's terms chooses among them instead (:mod:`rio3d.pose.ranker`;
@@ -138,6 +147,7 @@ class VerifyConfig:
     feature_weight: float = 0.0
     feature_share: float = 0.1
     feature_radius: float = 0.04
+    feature_views: Literal["unturned", "nearest"] = "unturned"
     ranker: str = "off"
     record: bool = False
 
@@ -148,6 +158,7 @@ class VerifyConfig:
         """Refuse unknown scores and values out of range (:class:`~rio3d.errors.UsageError`)."""
         check_choice("VerifyConfig", "score", self.score, SCORES)
         check_choice("VerifyConfig", "kernel", self.kernel, KERNELS)
+        check_choice("VerifyConfig", "feature_views", self.feature_views, FEATURE_VIEWS)
         if not -1 <= self.normal_cos <= 1:
             raise UsageError("VerifyConfig.normal_cos must lie in [-1, 1]")
         if min(self.free_range, self.free_weight, self.refine_top, self.tie_margin,
@@ -473,28 +484,61 @@ class FeatureEvidence:
     """What the verifier's feature agreement (``VerifyConfig.feature_weight``) reads of one
     object: its keypoints and their (unturned) features, and the rescan keypoints it may be
     matched to with theirs, one array per descriptor. The rescan keypoints' tree and each
-    descriptor's quantiles are made once, for all poses scored."""
+    descriptor's quantiles are made once, for all poses scored.
+
+    ``views`` (``VerifyConfig.feature_views = "nearest"``): per descriptor, every view of
+    the object's features, view ``i`` that of the object turned about the vertical by
+    ``offsets[d] + 2 pi i / len(views[d])`` radians (a learned descriptor's
+    ``compute_turned``); each pose then reads the view nearest its own turn
+    (:func:`nearest_view`). Empty: the unturned ``features`` for every pose."""
 
     keypoints: np.ndarray
     features: tuple[np.ndarray, ...]
     target_keypoints: np.ndarray
     target_features: tuple[np.ndarray, ...]
+    views: tuple[tuple[np.ndarray, ...], ...] = ()
+    offsets: tuple[float, ...] = ()
     _tree: NearestTree | None = field(default=None, init=False, repr=False)
     _quantiles: dict = field(default_factory=dict, init=False, repr=False)
 
+    def __post_init__(self) -> None:
+        if self.views and (len(self.views) != len(self.features)
+                           or len(self.offsets) != len(self.views)):
+            raise ValueError("FeatureEvidence: one tuple of views and one offset per "
+                             "descriptor")
+
     def agreement(self, transforms: np.ndarray, share: float, radius: float) -> np.ndarray:
         """Per pose, :func:`~rio3d.pose.verify.feature_agreement`, averaged over the
-        descriptors of a combination."""
+        descriptors of a combination (with ``views``, each pose by its nearest view)."""
         Ts = np.asarray(transforms, np.float64).reshape(-1, 4, 4)
         if len(self.target_keypoints) == 0 or len(self.keypoints) == 0 or not self.features:
             return np.zeros(len(Ts))
         if self._tree is None:
             self._tree = NearestTree(self.target_keypoints)
         out = []
-        for d, (f, g) in enumerate(zip(self.features, self.target_features, strict=True)):
-            if (d, share) not in self._quantiles:
-                self._quantiles[d, share] = feature_quantiles(f, g, share)
-            out.append(feature_agreement(Ts, self.keypoints, f, self.target_keypoints, g,
-                                         share, radius, self._tree,
-                                         self._quantiles[d, share]))
+        for d, g in enumerate(self.target_features):
+            views = self.views[d] if self.views else (self.features[d],)
+            which = nearest_view(Ts, len(views), self.offsets[d] if self.views else 0.0)
+            row = np.zeros(len(Ts))
+            for v in np.unique(which):
+                if (d, int(v), share) not in self._quantiles:
+                    self._quantiles[d, int(v), share] = feature_quantiles(views[v], g, share)
+                at = which == v
+                row[at] = feature_agreement(Ts[at], self.keypoints, views[v],
+                                            self.target_keypoints, g, share, radius,
+                                            self._tree, self._quantiles[d, int(v), share])
+            out.append(row)
         return np.mean(out, axis=0)
+
+
+def nearest_view(transforms: np.ndarray, views: int, offset: float = 0.0) -> np.ndarray:
+    """Per pose ``(H, 4, 4)``, the index of the view (of ``views``, view ``i`` the object
+    turned by ``offset + 2 pi i / views`` radians about the vertical) nearest the pose's own
+    turn about the vertical (:func:`~rio3d.geometry.rotations.yaw_rad`); a pose exactly
+    half-way between two views takes the later. One view: all 0."""
+    Ts = np.asarray(transforms, np.float64).reshape(-1, 4, 4)
+    if views <= 1:
+        return np.zeros(len(Ts), np.int64)
+    step = 2 * np.pi / views
+    yaw = np.arctan2(Ts[:, 1, 0], Ts[:, 0, 0]) - offset
+    return np.floor(np.mod(yaw / step + 0.5, views)).astype(np.int64) % views
