@@ -118,12 +118,13 @@ class TargetIndex:
         keypoints, the only ones matched, get one (NaN elsewhere)."""
         if radius not in self._colors:
             rows = self.described
-            part = self.geometry.mean_colors(self.keypoints if rows is None
-                                             else self.keypoints[rows], radius)
-            if part is not None and rows is not None:
-                part, full = np.full((len(self.keypoints), 3), np.nan), part
-                part[rows] = full
-            self._colors[radius] = part
+            found = self.geometry.mean_colors(self.keypoints if rows is None
+                                              else self.keypoints[rows], radius)
+            if found is not None and rows is not None:  # NaN where not described
+                full = np.full((len(self.keypoints), 3), np.nan)
+                full[rows] = found
+                found = full
+            self._colors[radius] = found
         return self._colors[radius]
 
 
@@ -366,8 +367,8 @@ class Relocalizer:
                 out.append((kp[si], target.keypoints[ti]))
         evidence = None
         if wants_evidence:
-            near = () if self.cfg.verify.feature_views == "unturned" else \
-                (tuple(v for v, _ in every), tuple(o for _, o in every))
+            seen = tuple(zip(*every, strict=True))  # (each descriptor's views, offsets)
+            near = () if self.cfg.verify.feature_views == "unturned" else seen
             evidence = FeatureEvidence(kp, tuple(unturned), target.keypoints if rows is None
                                        else target.keypoints[rows], target_features, *near)
         return kp, out, evidence, weights
@@ -383,8 +384,7 @@ class Relocalizer:
                                          [4 * q // turns for q in range(turns)])
         views = [self._describe(d, scene, kp)]
         if turns > 1:
-            views += self._describe_turned(d, scene, kp,
-                                           [4 * q // turns for q in range(1, turns)])
+            views += self._describe_turned(d, scene, kp, [4 * q // turns for q in range(1, turns)])
         return views
 
     def _wants_pose_features(self) -> bool:
