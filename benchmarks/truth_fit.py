@@ -5,11 +5,12 @@
 For every object the run lost at 20 cm 20 degrees with a right pose among those the
 verifier scored (``scored_right_20`` in ``instances.json``; ``--all``: every lost object),
 this refines by point-to-plane ICP (30 iterations, 5 cm, about the centroid, as the
-re-localizer's refinement) two poses against the rescan's down-sampled cloud: the ground
-truth, and the ground truth turned by a half turn about the vertical through the object's
-centre. For each it prints the share of the object's points (its labelled reference
-vertices on the 2.5 cm grid) within 3 cm of a rescan point before and after ICP, and how far
-ICP moved the centre and turned the pose. Where the half turn, refined, fits better than
+re-localizer's refinement, with the defaults of ``RelocalizerConfig``) two poses against
+the rescan's down-sampled cloud: the ground truth, and the ground truth turned by a half
+turn about the vertical through the object's centre. For each it prints the share of the
+object's points (its labelled reference vertices on the verifier's grid, 2.5 cm) within the
+verifier's distance (3 cm) of a rescan point before and after ICP, and how far ICP moved
+the centre and turned the pose. Where the half turn, refined, fits better than
 the truth does, no score of the fit can prefer the truth: the reference's seen side fits the
 rescan's seen side better turned round (docs/benchmarks.md, "Why the lost half turns fit
 better than the truth").
@@ -32,23 +33,22 @@ from rio3d.geometry.icp import icp_refine
 from rio3d.geometry.nearest import NearestTree
 from rio3d.geometry.rotations import rotation_angle_deg
 from rio3d.geometry.transforms import apply_transform, turn_about
+from rio3d.pose.config import RelocalizerConfig
 from rio3d.volumes.keypoints import uniform_keypoints
 from rio3d.volumes.scene import SceneGeometry
 
-SHARE_DISTANCE = 0.03
-ICP_DISTANCE = 0.05
-ICP_ITERATIONS = 30
+CFG = RelocalizerConfig()  # the pose stage's defaults: its grid, distances and ICP
 
 
 def fit(points: np.ndarray, T0: np.ndarray, tree: NearestTree, cloud: np.ndarray,
         normals: np.ndarray) -> tuple[float, float, float, float]:
     """``(share before, share after ICP, centre moved m, turned degrees)`` from ``T0``."""
     def share(T: np.ndarray) -> float:
-        d, _ = tree.query(apply_transform(T, points), distance_upper_bound=SHARE_DISTANCE)
+        d, _ = tree.query(apply_transform(T, points), distance_upper_bound=CFG.verify.distance)
         return float(np.mean(np.isfinite(d)))
 
-    T, _ = icp_refine(points, cloud, normals, T0, ICP_DISTANCE, ICP_ITERATIONS, tree=tree,
-                      pivot="centroid")
+    T, _ = icp_refine(points, cloud, normals, T0, CFG.icp_distance, tree=tree,
+                      pivot=CFG.icp_pivot)
     c = points.mean(axis=0, keepdims=True)
     moved = float(np.linalg.norm(apply_transform(T, c) - apply_transform(T0, c)))
     turned = float(rotation_angle_deg(T[:3, :3] @ T0[:3, :3].T))
@@ -78,7 +78,8 @@ def main() -> None:
             pts, nrm = SceneGeometry.from_scan(ds.scan(r["rescan"])).cloud()
             cloud = {r["rescan"]: (pts, nrm, NearestTree(pts))}
         pts, nrm, tree = cloud[r["rescan"]]
-        obj = uniform_keypoints(ds.scan(r["reference"]).instance_points(r["instance"]), 0.025)
+        obj = uniform_keypoints(ds.scan(r["reference"]).instance_points(r["instance"]),
+                                CFG.geometry.cloud_voxel)
         T = instance_pose_in_rescan(ds.rescan(r["rescan"]), r["instance"])
         if T is None or len(obj) == 0:
             continue

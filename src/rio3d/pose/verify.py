@@ -38,7 +38,7 @@ import numpy as np
 from rio3d.errors import UsageError
 from rio3d.geometry.icp import icp_refine
 from rio3d.geometry.nearest import NearestTree
-from rio3d.geometry.rotations import rotation_angle_deg
+from rio3d.geometry.rotations import rotation_angle_deg, yaw_rad
 from rio3d.geometry.transforms import apply_transform
 from rio3d.utils.config import check_choice
 
@@ -539,6 +539,5 @@ def nearest_view(transforms: np.ndarray, views: int, offset: float = 0.0) -> np.
     Ts = np.asarray(transforms, np.float64).reshape(-1, 4, 4)
     if views <= 1:
         return np.zeros(len(Ts), np.int64)
-    step = 2 * np.pi / views
-    yaw = np.arctan2(Ts[:, 1, 0], Ts[:, 0, 0]) - offset
-    return np.floor(np.mod(yaw / step + 0.5, views)).astype(np.int64) % views
+    yaw = np.array([yaw_rad(T[:3, :3]) for T in Ts]) - offset
+    return np.floor(np.mod(yaw / (2 * np.pi / views) + 0.5, views)).astype(np.int64) % views
