@@ -34,6 +34,7 @@ def run(capsys, argv):
     ["benchmark", "{root}", "--device", "tpu", "--out", "{tmp}/b"],
     ["train", "{root}", "--device", "gpu", "--out", "{tmp}/t"],
     ["train", "{root}", "--room-share", "1.5", "--out", "{tmp}/t"],
+    ["train", "{root}", "--pair-turns", "half", "--out", "{tmp}/t"],
 ])
 def test_usage_errors_exit_2_in_one_line(toy, tmp_path, capsys, argv):
     argv = [a.format(root=toy.root, tmp=tmp_path) for a in argv]

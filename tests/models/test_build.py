@@ -34,6 +34,10 @@ def test_static_pairs_from_two_halves_of_a_sequence(seq_dataset):
     assert set(a) == {"0.6m32", "1.2m32", "0.3m30"}
     n = len(a["0.6m32"])
     assert where["anchor"].shape == where["positive"].shape == where["near"].shape == (n, 3)
+    # each positive's sampling turn, negated (what pair_turns="quarter" undoes), within
+    # the augmentation's range
+    assert where["turn"].shape == (n,) and np.all(np.abs(where["turn"]) <= np.pi + 1e-6)
+    assert np.ptp(where["turn"]) > 0
     # each near negative lies 0.1 to 0.5 m from its positive, in the positive's scan
     gap = np.linalg.norm(where["near"] - where["positive"], axis=1)
     assert np.all(gap >= 0.1 - 1e-6) and np.median(gap) <= 0.5
@@ -54,6 +58,7 @@ def test_patch_sets_and_their_cache(seq_dataset, tmp_path):
     cfg = small_cfg()
     static = build_patch_set(ds, "static", cfg, cache_dir=tmp_path, progress=False)
     assert len(static) > 0 and np.all(static.kind == 0)
+    assert static.positive_turn.shape == (len(static),)
     assert static.negatives["1.2m32"].shape[1:] == (32, 32, 32)
     assert set(static.negative_scene) == {0, 1}
     (folder,) = tmp_path.glob("static-*")  # the set's cache: one file per scene
@@ -89,6 +94,13 @@ def test_patch_sets_and_their_cache(seq_dataset, tmp_path):
         assert set(dyn.room_scan) <= set(dyn.pair_scan)
         back = build_patch_set(ds, "dynamic", cfg, cache_dir=tmp_path, progress=False)
         np.testing.assert_array_equal(back.room["1.2m32"], dyn.room["1.2m32"])
+        # each pair's turn is one of its rescan's ground-truth turns, kept by the cache
+        from rio3d.geometry.rotations import yaw_rad
+
+        turns = {round(yaw_rad(e.transform[:3, :3]), 4) for _, r in ds.pairs()
+                 for e in r.rigid if e.transform is not None}
+        assert {round(float(t), 4) for t in dyn.positive_turn} <= turns
+        np.testing.assert_array_equal(back.positive_turn, dyn.positive_turn)
         np.testing.assert_array_equal(back.room_pos, dyn.room_pos)
         # the pool draws from a stream of its own: the pairs are those of a set without it
         bare = small_cfg()

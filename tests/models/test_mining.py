@@ -3,6 +3,7 @@
 import numpy as np
 
 from rio3d.dataset.root import Dataset
+from rio3d.geometry.rotations import yaw_rad
 from rio3d.geometry.transforms import apply_transform
 from rio3d.models.mining import moved_object_pairs
 from rio3d.volumes.keypoints import HarrisConfig, harris_response
@@ -18,19 +19,23 @@ def test_moved_object_pairs_follow_the_ground_truth(tiny_dataset):
     v0, v1 = G0.keypoint_volume(), G1.keypoint_volume()
     r0, r1 = harris_response(v0, h), harris_response(v1, h)
     labels = ds.scan(scene.reference).labels
-    A, P = moved_object_pairs(v0, r0, v1, r1, labels, rescan, h, 20, 0.05)
-    assert len(A) == len(P) > 0
+    A, P, T = moved_object_pairs(v0, r0, v1, r1, labels, rescan, h, 20, 0.05)
+    assert len(A) == len(P) == len(T) > 0
+    # each pair's turn is its object's ground-truth turn about the vertical
+    turns = {round(yaw_rad(e.transform[:3, :3]), 6) for e in rescan.rigid}
+    assert {round(float(t), 6) for t in T} <= turns
     # every anchor lies on a moved object, every positive near its carried anchor
     carried = np.concatenate([apply_transform(e.transform, A) for e in rescan.rigid])
     d = np.linalg.norm(carried.reshape(len(rescan.rigid), len(A), 3) - P[None], axis=2)
     assert np.all(d.min(axis=0) <= 0.05 + v1.voxel_size * np.sqrt(3))
     # the shift filter keeps a subset, each within the bound
-    A2, P2 = moved_object_pairs(v0, r0, v1, r1, labels, rescan, h, 20, 0.05, max_shift=0.03)
+    A2, P2, _ = moved_object_pairs(v0, r0, v1, r1, labels, rescan, h, 20, 0.05,
+                                   max_shift=0.03)
     assert len(A2) == len(P2) <= len(A)
     # no moved object: nothing to mine
     empty = type(rescan)(rescan.scan_id, rescan.transform, [], [], [])
-    A3, P3 = moved_object_pairs(v0, r0, v1, r1, labels, empty, h, 20, 0.05)
-    assert A3.shape == (0, 3) and P3.shape == (0, 3)
+    A3, P3, T3 = moved_object_pairs(v0, r0, v1, r1, labels, empty, h, 20, 0.05)
+    assert A3.shape == (0, 3) and P3.shape == (0, 3) and T3.shape == (0,)
 
 
 def test_near_points_lie_in_the_near_band():
@@ -62,14 +67,17 @@ def test_uniform_object_pairs_are_the_pipelines_true_matches(tiny_dataset):
     G1 = SceneGeometry.from_scan(ds.scan(rescan.scan_id))
     labels = ds.scan(scene.reference).labels
     target = uniform_keypoints(G1.vertices, 0.05)
-    A, P = uniform_object_pairs(labels, rescan, target, 15, 0.06, np.random.default_rng(0))
-    assert len(A) == len(P) > 0
+    A, P, T = uniform_object_pairs(labels, rescan, target, 15, 0.06,
+                                   np.random.default_rng(0))
+    assert len(A) == len(P) == len(T) > 0
     assert len(A) <= 15 * len(rescan.rigid)
     tree = cKDTree(target)
     for e in rescan.rigid:  # one object at a time
         one = type(rescan)(rescan.scan_id, rescan.transform, [e], [], [])
-        a, p = uniform_object_pairs(labels, one, target, 15, 0.06, np.random.default_rng(0))
+        a, p, t = uniform_object_pairs(labels, one, target, 15, 0.06,
+                                       np.random.default_rng(0))
         assert len(a) <= 15
+        np.testing.assert_allclose(t, yaw_rad(e.transform[:3, :3]))
         # each anchor is a keypoint of the object on the 4 cm grid...
         grid = uniform_keypoints(labels.instance_points(e.instance_reference).astype(float),
                                  0.04)
@@ -80,11 +88,13 @@ def test_uniform_object_pairs_are_the_pipelines_true_matches(tiny_dataset):
         np.testing.assert_array_equal(target[j], p)
         assert len(d) == 0 or d.max() <= 0.06
     # the same draws for the same seed, none without keypoints in the rescan
-    A2, P2 = uniform_object_pairs(labels, rescan, target, 15, 0.06, np.random.default_rng(0))
+    A2, P2, T2 = uniform_object_pairs(labels, rescan, target, 15, 0.06,
+                                      np.random.default_rng(0))
     np.testing.assert_array_equal(A, A2)
     np.testing.assert_array_equal(P, P2)
-    A3, _ = uniform_object_pairs(labels, rescan, np.zeros((0, 3)), 15, 0.06,
-                                 np.random.default_rng(0))
+    np.testing.assert_array_equal(T, T2)
+    A3, _, _ = uniform_object_pairs(labels, rescan, np.zeros((0, 3)), 15, 0.06,
+                                    np.random.default_rng(0))
     assert A3.shape == (0, 3)
 
 

@@ -394,3 +394,107 @@ def test_room_mining_replaces_its_share_and_a_run_records_it(tmp_path):
 
     with pytest.raises(RioError, match="room-share"):
         train(cfg, progress=False, data=room_set(48))
+
+
+def test_aligning_quarters_leave_at_most_45_degrees():
+    from rio3d.models.train import aligning_quarters
+
+    turns = np.radians([0.0, 30.0, 44.0, 46.0, 90.0, 135.5, 179.0, -179.0, -60.0, -100.0])
+    k = aligning_quarters(turns)
+    np.testing.assert_array_equal(k, [0, 0, 0, 3, 3, 2, 2, 2, 1, 1])
+    left = (turns + k * np.pi / 2 + np.pi) % (2 * np.pi) - np.pi
+    assert np.all(np.abs(left) <= np.pi / 4 + 1e-9)
+
+
+def turned_pair_set(n=16, R=8, seed=0):
+    """A set whose positives are their anchors' patches turned by q quarter turns (turn
+    q * 90 degrees, as a pair's turn is recorded), with near negatives turned alike."""
+    rng = np.random.default_rng(seed)
+    anchors = rng.uniform(-1, 1, (n, R, R, R))
+    q = rng.integers(0, 4, n)
+    pos = np.stack([np.rot90(a, k, (0, 1)) for a, k in zip(anchors, q, strict=True)])
+    near = np.stack([np.rot90(a, k, (0, 1)) for a, k in
+                     zip(anchors[::-1], q, strict=True)])
+
+    def kinds(a):
+        return {"0.6m32": quantize(a)}
+
+    data = PatchSet(kinds(anchors), kinds(pos), np.arange(n) % 4,
+                    kinds(rng.uniform(-1, 1, (n, R, R, R))), (np.arange(n) + 1) % 4,
+                    np.ones(n, np.uint8), near=kinds(near),
+                    positive_turn=(q * np.pi / 2 + rng.uniform(-0.7, 0.7, n)).astype(
+                        np.float32))
+    return data, q
+
+
+def test_quarter_pair_turns_undo_each_pairs_turn_and_turn_the_pair_as_one():
+    """With ``pair_turns="quarter"`` a positive whose surroundings are its anchor's turned
+    by q quarter turns (and a little) comes out as its anchor; with augmentation, anchor,
+    positive and near negative share one turn; ``any`` leaves the positive turned; sets
+    without turns and unknown modes are refused."""
+    from rio3d.errors import RioError, UsageError
+    from rio3d.models.train import TripletSampler
+
+    data, q = turned_pair_set()
+    idx = np.arange(len(q))
+
+    def patch(rows):
+        return torch.from_numpy(dequantize(data.anchor["0.6m32"][rows]))
+
+    for augment in (False, True):
+        a, p, n = TripletSampler(data, idx, np.random.default_rng(4), ["0.6m32"], 1.0,
+                                 pair_turns="quarter").batch(32, augment)
+        torch.testing.assert_close(a, p)
+        # the triplets' rows, as the sampler draws them first
+        rows = np.random.default_rng(4).choice(idx, size=32)
+        for b, r in enumerate(rows):  # the near negative (the mirrored row's anchor)
+            k = [j for j in range(4) if torch.equal(a[b, 0], torch.rot90(patch(r), j, (0, 1)))]
+            assert k == [0] or augment
+            assert torch.equal(n[b, 0], torch.rot90(patch(len(q) - 1 - r), k[0], (0, 1)))
+    a, p, _ = TripletSampler(data, idx, np.random.default_rng(4), ["0.6m32"]).batch(64, False)
+    assert not torch.equal(a, p)  # "any": as sampled
+    with pytest.raises(UsageError, match="pair_turns"):
+        TripletSampler(data, idx, np.random.default_rng(4), ["0.6m32"], pair_turns="half")
+    data.positive_turn = None
+    with pytest.raises(RioError, match="--pair-turns any"):
+        TripletSampler(data, idx, np.random.default_rng(4), ["0.6m32"], pair_turns="quarter")
+
+
+def test_recorded_turns_are_undone_by_the_aligning_quarters():
+    """The turns the pair miners record, read as ``pair_turns="quarter"`` reads them: a
+    patch sampled along axes turned by R (a static positive) has the turn -yaw(R), and one
+    of a rescan whose surroundings the ground truth T carried (a dynamic positive, the
+    reference sampled along axes turned by T's inverse) the turn +yaw(T); the aligning
+    quarter turns bring either back onto the unturned patch."""
+    from rio3d.geometry.rotations import rotation_z, yaw_rad
+    from rio3d.models.train import aligning_quarters
+    from rio3d.volumes.patches import PatchSampler
+    from rio3d.volumes.tsdf import TSDFVolume
+
+    rng = np.random.default_rng(0)
+    vol = TSDFVolume(rng.uniform(-1, 1, (60, 60, 60)).astype(np.float32), np.zeros(3),
+                     0.02, 0.06)
+    ps = PatchSampler(vol, 0.64, 32)
+    c = np.array([[0.6, 0.6, 0.6]])
+    plain = ps(c)[:, None]
+    for deg in (90, 180, -90):
+        R = rotation_z(np.radians(deg))
+        for turn, axes in ((-yaw_rad(R), R), (yaw_rad(R), R.T)):
+            k = torch.from_numpy(aligning_quarters(np.array([turn])))
+            back = quarter_turns(ps(c, axes[None])[:, None], k)
+            torch.testing.assert_close(back, plain, atol=1e-4, rtol=0)
+
+
+def test_a_training_with_quarter_pair_turns_runs_and_records_it(tmp_path):
+    from rio3d.errors import RioError
+    from rio3d.models.checkpoint import load_checkpoint
+
+    data = blob_set(48)
+    cfg = cfg_for(tmp_path, "q", 1)
+    cfg.pair_turns = "quarter"
+    with pytest.raises(RioError, match="no turns"):  # a set made by an older rio3d
+        train(cfg, progress=False, data=data)
+    data.positive_turn = np.random.default_rng(0).uniform(-np.pi, np.pi, len(data))
+    _, _, ck = load_checkpoint(train(cfg, progress=False, data=data))
+    assert ck["meta"]["pair_turns"] == "quarter"
+    assert json.loads((tmp_path / "q" / "loss.json").read_text())[0]["loss"] > 0

@@ -93,8 +93,8 @@ def dynamic_keypoint_pairs(ds: Dataset, split: str = "test", seed: int = 0,
         G1 = SceneGeometry.from_scan(ds.scan(rescan.scan_id), gcfg)
         v0, v1 = G0.keypoint_volume(), G1.keypoint_volume()
         r1 = harris_response(v1, hcfg)
-        A, P = moved_object_pairs(v0, r0, v1, r1, labels, rescan, hcfg, per_object,
-                                  REFINE_RADIUS)
+        A, P, _ = moved_object_pairs(v0, r0, v1, r1, labels, rescan, hcfg, per_object,
+                                     REFINE_RADIUS)
         if len(A) == 0:
             continue
         cand = uniform_keypoints(G1.vertices, 0.05)

@@ -25,7 +25,7 @@ def cmd_train(args: argparse.Namespace) -> int:
                       workers=args.workers, device=args.device, near_share=args.near_share,
                       mined_share=args.mined_share, room_share=args.room_share,
                       room_semi_hard=args.room_semi_hard,
-                      train_encoders=args.train_encoders,
+                      train_encoders=args.train_encoders, pair_turns=args.pair_turns,
                       pairs=PairConfig(dynamic_keypoints=args.pair_keypoints,
                                        lattice=args.lattice,
                                        anchor_context=args.anchor_context,
@@ -129,6 +129,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--room-semi-hard", action="store_true",
                    help="with --room-share, mine only among the room's patches farther from "
                         "the anchor in feature space than its positive (semi-hard)")
+    p.add_argument("--pair-turns", choices=("any", "quarter"), default="any",
+                   help="the turn about the vertical between a pair's patches: any (the "
+                        "default: as sampled, and every patch turned by its own random "
+                        "quarter turns, so the network learns to ignore any turn) or quarter "
+                        "(each positive turned by the quarter turns that leave at most 45 "
+                        "degrees of its pair's turn, and the pair turned as one: the turns "
+                        "that re-localization's --learned-turns 4 leaves)")
     p.add_argument("--pair-keypoints", choices=("harris", "uniform"), default="harris",
                    help="how the dynamic stage picks its pairs: harris (the paper's: Harris "
                         "3D keypoints on each moved object, refined in the rescan; default) "

@@ -24,7 +24,7 @@ from rio3d.utils.io import atomic_open, file_signature
 from rio3d.utils.parallel import parallel_map
 from rio3d.volumes.scene import GeometryConfig
 
-CACHE_VERSION = 7
+CACHE_VERSION = 8
 
 
 def cache_key(ds: Dataset, split: str, stage: str, cfg: PairConfig) -> str:
@@ -195,6 +195,7 @@ def build_patch_set(ds: Dataset, stage: str, cfg: PairConfig, split: str = "trai
                     part_of("negatives"), full["negative_scene",], full["kind",],
                     part_of("near"), anchor_pos=full["anchor_pos",],
                     positive_pos=full["positive_pos",], near_pos=full.get(("near_pos",)),
+                    positive_turn=full["positive_turn",],
                     pair_scan=full["pair_scan",], room=part_of("room"),
                     room_pos=full.get(("room_pos",)), room_scan=full.get(("room_scan",)))
 
@@ -228,6 +229,7 @@ def _pieces(rec: dict, si: int, kinds: list[str], scan_ids: dict[tuple[int, int]
         out.append((("kind",), np.full(n, kind, np.uint8)))
         out.append((("anchor_pos",), where["anchor"]))
         out.append((("positive_pos",), where["positive"]))
+        out.append((("positive_turn",), where["turn"]))
         if "near" in where:
             out.append((("near_pos",), where["near"]))
         scan = scan_ids.setdefault((si, j), len(scan_ids))

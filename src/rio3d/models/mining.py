@@ -29,7 +29,7 @@ from rio3d.dataset.ply import LabelledMesh
 from rio3d.dataset.records import Rescan
 from rio3d.dataset.root import Dataset
 from rio3d.errors import UsageError
-from rio3d.geometry.rotations import axis_angle_matrix, rotation_z
+from rio3d.geometry.rotations import axis_angle_matrix, rotation_z, yaw_rad
 from rio3d.geometry.transforms import apply_transform
 from rio3d.models.networks import VOXEL_OF_SCALE
 from rio3d.models.patchset import kind_name, quantize
@@ -211,13 +211,17 @@ def _random_rotations(rng: np.random.Generator, n: int, cfg: PairConfig) -> np.n
     return out
 
 
-def _places(anchors: np.ndarray, positives: np.ndarray, near: np.ndarray | None
-            ) -> dict[str, np.ndarray]:
+def _places(anchors: np.ndarray, positives: np.ndarray, near: np.ndarray | None,
+            turns: np.ndarray) -> dict[str, np.ndarray]:
     """Where a scan's pairs were sampled: ``anchor`` (in the anchor's scan), ``positive``
     and ``near`` (in the positive's scan), ``(N, 3)`` float32 metres (``near`` absent
-    without near negatives); the lattice snap of :func:`_patches` is not applied."""
+    without near negatives); the lattice snap of :func:`_patches` is not applied. And
+    ``turn`` ``(N,)`` float32 radians: the turn about the vertical that carries each
+    anchor's surroundings onto its positive's patch (and its near negative's), as
+    ``TrainConfig.pair_turns`` reads it."""
     out = {"anchor": np.asarray(anchors, np.float32).reshape(-1, 3),
-           "positive": np.asarray(positives, np.float32).reshape(-1, 3)}
+           "positive": np.asarray(positives, np.float32).reshape(-1, 3),
+           "turn": np.asarray(turns, np.float32).reshape(-1)}
     if near is not None:
         out["near"] = np.asarray(near, np.float32).reshape(-1, 3)
     return out
@@ -269,13 +273,15 @@ def static_pairs(scan, cfg: PairConfig, rng: np.random.Generator
     anchors = _patches({v: vols["a", v] for v in _voxels(cfg)}, cfg, kp)
     # the positive is seen turned: the network must not care about the yaw
     R = _random_rotations(rng, len(kp), cfg)
+    # a patch sampled along axes turned by R shows its surroundings turned by R's inverse
+    turns = np.array([-yaw_rad(r) for r in R])
     vb_all = {v: vols["b", v] for v in _voxels(cfg)}
     positives = _patches(vb_all, cfg, ref, R)
     if not cfg.near_negatives:
-        return anchors, positives, None, _places(kp, ref, None)
+        return anchors, positives, None, _places(kp, ref, None, turns)
     near = near_points(uniform_keypoints(scan.mesh.vertices.astype(np.float64), 0.05), ref,
                        rng)
-    return anchors, positives, _patches(vb_all, cfg, near, R), _places(kp, ref, near)
+    return anchors, positives, _patches(vb_all, cfg, near, R), _places(kp, ref, near, turns)
 
 
 def _moved_objects(labels: LabelledMesh, rescan: Rescan, min_points: int):
@@ -310,9 +316,11 @@ def moved_object_pairs(v0: TSDFVolume, r0: np.ndarray, v1: TSDFVolume, r1: np.nd
         rescan: its rigid entries (those without a transform are skipped).
 
     Returns:
-        ``(anchors (N, 3) in the reference, positives (N, 3) in the rescan)``.
+        ``(anchors (N, 3) in the reference, positives (N, 3) in the rescan, turns (N,))``:
+        per pair, its object's turn about the vertical by the ground truth (radians,
+        :func:`~rio3d.geometry.rotations.yaw_rad`).
     """
-    A, B = [], []
+    A, B, T = [], [], []
     for e, pts in _moved_objects(labels, rescan, min_points):
         kp = object_keypoints(v0, r0, pts, harris)[:per_object]
         carried = apply_transform(e.transform, kp)
@@ -322,9 +330,14 @@ def moved_object_pairs(v0: TSDFVolume, r0: np.ndarray, v1: TSDFVolume, r1: np.nd
             kp, ref = kp[ok], ref[ok]
         A.append(kp)
         B.append(ref)
+        T.append(np.full(len(kp), yaw_rad(e.transform[:3, :3])))
+    return _joined(A, B, T)
+
+
+def _joined(A: list, B: list, T: list) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     if not A:
-        return np.zeros((0, 3)), np.zeros((0, 3))
-    return np.concatenate(A), np.concatenate(B)
+        return np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0)
+    return np.concatenate(A), np.concatenate(B), np.concatenate(T)
 
 
 def uniform_object_pairs(labels: LabelledMesh, rescan: Rescan, target_keypoints: np.ndarray,
@@ -341,15 +354,16 @@ def uniform_object_pairs(labels: LabelledMesh, rescan: Rescan, target_keypoints:
     skipped.
 
     Returns:
-        ``(anchors (N, 3) in the reference, positives (N, 3) in the rescan)``.
+        ``(anchors (N, 3) in the reference, positives (N, 3) in the rescan, turns (N,))``,
+        the turns as :func:`moved_object_pairs` gives them.
     """
     from scipy.spatial import cKDTree
 
     target = np.asarray(target_keypoints, np.float64).reshape(-1, 3)
     if len(target) == 0:
-        return np.zeros((0, 3)), np.zeros((0, 3))
+        return _joined([], [], [])
     tree = cKDTree(target)
-    A, B = [], []
+    A, B, T = [], [], []
     for e, pts in _moved_objects(labels, rescan, min_points):
         kp = uniform_keypoints(pts.astype(np.float64), spacing)
         if len(kp) > per_object:
@@ -358,9 +372,8 @@ def uniform_object_pairs(labels: LabelledMesh, rescan: Rescan, target_keypoints:
         ok = d <= radius
         A.append(kp[ok])
         B.append(target[j[ok]])
-    if not A:
-        return np.zeros((0, 3)), np.zeros((0, 3))
-    return np.concatenate(A), np.concatenate(B)
+        T.append(np.full(int(ok.sum()), yaw_rad(e.transform[:3, :3])))
+    return _joined(A, B, T)
 
 
 def dynamic_pairs(ds: Dataset, scene, rescan, cfg: PairConfig, geoms: dict,
@@ -384,16 +397,16 @@ def dynamic_pairs(ds: Dataset, scene, rescan, cfg: PairConfig, geoms: dict,
         return grids[spacing]
 
     if cfg.dynamic_keypoints == "uniform":
-        kp, ref = uniform_object_pairs(labels, rescan, grid(cfg.uniform_spacing[1]),
-                                       cfg.dynamic_per_object, cfg.refine_radius, rng,
-                                       cfg.uniform_spacing[0])
+        kp, ref, turns = uniform_object_pairs(labels, rescan, grid(cfg.uniform_spacing[1]),
+                                              cfg.dynamic_per_object, cfg.refine_radius,
+                                              rng, cfg.uniform_spacing[0])
     else:
         v0, v1 = G0.volume(cfg.keypoint_voxel), G1.volume(cfg.keypoint_voxel)
         r0 = harris_response(v0, cfg.harris)
         r1 = harris_response(v1, cfg.harris)
-        kp, ref = moved_object_pairs(v0, r0, v1, r1, labels, rescan, cfg.harris,
-                                     cfg.dynamic_per_object, cfg.refine_radius,
-                                     max_shift=cfg.refine_radius)
+        kp, ref, turns = moved_object_pairs(v0, r0, v1, r1, labels, rescan, cfg.harris,
+                                            cfg.dynamic_per_object, cfg.refine_radius,
+                                            max_shift=cfg.refine_radius)
     if len(kp) == 0:
         return None
     v1s = _volumes_of(G1, cfg)
@@ -403,7 +416,7 @@ def dynamic_pairs(ds: Dataset, scene, rescan, cfg: PairConfig, geoms: dict,
         near = _patches(v1s, cfg, near_at)
     anchors = object_patches(G0, labels, kp, cfg) if cfg.anchor_context == "object" else \
         _patches(_volumes_of(G0, cfg), cfg, kp)
-    return anchors, _patches(v1s, cfg, ref), near, _places(kp, ref, near_at)
+    return anchors, _patches(v1s, cfg, ref), near, _places(kp, ref, near_at, turns)
 
 
 def room_patches(ds: Dataset, scan_id: str, cfg: PairConfig, rng: np.random.Generator,

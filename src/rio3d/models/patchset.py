@@ -23,7 +23,10 @@ class PatchSet:
 
     Where the patches were sampled (None in sets made without it): ``anchor_pos`` in the
     anchor's scan, ``positive_pos`` and ``near_pos`` in the positive's scan (``(N, 3)``
-    metres), ``pair_scan`` the positive's scan as a number within the set; and the room
+    metres), ``positive_turn`` ``(N,)`` the turn about the vertical (radians) that carries
+    each anchor's surroundings onto its positive's patch and its near negative's (a
+    dynamic pair's ground-truth turn; a static pair's sampling turn, negated), ``pair_scan``
+    the positive's scan as a number within the set; and the room
     pool of the dynamic stage, ``room[kind]`` ``(M, R, R, R)`` patches of the rescans at
     ``room_pos`` ``(M, 3)`` in their scan ``room_scan`` ``(M,)`` (empty where none)."""
 
@@ -39,6 +42,7 @@ class PatchSet:
     anchor_pos: np.ndarray | None = None
     positive_pos: np.ndarray | None = None
     near_pos: np.ndarray | None = None
+    positive_turn: np.ndarray | None = None
     pair_scan: np.ndarray | None = None
     room: dict[str, np.ndarray] = field(default_factory=dict)
     room_pos: np.ndarray | None = None

@@ -24,7 +24,7 @@ from rio3d.models.checkpoint import load_checkpoint, load_state
 from rio3d.models.mining import PairConfig
 from rio3d.models.networks import NetConfig, build_network
 from rio3d.models.patchset import PatchSet, dequantize, kind_name
-from rio3d.utils.config import config_to_dict
+from rio3d.utils.config import check_choice, config_to_dict
 from rio3d.utils.device import resolve_device
 from rio3d.utils.io import atomic_open, write_json_atomic
 
@@ -67,6 +67,15 @@ class TrainConfig:
         pairs: how training pairs are made.
         train_encoders: in the dynamic stage, train the single-scale encoders too (the
             paper freezes them there, and so does the default).
+        pair_turns: how the turn about the vertical between a pair's two patches is
+            left: ``any`` (the default: as sampled, a dynamic pair's ground-truth turn and a
+            static pair's random one, then every patch of a triplet turned by its own random
+            quarter turns, so the network learns to ignore the turn) or ``quarter`` (each
+            positive and its near negative turned by the quarter turns that leave at most
+            45 degrees of the pair's turn, :func:`aligning_quarters`, then the triplet's
+            anchor, positive and near negative turned by one shared random quarter turn:
+            the turns re-localization's learned turns leave, ``--learned-turns 4``, are all
+            the network must ignore).
         device: where the network trains: ``cpu`` (default), ``cuda`` or ``auto``
             (:mod:`rio3d.utils.device`); the patches are made on the CPU either way, and
             the checkpoints are written with CPU tensors, so they load anywhere.
@@ -97,6 +106,7 @@ class TrainConfig:
     pairs: PairConfig = field(default_factory=PairConfig)
     device: str = "cpu"
     train_encoders: bool = False
+    pair_turns: str = "any"
 
     def identity(self) -> dict:
         """The settings that must match for a run to resume (the schedule's length, the
@@ -104,6 +114,8 @@ class TrainConfig:
         d = config_to_dict(self)
         for k in ("epochs", "threads", "out", "cache", "workers"):
             del d[k]
+        if d.get("pair_turns") == "any":  # the former runs' identity, which had no turns
+            del d["pair_turns"]
         return d
 
 
@@ -148,6 +160,18 @@ def quarter_turns(x: torch.Tensor, k: torch.Tensor) -> torch.Tensor:
         if sel.any():
             out[sel] = torch.rot90(x[sel], q, dims=(2, 3))
     return out
+
+
+PAIR_TURNS = ("any", "quarter")
+"""The modes of :attr:`TrainConfig.pair_turns`."""
+
+
+def aligning_quarters(turns: np.ndarray) -> np.ndarray:
+    """The quarter turns ``k`` (0 to 3, for :func:`quarter_turns`) that bring a patch whose
+    surroundings are turned by ``turns`` (radians about the vertical) nearest to unturned:
+    what is left, ``turns + k * pi / 2``, lies within 45 degrees of zero."""
+    t = np.asarray(turns, np.float64)
+    return (-np.rint(t / (np.pi / 2))).astype(np.int64) % 4
 
 
 def _forward(net: torch.nn.Module, patches: torch.Tensor) -> torch.Tensor:
@@ -241,7 +265,12 @@ class TripletSampler:
 
     def __init__(self, data: PatchSet, indices: np.ndarray, rng: np.random.Generator,
                  kinds: list[str], near_share: float = 0.0, room_groups: int = 0,
-                 room_pool: int = 0) -> None:
+                 room_pool: int = 0, pair_turns: str = "any") -> None:
+        check_choice("TripletSampler", "pair_turns", pair_turns, PAIR_TURNS)
+        if pair_turns == "quarter" and data.positive_turn is None:
+            raise RioError("the training patches hold no turns of their pairs (made by an "
+                           "older rio3d); use --pair-turns any")
+        self.pair_turns = pair_turns
         self.data = data
         self.idx = indices
         self.rng = rng
@@ -327,8 +356,18 @@ class TripletSampler:
                 tn[torch.from_numpy(near)] = stack(d.near, i[near])
         scene_a = d.anchor_scene[i]
         scenes = (scene_a, np.where(near, scene_a, d.negative_scene[neg]), near)
+        aligned = self.pair_turns == "quarter"
+        if aligned:  # the positive (and the near negative, of its scan) within 45 degrees
+            q = torch.from_numpy(aligning_quarters(d.positive_turn[i]))
+            tp = quarter_turns(tp, q)
+            if near.any():
+                sel = torch.from_numpy(near)
+                tn[sel] = quarter_turns(tn[sel], q[sel])
         if augment:
             ks = [torch.from_numpy(self.rng.integers(0, 4, n)) for _ in range(3)]
+            if aligned:  # one turn for the pair (and its near negative)
+                ks[1] = ks[0]
+                ks[2] = torch.where(torch.from_numpy(near), ks[0], ks[2])
             ta, tp, tn = (quarter_turns(t, k) for t, k in zip((ta, tp, tn), ks, strict=True))
         return ta, tp, tn, scenes
 
@@ -398,6 +437,7 @@ def train(cfg: TrainConfig, progress: bool = True, data: PatchSet | None = None)
         raise RioError(f"--mined-share must lie from 0 to 1, not {cfg.mined_share}")
     if not 0.0 <= cfg.room_share <= 1.0:
         raise RioError(f"--room-share must lie from 0 to 1, not {cfg.room_share}")
+    check_choice("training", "pair_turns", cfg.pair_turns, PAIR_TURNS)
     if cfg.room_share > 0 and (cfg.room_groups < 1 or cfg.room_pool < 1):
         raise RioError("room mining needs room_groups and room_pool of 1 or more")
     out = Path(cfg.out)
@@ -445,8 +485,8 @@ def train(cfg: TrainConfig, progress: bool = True, data: PatchSet | None = None)
     n_val = max(1, int(len(data) * cfg.validation_share)) if len(data) > 10 else 0
     val_idx, train_idx = order[:n_val], order[n_val:]
     val_rng = np.random.default_rng(np.random.SeedSequence([cfg.seed, 2]))
-    val_batches = [TripletSampler(data, val_idx, val_rng, kinds, cfg.near_share
-                                  ).batch(cfg.batch_size, False)
+    val_batches = [TripletSampler(data, val_idx, val_rng, kinds, cfg.near_share,
+                                  pair_turns=cfg.pair_turns).batch(cfg.batch_size, False)
                    for _ in range(4)] if n_val else []
     room_on = cfg.room_share > 0
     for epoch in range(start, cfg.epochs):
@@ -455,7 +495,7 @@ def train(cfg: TrainConfig, progress: bool = True, data: PatchSet | None = None)
                                  np.random.default_rng(np.random.SeedSequence([cfg.seed, 3,
                                                                                epoch])), kinds,
                                  cfg.near_share, cfg.room_groups if room_on else 0,
-                                 cfg.room_pool if room_on else 0)
+                                 cfg.room_pool if room_on else 0, cfg.pair_turns)
         mine_rng = np.random.default_rng(np.random.SeedSequence([cfg.seed, 4, epoch]))
         torch.manual_seed(cfg.seed * 1000 + epoch)
         net.train()
@@ -510,7 +550,8 @@ def train(cfg: TrainConfig, progress: bool = True, data: PatchSet | None = None)
                            "train_encoders": cfg.train_encoders,
                            "near_share": cfg.near_share, "mined_share": cfg.mined_share,
                            "room_share": cfg.room_share,
-                           "room_semi_hard": cfg.room_semi_hard}})
+                           "room_semi_hard": cfg.room_semi_hard,
+                           "pair_turns": cfg.pair_turns}})
     return model
 
 
