@@ -70,14 +70,14 @@ def main() -> None:
     ds = Dataset(args.root)
     records = json.loads(path.read_text())
     rows = []
-    cloud: dict[str, tuple] = {}  # the last rescan's cloud only (records come by pair)
+    last = None  # (rescan, cloud, normals, tree) of the last rescan (records come by pair)
     for r in records:
         if r["correct_20"] or not (args.all or r.get("scored_right_20")):
             continue
-        if r["rescan"] not in cloud:
+        if last is None or last[0] != r["rescan"]:
             pts, nrm = SceneGeometry.from_scan(ds.scan(r["rescan"])).cloud()
-            cloud = {r["rescan"]: (pts, nrm, NearestTree(pts))}
-        pts, nrm, tree = cloud[r["rescan"]]
+            last = (r["rescan"], pts, nrm, NearestTree(pts))
+        _, pts, nrm, tree = last
         obj = uniform_keypoints(ds.scan(r["reference"]).instance_points(r["instance"]),
                                 CFG.geometry.cloud_voxel)
         T = instance_pose_in_rescan(ds.rescan(r["rescan"]), r["instance"])

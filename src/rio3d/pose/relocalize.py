@@ -331,7 +331,7 @@ class Relocalizer:
         weights: list[np.ndarray] = []
         target_features = self._target_features(target, rows)
         unturned: list[np.ndarray] = []
-        every: list[tuple[tuple[np.ndarray, ...], float]] = []  # views and offset, evidence
+        every: list[tuple[tuple[np.ndarray, ...], float]] = []  # views, offset: "nearest"
         wants_evidence = self._wants_pose_features() or self.cfg.verify.feature_weight > 0
         for d, tf in zip(self.descriptors, target_features, strict=True):
             learned = has_turned_views(d)
@@ -367,8 +367,8 @@ class Relocalizer:
                 out.append((kp[si], target.keypoints[ti]))
         evidence = None
         if wants_evidence:
-            seen = tuple(zip(*every, strict=True))  # (each descriptor's views, offsets)
-            near = () if self.cfg.verify.feature_views == "unturned" else seen
+            near = tuple(zip(*every, strict=True)) \
+                if self.cfg.verify.feature_views == "nearest" else ()
             evidence = FeatureEvidence(kp, tuple(unturned), target.keypoints if rows is None
                                        else target.keypoints[rows], target_features, *near)
         return kp, out, evidence, weights
