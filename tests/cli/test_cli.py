@@ -165,6 +165,14 @@ def test_pipeline_option_defaults_are_the_pipelines():
     args = parser.parse_args(["benchmark", "root", "--out", "o", "--match-spread", "0.1",
                               "--paper-pose"])
     assert _reloc_config(args).match_spread == 0.0
+    args = parser.parse_args(["benchmark", "root", "--out", "o"])
+    assert _reloc_config(args).match_hubs == 0.0
+    args = parser.parse_args(["relocalize", "root", "--reference", "a", "--rescan", "b",
+                              "--out", "o", "--match-hubs", "1"])
+    assert _reloc_config(args).match_hubs == 1.0
+    args = parser.parse_args(["benchmark", "root", "--out", "o", "--match-hubs", "1",
+                              "--paper-pose"])
+    assert _reloc_config(args).match_hubs == 0.0
     args = parser.parse_args(["benchmark", "root", "--out", "o", "--fpfh-voxel", "0.05"])
     assert _reloc_config(args).fpfh_voxel == 0.05
     from rio3d.pose.methods import method_components

@@ -380,6 +380,39 @@ def test_learned_turns_match_each_turn_on_its_own(tmp_path):
     assert (kept[1][1], kept[1][2]) == (0, 4 * len(kp))
 
 
+def test_hub_penalised_sets_follow_the_plain_ones():
+    """With match_hubs, every view's features are matched twice: the plain sets first, as
+    without it, then each view again with the hub penalty, as sets of their own; the pose
+    stage runs on all of them; a negative weight is refused."""
+    from rio3d.pose.matching import gated_matches
+
+    learned, obj, ref = random_rio60_and_a_box_on_a_floor()
+    res = SceneGeometry(apply_transform(make_transform(rotation_z(1.6), [0.2, 0.0, 0.0]),
+                                        ref.vertices))
+    plain_cfg = RelocalizerConfig(learned_turns=2)
+    plain_cfg.match_color.angle = None
+    hub_cfg = RelocalizerConfig(learned_turns=2, match_hubs=1.0, match_color=plain_cfg.match_color)
+    plain, hubbed = Relocalizer(learned, plain_cfg), Relocalizer(learned, hub_cfg)
+    idx = plain.index_target(res)
+    kp, sets = plain.correspondences(ref, obj, idx)
+    _, both = hubbed.correspondences(ref, obj, idx)
+    assert len(sets) == 2 and len(both) == 4
+    for a, b in zip(sets, both[:2], strict=True):
+        np.testing.assert_array_equal(a[1], b[1])
+    # the third set is the unturned view matched with the penalty
+    feats = plain._views(learned, ref, kp, None)[0]
+    si, ti, _ = gated_matches(feats, idx.features, hub_cfg.k, hub_cfg.k, idx.keypoints, None,
+                              None, hub=1.0)
+    np.testing.assert_array_equal(both[2][0], kp[si])
+    np.testing.assert_array_equal(both[2][1], idx.keypoints[ti])
+    pose = hubbed.estimate_pose(ref, obj, both, res)
+    assert pose.matches == sum(len(a) for a, _ in both)
+    fpfh = Relocalizer(make_descriptor("fpfh"), hub_cfg)
+    assert len(fpfh.correspondences(ref, obj, fpfh.index_target(res))[1]) == 2
+    with pytest.raises(UsageError, match="match_hubs"):
+        RelocalizerConfig(match_hubs=-1.0)
+
+
 def test_aligned_turns_describe_the_object_on_the_turned_reference():
     """With the target's ``aligned`` reference (the room's turn less its quarter turns), every
     turn of a learned descriptor is described there, at the object keypoints turned alike,

@@ -30,6 +30,7 @@ def _reloc_config(args: argparse.Namespace):
     cfg.k = args.k
     cfg.mutual = args.mutual
     cfg.match_spread = args.match_spread
+    cfg.match_hubs = args.match_hubs
     cfg.ransac.dof = 4 if args.hypotheses == "gravity" else 6
     cfg.ransac.min_iterations = args.ransac_min_hypotheses
     cfg.ransac.local_refits = args.ransac_refits
@@ -80,7 +81,7 @@ def _reloc_config(args: argparse.Namespace):
         cfg.verify.each_set = cfg.pooled_inliers = False
         cfg.match_weights, cfg.ransac.distinct_radius = "off", 0.0
         cfg.ransac.min_iterations = cfg.ransac.local_refits = 0
-        cfg.match_spread = 0.0
+        cfg.match_spread = cfg.match_hubs = 0.0
     cfg.validate()
     from rio3d.pose.ranker import load_ranker
 
@@ -240,6 +241,7 @@ class _DEFAULT:
     match_color_neighbours = 20
     match_color_radius = 0.03
     match_spread = 0.0
+    match_hubs = 0.0
     changes = "mask"
     learned_evaluation = "auto"
     learned_precision = "fp32"
@@ -507,6 +509,10 @@ def _add_pipeline_options(p: argparse.ArgumentParser) -> None:
                         "first --k that lie at least M metres apart in the rescan, so that "
                         "its matches name --k places, not one place --k times (default "
                         f"{_DEFAULT.match_spread:g}: off, the --k nearest)")
+    p.add_argument("--match-hubs", type=non_negative_float, default=_DEFAULT.match_hubs,
+                   metavar="L", help="also match each set of features as a set of its own "
+                   "ranked by squared distance less L times the rescan feature's mean to its "
+                   f"10 nearest object features (CSLS) (default {_DEFAULT.match_hubs:g}: off)")
     p.add_argument("--seed", type=int, default=0, help="RANSAC seed (default 0)")
     add_weights_option(p)
     add_device_option(p)

@@ -60,6 +60,15 @@ class RelocalizerConfig:
             used 3, and 5 finds more of the objects' true partners on the development
             sets for every descriptor: docs/benchmarks.md).
         mutual: keep only mutual nearest neighbours.
+        match_hubs: > 0 also matches every set of an object's features a second time,
+            ranking each object keypoint's neighbours by their squared descriptor distance
+            less this many times the rescan feature's hub score (its mean squared distance
+            to its 10 nearest among the set's features: small where one rescan feature lies
+            near many of the object's; the hub penalty of CSLS, whose own weight is 0.5,
+            :func:`~rio3d.pose.matching.match_features`), as a set of its own with its own
+            RANSAC. A learned descriptor maps some rescan places near whole objects, which
+            then take every nearest-neighbour match; the second set keeps their partners.
+            0: one set (the default).
         match_spread: > 0 keeps, of each object keypoint's descriptor neighbours (the
             ``match_color.neighbours`` nearest, after the colour gate), the first ``k``
             that lie at least this far apart in the rescan (metres), so that its matches
@@ -171,6 +180,7 @@ class RelocalizerConfig:
     keypoints: KeypointConfig = field(default_factory=KeypointConfig)
     k: int = 5
     mutual: bool = False
+    match_hubs: float = 0.0
     match_spread: float = 0.0
     ransac: RansacConfig = field(default_factory=lambda: RansacConfig(dof=4))
     candidates: int = 10
@@ -220,8 +230,9 @@ class RelocalizerConfig:
         if self.match_weights != "off" and self.pooled_inliers:
             raise UsageError("RelocalizerConfig.match_weights needs pooled_inliers off")
         check_voxel("RelocalizerConfig.fpfh_voxel", self.fpfh_voxel)
-        if not self.match_spread >= 0:
-            raise UsageError("RelocalizerConfig.match_spread must not be negative (0: off)")
+        if not (self.match_spread >= 0 and self.match_hubs >= 0):
+            raise UsageError("RelocalizerConfig.match_spread and .match_hubs must not be "
+                             "negative (0: off)")
         if self.k < 1 or self.candidates < 1:
             raise UsageError("RelocalizerConfig.k and .candidates must be at least 1")
         if self.ransac.candidates not in (1, self.candidates):

@@ -52,8 +52,28 @@ def pairwise_sq_distances(a: np.ndarray, b: np.ndarray, b_sq: np.ndarray | None 
     return np.maximum(d, 0.0, out=d)
 
 
+HUB_NEIGHBOURS = 10
+"""How many of the source features nearest a target feature its hub score averages
+(:func:`hub_scores`; CSLS's neighbourhood, Conneau et al. 2018)."""
+
+
+def hub_scores(source: np.ndarray, target: np.ndarray, target_sq: np.ndarray | None = None,
+               neighbours: int = HUB_NEIGHBOURS, chunk: int = 1024) -> torch.Tensor:
+    """Per target feature, the mean squared distance to its ``neighbours`` nearest source
+    features ``(M,)``: small for a hub, a target feature near many of the source's (a flat
+    wall's, or whatever the descriptor maps near everything), which nearest-neighbour
+    matching gives to many source features at once."""
+    target_sq = squared_norms(target) if target_sq is None else target_sq
+    best = None
+    for s in range(0, len(source), chunk):
+        d = torch.from_numpy(pairwise_sq_distances(source[s:s + chunk], target, target_sq))
+        part = d if best is None else torch.cat([best, d])
+        best = torch.topk(part, min(neighbours, len(part)), dim=0, largest=False).values
+    return best.mean(0)
+
+
 def match_features(source: np.ndarray, target: np.ndarray, k: int = 1, mutual: bool = False,
-                   chunk: int = 1024, target_sq: np.ndarray | None = None
+                   chunk: int = 1024, target_sq: np.ndarray | None = None, hub: float = 0.0
                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Each source feature's ``k`` nearest target features.
 
@@ -64,10 +84,15 @@ def match_features(source: np.ndarray, target: np.ndarray, k: int = 1, mutual: b
         chunk: source rows per distance matrix.
         target_sq: :func:`squared_norms` of ``target`` (computed here where None, once
             for all the chunks).
+        hub: > 0 ranks the targets by their squared distance less ``hub`` times their
+            :func:`hub_scores` against ``source`` (the hub penalty of cross-domain
+            similarity local scaling, CSLS, in squared distances: ``0.5`` is CSLS itself
+            for unit features), so that a target near many source features gives way to
+            one near few; the distances returned are still the plain ones. 0: the nearest.
 
     Returns:
         ``(source index, target index, distance)`` arrays of the matches, sorted by source
-        index then by distance.
+        index then by rank.
     """
     n, m = len(source), len(target)
     if n == 0 or m == 0:
@@ -78,10 +103,15 @@ def match_features(source: np.ndarray, target: np.ndarray, k: int = 1, mutual: b
     best_src_of_tgt = np.full(m, -1, np.int64)
     best_d_of_tgt = np.full(m, np.inf, np.float32)
     target_sq = squared_norms(target) if target_sq is None else target_sq
+    penalty = hub * hub_scores(source, target, target_sq, chunk=chunk) if hub > 0 else None
     for s in range(0, n, chunk):
         d = torch.from_numpy(pairwise_sq_distances(source[s:s + chunk], target, target_sq))
         # torch's top-k is an order of magnitude faster than numpy's argpartition here
-        dd, nn = torch.topk(d, k, dim=1, largest=False, sorted=True)
+        if penalty is None:
+            dd, nn = torch.topk(d, k, dim=1, largest=False, sorted=True)
+        else:
+            nn = torch.topk(d - penalty[None], k, dim=1, largest=False, sorted=True).indices
+            dd = torch.gather(d, 1, nn)
         src_idx.append(np.repeat(np.arange(s, s + len(d)), k))
         tgt_idx.append(nn.numpy().ravel().astype(np.int64))
         dist.append(np.sqrt(dd.numpy().ravel()))
@@ -193,7 +223,7 @@ def gated_matches(features: np.ndarray, target_features: np.ndarray, k: int, kep
                   positions: np.ndarray, rows: np.ndarray | None,
                   colors: tuple[np.ndarray, np.ndarray, float, float] | None,
                   spread: float = 0.0, mutual: bool = False, weigh: bool = False,
-                  target_sq: np.ndarray | None = None
+                  target_sq: np.ndarray | None = None, hub: float = 0.0
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
     """One set of features' matches as the re-localizer takes them: ``(source index,
     target index, weights or None)``.
@@ -206,8 +236,10 @@ def gated_matches(features: np.ndarray, target_features: np.ndarray, k: int, kep
     targets' points; :func:`spread_per_source`); with ``weigh``, each kept match's
     :func:`match_weights` against the farthest of its source's ``k`` neighbours.
     ``target_sq``: :func:`squared_norms` of ``target_features``, where the caller matches
-    several sets to them."""
-    si, ti, di = match_features(features, target_features, k, mutual, target_sq=target_sq)
+    several sets to them. ``hub``: the neighbours ranked with the hub penalty
+    (:func:`match_features`)."""
+    si, ti, di = match_features(features, target_features, k, mutual, target_sq=target_sq,
+                                hub=hub)
     scale = source_scale(si, di, len(features)) if weigh else None
     if rows is not None:
         ti = rows[ti]

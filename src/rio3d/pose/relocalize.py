@@ -68,9 +68,8 @@ class ObjectPose:
     """The putative matches RANSAC saw: ``(object keypoints, rescan keypoints)``, each
     ``(matches, 3)``, row for row; for diagnostics (see :mod:`rio3d.benchmark.diagnostics`)."""
     scored: np.ndarray | None = field(default=None, repr=False)
-    """The poses the verifier chose among, ``(K, 4, 4)``: refined by ICP (and, with
-    ``VerifyConfig.keep_coarse``, the hypotheses before it); for diagnostics (whether a right
-    pose was among them); None without hypotheses."""
+    """The poses the verifier chose among, ``(K, 4, 4)``: refined by ICP (with
+    ``VerifyConfig.keep_coarse``, also the hypotheses before it); None without any."""
     scored_features: np.ndarray | None = field(default=None, repr=False)
     """With ``VerifyConfig.record`` or a ranker, the ranker's inputs for each of ``scored``
     ``(K, len(rio3d.pose.ranker.FEATURES))``; None otherwise (and with the search)."""
@@ -356,12 +355,13 @@ class Relocalizer:
                 views += pooled_views(of_part, self.cfg.learned_pool)
             with self.timer("matching"):
                 tf_sq = squared_norms(tf)  # (once for every view)
-            for feats in views:
+            hub = self.cfg.match_hubs  # with it, each view's hub-penalised set after all
+            for feats, h in [(f, 0.0) for f in views] + [(f, hub) for f in views if hub > 0]:
                 with self.timer("matching"):
                     si, ti, w = gated_matches(feats, tf, k, self.cfg.k, target.keypoints, rows,
                                               (kc, tc, mc.angle, mc.ratio) if gated else None,
                                               spread, self.cfg.mutual,
-                                              self.cfg.match_weights != "off", tf_sq)
+                                              self.cfg.match_weights != "off", tf_sq, h)
                 if w is not None:
                     weights.append(w)
                 out.append((kp[si], target.keypoints[ti]))
