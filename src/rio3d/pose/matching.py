@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Literal
 
@@ -94,38 +95,58 @@ def match_features(source: np.ndarray, target: np.ndarray, k: int = 1, mutual: b
         ``(source index, target index, distance)`` arrays of the matches, sorted by source
         index then by rank.
     """
+    return neighbour_sets(source, target, k, mutual, chunk, target_sq, (hub,))[0]
+
+
+def neighbour_sets(source: np.ndarray, target: np.ndarray, k: int = 1, mutual: bool = False,
+                   chunk: int = 1024, target_sq: np.ndarray | None = None,
+                   hubs: Sequence[float] = (0.0,)
+                   ) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """:func:`match_features` once for each of ``hubs``, from the same distances (computed
+    once, where the source fits one chunk): one ``(source index, target index, distance)``
+    per hub weight, in order."""
     n, m = len(source), len(target)
     if n == 0 or m == 0:
         e = np.zeros(0, np.int64)
-        return e, e, np.zeros(0, np.float32)
+        return [(e, e, np.zeros(0, np.float32)) for _ in hubs]
     k = min(k, m)
-    src_idx, tgt_idx, dist = [], [], []
+    found: list[tuple[list, list, list]] = [([], [], []) for _ in hubs]
     best_src_of_tgt = np.full(m, -1, np.int64)
     best_d_of_tgt = np.full(m, np.inf, np.float32)
     target_sq = squared_norms(target) if target_sq is None else target_sq
-    penalty = hub * hub_scores(source, target, target_sq, chunk=chunk) if hub > 0 else None
+    penalised = any(h > 0 for h in hubs)
+    scores = hub_scores(source, target, target_sq, chunk=chunk) \
+        if penalised and n > chunk else None
     for s in range(0, n, chunk):
         d = torch.from_numpy(pairwise_sq_distances(source[s:s + chunk], target, target_sq))
-        # torch's top-k is an order of magnitude faster than numpy's argpartition here
-        if penalty is None:
-            dd, nn = torch.topk(d, k, dim=1, largest=False, sorted=True)
-        else:
-            nn = torch.topk(d - penalty[None], k, dim=1, largest=False, sorted=True).indices
-            dd = torch.gather(d, 1, nn)
-        src_idx.append(np.repeat(np.arange(s, s + len(d)), k))
-        tgt_idx.append(nn.numpy().ravel().astype(np.int64))
-        dist.append(np.sqrt(dd.numpy().ravel()))
+        if penalised and scores is None:  # one chunk: the scores from its distances
+            scores = torch.topk(d, min(HUB_NEIGHBOURS, len(d)), dim=0,
+                                largest=False).values.mean(0)
+        for h, (src_idx, tgt_idx, dist) in zip(hubs, found, strict=True):
+            # torch's top-k is an order of magnitude faster than numpy's argpartition here
+            if h > 0:
+                nn = torch.topk(d - (h * scores)[None], k, dim=1, largest=False,
+                                sorted=True).indices
+                dd = torch.gather(d, 1, nn)
+            else:
+                dd, nn = torch.topk(d, k, dim=1, largest=False, sorted=True)
+            src_idx.append(np.repeat(np.arange(s, s + len(d)), k))
+            tgt_idx.append(nn.numpy().ravel().astype(np.int64))
+            dist.append(np.sqrt(dd.numpy().ravel()))
         if mutual:
             col_d, col_best = torch.min(d, dim=0)
             col_d, col_best = col_d.numpy(), col_best.numpy()
             better = col_d < best_d_of_tgt
             best_d_of_tgt[better] = col_d[better]
             best_src_of_tgt[better] = col_best[better] + s
-    si, ti, di = np.concatenate(src_idx), np.concatenate(tgt_idx), np.concatenate(dist)
-    if mutual:
-        keep = best_src_of_tgt[ti] == si
-        si, ti, di = si[keep], ti[keep], di[keep]
-    return si, ti, di.astype(np.float32)
+    out = []
+    for src_idx, tgt_idx, dist in found:
+        si, ti, di = np.concatenate(src_idx), np.concatenate(tgt_idx), np.concatenate(dist)
+        if mutual:
+            keep = best_src_of_tgt[ti] == si
+            si, ti, di = si[keep], ti[keep], di[keep]
+        out.append((si, ti, di.astype(np.float32)))
+    return out
 
 
 def first_per_source(source_index: np.ndarray, target_index: np.ndarray, k: int
@@ -238,18 +259,33 @@ def gated_matches(features: np.ndarray, target_features: np.ndarray, k: int, kep
     ``target_sq``: :func:`squared_norms` of ``target_features``, where the caller matches
     several sets to them. ``hub``: the neighbours ranked with the hub penalty
     (:func:`match_features`)."""
-    si, ti, di = match_features(features, target_features, k, mutual, target_sq=target_sq,
-                                hub=hub)
-    scale = source_scale(si, di, len(features)) if weigh else None
-    if rows is not None:
-        ti = rows[ti]
-    if colors is not None:
-        keep = colors_agree(colors[0][si], colors[1][ti], *colors[2:])
-        si, ti, di = si[keep], ti[keep], di[keep]
-    if colors is not None or spread > 0:
-        keep = spread_rows(si, ti, positions, kept, spread)
-        si, ti, di = si[keep], ti[keep], di[keep]
-    return si, ti, None if scale is None else match_weights(di, si, scale)
+    return gated_match_sets(features, target_features, k, kept, positions, rows, colors,
+                            spread, mutual, weigh, target_sq, (hub,))[0]
+
+
+def gated_match_sets(features: np.ndarray, target_features: np.ndarray, k: int, kept: int,
+                     positions: np.ndarray, rows: np.ndarray | None,
+                     colors: tuple[np.ndarray, np.ndarray, float, float] | None,
+                     spread: float = 0.0, mutual: bool = False, weigh: bool = False,
+                     target_sq: np.ndarray | None = None, hubs: Sequence[float] = (0.0,)
+                     ) -> list[tuple[np.ndarray, np.ndarray, np.ndarray | None]]:
+    """:func:`gated_matches` once for each of ``hubs``, from the same descriptor distances
+    (:func:`neighbour_sets`): one ``(source index, target index, weights or None)`` per hub
+    weight, in order."""
+    out = []
+    for si, ti, di in neighbour_sets(features, target_features, k, mutual,
+                                     target_sq=target_sq, hubs=hubs):
+        scale = source_scale(si, di, len(features)) if weigh else None
+        if rows is not None:
+            ti = rows[ti]
+        if colors is not None:
+            keep = colors_agree(colors[0][si], colors[1][ti], *colors[2:])
+            si, ti, di = si[keep], ti[keep], di[keep]
+        if colors is not None or spread > 0:
+            keep = spread_rows(si, ti, positions, kept, spread)
+            si, ti, di = si[keep], ti[keep], di[keep]
+        out.append((si, ti, None if scale is None else match_weights(di, si, scale)))
+    return out
 
 
 @dataclass

@@ -24,7 +24,7 @@ from rio3d.geometry.rotations import yaw_rad
 from rio3d.geometry.transforms import apply_transform, turn_about
 from rio3d.pose.changes import UNEXPLAINED, SceneChanges
 from rio3d.pose.config import RelocalizerConfig
-from rio3d.pose.matching import gated_matches, pooled_views, squared_norms
+from rio3d.pose.matching import gated_match_sets, pooled_views, squared_norms
 from rio3d.pose.ranker import (
     RANKER_COLOR_ANGLE,
     RANKER_COLOR_RATIO,
@@ -65,8 +65,7 @@ class ObjectPose:
     coarse_transform: np.ndarray | None = field(default=None, repr=False)
     """The pose before refinement (the chosen RANSAC hypothesis); None where not recorded."""
     correspondences: tuple[np.ndarray, np.ndarray] | None = field(default=None, repr=False)
-    """The putative matches RANSAC saw: ``(object keypoints, rescan keypoints)``, each
-    ``(matches, 3)``, row for row; for diagnostics (see :mod:`rio3d.benchmark.diagnostics`)."""
+    """The putative matches RANSAC saw, ``(object keypoints, rescan keypoints)`` row for row."""
     scored: np.ndarray | None = field(default=None, repr=False)
     """The poses the verifier chose among, ``(K, 4, 4)``: refined by ICP (with
     ``VerifyConfig.keep_coarse``, also the hypotheses before it); None without any."""
@@ -299,11 +298,10 @@ class Relocalizer:
     def correspondences(self, source: SceneGeometry, object_points: np.ndarray,
                         target: TargetIndex, instance: int = 0
                         ) -> tuple[np.ndarray, list[tuple[np.ndarray, np.ndarray]]]:
-        """The object's keypoints and, per descriptor, its putative matches into the target:
-        ``(keypoints, [(object points matched, rescan points matched), ...])``. With the
-        target's change masks, only rescan keypoints where ``instance`` may lie are
-        matched; with ``cfg.match_color`` (and colours in both scans), only those whose
-        colour agrees with the object keypoint's (:class:`MatchColorConfig`)."""
+        """The object's keypoints and, per set of matches (descriptor, view, hub penalty),
+        ``(object points matched, rescan points matched)``: only rescan keypoints where
+        ``instance`` may lie (the target's change masks) and of the object keypoint's
+        colour (``cfg.match_color``, :class:`MatchColorConfig`)."""
         return self.matches_and_evidence(source, object_points, target, instance)[:2]
 
     def matches_and_evidence(self, source: SceneGeometry, object_points: np.ndarray,
@@ -355,13 +353,15 @@ class Relocalizer:
                 views += pooled_views(of_part, self.cfg.learned_pool)
             with self.timer("matching"):
                 tf_sq = squared_norms(tf)  # (once for every view)
-            hub = self.cfg.match_hubs  # with it, each view's hub-penalised set after all
-            for feats, h in [(f, 0.0) for f in views] + [(f, hub) for f in views if hub > 0]:
+            hubs = (0.0, self.cfg.match_hubs) if self.cfg.match_hubs > 0 else (0.0,)
+            found = []  # per view, its plain set and (match_hubs) its hub-penalised one
+            for feats in views:
                 with self.timer("matching"):
-                    si, ti, w = gated_matches(feats, tf, k, self.cfg.k, target.keypoints, rows,
-                                              (kc, tc, mc.angle, mc.ratio) if gated else None,
-                                              spread, self.cfg.mutual,
-                                              self.cfg.match_weights != "off", tf_sq, h)
+                    found.append(gated_match_sets(
+                        feats, tf, k, self.cfg.k, target.keypoints, rows,
+                        (kc, tc, mc.angle, mc.ratio) if gated else None, spread,
+                        self.cfg.mutual, self.cfg.match_weights != "off", tf_sq, hubs))
+            for si, ti, w in (f[j] for j in range(len(hubs)) for f in found):  # plain first
                 if w is not None:
                     weights.append(w)
                 out.append((kp[si], target.keypoints[ti]))
