@@ -166,10 +166,10 @@ def test_pipeline_option_defaults_are_the_pipelines():
                               "--paper-pose"])
     assert _reloc_config(args).match_spread == 0.0
     args = parser.parse_args(["benchmark", "root", "--out", "o"])
-    assert _reloc_config(args).match_hubs == 0.0
-    args = parser.parse_args(["relocalize", "root", "--reference", "a", "--rescan", "b",
-                              "--out", "o", "--match-hubs", "1"])
     assert _reloc_config(args).match_hubs == 1.0
+    args = parser.parse_args(["relocalize", "root", "--reference", "a", "--rescan", "b",
+                              "--out", "o", "--match-hubs", "0"])
+    assert _reloc_config(args).match_hubs == 0.0
     args = parser.parse_args(["benchmark", "root", "--out", "o", "--match-hubs", "1",
                               "--paper-pose"])
     assert _reloc_config(args).match_hubs == 0.0

@@ -193,7 +193,7 @@ def test_a_moved_box_is_kept_off_its_unmoved_twin():
     res_pts, res_nrm = apply_transform(T_rescan, res_pts), res_nrm @ T_rescan[:3, :3].T
     G_ref = SceneGeometry(ref_pts, normals=ref_nrm)
     G_res = SceneGeometry(res_pts, normals=res_nrm)
-    reloc = Relocalizer(make_descriptor("fpfh"), RelocalizerConfig())
+    reloc = Relocalizer(make_descriptor("fpfh"), RelocalizerConfig(match_hubs=0.0))
     target = reloc.index_target(G_res)
     rpts, rnrm = G_res.cloud()
     changes = detect_changes(*G_ref.cloud(), _ids_of(G_ref.cloud()[0], ref_pts, ref_ids),
@@ -261,7 +261,7 @@ def test_only_the_keypoints_an_object_may_match_are_described():
     G_ref = SceneGeometry(ref_pts, normals=ref_nrm)
     G_res = SceneGeometry(res_pts, normals=res_nrm)
     timer = Timer()
-    reloc = Relocalizer(make_descriptor("shot"), RelocalizerConfig(), timer)
+    reloc = Relocalizer(make_descriptor("shot"), RelocalizerConfig(match_hubs=0.0), timer)
     kp = reloc.target_keypoints(G_res)
     rpts, rnrm = G_res.cloud()
     changes = detect_changes(*G_ref.cloud(), _ids_of(G_ref.cloud()[0], ref_pts, ref_ids),

@@ -65,7 +65,7 @@ def test_a_combination_of_descriptors_finds_the_pose(combine):
     the matches of both."""
     obj, ref, res, T1 = _box_turned_on_its_floor()
     reloc = Relocalizer(make_descriptors("fpfh+shot"),
-                        RelocalizerConfig(combine=combine,
+                        RelocalizerConfig(match_hubs=0.0, combine=combine,
                                           verify=VerifyConfig("free-space", refine_top=3)))
     idx = reloc.index_target(res)
     assert len(idx.all_features) == 2 and idx.all_features[1].shape[1] == 352
@@ -85,7 +85,8 @@ def test_matches_weighed_by_how_distinctive_they_are_find_the_pose(weigh, monkey
     from rio3d.pose.ransac import ransac_sets
 
     obj, ref, res, T1 = _box_turned_on_its_floor()
-    reloc = Relocalizer(make_descriptor("fpfh"), RelocalizerConfig(match_weights=weigh))
+    reloc = Relocalizer(make_descriptor("fpfh"),
+                        RelocalizerConfig(match_hubs=0.0, match_weights=weigh))
     idx = reloc.index_target(res)
     seen = []
     monkeypatch.setattr("rio3d.pose.relocalize.ransac_sets",
@@ -100,7 +101,7 @@ def test_matches_weighed_by_how_distinctive_they_are_find_the_pose(weigh, monkey
     assert np.linalg.norm(apply_transform(pose.transform, c) - apply_transform(T1, c)) < 0.05
     # a combination whose matches join one RANSAC joins their weights too
     both = Relocalizer(make_descriptors("fpfh+shot"),
-                       RelocalizerConfig(match_weights=weigh, combine="matches"))
+                       RelocalizerConfig(match_hubs=0.0, match_weights=weigh, combine="matches"))
     seen.clear()
     pose = both.localize(ref, obj, both.index_target(res), instance=2)
     (sets, args), = seen
@@ -240,8 +241,8 @@ def test_colour_gated_matching_keeps_partners_of_the_objects_colour(colored):
 
     cube, ref, res, T = _two_cubes(colored)
     plain = Relocalizer(make_descriptor("fpfh"),
-                        RelocalizerConfig(match_color=MatchColorConfig(angle=None)))
-    cfg = RelocalizerConfig(match_color=MatchColorConfig(angle=10))
+                        RelocalizerConfig(match_hubs=0.0, match_color=MatchColorConfig(angle=None)))
+    cfg = RelocalizerConfig(match_hubs=0.0, match_color=MatchColorConfig(angle=10))
     gated = Relocalizer(make_descriptor("fpfh"), cfg)
     on_red = cKDTree(apply_transform(T, cube))
     _, [(_, tgt_plain)] = plain.correspondences(ref, cube, plain.index_target(res))
@@ -341,7 +342,7 @@ def test_learned_turns_match_each_turn_on_its_own(tmp_path):
     learned, obj, ref = random_rio60_and_a_box_on_a_floor()
     res = SceneGeometry(apply_transform(make_transform(rotation_z(1.6), [0.2, 0.0, 0.0]),
                                         ref.vertices))
-    cfg = RelocalizerConfig(learned_turns=4)
+    cfg = RelocalizerConfig(match_hubs=0.0, learned_turns=4)
     cfg.match_color.angle = None
     turned = Relocalizer(learned, cfg)
     idx = turned.index_target(res)
@@ -349,7 +350,8 @@ def test_learned_turns_match_each_turn_on_its_own(tmp_path):
     assert len(sets) == 4
     # each turn's features are the turned patches' (not the unturned ones again)
     assert not np.array_equal(sets[0][1], sets[2][1])
-    plain = Relocalizer(learned, RelocalizerConfig(learned_turns=1, match_color=cfg.match_color))
+    plain = Relocalizer(learned, RelocalizerConfig(match_hubs=0.0, learned_turns=1,
+                                                   match_color=cfg.match_color))
     _, [(_, tgt0)] = plain.correspondences(ref, obj, idx)
     np.testing.assert_array_equal(sets[0][1], tgt0)  # the first is the unturned one
     # the pose stage runs on every set, and the diagnostics see every turn's matches
@@ -357,7 +359,8 @@ def test_learned_turns_match_each_turn_on_its_own(tmp_path):
     assert pose.matches == sum(len(a) for a, _ in sets)
     np.testing.assert_array_equal(pose.correspondences[1],
                                   np.concatenate([b for _, b in sets]))
-    half = Relocalizer(learned, RelocalizerConfig(learned_turns=2, match_color=cfg.match_color))
+    half = Relocalizer(learned, RelocalizerConfig(match_hubs=0.0, learned_turns=2,
+                                                  match_color=cfg.match_color))
     _, two = half.correspondences(ref, obj, idx)
     np.testing.assert_array_equal(two[1][1], sets[2][1])  # the half turn
     _, once = Relocalizer(make_descriptor("fpfh"), cfg).correspondences(
@@ -389,7 +392,7 @@ def test_hub_penalised_sets_follow_the_plain_ones():
     learned, obj, ref = random_rio60_and_a_box_on_a_floor()
     res = SceneGeometry(apply_transform(make_transform(rotation_z(1.6), [0.2, 0.0, 0.0]),
                                         ref.vertices))
-    plain_cfg = RelocalizerConfig(learned_turns=2)
+    plain_cfg = RelocalizerConfig(match_hubs=0.0, learned_turns=2)
     plain_cfg.match_color.angle = None
     hub_cfg = RelocalizerConfig(learned_turns=2, match_hubs=1.0, match_color=plain_cfg.match_color)
     plain, hubbed = Relocalizer(learned, plain_cfg), Relocalizer(learned, hub_cfg)
@@ -424,7 +427,7 @@ def test_aligned_turns_describe_the_object_on_the_turned_reference():
     angle = 0.35
     R = rotation_z(angle)
     res = ref.turned(angle)
-    cfg = RelocalizerConfig(learned_turns=4, k=1)
+    cfg = RelocalizerConfig(match_hubs=0.0, learned_turns=4, k=1)
     cfg.match_color.angle = None
     cfg.verify.feature_weight = 0.5  # (the evidence is kept)
     reloc = Relocalizer(learned, cfg)
@@ -461,7 +464,7 @@ def test_learned_context_describes_the_object_alone_or_both(turns):
                                         ref.vertices))
     found = {}
     for context in ("scene", "object", "both"):
-        cfg = RelocalizerConfig(learned_turns=turns, learned_context=context)
+        cfg = RelocalizerConfig(match_hubs=0.0, learned_turns=turns, learned_context=context)
         cfg.match_color.angle = None
         reloc = Relocalizer(learned, cfg)
         found[context] = reloc.correspondences(ref, obj, reloc.index_target(res))[1]
@@ -471,7 +474,7 @@ def test_learned_context_describes_the_object_alone_or_both(turns):
     assert not np.array_equal(found["scene"][0][1], found["object"][0][1])
     part = ref.part(obj)
     assert len(part.vertices) == len(obj)
-    cfg = RelocalizerConfig(learned_turns=turns, learned_context="both")
+    cfg = RelocalizerConfig(match_hubs=0.0, learned_turns=turns, learned_context="both")
     fpfh = Relocalizer(make_descriptor("fpfh"), cfg)
     assert len(fpfh.correspondences(ref, obj, fpfh.index_target(res))[1]) == 1
     with pytest.raises(UsageError, match="learned_context"):
@@ -491,7 +494,8 @@ def test_pooled_turns_match_the_views_mean_as_one_set(context):
                                         ref.vertices))
     found = {}
     for pool in ("sets", "mean"):
-        cfg = RelocalizerConfig(learned_turns=4, learned_pool=pool, learned_context=context,
+        cfg = RelocalizerConfig(match_hubs=0.0, learned_turns=4, learned_pool=pool,
+                                learned_context=context,
                                 k=2)
         cfg.match_color.angle = None
         cfg.verify.feature_weight = 0.5  # (the evidence is kept)
@@ -513,11 +517,13 @@ def test_pooled_turns_match_the_views_mean_as_one_set(context):
     assert not np.array_equal(pooled[0][1], sets[0][1])
     for a, b in zip(evidence.features, evidence2.features, strict=True):
         np.testing.assert_array_equal(a, b)
-    one = RelocalizerConfig(learned_turns=1, learned_pool="mean", learned_context=context)
+    one = RelocalizerConfig(match_hubs=0.0, learned_turns=1, learned_pool="mean",
+                            learned_context=context)
     one.match_color.angle = None
     reloc = Relocalizer(learned, one)
     assert len(reloc.correspondences(ref, obj, reloc.index_target(res))[1]) == groups
-    fpfh = Relocalizer(make_descriptor("fpfh"), RelocalizerConfig(learned_pool="mean"))
+    fpfh = Relocalizer(make_descriptor("fpfh"),
+                       RelocalizerConfig(match_hubs=0.0, learned_pool="mean"))
     assert len(fpfh.correspondences(ref, obj, fpfh.index_target(res))[1]) == 1
     with pytest.raises(UsageError, match="learned_pool"):
         RelocalizerConfig(learned_pool="max")

@@ -241,7 +241,7 @@ class _DEFAULT:
     match_color_neighbours = 20
     match_color_radius = 0.03
     match_spread = 0.0
-    match_hubs = 0.0
+    match_hubs = 1.0
     changes = "mask"
     learned_evaluation = "auto"
     learned_precision = "fp32"
@@ -512,7 +512,7 @@ def _add_pipeline_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--match-hubs", type=non_negative_float, default=_DEFAULT.match_hubs,
                    metavar="L", help="also match each set of features as a set of its own "
                    "ranked by squared distance less L times the rescan feature's mean to its "
-                   f"10 nearest object features (CSLS) (default {_DEFAULT.match_hubs:g}: off)")
+                   f"10 nearest object features (CSLS) (default {_DEFAULT.match_hubs:g}; 0: off)")
     p.add_argument("--seed", type=int, default=0, help="RANSAC seed (default 0)")
     add_weights_option(p)
     add_device_option(p)

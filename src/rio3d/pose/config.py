@@ -68,7 +68,8 @@ class RelocalizerConfig:
             :func:`~rio3d.pose.matching.match_features`), as a set of its own with its own
             RANSAC. A learned descriptor maps some rescan places near whole objects, which
             then take every nearest-neighbour match; the second set keeps their partners.
-            0: one set (the default).
+            1 (the default, chosen on the development sets: docs/benchmarks.md, "Matches
+            ranked with the hub penalty"); 0: one set.
         match_spread: > 0 keeps, of each object keypoint's descriptor neighbours (the
             ``match_color.neighbours`` nearest, after the colour gate), the first ``k``
             that lie at least this far apart in the rescan (metres), so that its matches
@@ -180,7 +181,7 @@ class RelocalizerConfig:
     keypoints: KeypointConfig = field(default_factory=KeypointConfig)
     k: int = 5
     mutual: bool = False
-    match_hubs: float = 0.0
+    match_hubs: float = 1.0
     match_spread: float = 0.0
     ransac: RansacConfig = field(default_factory=lambda: RansacConfig(dof=4))
     candidates: int = 10
