@@ -10,9 +10,9 @@ stage's alone. Use it on development data to choose defaults; report on other se
     python benchmarks/pose_stage.py --root data/dev12-new --methods fpfh shot \
         --cache runs/pose-cache --variants paper first-wave free free-top5 dof4-free-top5
 
-``--matching default`` caches the matches of the default pipeline (the colour gate, and a
-set per turned view of the learned descriptors) instead of the plain ones the earlier
-variants were chosen on.
+``--matching default`` caches the matches of the default pipeline (the colour gate, a set
+per turned view of the learned descriptors, and each set's hub-penalised one) instead of
+the plain ones the earlier variants were chosen on.
 
 Prints recall at both thresholds per (method, variant), the instances a variant wins and
 loses against the first named one, and the pose stage's seconds per pair; ``--json`` writes
@@ -234,8 +234,8 @@ def _stamp(root: Path, method: str, reference: str, rescan: str, cfg: Relocalize
            config_to_dict(cfg.match_color), files]
     if masked:  # and the rescan keypoints described, capped after the masks
         key += [config_to_dict(cfg.changes), "described-after-masks"]
-    if matching != "plain":  # the default matching: colour gate and turned patches
-        key += [matching, cfg.learned_turns]
+    if matching != "plain":  # the default matching: colour gate, turned patches, hub sets
+        key += [matching, cfg.learned_turns, cfg.match_hubs]
     if identity is not None:  # a hand-crafted descriptor's settings (its cloud's voxel)
         key += [identity]
     return hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()[:20]
@@ -271,6 +271,7 @@ def cached_matches(ds: Dataset, method: str, reference: str, rescan: str, cache:
     if matching == "plain":  # the matches as the earlier variants were chosen on
         cfg.match_color.angle = None
         cfg.learned_turns = 1
+        cfg.match_hubs = 0.0
     voxel = {"fpfh": fpfh_voxel, "shot": shot_voxel}.get(method)
     descriptor = make_descriptor(method, **({} if voxel is None else {"voxel": voxel})) \
         if method in ("fpfh", "shot") else None  # a learned one is loaded only when needed
