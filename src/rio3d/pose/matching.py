@@ -68,9 +68,16 @@ def hub_scores(source: np.ndarray, target: np.ndarray, target_sq: np.ndarray | N
     best = None
     for s in range(0, len(source), chunk):
         d = torch.from_numpy(pairwise_sq_distances(source[s:s + chunk], target, target_sq))
-        part = d if best is None else torch.cat([best, d])
-        best = torch.topk(part, min(neighbours, len(part)), dim=0, largest=False).values
+        best = _smallest_per_column(d, neighbours, best)
     return best.mean(0)
+
+
+def _smallest_per_column(d: torch.Tensor, neighbours: int, best: torch.Tensor | None = None
+                         ) -> torch.Tensor:
+    """The ``neighbours`` smallest values of each column of ``d`` (with ``best``, of both
+    stacked): :func:`hub_scores`'s running top-k over the chunks of sources."""
+    part = d if best is None else torch.cat([best, d])
+    return torch.topk(part, min(neighbours, len(part)), dim=0, largest=False).values
 
 
 def match_features(source: np.ndarray, target: np.ndarray, k: int = 1, mutual: bool = False,
@@ -120,8 +127,7 @@ def neighbour_sets(source: np.ndarray, target: np.ndarray, k: int = 1, mutual: b
     for s in range(0, n, chunk):
         d = torch.from_numpy(pairwise_sq_distances(source[s:s + chunk], target, target_sq))
         if penalised and scores is None:  # one chunk: the scores from its distances
-            scores = torch.topk(d, min(HUB_NEIGHBOURS, len(d)), dim=0,
-                                largest=False).values.mean(0)
+            scores = _smallest_per_column(d, HUB_NEIGHBOURS).mean(0)
         for h, (src_idx, tgt_idx, dist) in zip(hubs, found, strict=True):
             # torch's top-k is an order of magnitude faster than numpy's argpartition here
             if h > 0:

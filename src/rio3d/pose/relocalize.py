@@ -330,6 +330,7 @@ class Relocalizer:
         unturned: list[np.ndarray] = []
         every: list[tuple[tuple[np.ndarray, ...], float]] = []  # views, offset: "nearest"
         wants_evidence = self._wants_pose_features() or self.cfg.verify.feature_weight > 0
+        hubs = (0.0, self.cfg.match_hubs) if self.cfg.match_hubs > 0 else (0.0,)
         for d, tf in zip(self.descriptors, target_features, strict=True):
             learned = has_turned_views(d)
             context = self.cfg.learned_context if learned else "scene"
@@ -353,7 +354,6 @@ class Relocalizer:
                 views += pooled_views(of_part, self.cfg.learned_pool)
             with self.timer("matching"):
                 tf_sq = squared_norms(tf)  # (once for every view)
-            hubs = (0.0, self.cfg.match_hubs) if self.cfg.match_hubs > 0 else (0.0,)
             found = []  # per view, its plain set and (match_hubs) its hub-penalised one
             for feats in views:
                 with self.timer("matching"):
